@@ -1,0 +1,26 @@
+# SPDX-License-Identifier: GPL-3.0-or-later
+"""Blender glue: properties, scene reading, operators, menus, CLI command.
+
+Classes are registered from explicit tuples and unregistered in reverse.
+"""
+from __future__ import annotations
+
+import bpy
+
+from . import cli, operators, props
+from ..gpu.renderer import free_renderer
+
+_modules = (props, operators)
+
+
+def register() -> None:
+    for m in _modules:
+        m.register()
+    cli.register()
+
+
+def unregister() -> None:
+    cli.unregister()
+    for m in reversed(_modules):
+        m.unregister()
+    free_renderer()

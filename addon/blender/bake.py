@@ -1,0 +1,106 @@
+# SPDX-License-Identifier: GPL-3.0-or-later
+"""Baking the scene camera's view to a file; shared by the operator, the
+``blender -c sdf`` command and the ``./sdf`` launcher."""
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass, field
+from typing import Callable, Optional
+
+import bpy
+import numpy as np
+
+from ..core.codegen import generate
+from ..core.ir import Problem
+from ..gpu.renderer import RenderResult, ShaderError, get_renderer
+from ..output.image_io import OutputError, check_writable, write_image
+from . import read_scene
+
+Progress = Callable[[int, int], None]
+
+
+class BakeError(RuntimeError):
+    """A bake that cannot run; the message is one line naming the cause."""
+
+
+@dataclass
+class BakeResult:
+    path: str
+    width: int
+    height: int
+    seconds: float
+    mean_steps: float
+    problems: list[Problem] = field(default_factory=list)
+
+
+def _depsgraph(scene: bpy.types.Scene):
+    if bpy.context.scene == scene:
+        return bpy.context.evaluated_depsgraph_get()
+    dg = scene.view_layers[0].depsgraph
+    dg.update()
+    return dg
+
+
+def render_scene(
+    scene: bpy.types.Scene,
+    width: Optional[int] = None,
+    height: Optional[int] = None,
+    samples: Optional[int] = None,
+    progress: Optional[Progress] = None,
+) -> tuple[RenderResult, list[Problem]]:
+    """Render the scene camera's view; returns the images and the scene's problems."""
+    if scene.camera is None:
+        raise BakeError(f"scene '{scene.name}' has no camera: add one and make it the scene camera")
+    dg = _depsgraph(scene)
+    w, h = read_scene.render_size(scene, width, height)
+    tree = read_scene.read_tree(scene, dg, for_render=True)
+    program = generate(tree)
+    try:
+        result = get_renderer().render(
+            program,
+            read_scene.camera_view(scene, dg, w, h),
+            read_scene.trace_settings(scene),
+            read_scene.lighting(scene, dg),
+            samples=samples or scene.sdf.samples,
+            tile_size=scene.sdf.tile_size,
+            progress=progress,
+        )
+    except ShaderError as exc:
+        raise BakeError(str(exc).splitlines()[0]) from exc
+    return result, tree.problems
+
+
+def exr_channels(result: RenderResult) -> dict[str, np.ndarray]:
+    """The EXR's channels, in file order."""
+    c, n = result.color, result.normal
+    return {
+        "R": c[..., 0], "G": c[..., 1], "B": c[..., 2], "A": c[..., 3],
+        "Z": result.depth,
+        "N.X": n[..., 0], "N.Y": n[..., 1], "N.Z": n[..., 2],
+        "steps": result.steps,
+    }
+
+
+def bake(
+    scene: bpy.types.Scene,
+    filepath: str,
+    width: Optional[int] = None,
+    height: Optional[int] = None,
+    samples: Optional[int] = None,
+    progress: Optional[Progress] = None,
+) -> BakeResult:
+    """Render and write ``filepath`` (.exr with all passes, or .png)."""
+    path = bpy.path.abspath(filepath)
+    try:
+        check_writable(path)
+    except OutputError as exc:
+        raise BakeError(str(exc)) from exc
+    t0 = time.perf_counter()
+    result, problems = render_scene(scene, width, height, samples, progress)
+    seconds = time.perf_counter() - t0
+    try:
+        write_image(path, exr_channels(result), read_scene.display_transform(scene))
+    except OutputError as exc:
+        raise BakeError(str(exc)) from exc
+    h, w = result.depth.shape
+    return BakeResult(path, w, h, seconds, float(result.steps.mean()), problems)

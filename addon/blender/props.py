@@ -1,0 +1,90 @@
+# SPDX-License-Identifier: GPL-3.0-or-later
+"""Property groups: ``obj.sdf`` (what an object contributes to the SDF scene)
+and ``scene.sdf`` (how the scene is traced)."""
+from __future__ import annotations
+
+import bpy
+from bpy.props import EnumProperty, FloatProperty, FloatVectorProperty, IntProperty, PointerProperty
+
+KIND_ITEMS = (
+    ("NONE", "None", "The object is not part of the SDF scene"),
+    ("PRIMITIVE", "Primitive", "An exact distance function placed by this object's transform"),
+    ("OPERATION", "Operation", "A set operation over this object's SDF children, ordered by name"),
+)
+
+PRIMITIVE_ITEMS = (
+    ("SPHERE", "Sphere", "Sphere of the given radius around the object's origin"),
+    ("BOX", "Box", "Box with the given half extents along local X, Y, Z, optionally with rounded edges"),
+    ("TORUS", "Torus", "Ring in the local XY plane around local Z"),
+    ("CYLINDER", "Cylinder", "Capped cylinder along local Z, centred on the origin"),
+    ("CAPSULE", "Capsule", "Cylinder with hemispherical caps along local Z, centred on the origin"),
+    ("PLANE", "Plane", "Infinite ground: everything below the local XY plane is solid; local +Z points out"),
+)
+
+OPERATION_ITEMS = (
+    ("UNION", "Union", "Everything inside any operand"),
+    ("INTERSECTION", "Intersection", "Only what is inside every operand"),
+    ("DIFFERENCE", "Difference", "The first operand (by name) minus all the others"),
+)
+
+
+class SDF_PG_object(bpy.types.PropertyGroup):
+    """What one object contributes to the SDF scene."""
+
+    kind: EnumProperty(name="SDF Kind", items=KIND_ITEMS, default="NONE",
+                       description="Whether and how this object takes part in the SDF scene")
+    primitive: EnumProperty(name="Primitive", items=PRIMITIVE_ITEMS, default="SPHERE",
+                            description="The shape this object draws")
+    operation: EnumProperty(name="Operation", items=OPERATION_ITEMS, default="UNION",
+                            description="How this object combines its SDF children")
+    blend: FloatProperty(name="Blend", default=0.0, min=0.0, soft_max=2.0, unit="LENGTH",
+                         description="Blend radius in world units: 0 gives a sharp crease, larger values a "
+                                     "smooth fillet of about this width where the operands meet")
+    radius: FloatProperty(name="Radius", default=1.0, min=0.0, soft_max=10.0, unit="LENGTH",
+                          description="Sphere radius; ring radius of a torus; radius of a cylinder or capsule "
+                                      "(local units, scaled by the object's transform)")
+    size: FloatVectorProperty(name="Half Size", size=3, default=(1.0, 1.0, 1.0), min=0.0, soft_max=10.0,
+                              subtype="XYZ", unit="LENGTH",
+                              description="Half extents of the box along local X, Y and Z")
+    rounding: FloatProperty(name="Rounding", default=0.0, min=0.0, soft_max=1.0, unit="LENGTH",
+                            description="Radius of the box's rounded edges; the outer size stays the same")
+    minor_radius: FloatProperty(name="Minor Radius", default=0.25, min=0.0, soft_max=5.0, unit="LENGTH",
+                                description="Radius of the torus tube")
+    height: FloatProperty(name="Height", default=2.0, min=0.0, soft_max=20.0, unit="LENGTH",
+                          description="Full height along local Z (for a capsule, tip to tip including the caps)")
+
+
+class SDF_PG_scene(bpy.types.PropertyGroup):
+    """How the scene's SDF objects are traced and baked."""
+
+    max_steps: IntProperty(name="Step Budget", default=256, min=1, soft_max=2048,
+                           description="Most sphere-tracing steps per ray; rays that run out count as misses")
+    hit_threshold: FloatProperty(name="Hit Threshold", default=0.25, min=1e-4, soft_max=2.0, precision=3,
+                                 description="A ray hits when the distance bound falls below this fraction of "
+                                             "the pixel's footprint at that depth, so far surfaces cost no more "
+                                             "steps and near ones stay sharp")
+    max_distance: FloatProperty(name="Max Distance", default=1000.0, min=1e-3, unit="LENGTH",
+                                description="Rays that travel farther than this show the background")
+    samples: IntProperty(name="Samples", default=4, min=1, soft_max=64,
+                         description="Anti-aliasing rays per pixel for baked colour (depth, normal and "
+                                     "step passes always use the pixel-centre ray)")
+    tile_size: IntProperty(name="Tile Size", default=512, min=16, soft_max=4096,
+                           description="Edge in pixels of the tiles a bake is drawn in, divided by the square "
+                                       "root of the samples; smaller tiles keep each GPU draw short")
+
+
+_classes = (SDF_PG_object, SDF_PG_scene)
+
+
+def register() -> None:
+    for c in _classes:
+        bpy.utils.register_class(c)
+    bpy.types.Object.sdf = PointerProperty(type=SDF_PG_object)
+    bpy.types.Scene.sdf = PointerProperty(type=SDF_PG_scene)
+
+
+def unregister() -> None:
+    del bpy.types.Scene.sdf
+    del bpy.types.Object.sdf
+    for c in reversed(_classes):
+        bpy.utils.unregister_class(c)

@@ -1,0 +1,139 @@
+# SPDX-License-Identifier: GPL-3.0-or-later
+"""Reading Blender data into the core's plain structures: objects -> SceneTree,
+camera -> View, lamps -> Lighting, scene.sdf -> TraceSettings."""
+from __future__ import annotations
+
+from typing import Optional
+
+import bpy
+import numpy as np
+
+from ..core.frame import Lighting, TraceSettings, View
+from ..core.ir import Node, Operation, Primitive, Problem, SceneTree
+from ..output.image_io import DisplayTransform
+
+
+def _matrix(m) -> np.ndarray:
+    return np.array([list(row) for row in m], dtype=np.float64)
+
+
+def _sdf_parent(obj) -> Optional[bpy.types.Object]:
+    """Nearest ancestor that is itself an SDF object (non-SDF objects in
+    between are transparent)."""
+    p = obj.parent
+    while p is not None and p.sdf.kind == "NONE":
+        p = p.parent
+    return p
+
+
+def _primitive(obj, matrix: np.ndarray, problems: list[Problem]) -> Primitive:
+    s = obj.sdf
+    prim = Primitive(obj.name, s.primitive, matrix, radius=s.radius, size=tuple(s.size),
+                     rounding=s.rounding, minor_radius=s.minor_radius, height=s.height)
+    sizes = {
+        "SPHERE": (s.radius,),
+        "BOX": tuple(s.size),
+        "TORUS": (s.radius, s.minor_radius),
+        "CYLINDER": (s.radius, s.height),
+        "CAPSULE": (s.radius,),
+        "PLANE": (1.0,),
+    }[s.primitive]
+    if min(sizes) <= 0.0:
+        problems.append(Problem(obj.name, f"{s.primitive.lower()} has zero size and draws nothing"))
+    if abs(np.linalg.det(matrix[:3, :3])) < 1e-18:
+        problems.append(Problem(obj.name, "object scale is zero on some axis; it draws nothing"))
+    return prim
+
+
+def read_tree(scene: bpy.types.Scene, depsgraph, for_render: bool = True) -> SceneTree:
+    """The scene's SDF objects as a tree.
+
+    Children of an OPERATION are its operands, ordered by object name; SDF
+    children of a PRIMITIVE are unioned with it; objects without an SDF
+    ancestor are roots. An object hidden (for render, or in the viewport when
+    ``for_render`` is False) drops out with its SDF subtree.
+    """
+    problems: list[Problem] = []
+    sdf_objects = [o for o in scene.objects if o.sdf.kind != "NONE"]
+    in_scene = {o.name for o in sdf_objects}
+    children: dict[Optional[str], list] = {}
+    for o in sdf_objects:
+        p = _sdf_parent(o)
+        key = p.name if p is not None and p.name in in_scene else None
+        children.setdefault(key, []).append(o)
+
+    def hidden(o) -> bool:
+        return o.hide_render if for_render else not o.visible_get()
+
+    def build(o) -> Optional[Node]:
+        if hidden(o):
+            return None
+        kids = [n for n in (build(c) for c in sorted(children.get(o.name, []), key=lambda c: c.name)) if n is not None]
+        if o.sdf.kind == "PRIMITIVE":
+            matrix = _matrix(o.evaluated_get(depsgraph).matrix_world)
+            prim = _primitive(o, matrix, problems)
+            return Operation(o.name, "UNION", 0.0, [prim, *kids]) if kids else prim
+        if not kids:
+            problems.append(Problem(o.name, f"{o.sdf.operation.lower()} has no SDF operands (parent SDF objects to it)"))
+        return Operation(o.name, o.sdf.operation, max(float(o.sdf.blend), 0.0), kids)
+
+    roots = [n for n in (build(o) for o in sorted(children.get(None, []), key=lambda c: c.name)) if n is not None]
+    return SceneTree(roots, problems)
+
+
+def render_size(scene: bpy.types.Scene, width: Optional[int] = None, height: Optional[int] = None) -> tuple[int, int]:
+    """Output size: render resolution x percentage, or the overrides (one
+    override alone keeps the render aspect ratio)."""
+    r = scene.render
+    w = max(1, r.resolution_x * r.resolution_percentage // 100)
+    h = max(1, r.resolution_y * r.resolution_percentage // 100)
+    if width and height:
+        return width, height
+    if width:
+        return width, max(1, round(width * h / w))
+    if height:
+        return max(1, round(height * w / h)), height
+    return w, h
+
+
+def camera_view(scene: bpy.types.Scene, depsgraph, width: int, height: int) -> View:
+    """The scene camera as a View (lens, sensor fit, shift, ortho, pixel aspect)."""
+    cam = scene.camera.evaluated_get(depsgraph)
+    proj = _matrix(cam.calc_matrix_camera(depsgraph, x=width, y=height,
+                                          scale_x=scene.render.pixel_aspect_x,
+                                          scale_y=scene.render.pixel_aspect_y))
+    c2w = _matrix(cam.matrix_world)
+    c2w[:3, :3] /= np.linalg.norm(c2w[:3, :3], axis=0, keepdims=True)  # renders ignore camera scale
+    return View(c2w, proj, width, height)
+
+
+def trace_settings(scene: bpy.types.Scene) -> TraceSettings:
+    s = scene.sdf
+    return TraceSettings(max_steps=s.max_steps, hit_threshold=s.hit_threshold, max_distance=s.max_distance)
+
+
+def lighting(scene: bpy.types.Scene, depsgraph, for_render: bool = True) -> Lighting:
+    """Key light from the first visible Sun lamp (by name), else the default."""
+    look = Lighting(transparent=bool(scene.render.film_transparent))
+    suns = sorted((o for o in scene.objects if o.type == "LIGHT" and o.data.type == "SUN"
+                   and not (o.hide_render if for_render else not o.visible_get())), key=lambda o: o.name)
+    if suns:
+        sun = suns[0].evaluated_get(depsgraph)
+        z = np.array(sun.matrix_world.to_3x3().col[2], dtype=np.float64)
+        if np.linalg.norm(z) > 0:
+            look.sun_direction = tuple(z / np.linalg.norm(z))
+        look.sun_color = tuple(float(c) * float(sun.data.energy) for c in sun.data.color)
+    return look
+
+
+def display_transform(scene: bpy.types.Scene) -> DisplayTransform:
+    """The scene's colour management for PNG output."""
+    v = scene.view_settings
+    return DisplayTransform(
+        config=bpy.utils.system_resource("DATAFILES", path="colormanagement/config.ocio"),
+        display=scene.display_settings.display_device,
+        view=v.view_transform,
+        look="" if v.look in ("", "None") else v.look,
+        exposure=float(v.exposure),
+        gamma=float(v.gamma),
+    )

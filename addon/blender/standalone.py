@@ -1,0 +1,95 @@
+# SPDX-License-Identifier: GPL-3.0-or-later
+"""Driver behind the ``./sdf`` launcher: runs under the bpy wheel's Python,
+outside any extension. It starts an empty factory scene, enables the
+extension straight from this source tree, runs a scene script and bakes it
+through the extension's own ``sdf`` command.
+
+Run as a script: ``python addon/blender/standalone.py bake SCENE.py --out FILE``.
+Exit codes: 0 done, 1 the scene script raised, 2 bad input.
+"""
+from __future__ import annotations
+
+import atexit
+import importlib
+import os
+import runpy
+import shutil
+import sys
+import tempfile
+import traceback
+
+ROOT = os.path.dirname(os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
+EXTENSION_ID = "sdf_render"
+DEV_REPO = "sdf_dev"
+MODULE = f"bl_ext.{DEV_REPO}.{EXTENSION_ID}"
+
+
+def enable_from_source(reset: bool = True):
+    """Start from factory settings (no objects), register this tree as an
+    extension of a throw-away repository, enable it and make the GPU module
+    usable. Returns the extension's package."""
+    import bpy
+
+    if reset:
+        bpy.ops.wm.read_factory_settings(use_empty=True)
+    repo_dir = tempfile.mkdtemp(prefix="sdf-ext-")
+    atexit.register(shutil.rmtree, repo_dir, True)
+    os.symlink(ROOT, os.path.join(repo_dir, EXTENSION_ID))
+    repos = bpy.context.preferences.extensions.repos
+    old = repos.get(DEV_REPO)
+    if old is not None:
+        repos.remove(old)
+    repos.new(name=DEV_REPO, module=DEV_REPO, custom_directory=repo_dir, source="USER")
+    bpy.ops.preferences.addon_enable(module=MODULE)
+    mod = importlib.import_module(MODULE)
+    importlib.import_module(MODULE + ".addon.gpu.context").ensure_gpu()
+    return mod
+
+
+def _usage() -> int:
+    print("usage: sdf bake SCENE.py --out FILE [--width W] [--height H] [--samples N]", file=sys.stderr)
+    return 2
+
+
+def bake_main(argv: list[str]) -> int:
+    if not argv or argv[0].startswith("-"):
+        print("sdf bake: missing scene script (sdf bake SCENE.py --out FILE ...)", file=sys.stderr)
+        return 2
+    script, options = argv[0], argv[1:]
+    if not os.path.isfile(script):
+        print(f"sdf bake: scene script {script} does not exist", file=sys.stderr)
+        return 2
+    mod = enable_from_source()
+    cli = importlib.import_module(MODULE + ".addon.blender.cli")
+    try:
+        args = cli.parse_bake_args(options)
+    except cli.UsageError as exc:
+        print(f"sdf bake: {exc}", file=sys.stderr)
+        return 2
+    try:
+        runpy.run_path(os.path.abspath(script), run_name="__main__")
+    except SystemExit as exc:
+        if exc.code not in (None, 0):
+            traceback.print_exc()
+            return 1
+    except BaseException:
+        traceback.print_exc()
+        return 1
+    del mod
+    return cli.run_bake(args)
+
+
+def main(argv: list[str]) -> int:
+    if not argv:
+        return _usage()
+    if argv[0] == "bake":
+        return bake_main(argv[1:])
+    print(f"sdf: unknown command '{argv[0]}'", file=sys.stderr)
+    return _usage()
+
+
+if __name__ == "__main__":
+    code = main(sys.argv[1:])
+    sys.stdout.flush()
+    sys.stderr.flush()
+    os._exit(code)  # skip Blender's slow, noisy teardown; files are already closed

@@ -1,0 +1,187 @@
+# SPDX-License-Identifier: GPL-3.0-or-later
+"""GLSL generation: one walk of the SDF tree emits a ``map(p)`` that inlines
+exactly the primitives and operations present, the list of ``glsl/`` files
+they need, and the uniform values those expressions read.
+
+Only the tree's shape reaches the source text; every number (transforms,
+sizes, blend radii) lives in the ``SceneData`` uniform buffer. The source is
+therefore a structural key: equal sources compile once.
+"""
+from __future__ import annotations
+
+import hashlib
+import os
+from dataclasses import dataclass
+from functools import lru_cache
+
+import numpy as np
+
+from .ir import Node, Operation, Primitive, SceneTree, affine_inverse_and_scale
+
+GLSL_DIR = os.path.join(os.path.dirname(os.path.dirname(os.path.dirname(os.path.abspath(__file__)))), "glsl")
+
+# vec4 slots per primitive: three rows of the inverse world matrix, the shape
+# parameters, then (sigma_min, 0, 0, 0).
+PRIMITIVE_SLOTS = 5
+
+# shape -> (file, call with {q} = local point and {v} = the parameter vec4)
+_PRIMITIVE_GLSL = {
+    "SPHERE": ("sd_sphere.glsl", "sdSphere({q}, {v}.x)"),
+    "BOX": ("sd_box.glsl", "sdBox({q}, {v}.xyz, {v}.w)"),
+    "TORUS": ("sd_torus.glsl", "sdTorus({q}, {v}.x, {v}.y)"),
+    "CYLINDER": ("sd_cylinder.glsl", "sdCylinder({q}, {v}.x, {v}.y)"),
+    "CAPSULE": ("sd_capsule.glsl", "sdCapsule({q}, {v}.x, {v}.y)"),
+    "PLANE": ("sd_plane.glsl", "sdPlane({q})"),
+}
+
+_HARD_OPS = {"UNION": "opUnion", "INTERSECTION": "opIntersection", "DIFFERENCE": "opDifference"}
+_SMOOTH_OPS = {"UNION": "opSmoothUnion", "INTERSECTION": "opSmoothIntersection", "DIFFERENCE": "opSmoothDifference"}
+
+# Files every traced image needs, in include order, around the generated map.
+_TRACE_HEAD = ("camera_ray.glsl",)
+_TRACE_TAIL = ("sphere_trace.glsl", "normal_tetrahedron.glsl", "shading_default.glsl", "main_trace.glsl")
+_PROBE_TAIL = ("main_probe.glsl",)
+
+# Distance returned where the scene is empty; far beyond any max distance.
+EMPTY_DISTANCE = 1e10
+
+
+def primitive_parameters(prim: Primitive) -> tuple[float, float, float, float]:
+    """The parameter vec4 a primitive's GLSL call reads."""
+    s = prim.shape
+    if s == "SPHERE":
+        return (prim.radius, 0.0, 0.0, 0.0)
+    if s == "BOX":
+        return (*prim.size, prim.rounding)
+    if s == "TORUS":
+        return (prim.radius, prim.minor_radius, 0.0, 0.0)
+    if s in ("CYLINDER", "CAPSULE"):
+        return (prim.radius, prim.height, 0.0, 0.0)
+    return (0.0, 0.0, 0.0, 0.0)
+
+
+@lru_cache(maxsize=None)
+def read_glsl(name: str) -> str:
+    """Contents of one file in glsl/ (cached: the files ship with the add-on)."""
+    with open(os.path.join(GLSL_DIR, name), encoding="utf-8") as f:
+        return f.read()
+
+
+@dataclass
+class Program:
+    """A generated shader: sources, structural key and uniform values."""
+
+    entry: str
+    typedef_source: str
+    fragment_source: str
+    vertex_source: str
+    includes: tuple[str, ...]
+    values: np.ndarray  # float32, shape (slots, 4): the SceneData buffer
+    key: str
+
+
+class _Emitter:
+    """State of one tree walk: code lines, values and files used."""
+
+    def __init__(self) -> None:
+        self.lines: list[str] = []
+        self.values: list[tuple[float, float, float, float]] = []
+        self.files: set[str] = set()
+        self.counter = 0
+
+    def slot(self, v: tuple[float, float, float, float]) -> int:
+        self.values.append(tuple(float(x) for x in v))
+        return len(self.values) - 1
+
+    def var(self, expr: str) -> str:
+        name = f"d{self.counter}"
+        self.counter += 1
+        self.lines.append(f"  float {name} = {expr};")
+        return name
+
+    def primitive(self, prim: Primitive) -> str | None:
+        inv, sigma = affine_inverse_and_scale(prim.matrix)
+        if sigma == 0.0:
+            return None
+        base = len(self.values)
+        for row in inv[:3]:
+            self.slot(tuple(row))
+        self.slot(primitive_parameters(prim))
+        self.slot((sigma, 0.0, 0.0, 0.0))
+        fname, call = _PRIMITIVE_GLSL[prim.shape]
+        self.files.add(fname)
+        self.files.add("op_transform.glsl")
+        q = f"opTransform(p, scene.v[{base}], scene.v[{base + 1}], scene.v[{base + 2}])"
+        expr = call.format(q=q, v=f"scene.v[{base + 3}]")
+        return self.var(f"{expr} * scene.v[{base + 4}].x")
+
+    def operation(self, op: Operation) -> str | None:
+        operands = [d for d in (self.node(c) for c in op.children) if d is not None]
+        if not operands:
+            return None
+        if op.blend > 0.0:
+            self.files.add("op_smooth.glsl")
+            k = self.slot((op.blend, 0.0, 0.0, 0.0))
+            fn, extra = _SMOOTH_OPS[op.op], f", scene.v[{k}].x"
+        else:
+            self.files.add("op_boolean.glsl")
+            fn, extra = _HARD_OPS[op.op], ""
+        acc = operands[0]
+        for d in operands[1:]:
+            acc = self.var(f"{fn}({acc}, {d}{extra})")
+        return acc
+
+    def node(self, node: Node) -> str | None:
+        if isinstance(node, Primitive):
+            return self.primitive(node)
+        return self.operation(node)
+
+
+def _file_order(used: set[str]) -> list[str]:
+    """Deterministic include order: transforms, primitives, then operations."""
+    order = ["op_transform.glsl"] + [f for f, _ in _PRIMITIVE_GLSL.values()] + ["op_boolean.glsl", "op_smooth.glsl"]
+    return [f for f in order if f in used]
+
+
+def generate(tree: SceneTree, entry: str = "trace") -> Program:
+    """Generate the shader for a tree. ``entry`` is ``'trace'`` (the renderer)
+    or ``'probe'`` (evaluates map at points, for tests and diagnostics)."""
+    em = _Emitter()
+    results = [d for d in (em.node(r) for r in tree.roots) if d is not None]
+    if results:
+        if len(results) > 1:
+            em.files.add("op_boolean.glsl")
+        acc = results[0]
+        for d in results[1:]:
+            acc = em.var(f"opUnion({acc}, {d})")
+        ret = acc
+    else:
+        ret = f"{EMPTY_DISTANCE:.1e}"
+    slots = max(len(em.values), 1)
+    values = np.zeros((slots, 4), dtype=np.float32)
+    if em.values:
+        values[: len(em.values)] = np.asarray(em.values, dtype=np.float64)
+
+    typedef = read_glsl("frame_data.glsl") + (
+        "\n// Generated: the scene's uniform values (see addon/core/codegen.py).\n"
+        f"struct SceneData {{\n  vec4 v[{slots}];\n}};\n"
+    )
+    map_src = "\n".join(
+        ["// Generated scene distance bound (see addon/core/codegen.py).", "float map(vec3 p)", "{"]
+        + em.lines
+        + [f"  return {ret};", "}", ""]
+    )
+    if entry == "trace":
+        head, tail = _TRACE_HEAD, _TRACE_TAIL
+    elif entry == "probe":
+        head, tail = (), _PROBE_TAIL
+    else:
+        raise ValueError(f"unknown shader entry {entry!r}")
+    includes = tuple(head) + tuple(_file_order(em.files))
+    parts = [f"// ---- {name}\n{read_glsl(name)}" for name in includes]
+    parts.append(map_src)
+    parts += [f"// ---- {name}\n{read_glsl(name)}" for name in tail]
+    fragment = "\n".join(parts)
+    vertex = read_glsl("fullscreen_vert.glsl")
+    key = hashlib.sha1("\0".join((entry, typedef, vertex, fragment)).encode()).hexdigest()
+    return Program(entry, typedef, fragment, vertex, includes + tuple(tail), values, key)

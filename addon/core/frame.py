@@ -1,0 +1,80 @@
+# SPDX-License-Identifier: GPL-3.0-or-later
+"""Per-draw values (camera, budget, lighting) packed as the ``FrameData``
+uniform buffer declared in ``glsl/frame_data.glsl``."""
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+
+
+@dataclass
+class TraceSettings:
+    """Scene-wide tracing settings (mirrors ``scene.sdf``)."""
+
+    max_steps: int = 256
+    hit_threshold: float = 0.25  # in pixels of footprint at the hit depth
+    max_distance: float = 1000.0
+
+
+@dataclass
+class Lighting:
+    """The default look: one key light and a sky/ground hemisphere."""
+
+    sun_direction: tuple[float, float, float] = (0.45, -0.35, 0.82)  # towards the light
+    sun_color: tuple[float, float, float] = (1.0, 0.96, 0.9)
+    sky_zenith: tuple[float, float, float] = (0.32, 0.45, 0.7)
+    sky_horizon: tuple[float, float, float] = (0.75, 0.8, 0.86)
+    ground: tuple[float, float, float] = (0.28, 0.26, 0.24)
+    transparent: bool = False
+
+
+@dataclass
+class View:
+    """A camera or viewport: world matrix of the camera, projection matrix
+    (OpenGL clip convention) and the full image size in pixels."""
+
+    cam_to_world: np.ndarray
+    projection: np.ndarray
+    width: int
+    height: int
+
+    def is_perspective(self) -> bool:
+        return abs(float(self.projection[3, 3])) < 0.5
+
+    def pixel_footprint(self) -> tuple[float, float]:
+        """World size of one pixel as ``a + b * depth`` (the smaller axis)."""
+        p = np.asarray(self.projection, dtype=np.float64)
+        size = min(2.0 / (abs(p[0, 0]) * self.width), 2.0 / (abs(p[1, 1]) * self.height))
+        return (0.0, size) if self.is_perspective() else (size, 0.0)
+
+
+def pack_frame(
+    view: View,
+    trace: TraceSettings,
+    lighting: Lighting,
+    tile_origin: tuple[int, int] = (0, 0),
+    samples: int = 1,
+    sample_base: int = 0,
+) -> np.ndarray:
+    """The FrameData buffer as float32 (std140 of vec4/mat4 members only)."""
+    c2w = np.asarray(view.cam_to_world, dtype=np.float64)
+    proj = np.asarray(view.projection, dtype=np.float64)
+    sun = np.asarray(lighting.sun_direction, dtype=np.float64)
+    sun = sun / max(np.linalg.norm(sun), 1e-12)
+    a, b = view.pixel_footprint()
+    mats = [c2w, np.linalg.inv(c2w), proj, np.linalg.inv(proj)]
+    vecs = [
+        (view.width, view.height, tile_origin[0], tile_origin[1]),
+        (trace.max_steps, trace.hit_threshold, trace.max_distance, samples),
+        (a, b, sample_base, 0.0),
+        (*sun, 0.0),
+        (*lighting.sun_color, 0.0),
+        (*lighting.sky_zenith, 0.0),
+        (*lighting.sky_horizon, 0.0),
+        (*lighting.ground, 0.0),
+        (1.0 if lighting.transparent else 0.0, 0.0, 0.0, 0.0),
+    ]
+    # GLSL matrices are column-major: upload the transpose's rows.
+    parts = [m.T.reshape(-1) for m in mats] + [np.asarray(v, dtype=np.float64) for v in vecs]
+    return np.concatenate(parts).astype(np.float32)

@@ -1,0 +1,103 @@
+# SPDX-License-Identifier: GPL-3.0-or-later
+"""The SDF scene as plain data: the intermediate representation between
+Blender objects and generated GLSL.
+
+A tree of :class:`Primitive` leaves and :class:`Operation` nodes; the roots of a
+:class:`SceneTree` are unioned. Matrices are 4x4 world matrices (row-major,
+column vectors, as Blender's ``matrix_world``).
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from typing import Union
+
+import numpy as np
+
+PRIMITIVE_SHAPES = ("SPHERE", "BOX", "TORUS", "CYLINDER", "CAPSULE", "PLANE")
+OPERATIONS = ("UNION", "INTERSECTION", "DIFFERENCE")
+
+
+@dataclass
+class Primitive:
+    """A leaf: one exact distance function placed by a world matrix."""
+
+    name: str
+    shape: str
+    matrix: np.ndarray
+    radius: float = 1.0
+    size: tuple[float, float, float] = (1.0, 1.0, 1.0)
+    rounding: float = 0.0
+    minor_radius: float = 0.25
+    height: float = 2.0
+
+    def __post_init__(self) -> None:
+        if self.shape not in PRIMITIVE_SHAPES:
+            raise ValueError(f"{self.name}: unknown primitive {self.shape!r}")
+        self.matrix = np.asarray(self.matrix, dtype=np.float64).reshape(4, 4)
+
+
+@dataclass
+class Operation:
+    """An inner node: a set operation over its ordered operands."""
+
+    name: str
+    op: str
+    blend: float = 0.0
+    children: list["Node"] = field(default_factory=list)
+
+    def __post_init__(self) -> None:
+        if self.op not in OPERATIONS:
+            raise ValueError(f"{self.name}: unknown operation {self.op!r}")
+
+
+Node = Union[Primitive, Operation]
+
+
+@dataclass(frozen=True)
+class Problem:
+    """Something wrong with one object, reported next to it in the UI and CLI."""
+
+    name: str
+    message: str
+
+    def __str__(self) -> str:
+        return f"{self.name}: {self.message}"
+
+
+@dataclass
+class SceneTree:
+    """The roots (unioned) and the problems found while reading the scene."""
+
+    roots: list[Node] = field(default_factory=list)
+    problems: list[Problem] = field(default_factory=list)
+
+    def primitives(self) -> list[Primitive]:
+        """All leaves in depth-first order."""
+        out: list[Primitive] = []
+
+        def walk(node: Node) -> None:
+            if isinstance(node, Primitive):
+                out.append(node)
+            else:
+                for c in node.children:
+                    walk(c)
+
+        for r in self.roots:
+            walk(r)
+        return out
+
+
+def affine_inverse_and_scale(matrix: np.ndarray) -> tuple[np.ndarray, float]:
+    """Inverse of a world matrix and its smallest singular value.
+
+    The local distance times sigma_min is a lower bound of the world distance
+    for any affine map (non-uniform scale, shear): |M^-1 v| <= |v| / sigma_min.
+    Returns sigma_min = 0 for a degenerate (flattened) matrix.
+    """
+    m = np.asarray(matrix, dtype=np.float64)
+    lin = m[:3, :3]
+    sigma = np.linalg.svd(lin, compute_uv=False)
+    smin = float(sigma[-1])
+    if not np.isfinite(smin) or smin <= 1e-12 * max(float(sigma[0]), 1e-300):
+        return np.eye(4), 0.0
+    return np.linalg.inv(m), smin

@@ -1,0 +1,230 @@
+# SPDX-License-Identifier: GPL-3.0-or-later
+"""The one renderer: compiles generated programs (cached by structural key),
+owns the offscreen targets and uniform buffers, and draws tiles.
+
+The viewport, the bake and the tests all go through :class:`Renderer`.
+"""
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from typing import Callable, Optional
+
+import bpy  # noqa: F401  (makes the gpu module importable under the bpy wheel)
+import gpu
+import numpy as np
+from gpu_extras.batch import batch_for_shader
+
+from ..core.codegen import Program
+from ..core.frame import Lighting, TraceSettings, View, pack_frame
+from .context import ensure_gpu
+from .readback import buffer_to_array
+
+MISS_DEPTH = 1e10
+
+
+class ShaderError(RuntimeError):
+    """A generated or user shader failed to compile."""
+
+
+@dataclass
+class RenderResult:
+    """Float32 images, rows top to bottom: ``color`` RGBA, ``depth`` planar
+    camera depth (1e10 on a miss), ``normal`` world-space unit normal (zero on
+    a miss), ``steps`` sphere-tracing iterations of the pixel-centre ray."""
+
+    color: np.ndarray
+    depth: np.ndarray
+    normal: np.ndarray
+    steps: np.ndarray
+
+
+def tile_edge(tile_size: int, samples: int) -> int:
+    """Tile edge so one draw traces about tile_size^2 rays whatever the sample count."""
+    return max(16, int(tile_size / math.sqrt(max(samples, 1))))
+
+
+def tiles(width: int, height: int, edge: int) -> list[tuple[int, int, int, int]]:
+    """(x, y, w, h) tiles covering the image, y measured from the bottom row."""
+    return [
+        (x, y, min(edge, width - x), min(edge, height - y))
+        for y in range(0, height, edge)
+        for x in range(0, width, edge)
+    ]
+
+
+class _Target:
+    """Three float colour attachments plus depth, reused while the size fits."""
+
+    def __init__(self, width: int, height: int) -> None:
+        self.width, self.height = width, height
+        self.textures = [gpu.types.GPUTexture((width, height), format="RGBA32F") for _ in range(3)]
+        self.depth = gpu.types.GPUTexture((width, height), format="DEPTH32F_STENCIL8")
+        self.framebuffer = gpu.types.GPUFrameBuffer(color_slots=self.textures, depth_slot=self.depth)
+
+    def free(self) -> None:
+        # GPUTexture has no explicit free; dropping the references releases them.
+        self.framebuffer = None
+        self.textures = []
+        self.depth = None
+
+
+class Renderer:
+    """Owner of every GPU resource the add-on creates."""
+
+    def __init__(self) -> None:
+        self._shaders: dict[str, gpu.types.GPUShader] = {}
+        self._batches: dict[str, gpu.types.GPUBatch] = {}
+        self._target: Optional[_Target] = None
+        self.compile_count = 0
+
+    # -- shaders ---------------------------------------------------------
+    def shader(self, program: Program) -> gpu.types.GPUShader:
+        """The compiled shader for a program, compiling only on a new key."""
+        sh = self._shaders.get(program.key)
+        if sh is not None:
+            return sh
+        ensure_gpu()
+        info = gpu.types.GPUShaderCreateInfo()
+        info.typedef_source(program.typedef_source)
+        info.uniform_buf(0, "FrameData", "frame")
+        info.uniform_buf(1, "SceneData", "scene")
+        info.vertex_in(0, "VEC2", "pos")
+        if program.entry == "probe":
+            info.sampler(0, "FLOAT_2D", "points")
+            info.fragment_out(0, "VEC4", "out_color")
+        else:
+            info.fragment_out(0, "VEC4", "out_color")
+            info.fragment_out(1, "VEC4", "out_geometry")
+            info.fragment_out(2, "VEC4", "out_stats")
+            info.depth_write("ANY")
+        info.vertex_source(program.vertex_source)
+        info.fragment_source(program.fragment_source)
+        try:
+            sh = gpu.shader.create_from_info(info)
+        except Exception as exc:  # Blender raises a bare Exception on compile errors
+            raise ShaderError(f"SDF shader failed to compile: {exc}") from exc
+        self.compile_count += 1
+        self._shaders[program.key] = sh
+        self._batches[program.key] = batch_for_shader(sh, "TRIS", {"pos": ((-1.0, -1.0), (3.0, -1.0), (-1.0, 3.0))})
+        return sh
+
+    def _bind_blocks(self, shader, program: Program, frame_ubo, scene_ubo) -> None:
+        for name, ubo in (("frame", frame_ubo), ("scene", scene_ubo)):
+            if ubo is None:
+                continue
+            try:
+                shader.uniform_block(name, ubo)
+            except ValueError:
+                pass  # optimised away: the program does not read it
+
+    def _target_for(self, width: int, height: int) -> _Target:
+        t = self._target
+        if t is None or t.width < width or t.height < height:
+            if t is not None:
+                t.free()
+            t = self._target = _Target(width, height)
+        return t
+
+    # -- drawing ---------------------------------------------------------
+    def draw(self, program: Program, frame_ubo, scene_ubo) -> None:
+        """Draw the full-screen pass into whatever framebuffer is bound."""
+        sh = self.shader(program)
+        sh.bind()
+        self._bind_blocks(sh, program, frame_ubo, scene_ubo)
+        self._batches[program.key].draw(sh)
+
+    def render(
+        self,
+        program: Program,
+        view: View,
+        trace: TraceSettings,
+        lighting: Lighting,
+        samples: int = 1,
+        tile_size: int = 512,
+        progress: Optional[Callable[[int, int], None]] = None,
+    ) -> RenderResult:
+        """Render a full image in tiles and read it back."""
+        ensure_gpu()
+        w, h = view.width, view.height
+        edge = tile_edge(tile_size, samples)
+        tw, th = min(edge, w), min(edge, h)
+        target = self._target_for(tw, th)
+        out = [np.zeros((h, w, 4), dtype=np.float32) for _ in range(3)]
+        scene_ubo = gpu.types.GPUUniformBuf(np.ascontiguousarray(program.values, dtype=np.float32))
+        frame_ubo = None
+        work = tiles(w, h, edge)
+        for i, (x, y, cw, ch) in enumerate(work):
+            data = pack_frame(view, trace, lighting, (x, y), samples)
+            if frame_ubo is None:
+                frame_ubo = gpu.types.GPUUniformBuf(data)
+            else:
+                frame_ubo.update(data)
+            with target.framebuffer.bind():
+                gpu.state.viewport_set(0, 0, cw, ch)
+                gpu.state.depth_test_set("ALWAYS")
+                gpu.state.depth_mask_set(True)
+                gpu.state.blend_set("NONE")
+                self.draw(program, frame_ubo, scene_ubo)
+                for slot in range(3):
+                    buf = target.framebuffer.read_color(0, 0, cw, ch, 4, slot, "FLOAT")
+                    out[slot][y : y + ch, x : x + cw] = buffer_to_array(buf, ch, cw, 4)
+                gpu.state.depth_test_set("NONE")
+                gpu.state.depth_mask_set(False)
+            if progress is not None:
+                progress(i + 1, len(work))
+        color, geom, stats = (np.ascontiguousarray(a[::-1]) for a in out)
+        return RenderResult(
+            color=color,
+            depth=np.ascontiguousarray(geom[..., 0]),
+            normal=np.ascontiguousarray(geom[..., 1:4]),
+            steps=np.ascontiguousarray(stats[..., 0]),
+        )
+
+    def probe(self, program: Program, points: np.ndarray) -> np.ndarray:
+        """Evaluate the program's map() at world points (N, 3); returns (N,)."""
+        ensure_gpu()
+        pts = np.asarray(points, dtype=np.float32).reshape(-1, 3)
+        n = len(pts)
+        w = min(n, 256)
+        h = (n + w - 1) // w
+        data = np.zeros((h * w, 4), dtype=np.float32)
+        data[:n, :3] = pts
+        tex = gpu.types.GPUTexture((w, h), format="RGBA32F", data=gpu.types.Buffer("FLOAT", h * w * 4, data.ravel().tolist()))
+        target = self._target_for(w, h)
+        scene_ubo = gpu.types.GPUUniformBuf(np.ascontiguousarray(program.values, dtype=np.float32))
+        sh = self.shader(program)
+        with target.framebuffer.bind():
+            gpu.state.viewport_set(0, 0, w, h)
+            sh.bind()
+            sh.uniform_sampler("points", tex)
+            self._bind_blocks(sh, program, None, scene_ubo)
+            self._batches[program.key].draw(sh)
+            buf = target.framebuffer.read_color(0, 0, w, h, 4, 0, "FLOAT")
+        return buffer_to_array(buf, h, w, 4).reshape(-1, 4)[:n, 0]
+
+    def free(self) -> None:
+        """Release every GPU object (on unregister and at exit)."""
+        if self._target is not None:
+            self._target.free()
+        self._target = None
+        self._shaders.clear()
+        self._batches.clear()
+
+
+_renderer: Optional[Renderer] = None
+
+
+def get_renderer() -> Renderer:
+    """The process-wide renderer (shared by viewport, bake and tests)."""
+    global _renderer
+    if _renderer is None:
+        _renderer = Renderer()
+    return _renderer
+
+
+def free_renderer() -> None:
+    global _renderer
+    if _renderer is not None:
+        _renderer.free()
+    _renderer = None

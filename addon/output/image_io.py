@@ -1,0 +1,132 @@
+# SPDX-License-Identifier: GPL-3.0-or-later
+"""Writing baked frames: multi-channel float EXR, or 8-bit PNG through the
+scene's colour management (Blender's own OCIO config, applied by OpenImageIO).
+
+Files are written to a temporary name beside the target and renamed into
+place, so a failed write never leaves a partial file.
+"""
+from __future__ import annotations
+
+import os
+import tempfile
+from dataclasses import dataclass
+from typing import Optional
+
+import numpy as np
+
+SUPPORTED_EXTENSIONS = (".exr", ".png")
+
+
+class OutputError(RuntimeError):
+    """The image could not be written; the message names the path."""
+
+
+@dataclass
+class DisplayTransform:
+    """The scene's colour management, for display-referred (PNG) output."""
+
+    config: str  # path of the OCIO config (Blender's datafiles/colormanagement)
+    display: str = "sRGB"
+    view: str = "Standard"
+    look: str = ""
+    exposure: float = 0.0
+    gamma: float = 1.0
+
+
+def check_writable(path: str) -> None:
+    """Fail early, before rendering, if ``path`` cannot be written."""
+    ext = os.path.splitext(path)[1].lower()
+    if ext not in SUPPORTED_EXTENSIONS:
+        raise OutputError(f"unsupported output format {ext or '(none)'!r} for {path}: use .exr or .png")
+    folder = os.path.dirname(os.path.abspath(path))
+    if not os.path.isdir(folder):
+        raise OutputError(f"cannot write {path}: folder {folder} does not exist")
+    if os.path.isdir(path):
+        raise OutputError(f"cannot write {path}: it is a folder")
+    try:
+        fd, tmp = tempfile.mkstemp(dir=folder, prefix=".sdf-check-")
+    except OSError as exc:
+        raise OutputError(f"cannot write {path}: {exc.strerror}") from exc
+    os.close(fd)
+    os.remove(tmp)
+
+
+def _oiio():
+    import OpenImageIO
+
+    return OpenImageIO
+
+
+def _display_pixels(rgba: np.ndarray, display: DisplayTransform) -> np.ndarray:
+    """Scene-linear premultiplied RGBA -> display-referred RGBA in [0, 1]."""
+    oiio = _oiio()
+    h, w, _ = rgba.shape
+    pix = rgba.astype(np.float32).copy()
+    a = pix[..., 3:4]
+    pix[..., :3] = np.where(a > 0.0, pix[..., :3] / np.maximum(a, 1e-8), pix[..., :3])
+    pix[..., :3] *= np.float32(2.0 ** display.exposure)
+    buf = oiio.ImageBuf(oiio.ImageSpec(w, h, 4, oiio.FLOAT))
+    buf.set_pixels(oiio.ROI(0, w, 0, h, 0, 1, 0, 4), pix)
+    out = oiio.ImageBufAlgo.ociodisplay(
+        buf, display.display, display.view, "scene_linear", display.look, False, colorconfig=display.config
+    )
+    if out.has_error:
+        raise OutputError(f"colour management failed ({display.display} / {display.view}): {out.geterror()}")
+    res = out.get_pixels(oiio.FLOAT).reshape(h, w, 4)
+    res[..., 3] = pix[..., 3]
+    if display.gamma != 1.0:
+        res[..., :3] = np.power(np.clip(res[..., :3], 0.0, None), 1.0 / display.gamma)
+    return np.clip(res, 0.0, 1.0)
+
+
+def write_image(
+    path: str,
+    channels: dict[str, np.ndarray],
+    display: Optional[DisplayTransform] = None,
+) -> None:
+    """Write an image, rows top to bottom.
+
+    ``channels`` maps channel names to (H, W) arrays, in file order. EXR keeps
+    them all as 32-bit float; PNG takes R, G, B, A (scene-linear,
+    premultiplied) through ``display`` to 8-bit.
+    """
+    oiio = _oiio()
+    check_writable(path)
+    names = list(channels)
+    h, w = next(iter(channels.values())).shape[:2]
+    ext = os.path.splitext(path)[1].lower()
+    if ext == ".exr":
+        data = np.stack([np.asarray(channels[n], dtype=np.float32) for n in names], axis=-1)
+        spec = oiio.ImageSpec(w, h, len(names), oiio.FLOAT)
+        spec.channelnames = tuple(names)
+        spec.attribute("compression", "zip")
+        if "A" in names:
+            spec.alpha_channel = names.index("A")
+        if "Z" in names:
+            spec.z_channel = names.index("Z")
+        fmt = oiio.FLOAT
+    else:
+        rgba = np.stack([channels[n] for n in ("R", "G", "B", "A")], axis=-1)
+        if display is None:
+            raise OutputError(f"cannot write {path}: PNG output needs the scene's colour management")
+        data = _display_pixels(rgba, display)
+        spec = oiio.ImageSpec(w, h, 4, oiio.UINT8)
+        spec.channelnames = ("R", "G", "B", "A")
+        spec.alpha_channel = 3
+        fmt = oiio.UINT8
+    folder = os.path.dirname(os.path.abspath(path))
+    fd, tmp = tempfile.mkstemp(dir=folder, prefix=".sdf-", suffix=ext)
+    os.close(fd)
+    try:
+        out = oiio.ImageOutput.create(tmp)
+        if out is None or not out.open(tmp, spec):
+            raise OutputError(f"cannot write {path}: {oiio.geterror()}")
+        ok = out.write_image(np.ascontiguousarray(data, dtype=np.float32) if fmt == oiio.FLOAT else data.astype(np.float32))
+        out.close()
+        if not ok:
+            raise OutputError(f"cannot write {path}: {out.geterror() or oiio.geterror()}")
+        os.replace(tmp, path)
+    except BaseException:
+        if os.path.exists(tmp):
+            os.remove(tmp)
+        raise

@@ -1,0 +1,48 @@
+// SPDX-License-Identifier: GPL-3.0-or-later
+// Fragment entry of the renderer. Sample 0 is the unjittered pixel-centre ray;
+// it alone provides depth, normal and step count. Colour and coverage average
+// frame.trace.w samples; samples after the first follow the R2 low-discrepancy
+// sequence (Roberts 2018), offset by frame.pixel.z so progressive passes
+// continue the same sequence. gl_FragCoord plus the tile origin gives the
+// full-image pixel, so a tiled render equals an untiled one exactly.
+vec2 sampleOffset(float index)
+{
+  if (index < 0.5) {
+    return vec2(0.5);
+  }
+  return fract(vec2(0.5) + index * vec2(0.7548776662466927, 0.5698402909980532));
+}
+
+void main()
+{
+  vec2 pixel = gl_FragCoord.xy - 0.5 + frame.viewport.zw;
+  int samples = max(int(frame.trace.w), 1);
+  vec3 color = vec3(0.0);
+  float coverage = 0.0;
+  bool transparent = frame.options.x > 0.5;
+  for (int s = 0; s < samples; s++) {
+    vec3 ro, rd;
+    cameraRay(pixel + sampleOffset(frame.pixel.z + float(s)), ro, rd);
+    TraceResult r = sphereTrace(ro, rd);
+    vec3 c;
+    vec3 n = vec3(0.0);
+    vec3 p = ro + rd * r.t;
+    if (r.hit) {
+      float e = 0.05 * frame.trace.y * pixelFootprint(cameraDepth(p)) + 1e-5 * length(p);
+      n = normalTetrahedron(p, e);
+      c = shadeSurface(n, rd);
+      coverage += 1.0;
+    }
+    else {
+      c = transparent ? vec3(0.0) : shadeSky(rd);
+    }
+    color += c;
+    if (s == 0) {
+      out_geometry = r.hit ? vec4(cameraDepth(p), n) : vec4(1e10, 0.0, 0.0, 0.0);
+      out_stats = vec4(float(r.steps), r.hit ? r.t : -1.0, 0.0, 1.0);
+      gl_FragDepth = r.hit ? windowDepth(p) : 1.0;
+    }
+  }
+  float alpha = transparent ? coverage / float(samples) : 1.0;
+  out_color = vec4(color / float(samples), alpha);
+}

@@ -1,0 +1,21 @@
+// SPDX-License-Identifier: GPL-3.0-or-later
+// The default look until materials exist: a clay albedo lit by one key light
+// (the first Sun lamp, or a fixed one), a sky/ground hemisphere ambient term
+// and a soft highlight. The background is a sky gradient over world Z.
+vec3 shadeSky(vec3 rd)
+{
+  float up = rd.z;
+  vec3 sky = mix(frame.sky_horizon.rgb, frame.sky_zenith.rgb, sqrt(clamp(up, 0.0, 1.0)));
+  return up >= 0.0 ? sky : mix(frame.sky_horizon.rgb, frame.ground.rgb, clamp(-4.0 * up, 0.0, 1.0));
+}
+
+vec3 shadeSurface(vec3 n, vec3 rd)
+{
+  const vec3 albedo = vec3(0.72, 0.70, 0.66);
+  vec3 l = frame.sun_dir.xyz;
+  float diffuse = max(dot(n, l), 0.0);
+  vec3 ambient = mix(frame.ground.rgb, frame.sky_zenith.rgb, 0.5 + 0.5 * n.z);
+  vec3 h = normalize(l - rd);
+  float spec = pow(max(dot(n, h), 0.0), 48.0) * 0.25 * step(0.0, dot(n, l));
+  return albedo * (diffuse * frame.sun_color.rgb + 0.6 * ambient) + spec * frame.sun_color.rgb;
+}

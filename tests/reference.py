@@ -1,0 +1,492 @@
+# SPDX-License-Identifier: GPL-3.0-or-later
+"""Independent float64 numpy reference ("oracle") for the SDF renderer tests.
+
+Everything here is derived from the exact geometry of each shape; nothing is
+ported from the shader code.  All functions are vectorised over points shaped
+``(..., 3)`` and work in float64.
+
+Conventions
+-----------
+* Primitive functions ``sphere``, ``box``, ``torus``, ``cylinder``, ``capsule``
+  and ``plane`` take object-local points and return ``(d, grad)``: the signed
+  distance (negative inside) and its analytic gradient, the unit outward
+  normal (a fixed, documented choice is made where it is undefined).
+* A world field of a primitive with 4x4 affine matrix ``M`` (linear part
+  ``L``) is ``f(p) = c * d_local(M^-1 p)`` with ``c`` the smallest singular
+  value of ``L``.  This is exact for rotation + uniform scale and a
+  1-Lipschitz lower bound otherwise.  Its gradient is ``c * L^-T grad_local``
+  (unit for similarity transforms, not in general).
+* CSG: union = min, intersection = max, difference = max(a, -b, ...), folded
+  left; with blend ``k > 0`` the quadratic soft-min
+  ``smin = min(a, b) - h^2 k / 4`` with ``h = max(k - |a - b|, 0) / k``.
+  ``d smin / db = t = clip(1/2 + (a - b) / (2k), 0, 1)``, ``d smin / da = 1 - t``.
+* Scene nodes: :class:`Prim` / :class:`Op` or equivalent dicts
+  (``{'kind':..., 'params':..., 'matrix':...}`` / ``{'op':..., 'blend':...,
+  'children': [...]}``).
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+
+_EZ = np.array([0.0, 0.0, 1.0])
+
+
+# ----------------------------------------------------------------- helpers
+def _pts(p):
+    return np.asarray(p, dtype=np.float64)
+
+
+def _unit(v, fallback):
+    """Normalise along the last axis; zero-length vectors become `fallback`."""
+    n = np.linalg.norm(v, axis=-1, keepdims=True)
+    ok = n > 0.0
+    fb = np.broadcast_to(np.asarray(fallback, dtype=np.float64), v.shape)
+    return np.where(ok, v / np.where(ok, n, 1.0), fb)
+
+
+def _sgn(x):
+    """Sign with sign(0) = +1 (picks a side on symmetry planes)."""
+    return np.where(x >= 0.0, 1.0, -1.0)
+
+
+def _radial(p):
+    """Unit vector (x, y, 0)/rho away from the Z axis; +X on the axis."""
+    v = np.concatenate([p[..., :2], np.zeros_like(p[..., :1])], axis=-1)
+    return _unit(v, (1.0, 0.0, 0.0))
+
+
+def _combine2(ca, ua, cb, ub):
+    """ca * ua + cb * ub for scalar fields ca, cb and vector fields ua, ub."""
+    return ca[..., None] * ua + cb[..., None] * ub
+
+
+# -------------------------------------------------------------- primitives
+def sphere(p, radius):
+    """Sphere of `radius` at the origin. Returns (d, unit normal); +Z at 0."""
+    p = _pts(p)
+    return np.linalg.norm(p, axis=-1) - radius, _unit(p, _EZ)
+
+
+def box(p, size, rounding=0.0):
+    """Box with half extents `size` (3,) whose edges are rounded by radius
+    `rounding` (clamped to [0, min(size)]); outer half extents stay `size`.
+    Exact inside and outside (offset of a convex box). Returns (d, grad)."""
+    p = _pts(p)
+    size = np.asarray(size, dtype=np.float64)
+    r = float(np.clip(rounding, 0.0, size.min()))
+    q = np.abs(p) - (size - r)
+    qpos = np.maximum(q, 0.0)
+    n = np.linalg.norm(qpos, axis=-1)
+    d = n + np.minimum(q.max(axis=-1), 0.0) - r
+    outside = n > 0.0
+    g_out = qpos / np.where(outside, n, 1.0)[..., None]
+    g_in = (np.arange(3) == np.argmax(q, axis=-1)[..., None]).astype(np.float64)
+    return d, np.where(outside[..., None], g_out, g_in) * _sgn(p)
+
+
+def torus(p, radius, minor_radius):
+    """Torus around the Z axis, ring in the XY plane, major `radius` R, tube
+    `minor_radius` r. Exact for R >= r (for R < r exact outside, a bound
+    inside). On the core circle the normal is radial."""
+    p = _pts(p)
+    qx = np.hypot(p[..., 0], p[..., 1]) - radius
+    qz = p[..., 2]
+    ql = np.hypot(qx, qz)
+    ok = ql > 0.0
+    cx = np.where(ok, qx / np.where(ok, ql, 1.0), 1.0)
+    cz = np.where(ok, qz / np.where(ok, ql, 1.0), 0.0)
+    return ql - minor_radius, _combine2(cx, _radial(p), cz, np.broadcast_to(_EZ, p.shape))
+
+
+def cylinder(p, radius, height):
+    """Capped cylinder, axis Z, centred, FULL height `height`. Exact."""
+    p = _pts(p)
+    a = np.hypot(p[..., 0], p[..., 1]) - radius
+    b = np.abs(p[..., 2]) - 0.5 * height
+    pa, pb = np.maximum(a, 0.0), np.maximum(b, 0.0)
+    n = np.hypot(pa, pb)
+    d = np.minimum(np.maximum(a, b), 0.0) + n
+    out = n > 0.0
+    ca = np.where(out, pa / np.where(out, n, 1.0), (a >= b).astype(np.float64))
+    cb = np.where(out, pb / np.where(out, n, 1.0), (a < b).astype(np.float64))
+    return d, _combine2(ca, _radial(p), cb * _sgn(p[..., 2]), np.broadcast_to(_EZ, p.shape))
+
+
+def capsule(p, radius, height):
+    """Capsule, axis Z, centred, `height` = total tip-to-tip length; the cap
+    centres are at z = +-max(height/2 - radius, 0). Exact. On the axis
+    segment the normal is radial (+X where undefined)."""
+    p = _pts(p)
+    a = max(0.5 * height - radius, 0.0)
+    v = p.copy()
+    v[..., 2] = p[..., 2] - np.clip(p[..., 2], -a, a)
+    return np.linalg.norm(v, axis=-1) - radius, np.where(
+        (np.linalg.norm(v, axis=-1) > 0.0)[..., None], _unit(v, _EZ), _radial(p))
+
+
+def plane(p):
+    """Half-space z <= 0 (inside). Returns (z, +Z)."""
+    p = _pts(p)
+    return p[..., 2].copy(), np.broadcast_to(_EZ, p.shape).copy()
+
+
+PRIMITIVES = {
+    'SPHERE': (sphere, ('radius',)),
+    'BOX': (box, ('size', 'rounding')),
+    'TORUS': (torus, ('radius', 'minor_radius')),
+    'CYLINDER': (cylinder, ('radius', 'height')),
+    'CAPSULE': (capsule, ('radius', 'height')),
+    'PLANE': (plane, ()),
+}
+
+
+def prim_local(kind, params, p):
+    """Evaluate primitive `kind` (case-insensitive) with `params` dict at local
+    points. Unknown param keys are ignored. Returns (d, grad)."""
+    fn, names = PRIMITIVES[kind.upper()]
+    return fn(p, **{k: params[k] for k in names if k in params})
+
+
+# ------------------------------------------------------------- transforms
+def apply_matrix(M, p):
+    """Apply the 4x4 affine matrix M to points (..., 3)."""
+    M = np.asarray(M, dtype=np.float64)
+    return _pts(p) @ M[:3, :3].T + M[:3, 3]
+
+
+def apply_inverse(M, p):
+    """Apply M^-1 to points (..., 3)."""
+    M = np.asarray(M, dtype=np.float64)
+    return (_pts(p) - M[:3, 3]) @ np.linalg.inv(M[:3, :3]).T
+
+
+def distance_scale(M):
+    """Smallest singular value of the linear part of M (the factor c)."""
+    return float(np.linalg.svd(np.asarray(M, dtype=np.float64)[:3, :3], compute_uv=False).min())
+
+
+def uniform_scale(M, rtol=1e-9):
+    """Uniform scale s of a similarity M; raises ValueError otherwise."""
+    sv = np.linalg.svd(np.asarray(M, dtype=np.float64)[:3, :3], compute_uv=False)
+    if sv.max() - sv.min() > rtol * sv.max():
+        raise ValueError(f'matrix is not a uniform scale (singular values {sv})')
+    return float(sv.mean())
+
+
+def prim_eval(kind, params, M, p):
+    """World field c * d_local(M^-1 p) and its gradient c * L^-T grad_local."""
+    M = np.asarray(M, dtype=np.float64)
+    d, g = prim_local(kind, params, apply_inverse(M, p))
+    c = distance_scale(M)
+    return c * d, c * (g @ np.linalg.inv(M[:3, :3]))  # row form of L^-T g
+
+
+def world_sdf(kind, params, M, p):
+    """Exact world distance and unit normal for a rigid + uniform-scale M:
+    s * d_local(M^-1 p), R @ grad_local. Raises for non-uniform scale."""
+    uniform_scale(M)
+    return prim_eval(kind, params, M, p)
+
+
+# -------------------------------------------------------------------- CSG
+def smin(a, ga, b, gb, k=0.0):
+    """Quadratic soft-min of fields a, b with gradients ga, gb (..., 3).
+    k <= 0: hard min (gradient of the selected operand, a on ties).
+    Returns (value, gradient)."""
+    a, b = np.asarray(a, np.float64), np.asarray(b, np.float64)
+    if k <= 0.0:
+        sel = a <= b
+        return np.where(sel, a, b), np.where(sel[..., None], ga, gb)
+    h = np.maximum(k - np.abs(a - b), 0.0) / k
+    t = np.clip(0.5 + (a - b) / (2.0 * k), 0.0, 1.0)  # weight of b
+    return np.minimum(a, b) - h * h * k * 0.25, _combine2(1.0 - t, ga, t, gb)
+
+
+def smax(a, ga, b, gb, k=0.0):
+    """Soft-max = -smin(-a, -b); hard max (a on ties) for k <= 0."""
+    d, g = smin(-np.asarray(a), -np.asarray(ga), -np.asarray(b), -np.asarray(gb), k)
+    return -d, -g
+
+
+def sdiff(a, ga, b, gb, k=0.0):
+    """Smooth difference a minus b = smax(a, -b)."""
+    return smax(a, ga, -np.asarray(b), -np.asarray(gb), k)
+
+
+@dataclass
+class Prim:
+    """Primitive leaf: kind in PRIMITIVES, params dict, 4x4 world matrix."""
+    kind: str
+    params: dict = field(default_factory=dict)
+    matrix: np.ndarray = field(default_factory=lambda: np.eye(4))
+
+
+@dataclass
+class Op:
+    """CSG node: op in UNION / INTERSECTION / DIFFERENCE, blend radius k."""
+    op: str
+    children: list = field(default_factory=list)
+    blend: float = 0.0
+
+
+_OPS = {'UNION': smin, 'INTERSECTION': smax, 'INTERSECT': smax,
+        'DIFFERENCE': sdiff, 'SUBTRACT': sdiff, 'SUBTRACTION': sdiff}
+
+
+def _node(n):
+    if isinstance(n, dict):
+        if 'op' in n:
+            return Op(n['op'], list(n.get('children', [])), float(n.get('blend', 0.0)))
+        return Prim(n['kind'], dict(n.get('params', {})), n.get('matrix', np.eye(4)))
+    return n
+
+
+def _eval(node, p):
+    node = _node(node)
+    if isinstance(node, Prim):
+        return prim_eval(node.kind, node.params, node.matrix, p)
+    if not node.children:
+        raise ValueError('Op without children')
+    combine = _OPS[node.op.upper()]
+    d, g = _eval(node.children[0], p)
+    for child in node.children[1:]:  # fold left
+        dc, gc = _eval(child, p)
+        d, g = combine(d, g, dc, gc, float(node.blend))
+    return d, g
+
+
+def scene_eval(node, p):
+    """World-space field value (1-Lipschitz bound, exact where the pieces are)
+    and its gradient (not normalised) at points (..., 3)."""
+    p = _pts(p)
+    d, g = _eval(node, p.reshape(-1, 3))
+    return d.reshape(p.shape[:-1]), g.reshape(p.shape)
+
+
+# -------------------------------------------------------------- ray oracle
+def trace(node, origins, dirs, t_max, *, scale=1.0, max_iter=5000,
+          eps_rel=1e-9, min_step_rel=1e-5, cap_tol_rel=1e-7, bisect_iter=64):
+    """Sphere-trace the scene along unit rays and refine the first root.
+
+    Returns (hit (N,), t (N,), point (N,3), normal (N,3)); misses get t = inf
+    and NaN point/normal. Rays starting inside (field < 0) hit at t = 0.
+    Steps are max(d, min_step_rel*scale); a sign change is bisected, a ray with
+    0 <= d < eps_rel*scale probes forward (doubling) for a sign change and is a
+    (tangent) hit if none is found. Rays still active after max_iter are hits
+    if d < cap_tol_rel*scale. Features thinner than min_step may be skipped."""
+    o = _pts(origins).reshape(-1, 3)
+    v = _pts(dirs).reshape(-1, 3)
+    n = len(o)
+    eps, min_step = eps_rel * scale, min_step_rel * scale
+    f = lambda idx, t: scene_eval(node, o[idx] + t[:, None] * v[idx])[0]  # noqa: E731
+    t = np.zeros(n)
+    t_prev = np.zeros(n)
+    active = f(np.arange(n), t) >= 0.0
+    hit = ~active                      # starts inside: hit at t = 0
+    bracket = np.zeros(n, bool)
+    near = np.zeros(n, bool)
+    for _ in range(max_iter):
+        idx = np.flatnonzero(active)
+        if idx.size == 0:
+            break
+        d = f(idx, t[idx])
+        neg, close = d < 0.0, (d >= 0.0) & (d < eps)
+        escaped = ~neg & ~close & (t[idx] >= t_max)
+        bracket[idx[neg]] = True
+        near[idx[close]] = True
+        active[idx[neg | close | escaped]] = False
+        go = idx[~neg & ~close & ~escaped]
+        t_prev[go] = t[go]
+        t[go] = np.minimum(t[go] + np.maximum(d[~neg & ~close & ~escaped], min_step), t_max)
+    idx = np.flatnonzero(active)       # iteration cap reached
+    if idx.size:
+        near[idx[f(idx, t[idx]) < cap_tol_rel * scale]] = True
+    # near rays: look a little further for the sign change
+    lo, hi = t_prev.copy(), t.copy()
+    idx = np.flatnonzero(near)
+    lo[idx] = t[idx]
+    pending = idx.copy()
+    delta = eps
+    while pending.size and delta <= 1e-4 * scale:
+        neg = f(pending, t[pending] + delta) < 0.0
+        found = pending[neg]
+        hi[found] = t[found] + delta
+        bracket[found] = True
+        pending = pending[~neg]
+        lo[pending] = t[pending] + delta
+        delta *= 2.0
+    hit[pending] = True                # tangent hits: keep t
+    idx = np.flatnonzero(bracket)
+    for _ in range(bisect_iter):
+        if idx.size == 0:
+            break
+        mid = 0.5 * (lo[idx] + hi[idx])
+        inside = f(idx, mid) < 0.0
+        hi[idx[inside]] = mid[inside]
+        lo[idx[~inside]] = mid[~inside]
+    t[idx] = 0.5 * (lo[idx] + hi[idx])
+    hit[idx] = True
+    hit &= t <= t_max
+    t = np.where(hit, t, np.inf)
+    point = np.where(hit[:, None], o + np.where(hit, t, 0.0)[:, None] * v, np.nan)
+    normal = np.full((n, 3), np.nan)
+    if hit.any():
+        normal[hit] = _unit(scene_eval(node, point[hit])[1], _EZ)
+    shape = _pts(origins).shape[:-1]
+    return hit.reshape(shape), t.reshape(shape), point.reshape(shape + (3,)), normal.reshape(shape + (3,))
+
+
+# ---------------------------------------------------------- surface samples
+def _fibonacci_sphere(m):
+    i = np.arange(m) + 0.5
+    z = 1.0 - 2.0 * i / m
+    phi = np.pi * (3.0 - np.sqrt(5.0)) * i
+    s = np.sqrt(np.maximum(0.0, 1.0 - z * z))
+    return np.stack([s * np.cos(phi), s * np.sin(phi), z], axis=-1)
+
+
+def _count(length, h):
+    return max(2, int(np.ceil(length / h)) + 1)
+
+
+def _disk(radius, z, h):
+    pts = [np.array([[0.0, 0.0, z]])]
+    for rho in np.linspace(0.0, radius, _count(radius, h))[1:]:
+        a = np.linspace(0.0, 2 * np.pi, _count(2 * np.pi * rho, h), endpoint=False)
+        pts.append(np.stack([rho * np.cos(a), rho * np.sin(a), np.full_like(a, z)], -1))
+    return np.concatenate(pts)
+
+
+def _tube(radius, z0, z1, h):
+    a = np.linspace(0.0, 2 * np.pi, _count(2 * np.pi * radius, h), endpoint=False)
+    A, Z = np.meshgrid(a, np.linspace(z0, z1, _count(z1 - z0, h)))
+    return np.stack([radius * np.cos(A), radius * np.sin(A), Z], -1).reshape(-1, 3)
+
+
+def surface_samples(kind, params, M=None, n=20000):
+    """About `n` (or more) points on the world surface M(local surface) of a
+    primitive, for any affine M (non-uniform scale included). PLANE samples
+    the square |x|, |y| <= params.get('extent', 10). min |p - sample| is then
+    an upper bound (up to the sample spacing) of the true world distance."""
+    kind = kind.upper()
+    M = np.eye(4) if M is None else np.asarray(M, dtype=np.float64)
+    if kind == 'SPHERE':
+        pts = params['radius'] * _fibonacci_sphere(n)
+    elif kind == 'BOX':
+        s = np.asarray(params['size'], dtype=np.float64)
+        h = np.sqrt(8.0 * (s[0] * s[1] + s[1] * s[2] + s[0] * s[2]) / n)
+        faces = []
+        for ax in range(3):
+            u, w = [i for i in range(3) if i != ax]
+            U, W = np.meshgrid(np.linspace(-s[u], s[u], _count(2 * s[u], h)),
+                               np.linspace(-s[w], s[w], _count(2 * s[w], h)))
+            for sign in (-1.0, 1.0):
+                f = np.zeros(U.shape + (3,))
+                f[..., u], f[..., w], f[..., ax] = U, W, sign * s[ax]
+                faces.append(f.reshape(-1, 3))
+        pts = np.concatenate(faces)
+        d, g = box(pts, s, params.get('rounding', 0.0))
+        pts = pts - d[:, None] * g      # exact closest-point projection
+    elif kind == 'TORUS':
+        R, r = params['radius'], params['minor_radius']
+        nu = max(8, int(np.sqrt(n * R / max(r, 1e-12))))
+        U, V = np.meshgrid(np.linspace(0, 2 * np.pi, nu, endpoint=False),
+                           np.linspace(0, 2 * np.pi, max(8, n // nu), endpoint=False))
+        pts = np.stack([(R + r * np.cos(V)) * np.cos(U), (R + r * np.cos(V)) * np.sin(U),
+                        r * np.sin(V)], -1).reshape(-1, 3)
+    elif kind == 'CYLINDER':
+        R, H = params['radius'], 0.5 * params['height']
+        h = np.sqrt((2 * np.pi * R * 2 * H + 2 * np.pi * R * R) / n)
+        pts = np.concatenate([_tube(R, -H, H, h), _disk(R, -H, h), _disk(R, H, h)])
+    elif kind == 'CAPSULE':
+        r = params['radius']
+        a = max(0.5 * params['height'] - r, 0.0)
+        area = 4 * np.pi * r * r + 2 * np.pi * r * 2 * a
+        cap = r * _fibonacci_sphere(max(16, int(n * 4 * np.pi * r * r / area)))
+        cap[:, 2] += np.where(cap[:, 2] >= 0.0, a, -a)
+        pts = np.concatenate([cap, _tube(r, -a, a, np.sqrt(area / n))]) if a > 0 else cap
+    elif kind == 'PLANE':
+        e = float(params.get('extent', 10.0))
+        m = max(2, int(np.sqrt(n)))
+        X, Y = np.meshgrid(np.linspace(-e, e, m), np.linspace(-e, e, m))
+        pts = np.stack([X, Y, np.zeros_like(X)], -1).reshape(-1, 3)
+    else:
+        raise ValueError(f'unknown primitive kind {kind!r}')
+    return apply_matrix(M, pts)
+
+
+def min_sample_distance(points, samples, chunk=2048):
+    """min_j |points_i - samples_j| for points (N, 3), computed in chunks."""
+    p = _pts(points).reshape(-1, 3)
+    s = _pts(samples).reshape(-1, 3)
+    out = np.empty(len(p))
+    for i in range(0, len(p), chunk):
+        q = p[i:i + chunk]
+        d2 = (q * q).sum(1)[:, None] - 2.0 * q @ s.T + (s * s).sum(1)[None, :]
+        out[i:i + chunk] = np.sqrt(np.maximum(d2.min(axis=1), 0.0))
+    return out.reshape(_pts(points).shape[:-1])
+
+
+# ------------------------------------------------------------------ camera
+def _cam_frame(cam_matrix_world):
+    M = np.asarray(cam_matrix_world, dtype=np.float64)
+    R = M[:3, :3] / np.linalg.norm(M[:3, :3], axis=0)  # drop object scale
+    return R, M[:3, 3]
+
+
+def camera_rays(cam_matrix_world, width, height, type='PERSP', lens_mm=50.0,
+                sensor_width=36.0, sensor_height=24.0, sensor_fit='AUTO',
+                shift_x=0.0, shift_y=0.0, ortho_scale=7.314, clip_start=0.1,
+                persp_origin='CAMERA'):
+    """Rays through pixel centres, (origins, unit dirs) each (height, width, 3);
+    row 0 = top, column 0 = left. Camera looks down local -Z, +Y up, +X right.
+    The fit picks the fitted image dimension F (AUTO: the larger one, sensor
+    size sensor_width; HORIZONTAL: width / sensor_width; VERTICAL: height /
+    sensor_height). Perspective: F spans sensor/lens_mm at unit distance;
+    ORTHO: F spans ortho_scale, origins on the camera plane z = -clip_start.
+    Shifts are in units of F. persp_origin 'CLIP' moves perspective origins
+    along each ray to the plane z = -clip_start (default: camera position)."""
+    R, pos = _cam_frame(cam_matrix_world)
+    fit = sensor_fit.upper()
+    sensor = sensor_height if fit == 'VERTICAL' else sensor_width
+    if fit == 'AUTO':
+        fit = 'HORIZONTAL' if width >= height else 'VERTICAL'
+    view = float(width if fit == 'HORIZONTAL' else height)
+    pix = (ortho_scale if type.upper() == 'ORTHO' else sensor / lens_mm) / view
+    x = (np.arange(width) + 0.5 - 0.5 * width + shift_x * view) * pix
+    y = (0.5 * height - (np.arange(height) + 0.5) + shift_y * view) * pix
+    X, Y = np.meshgrid(x, y)
+    if type.upper() == 'ORTHO':
+        local = np.stack([X, Y, np.full_like(X, -clip_start)], -1)
+        return local @ R.T + pos, np.broadcast_to(-R[:, 2], X.shape + (3,)).copy()
+    local = np.stack([X, Y, -np.ones_like(X)], -1)
+    length = np.linalg.norm(local, axis=-1, keepdims=True)
+    dirs = (local / length) @ R.T
+    origins = np.broadcast_to(pos, dirs.shape).copy()
+    if persp_origin.upper() == 'CLIP':
+        origins = origins + dirs * (clip_start * length)
+    return origins, dirs
+
+
+def planar_depth(cam_matrix_world, points):
+    """Depth along the camera's forward axis (-Z): dot(p - cam_pos, forward)."""
+    R, pos = _cam_frame(cam_matrix_world)
+    return (_pts(points) - pos) @ (-R[:, 2])
+
+
+# ------------------------------------------------------------ small helpers
+def angle_deg(n1, n2):
+    """Angle in degrees between vectors (normalised here), via atan2."""
+    a = _unit(_pts(n1), _EZ)
+    b = _unit(_pts(n2), _EZ)
+    c = np.linalg.norm(np.cross(a, b), axis=-1)
+    return np.degrees(np.arctan2(c, np.clip((a * b).sum(-1), -1.0, 1.0)))
+
+
+def srgb_oetf(linear):
+    """IEC 61966-2-1 sRGB encoding of linear values (clipped to [0, 1])."""
+    x = np.clip(_pts(linear), 0.0, 1.0)
+    return np.where(x <= 0.0031308, 12.92 * x,
+                    1.055 * np.power(x, 1.0 / 2.4) - 0.055)
