@@ -1,7 +1,9 @@
 // SPDX-License-Identifier: GPL-3.0-or-later
 // The default look until materials exist: a clay albedo lit by one key light
 // (the first Sun lamp, or a fixed one), a sky/ground hemisphere ambient term
-// and a soft highlight. The background is a sky gradient over world Z.
+// and a soft highlight. sun_color is irradiance as Blender's Sun strength
+// (W/m^2), so a Lambertian surface reflects albedo * E * cos / pi. The
+// background is a sky gradient over world Z.
 vec3 shadeSky(vec3 rd)
 {
   float up = rd.z;
@@ -17,5 +19,6 @@ vec3 shadeSurface(vec3 n, vec3 rd)
   vec3 ambient = mix(frame.ground.rgb, frame.sky_zenith.rgb, 0.5 + 0.5 * n.z);
   vec3 h = normalize(l - rd);
   float spec = pow(max(dot(n, h), 0.0), 48.0) * 0.25 * step(0.0, dot(n, l));
-  return albedo * (diffuse * frame.sun_color.rgb + 0.6 * ambient) + spec * frame.sun_color.rgb;
+  const float inv_pi = 0.3183098861837907;
+  return albedo * (diffuse * inv_pi * frame.sun_color.rgb + 0.35 * ambient) + spec * inv_pi * frame.sun_color.rgb;
 }

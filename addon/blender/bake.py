@@ -5,7 +5,7 @@ from __future__ import annotations
 
 import time
 from dataclasses import dataclass, field
-from typing import Callable, Optional
+from typing import Callable, Optional, Sequence
 
 import bpy
 import numpy as np
@@ -25,7 +25,7 @@ class BakeError(RuntimeError):
 
 @dataclass
 class BakeResult:
-    path: str
+    paths: list[str]
     width: int
     height: int
     seconds: float
@@ -83,24 +83,28 @@ def exr_channels(result: RenderResult) -> dict[str, np.ndarray]:
 
 def bake(
     scene: bpy.types.Scene,
-    filepath: str,
+    filepath: str | Sequence[str],
     width: Optional[int] = None,
     height: Optional[int] = None,
     samples: Optional[int] = None,
     progress: Optional[Progress] = None,
 ) -> BakeResult:
-    """Render and write ``filepath`` (.exr with all passes, or .png)."""
-    path = bpy.path.abspath(filepath)
+    """Render once and write ``filepath`` (.exr with all passes, or .png);
+    a list of paths writes each from the same render."""
+    paths = [bpy.path.abspath(p) for p in ([filepath] if isinstance(filepath, str) else filepath)]
     try:
-        check_writable(path)
+        for path in paths:
+            check_writable(path)
     except OutputError as exc:
         raise BakeError(str(exc)) from exc
     t0 = time.perf_counter()
     result, problems = render_scene(scene, width, height, samples, progress)
     seconds = time.perf_counter() - t0
+    channels = exr_channels(result)
     try:
-        write_image(path, exr_channels(result), read_scene.display_transform(scene))
+        for path in paths:
+            write_image(path, channels, read_scene.display_transform(scene))
     except OutputError as exc:
         raise BakeError(str(exc)) from exc
     h, w = result.depth.shape
-    return BakeResult(path, w, h, seconds, float(result.steps.mean()), problems)
+    return BakeResult(paths, w, h, seconds, float(result.steps.mean()), problems)

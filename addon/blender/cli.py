@@ -38,7 +38,7 @@ def _positive(text: str) -> int:
 
 def bake_parser(prog: str = "sdf bake") -> argparse.ArgumentParser:
     p = _Parser(prog=prog, add_help=False)
-    p.add_argument("--out", required=True, help="output file, .exr (all passes) or .png")
+    p.add_argument("--out", required=True, action="append", help="output file, .exr (all passes) or .png; repeat to write several from one render")
     p.add_argument("--width", type=_positive)
     p.add_argument("--height", type=_positive)
     p.add_argument("--samples", type=_positive)
@@ -91,7 +91,7 @@ def run_bake(args: argparse.Namespace) -> int:
         return 2
     for p in res.problems:
         print(f"sdf bake: warning: {p}", file=sys.stderr)
-    print(f"sdf bake: wrote {res.path} ({res.width}x{res.height}, {res.seconds:.2f} s, "
+    print(f"sdf bake: wrote {', '.join(res.paths)} ({res.width}x{res.height}, {res.seconds:.2f} s, "
           f"{res.mean_steps:.1f} steps/pixel)")
     return 0
 

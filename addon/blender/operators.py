@@ -51,7 +51,7 @@ class SDF_OT_bake(bpy.types.Operator):
                 wm.progress_end()
         for p in res.problems:
             self.report({"WARNING"}, str(p))
-        self.report({"INFO"}, f"Baked {res.path} ({res.width}x{res.height}, {res.seconds:.2f} s)")
+        self.report({"INFO"}, f"Baked {res.paths[0]} ({res.width}x{res.height}, {res.seconds:.2f} s)")
         return {"FINISHED"}
 
 

@@ -3,6 +3,7 @@
 camera -> View, lamps -> Lighting, scene.sdf -> TraceSettings."""
 from __future__ import annotations
 
+import os
 from typing import Optional
 
 import bpy
@@ -126,11 +127,19 @@ def lighting(scene: bpy.types.Scene, depsgraph, for_render: bool = True) -> Ligh
     return look
 
 
+def ocio_config_path() -> str:
+    """The OCIO config Blender itself uses ($OCIO overrides the bundled one)."""
+    env = os.environ.get("OCIO")
+    if env and os.path.isfile(env):
+        return env
+    return os.path.join(bpy.utils.system_resource("DATAFILES", path="colormanagement"), "config.ocio")
+
+
 def display_transform(scene: bpy.types.Scene) -> DisplayTransform:
     """The scene's colour management for PNG output."""
     v = scene.view_settings
     return DisplayTransform(
-        config=bpy.utils.system_resource("DATAFILES", path="colormanagement/config.ocio"),
+        config=ocio_config_path(),
         display=scene.display_settings.display_device,
         view=v.view_transform,
         look="" if v.look in ("", "None") else v.look,

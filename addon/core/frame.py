@@ -22,7 +22,7 @@ class Lighting:
     """The default look: one key light and a sky/ground hemisphere."""
 
     sun_direction: tuple[float, float, float] = (0.45, -0.35, 0.82)  # towards the light
-    sun_color: tuple[float, float, float] = (1.0, 0.96, 0.9)
+    sun_color: tuple[float, float, float] = (2.8, 2.7, 2.5)  # irradiance, as a Sun lamp's strength
     sky_zenith: tuple[float, float, float] = (0.32, 0.45, 0.7)
     sky_horizon: tuple[float, float, float] = (0.75, 0.8, 0.86)
     ground: tuple[float, float, float] = (0.28, 0.26, 0.24)

@@ -1,0 +1,124 @@
+# SPDX-License-Identifier: GPL-3.0-or-later
+"""./sdf bake: success and every bad input, with exit codes and messages."""
+from __future__ import annotations
+
+import os
+import stat
+import subprocess
+import textwrap
+
+import pytest
+
+ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
+
+GOOD_SCENE = textwrap.dedent("""
+    import bpy
+    scene = bpy.context.scene
+    s = bpy.data.objects.new("Ball", None)
+    scene.collection.objects.link(s)
+    s.sdf.kind = "PRIMITIVE"
+    s.sdf.primitive = "SPHERE"
+    cam = bpy.data.objects.new("Cam", bpy.data.cameras.new("Cam"))
+    scene.collection.objects.link(cam)
+    cam.location = (0, -6, 0)
+    cam.rotation_euler = (1.5707963, 0, 0)
+    scene.camera = cam
+""")
+
+
+def sdf(*args, cwd=ROOT):
+    return subprocess.run([os.path.join(ROOT, "sdf"), *args], cwd=cwd, capture_output=True, text=True, timeout=300)
+
+
+def errors(res) -> list[str]:
+    """stderr lines that are ours (Mesa's EGL chatter filtered out)."""
+    return [l for l in res.stderr.splitlines() if l.strip() and not l.startswith("EGL Error")]
+
+
+@pytest.fixture
+def scene_file(tmp_path):
+    def make(text: str) -> str:
+        p = tmp_path / "scene.py"
+        p.write_text(text)
+        return str(p)
+
+    return make
+
+
+def test_bake_writes_exr(scene_file, tmp_path):
+    out = tmp_path / "ball.exr"
+    res = sdf("bake", scene_file(GOOD_SCENE), "--out", str(out), "--width", "64", "--height", "48")
+    assert res.returncode == 0, res.stderr
+    assert out.is_file() and out.stat().st_size > 0
+    assert "wrote" in res.stdout
+    assert sorted(os.listdir(tmp_path)) == ["ball.exr", "scene.py"]
+
+
+def test_no_camera(scene_file, tmp_path):
+    text = GOOD_SCENE.replace("scene.camera = cam", "bpy.data.objects.remove(cam)")
+    res = sdf("bake", scene_file(text), "--out", str(tmp_path / "x.exr"))
+    assert res.returncode == 2
+    assert errors(res) == ["sdf bake: scene 'Scene' has no camera: add one and make it the scene camera"]
+    assert not (tmp_path / "x.exr").exists()
+
+
+def test_missing_output_folder(scene_file, tmp_path):
+    out = tmp_path / "missing" / "x.exr"
+    res = sdf("bake", scene_file(GOOD_SCENE), "--out", str(out))
+    assert res.returncode == 2
+    (line,) = errors(res)
+    assert line.startswith("sdf bake: cannot write") and "does not exist" in line
+
+
+def test_unwritable_output_leaves_nothing(scene_file, tmp_path):
+    locked = tmp_path / "locked"
+    locked.mkdir()
+    locked.chmod(stat.S_IRUSR | stat.S_IXUSR)
+    try:
+        if os.access(locked, os.W_OK):  # root ignores permission bits: use a read-only path instead
+            target = "/proc/sdf-test.exr"
+        else:
+            target = str(locked / "x.exr")
+        res = sdf("bake", scene_file(GOOD_SCENE), "--out", target)
+        assert res.returncode == 2
+        (line,) = errors(res)
+        assert line.startswith(f"sdf bake: cannot write {target}")
+        assert not os.path.exists(target)
+        assert os.listdir(locked) == []
+    finally:
+        locked.chmod(stat.S_IRWXU)
+
+
+def test_unknown_option(scene_file, tmp_path):
+    res = sdf("bake", scene_file(GOOD_SCENE), "--out", str(tmp_path / "x.exr"), "--frobnicate", "3")
+    assert res.returncode == 2
+    (line,) = errors(res)
+    assert line.startswith("sdf bake: unrecognized arguments: --frobnicate")
+    assert not (tmp_path / "x.exr").exists()
+
+
+def test_unsupported_format(scene_file, tmp_path):
+    res = sdf("bake", scene_file(GOOD_SCENE), "--out", str(tmp_path / "x.jpg"))
+    assert res.returncode == 2
+    (line,) = errors(res)
+    assert "unsupported output format '.jpg'" in line
+
+
+def test_bad_number(scene_file, tmp_path):
+    res = sdf("bake", scene_file(GOOD_SCENE), "--out", str(tmp_path / "x.exr"), "--width", "-3")
+    assert res.returncode == 2
+    (line,) = errors(res)
+    assert "--width" in line and "positive whole number" in line
+
+
+def test_script_error_shows_traceback(scene_file, tmp_path):
+    res = sdf("bake", scene_file(GOOD_SCENE + "\nraise ValueError('broken scene 42')\n"), "--out", str(tmp_path / "x.exr"))
+    assert res.returncode == 1
+    assert "Traceback" in res.stderr and "ValueError: broken scene 42" in res.stderr
+    assert not (tmp_path / "x.exr").exists()
+
+
+def test_unknown_command():
+    res = sdf("frobnicate")
+    assert res.returncode == 2
+    assert errors(res) == ["sdf: unknown command 'frobnicate' (bake, demo or test)"]

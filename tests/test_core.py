@@ -1,0 +1,101 @@
+# SPDX-License-Identifier: GPL-3.0-or-later
+"""The pure-Python core: deterministic, minimal, structure-keyed GLSL."""
+from __future__ import annotations
+
+import os
+import subprocess
+import sys
+
+import numpy as np
+
+from addon.core import codegen, ir
+from addon.core.ir import Operation, Primitive, SceneTree
+
+ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
+
+
+def _moved(x: float) -> np.ndarray:
+    m = np.eye(4)
+    m[:3, 3] = (x, 0.5, -0.25)
+    return m
+
+
+def _tree(x: float = 0.0, blend: float = 0.3, radius: float = 1.0) -> SceneTree:
+    return SceneTree([
+        Operation("U", "UNION", blend, [Primitive("a", "SPHERE", _moved(x), radius=radius),
+                                         Primitive("b", "BOX", np.eye(4), size=(1, 2, 3))]),
+        Primitive("c", "PLANE", np.eye(4)),
+    ])
+
+
+def test_core_imports_no_bpy():
+    code = "import sys; import addon.core.codegen, addon.core.frame, addon.core.ir; print('bpy' in sys.modules)"
+    out = subprocess.run([sys.executable, "-c", code], cwd=ROOT, capture_output=True, text=True, check=True)
+    assert out.stdout.strip() == "False"
+
+
+def test_generation_is_deterministic():
+    assert codegen.generate(_tree()).fragment_source == codegen.generate(_tree()).fragment_source
+
+
+def test_values_do_not_change_the_key():
+    a, b = codegen.generate(_tree(0.0, 0.3, 1.0)), codegen.generate(_tree(2.0, 0.7, 3.0))
+    assert a.key == b.key
+    assert not np.array_equal(a.values, b.values)
+
+
+def test_shape_changes_the_key():
+    base = codegen.generate(_tree()).key
+    assert codegen.generate(_tree(blend=0.0)).key != base  # hard vs smooth union
+    t = _tree()
+    t.roots.append(Primitive("d", "TORUS", np.eye(4)))
+    assert codegen.generate(t).key != base
+
+
+def test_only_needed_files_are_included():
+    p = codegen.generate(SceneTree([Primitive("s", "SPHERE", np.eye(4))]))
+    assert "sd_sphere.glsl" in p.includes
+    for unused in ("sd_box.glsl", "sd_torus.glsl", "op_smooth.glsl", "op_boolean.glsl"):
+        assert unused not in p.includes
+        assert unused not in p.fragment_source
+    assert "sdBox" not in p.fragment_source
+    full = codegen.generate(_tree())
+    assert {"sd_sphere.glsl", "sd_box.glsl", "sd_plane.glsl", "op_smooth.glsl", "op_boolean.glsl"} <= set(full.includes)
+
+
+def test_uniform_values_layout():
+    m = np.diag([2.0, 3.0, 4.0, 1.0])
+    m[:3, 3] = (1, 2, 3)
+    p = codegen.generate(SceneTree([Primitive("s", "TORUS", m, radius=1.5, minor_radius=0.5)]))
+    inv = np.linalg.inv(m)
+    np.testing.assert_allclose(p.values[:3], inv[:3], rtol=1e-6)
+    np.testing.assert_allclose(p.values[3, :2], (1.5, 0.5))
+    assert p.values[4, 0] == np.float32(2.0)  # sigma_min of diag(2, 3, 4)
+
+
+def test_sigma_min_bounds_sheared_matrices():
+    rng = np.random.default_rng(3)
+    for _ in range(50):
+        m = np.eye(4)
+        m[:3, :3] = rng.normal(size=(3, 3))
+        inv, s = ir.affine_inverse_and_scale(m)
+        v = rng.normal(size=(200, 3))
+        local = v @ inv[:3, :3].T
+        # |M^-1 v| * sigma_min <= |v|: local distances times sigma never overstep
+        assert np.all(np.linalg.norm(local, axis=1) * s <= np.linalg.norm(v, axis=1) * (1 + 1e-9))
+
+
+def test_degenerate_scale_is_dropped():
+    p = codegen.generate(SceneTree([Primitive("flat", "SPHERE", np.diag([1.0, 0.0, 1.0, 1.0]))]))
+    assert "sdSphere" not in p.fragment_source
+
+
+def test_empty_scene_generates_a_valid_map():
+    p = codegen.generate(SceneTree([]))
+    assert "return 1.0e+10;" in p.fragment_source
+    assert p.values.shape == (1, 4)
+
+
+def test_empty_operation_is_skipped():
+    p = codegen.generate(SceneTree([Operation("empty", "DIFFERENCE", 0.0, []), Primitive("s", "SPHERE", np.eye(4))]))
+    assert "opDifference(" not in p.fragment_source.split("float map(vec3 p)")[1]

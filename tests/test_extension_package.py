@@ -1,0 +1,59 @@
+# SPDX-License-Identifier: GPL-3.0-or-later
+"""The extension builds and validates with Blender's own tool, and the built
+zip installs into bpy as an extension that registers and unregisters cleanly."""
+from __future__ import annotations
+
+import glob
+import os
+import subprocess
+import sys
+import textwrap
+import zipfile
+
+import bpy
+
+ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
+BLENDER_EXT = os.path.join(bpy.utils.system_resource("SCRIPTS"), "addons_core", "bl_pkg", "cli", "blender_ext.py")
+
+INSTALL = textwrap.dedent("""
+    import sys, tempfile, bpy
+    zip_path = sys.argv[-1]
+    bpy.ops.wm.read_factory_settings(use_empty=True)
+    repo = bpy.context.preferences.extensions.repos.new(
+        name="sdf_zip", module="sdf_zip", custom_directory=tempfile.mkdtemp(), source="USER")
+    bpy.ops.extensions.package_install_files(filepath=zip_path, repo="sdf_zip", enable_on_install=True)
+    assert "bl_ext.sdf_zip.sdf_render" in bpy.context.preferences.addons, list(bpy.context.preferences.addons.keys())
+    assert hasattr(bpy.types.Object, "sdf") and hasattr(bpy.types.Scene, "sdf")
+    assert hasattr(bpy.ops.sdf, "bake") and bpy.ops.sdf.bake.get_rna_type().name == "Bake SDF Frame"
+    bpy.ops.preferences.addon_disable(module="bl_ext.sdf_zip.sdf_render")
+    assert not hasattr(bpy.types.Object, "sdf"), "unregister left obj.sdf behind"
+    bpy.ops.preferences.addon_enable(module="bl_ext.sdf_zip.sdf_render")
+    assert hasattr(bpy.types.Object, "sdf")
+    print("INSTALL-OK")
+""")
+
+
+def test_build_validate_install(tmp_path):
+    build = subprocess.run([sys.executable, BLENDER_EXT, "build", "--source-dir", ROOT, "--output-dir", str(tmp_path)],
+                           capture_output=True, text=True)
+    assert build.returncode == 0, build.stdout + build.stderr
+    (zip_path,) = glob.glob(str(tmp_path / "*.zip"))
+    names = zipfile.ZipFile(zip_path).namelist()
+    assert "blender_manifest.toml" in names and "__init__.py" in names
+    assert "glsl/sd_sphere.glsl" in names and "addon/core/codegen.py" in names
+    assert not [n for n in names if n.startswith((".venv", "tests/", ".git/"))]
+    val = subprocess.run([sys.executable, BLENDER_EXT, "validate", zip_path], capture_output=True, text=True)
+    assert val.returncode == 0, val.stdout + val.stderr
+    script = tmp_path / "install.py"
+    script.write_text(INSTALL)
+    res = subprocess.run([sys.executable, str(script), zip_path], capture_output=True, text=True, timeout=300)
+    assert "INSTALL-OK" in res.stdout, res.stdout[-3000:] + res.stderr[-3000:]
+
+
+def test_sources_use_relative_imports():
+    """The extension is imported as bl_ext.<repo>.sdf_render: no absolute self-imports."""
+    for path in glob.glob(os.path.join(ROOT, "addon", "**", "*.py"), recursive=True) + [os.path.join(ROOT, "__init__.py")]:
+        with open(path, encoding="utf-8") as f:
+            text = f.read()
+        assert "import addon" not in text and "from addon" not in text, path
+        assert "sdf_render." not in text.replace('"sdf_render"', ""), path
