@@ -275,7 +275,9 @@ def trace(node, origins, dirs, t_max, *, scale=1.0, max_iter=5000,
     Steps are max(d, min_step_rel*scale); a sign change is bisected, a ray with
     0 <= d < eps_rel*scale probes forward (doubling) for a sign change and is a
     (tangent) hit if none is found. Rays still active after max_iter are hits
-    if d < cap_tol_rel*scale. Features thinner than min_step may be skipped."""
+    if d < cap_tol_rel*scale. Features thinner than min_step may be skipped.
+    Bracketed roots are accurate to ~1e-15*t; tangent hits (no sign change,
+    including rays leaving from a surface point) only to ~sqrt(2*R*eps)."""
     o = _pts(origins).reshape(-1, 3)
     v = _pts(dirs).reshape(-1, 3)
     n = len(o)

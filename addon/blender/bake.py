@@ -34,11 +34,11 @@ class BakeResult:
 
 
 def _depsgraph(scene: bpy.types.Scene):
+    """The evaluated depsgraph of any scene, not only the context's."""
     if bpy.context.scene == scene:
         return bpy.context.evaluated_depsgraph_get()
-    dg = scene.view_layers[0].depsgraph
-    dg.update()
-    return dg
+    with bpy.context.temp_override(scene=scene, view_layer=scene.view_layers[0]):
+        return bpy.context.evaluated_depsgraph_get()
 
 
 def render_scene(
