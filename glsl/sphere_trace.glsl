@@ -3,8 +3,15 @@
 // lower bound of the distance to the surface, so stepping by it never passes
 // the first intersection. The hit threshold is a fraction of the pixel
 // footprint at the current depth, so distant surfaces neither band nor cost
-// extra steps. Two refinement steps after the hit tighten the depth; they are
-// safe for the same reason and are counted in the step total.
+// extra steps. After the hit a few more steps (safe for the same reason, and
+// counted) tighten the depth to a hundredth of the threshold: cheap on
+// surfaces seen head-on, capped where rays graze. Where they graze, the
+// bounds shrink geometrically (by 1 - sin of the grazing angle for a plane),
+// so the remaining distance is their geometric series d1 d0 / (d0 - d1); that
+// extrapolation is kept only if it lands closer to the surface. It refines
+// depth after the hit decision and never affects which surface is hit.
+const int REFINE_STEPS = 6;
+
 struct TraceResult {
   bool hit;
   float t;
@@ -37,9 +44,29 @@ TraceResult sphereTrace(vec3 ro, vec3 rd)
     }
   }
   if (r.hit) {
-    for (int k = 0; k < 2; k++) {
-      r.t += max(map(ro + rd * r.t), 0.0);
+    float d_prev = 0.0;
+    float d = 0.0;
+    bool converged = false;
+    for (int k = 0; k < REFINE_STEPS; k++) {
+      d_prev = d;
+      d = map(ro + rd * r.t);
       r.steps++;
+      if (d < 0.01 * threshold * pixelFootprint(depth0 + depth_rate * r.t)) {
+        converged = true;
+        break;
+      }
+      r.t += d;
+    }
+    if (!converged) {
+      d_prev = d;
+      d = map(ro + rd * r.t);
+      r.steps += 2;
+      if (d > 0.0 && d_prev > d) {
+        float s = min(d * d_prev / (d_prev - d), 64.0 * d);
+        if (abs(map(ro + rd * (r.t + s))) < d) {
+          r.t += s;
+        }
+      }
     }
   }
   return r;

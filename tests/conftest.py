@@ -71,9 +71,10 @@ class SceneBuilder:
         return cam
 
     def update(self):
-        dg = self.scene.view_layers[0].depsgraph
-        dg.update()
-        return dg
+        """Bring matrix_world of every object up to date (parenting, constraints)."""
+        layer = self.scene.view_layers[0]
+        with self.bpy.context.temp_override(scene=self.scene, view_layer=layer):
+            layer.update()
 
     def remove(self):
         for o in self.objects:

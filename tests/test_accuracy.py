@@ -1,0 +1,41 @@
+# SPDX-License-Identifier: GPL-3.0-or-later
+"""Baked frames against the float64 oracle: a CSG scene of seven primitives
+with every hard operation and a smooth union, at 320x240."""
+from __future__ import annotations
+
+import numpy as np
+
+import reference as ref
+import scenes_ref
+
+
+def compare(scene, tree, size, result):
+    h, w = result.depth.shape
+    origins, dirs = scenes_ref.camera_rays(scene, w, h)
+    hit, t, point, normal = ref.trace(tree, origins.reshape(-1, 3), dirs.reshape(-1, 3), t_max=scene.sdf.max_distance,
+                                      scale=size)
+    hit = hit.reshape(h, w)
+    depth = np.where(hit, ref.planar_depth(scenes_ref.matrix(scene.camera), np.nan_to_num(point)).reshape(h, w), 1e10)
+    normal = normal.reshape(h, w, 3)
+    gpu_hit = result.depth < 1e9
+    band = scenes_ref.silhouette_band(hit)
+    edges = scenes_ref.depth_edges(depth, hit, 0.05 * size)
+    mismatch = ((gpu_hit != hit) & ~band).mean()
+    both = gpu_hit & hit & ~band & ~edges
+    derr = np.abs(result.depth - depth)[both]
+    nerr = ref.angle_deg(result.normal[both], normal[both])
+    return dict(mismatch=mismatch, depth_p99=np.percentile(derr, 99) / size, normal_p99=np.percentile(nerr, 99),
+                hit_fraction=hit.mean(), ref_depth=depth, ref_hit=hit)
+
+
+def test_csg_scene_matches_oracle(builder, ext_mod):
+    tree, size = scenes_ref.build_csg(builder)
+    builder.scene.sdf.samples = 1
+    result, problems = ext_mod("addon.blender.bake").render_scene(builder.scene)
+    assert problems == []
+    m = compare(builder.scene, tree, size, result)
+    print({k: v for k, v in m.items() if not k.startswith("ref_")})
+    assert 0.3 < m["hit_fraction"] < 0.9
+    assert m["mismatch"] <= 0.005
+    assert m["depth_p99"] <= 1e-3
+    assert m["normal_p99"] <= 1.0
