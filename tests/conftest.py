@@ -81,7 +81,8 @@ class SceneBuilder:
             data = o.data
             self.bpy.data.objects.remove(o)
             if data is not None and data.users == 0:
-                self.bpy.data.cameras.remove(data)
+                coll = self.bpy.data.cameras if isinstance(data, self.bpy.types.Camera) else self.bpy.data.lights
+                coll.remove(data)
         self.bpy.data.scenes.remove(self.scene)
 
 

@@ -1,0 +1,136 @@
+# SPDX-License-Identifier: GPL-3.0-or-later
+"""Baked files: orientation (not flipped or mirrored) for every camera kind,
+exact EXR channel list, PNG through colour management, samples and alpha."""
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import OpenImageIO as oiio
+import pytest
+
+import reference as ref
+import scenes_ref
+
+CHANNELS = ["R", "G", "B", "A", "Z", "N.X", "N.Y", "N.Z", "steps"]
+
+
+def read(path: str) -> tuple[list[str], np.ndarray]:
+    """Channel names and pixels, reordered to CHANNELS order when they match
+    (OpenEXR stores channels sorted by name, so file order is not ours)."""
+    inp = oiio.ImageInput.open(path)
+    spec = inp.spec()
+    pixels = np.asarray(inp.read_image(oiio.FLOAT)).reshape(spec.height, spec.width, spec.nchannels)
+    inp.close()
+    names = list(spec.channelnames)
+    if sorted(names) == sorted(CHANNELS):
+        pixels = pixels[..., [names.index(c) for c in CHANNELS]]
+    return names, pixels
+
+
+def asymmetric(b, width, height, **cam):
+    """A big sphere upper left, a small box lower right, a capsule top right,
+    seen by a camera looking along +Y with world Z up."""
+    sphere = b.empty("Big", "PRIMITIVE", location=(-1.2, 0, 0.7), primitive="SPHERE", radius=0.9)
+    box = b.empty("Small", "PRIMITIVE", location=(1.3, 0, -0.8), rotation=(0.3, 0.2, 0.1), primitive="BOX", size=(0.4, 0.4, 0.4))
+    cap = b.empty("Bar", "PRIMITIVE", location=(1.4, 0.5, 1.1), rotation=(0, 1.2, 0), primitive="CAPSULE", radius=0.2, height=1.4)
+    b.camera((0.2, -8, 0.1), (math.radians(90), 0, 0), width=width, height=height, **cam)
+    b.update()
+    return ref.Op("UNION", [scenes_ref.prim(o) for o in (sphere, box, cap)])
+
+
+CAMERAS = {
+    "perspective_shift": dict(width=200, height=120, lens=40, shift_x=0.12, shift_y=-0.08),
+    "portrait_vertical_fit": dict(width=110, height=180, lens=55, sensor_fit="VERTICAL", sensor_height=30),
+    "orthographic_shift": dict(width=160, height=120, ortho_scale=6.0, shift_x=-0.1, shift_y=0.05),
+}
+
+
+@pytest.mark.parametrize("name", list(CAMERAS))
+def test_orientation_and_channels(builder, ext_mod, tmp_path, name):
+    cam = dict(CAMERAS[name])
+    w, h = cam.pop("width"), cam.pop("height")
+    tree = asymmetric(builder, w, h, **cam)
+    out = tmp_path / "frame.exr"
+    ext_mod("addon.blender.bake").bake(builder.scene, str(out), samples=2)
+    names, px = read(str(out))
+    assert sorted(names) == sorted(CHANNELS)
+    assert px.shape == (h, w, 9)
+    origins, dirs = scenes_ref.camera_rays(builder.scene, w, h)
+    hit, t, point, normal = ref.trace(tree, origins.reshape(-1, 3), dirs.reshape(-1, 3), 1000.0, scale=2.0)
+    hit = hit.reshape(h, w)
+    gpu_hit = px[..., 4] < 1e9
+    band = scenes_ref.silhouette_band(hit)
+    assert ((gpu_hit != hit) & ~band).mean() <= 0.005
+    # the big sphere is in the upper left: rows from the top, columns from the left
+    ys, xs = np.nonzero(hit)
+    left_top = hit[: h // 2, : w // 2].sum()
+    assert left_top > hit[h // 2:, : w // 2].sum() and left_top > hit[: h // 2, w // 2:].sum()
+    assert ys.size > 0
+    depth = ref.planar_depth(scenes_ref.matrix(builder.scene.camera), np.nan_to_num(point)).reshape(h, w)
+    inner = hit & gpu_hit & ~band
+    np.testing.assert_allclose(px[..., 4][inner], depth[inner], atol=2e-3)
+    assert np.all(px[..., 4][~gpu_hit] == 1e10)
+    n = px[..., 5:8]
+    np.testing.assert_allclose(np.linalg.norm(n[gpu_hit], axis=-1), 1.0, atol=1e-3)
+    assert np.percentile(ref.angle_deg(n[inner], normal.reshape(h, w, 3)[inner]), 99) < 1.0
+    steps = px[..., 8]
+    assert np.all(steps >= 1) and np.all(steps == np.round(steps))
+
+
+def test_png_goes_through_colour_management(builder, ext_mod, tmp_path):
+    asymmetric(builder, 64, 48, lens=40)
+    bake = ext_mod("addon.blender.bake").bake
+    builder.scene.view_settings.view_transform = "Standard"
+    builder.scene.view_settings.look = "None"
+    bake(builder.scene, [str(tmp_path / "a.exr"), str(tmp_path / "a.png")], samples=1)
+    _, exr = read(str(tmp_path / "a.exr"))
+    names, png = read(str(tmp_path / "a.png"))
+    assert names == ["R", "G", "B", "A"]
+    expected = ref.srgb_oetf(exr[..., :3])
+    assert np.abs(png[..., :3] - expected).max() <= 1.0 / 255 + 1e-6
+    builder.scene.view_settings.view_transform = "AgX"
+    bake(builder.scene, str(tmp_path / "b.png"), samples=1)
+    _, agx = read(str(tmp_path / "b.png"))
+    assert np.abs(agx[..., :3] - png[..., :3]).mean() > 0.01
+
+
+def test_samples_average_colour_only(builder, ext_mod):
+    asymmetric(builder, 80, 60, lens=40)
+    render_scene = ext_mod("addon.blender.bake").render_scene
+    one, _ = render_scene(builder.scene, samples=1)
+    many, _ = render_scene(builder.scene, samples=9)
+    np.testing.assert_array_equal(one.depth, many.depth)
+    np.testing.assert_array_equal(one.normal, many.normal)
+    np.testing.assert_array_equal(one.steps, many.steps)
+    diff = np.abs(one.color - many.color).max(axis=-1)
+    edge = scenes_ref.silhouette_band(one.depth < 1e9)
+    assert diff[edge].mean() > 10 * max(diff[~edge].mean(), 1e-6), "anti-aliasing should change silhouettes most"
+
+
+def test_transparent_film_alpha_is_coverage(builder, ext_mod):
+    asymmetric(builder, 80, 60, lens=40)
+    builder.scene.render.film_transparent = True
+    res, _ = ext_mod("addon.blender.bake").render_scene(builder.scene, samples=4)
+    hit = res.depth < 1e9
+    band = scenes_ref.silhouette_band(hit)
+    assert np.all(res.color[..., 3][hit & ~band] == 1.0)
+    assert np.all(res.color[..., 3][~hit & ~band] == 0.0)
+    assert np.all(res.color[..., :3][~hit & ~band] == 0.0)
+
+
+def test_sun_lamp_lights_the_scene(builder, ext_mod):
+    asymmetric(builder, 80, 60, lens=40)
+    render_scene = ext_mod("addon.blender.bake").render_scene
+    before, _ = render_scene(builder.scene, samples=1)
+    sun = builder.bpy.data.objects.new("KeySun", builder.bpy.data.lights.new("KeySun", "SUN"))
+    builder.scene.collection.objects.link(sun)
+    builder.objects.append(sun)
+    sun.rotation_euler = (math.radians(80), 0, math.radians(-90))  # light from -X: left sides bright
+    sun.data.energy = 4.0
+    lit, _ = render_scene(builder.scene, samples=1)
+    np.testing.assert_array_equal(before.depth, lit.depth)
+    hit = lit.depth < 1e9
+    facing = hit & (lit.normal[..., 0] < -0.5)
+    away = hit & (lit.normal[..., 0] > 0.5)
+    assert lit.color[..., 0][facing].mean() > 1.5 * lit.color[..., 0][away].mean()
