@@ -28,9 +28,10 @@ void main()
     vec3 n = vec3(0.0);
     vec3 p = ro + rd * r.t;
     if (r.hit) {
-      float e = 0.05 * frame.trace.y * pixelFootprint(cameraDepth(p)) + 1e-5 * length(p);
+      float footprint = pixelFootprint(cameraDepth(p));
+      float e = 0.05 * frame.trace.y * footprint + 1e-5 * length(p);
       n = normalTetrahedron(p, e);
-      c = shadeSurface(n, rd);
+      c = shadeSurface(p, n, rd, footprint);
       coverage += 1.0;
     }
     else {

@@ -1,7 +1,7 @@
 // SPDX-License-Identifier: GPL-3.0-or-later
 // The default look until materials exist: a clay albedo lit by one key light
 // (the first Sun lamp, or a fixed one), a sky/ground hemisphere ambient term
-// and a soft highlight. sun_color is irradiance as Blender's Sun strength
+// and a soft highlight; with SDF_SHADOWS the key light casts soft shadows. sun_color is irradiance as Blender's Sun strength
 // (W/m^2), so a Lambertian surface reflects albedo * E * cos / pi. The
 // background is a sky gradient over world Z.
 vec3 shadeSky(vec3 rd)
@@ -11,11 +11,17 @@ vec3 shadeSky(vec3 rd)
   return up >= 0.0 ? sky : mix(frame.sky_horizon.rgb, frame.ground.rgb, clamp(-4.0 * up, 0.0, 1.0));
 }
 
-vec3 shadeSurface(vec3 n, vec3 rd)
+vec3 shadeSurface(vec3 p, vec3 n, vec3 rd, float footprint)
 {
   const vec3 albedo = vec3(0.72, 0.70, 0.66);
   vec3 l = frame.sun_dir.xyz;
   float diffuse = max(dot(n, l), 0.0);
+#if SDF_SHADOWS
+  if (diffuse > 0.0) {
+    // start a few footprints off the surface so the hit itself does not occlude
+    diffuse *= softShadow(p + n * 2.0 * footprint, l, 4.0 * footprint + 1e-3, frame.trace.z);
+  }
+#endif
   vec3 ambient = mix(frame.ground.rgb, frame.sky_zenith.rgb, 0.5 + 0.5 * n.z);
   vec3 h = normalize(l - rd);
   float spec = pow(max(dot(n, h), 0.0), 48.0) * 0.25 * step(0.0, dot(n, l));

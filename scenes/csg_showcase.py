@@ -6,6 +6,7 @@ Bake it: ./sdf bake scenes/csg_showcase.py --out out/csg_showcase.exr
 import math
 
 import bpy
+from mathutils import Vector
 
 scene = bpy.context.scene
 
@@ -47,9 +48,9 @@ sdf_empty("Ring", "PRIMITIVE", location=(0.0, -1.4, 0.95), rotation=(math.radian
 
 cam = bpy.data.objects.new("Camera", bpy.data.cameras.new("Camera"))
 scene.collection.objects.link(cam)
-cam.location = (7.5, -9.0, 5.2)
-cam.rotation_euler = (math.radians(66), 0.0, math.radians(40))
-cam.data.lens = 40
+cam.location = (7.0, -8.5, 3.6)
+cam.rotation_euler = (Vector((0.0, 0.2, 0.9)) - cam.location).to_track_quat("-Z", "Y").to_euler()
+cam.data.lens = 42
 scene.camera = cam
 
 sun = bpy.data.objects.new("Sun", bpy.data.lights.new("Sun", "SUN"))

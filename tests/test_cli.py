@@ -121,4 +121,4 @@ def test_script_error_shows_traceback(scene_file, tmp_path):
 def test_unknown_command():
     res = sdf("frobnicate")
     assert res.returncode == 2
-    assert errors(res) == ["sdf: unknown command 'frobnicate' (bake, demo or test)"]
+    assert errors(res) == ["sdf: unknown command 'frobnicate' (bake, demo, test or bench)"]

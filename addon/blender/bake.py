@@ -54,7 +54,7 @@ def render_scene(
     dg = _depsgraph(scene)
     w, h = read_scene.render_size(scene, width, height)
     tree = read_scene.read_tree(scene, dg, for_render=True)
-    program = generate(tree)
+    program = generate(tree, shadows=scene.sdf.shadows)
     try:
         result = get_renderer().render(
             program,

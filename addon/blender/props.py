@@ -4,7 +4,7 @@ and ``scene.sdf`` (how the scene is traced)."""
 from __future__ import annotations
 
 import bpy
-from bpy.props import EnumProperty, FloatProperty, FloatVectorProperty, IntProperty, PointerProperty
+from bpy.props import BoolProperty, EnumProperty, FloatProperty, FloatVectorProperty, IntProperty, PointerProperty
 
 KIND_ITEMS = (
     ("NONE", "None", "The object is not part of the SDF scene"),
@@ -68,6 +68,9 @@ class SDF_PG_scene(bpy.types.PropertyGroup):
     samples: IntProperty(name="Samples", default=4, min=1, soft_max=64,
                          description="Anti-aliasing rays per pixel for baked colour (depth, normal and "
                                      "step passes always use the pixel-centre ray)")
+    shadows: BoolProperty(name="Shadows", default=True,
+                          description="The key light (first Sun lamp) casts soft shadows; costs a second "
+                                      "trace per shaded sample")
     tile_size: IntProperty(name="Tile Size", default=512, min=16, soft_max=4096,
                            description="Edge in pixels of the tiles a bake is drawn in, divided by the square "
                                        "root of the samples; smaller tiles keep each GPU draw short")

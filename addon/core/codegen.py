@@ -40,6 +40,7 @@ _SMOOTH_OPS = {"UNION": "opSmoothUnion", "INTERSECTION": "opSmoothIntersection",
 # Files every traced image needs, in include order, around the generated map.
 _TRACE_HEAD = ("camera_ray.glsl",)
 _TRACE_TAIL = ("sphere_trace.glsl", "normal_tetrahedron.glsl", "shading_default.glsl", "main_trace.glsl")
+_SHADOW_FILES = ("shadow_soft.glsl",)
 _PROBE_TAIL = ("main_probe.glsl",)
 
 # Distance returned where the scene is empty; far beyond any max distance.
@@ -143,9 +144,10 @@ def _file_order(used: set[str]) -> list[str]:
     return [f for f in order if f in used]
 
 
-def generate(tree: SceneTree, entry: str = "trace") -> Program:
+def generate(tree: SceneTree, entry: str = "trace", shadows: bool = False) -> Program:
     """Generate the shader for a tree. ``entry`` is ``'trace'`` (the renderer)
-    or ``'probe'`` (evaluates map at points, for tests and diagnostics)."""
+    or ``'probe'`` (evaluates map at points, for tests and diagnostics);
+    ``shadows`` adds the key light's soft shadow (a structural choice)."""
     em = _Emitter()
     results = [d for d in (em.node(r) for r in tree.roots) if d is not None]
     if results:
@@ -172,7 +174,7 @@ def generate(tree: SceneTree, entry: str = "trace") -> Program:
         + [f"  return {ret};", "}", ""]
     )
     if entry == "trace":
-        head, tail = _TRACE_HEAD, _TRACE_TAIL
+        head, tail = _TRACE_HEAD, (_SHADOW_FILES if shadows else ()) + _TRACE_TAIL
     elif entry == "probe":
         head, tail = (), _PROBE_TAIL
     else:
@@ -181,6 +183,7 @@ def generate(tree: SceneTree, entry: str = "trace") -> Program:
     parts = [f"// ---- {name}\n{read_glsl(name)}" for name in includes]
     parts.append(map_src)
     parts += [f"// ---- {name}\n{read_glsl(name)}" for name in tail]
+    parts.insert(0, f"// Generated constants.\n#define SDF_SHADOWS {int(shadows and entry == 'trace')}\n")
     fragment = "\n".join(parts)
     vertex = read_glsl("fullscreen_vert.glsl")
     key = hashlib.sha1("\0".join((entry, typedef, vertex, fragment)).encode()).hexdigest()
