@@ -109,3 +109,15 @@ def test_large_frame_renders_in_tiles(builder, ext_mod):
     hit = res.depth < 1e9
     ys, xs = np.nonzero(hit)
     assert abs(xs.mean() - 2047.5) < 2 and abs(ys.mean() - 1079.5) < 2  # centred sphere
+
+
+def test_resolution_percentage_and_overrides(builder, ext_mod):
+    _simple(builder, 200, 100)
+    builder.scene.render.resolution_percentage = 50
+    render_size = ext_mod("addon.blender.read_scene").render_size
+    assert render_size(builder.scene) == (100, 50)
+    assert render_size(builder.scene, 64, 64) == (64, 64)
+    assert render_size(builder.scene, width=80) == (80, 40)
+    assert render_size(builder.scene, height=30) == (60, 30)
+    res, _ = ext_mod("addon.blender.bake").render_scene(builder.scene)
+    assert res.depth.shape == (50, 100)
