@@ -70,3 +70,11 @@ def test_moving_costs_no_compile_adding_costs_one(builder, ext_mod):
     builder.scene.objects["Box"].location.z = 0.5
     render_scene(builder.scene)
     assert renderer.compile_count == n + 1
+
+
+def test_empty_scene_renders_background(builder, ext_mod):
+    builder.camera((0, -6, 0), (math.radians(90), 0, 0), width=32, height=24)
+    res, problems = ext_mod("addon.blender.bake").render_scene(builder.scene)
+    assert problems == []
+    assert np.all(res.depth == 1e10) and np.all(res.steps == 1)
+    assert np.all(res.color[..., 3] == 1.0) and res.color[..., :3].min() > 0.0  # sky

@@ -61,7 +61,7 @@ def bake_main(argv: list[str]) -> int:
     if not os.path.isfile(script):
         print(f"sdf bake: scene script {script} does not exist", file=sys.stderr)
         return 2
-    mod = enable_from_source()
+    enable_from_source()
     cli = importlib.import_module(MODULE + ".addon.blender.cli")
     try:
         args = cli.parse_bake_args(options)
@@ -70,7 +70,6 @@ def bake_main(argv: list[str]) -> int:
         return 2
     if _run_scene(script):
         return 1
-    del mod
     return cli.run_bake(args)
 
 
