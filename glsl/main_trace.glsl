@@ -40,7 +40,7 @@ void main()
     color += c;
     if (s == 0) {
       out_geometry = r.hit ? vec4(cameraDepth(p), n) : vec4(1e10, 0.0, 0.0, 0.0);
-      out_stats = vec4(float(r.steps), r.hit ? r.t : -1.0, 0.0, 1.0);
+      out_stats = vec4(float(r.steps), r.hit ? r.t : -1.0, r.hit ? windowDepth(p) : 1.0, 1.0);
       gl_FragDepth = r.hit ? windowDepth(p) : 1.0;
     }
   }

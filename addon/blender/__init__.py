@@ -7,10 +7,10 @@ from __future__ import annotations
 
 import bpy
 
-from . import cli, operators, props
+from . import cli, operators, overlay, prefs, props, ui
 from ..gpu.renderer import free_renderer
 
-_modules = (props, operators)
+_modules = (prefs, props, operators, ui, overlay)
 
 
 def register() -> None:

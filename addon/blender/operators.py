@@ -3,9 +3,118 @@
 from __future__ import annotations
 
 import bpy
-from bpy.props import IntProperty, StringProperty
+from bpy.props import BoolProperty, EnumProperty, IntProperty, StringProperty
 
 from .bake import BakeError, bake
+from .props import OPERATION_ITEMS, PRIMITIVE_ITEMS
+
+# How the carrier empty looks in the viewport, per primitive.
+_EMPTY_DISPLAY = {"SPHERE": "SPHERE", "BOX": "CUBE", "TORUS": "CIRCLE", "CYLINDER": "CIRCLE",
+                  "CAPSULE": "SINGLE_ARROW", "PLANE": "PLAIN_AXES"}
+
+
+def _new_empty(context, name: str, display: str):
+    obj = bpy.data.objects.new(name, None)
+    obj.empty_display_type = display
+    context.collection.objects.link(obj)
+    obj.location = context.scene.cursor.location
+    for o in context.selected_objects:
+        o.select_set(False)
+    obj.select_set(True)
+    context.view_layer.objects.active = obj
+    return obj
+
+
+class SDF_OT_add_primitive(bpy.types.Operator):
+    """Add an empty that draws an SDF primitive at the 3D cursor"""
+
+    bl_idname = "sdf.add_primitive"
+    bl_label = "Add SDF Primitive"
+    bl_options = {"REGISTER", "UNDO"}
+
+    primitive: EnumProperty(name="Primitive", items=PRIMITIVE_ITEMS, default="SPHERE",
+                            description="The shape the new object draws")
+
+    @classmethod
+    def poll(cls, context):
+        return context.mode == "OBJECT"
+
+    def execute(self, context):
+        label = dict((k, n) for k, n, _ in PRIMITIVE_ITEMS)[self.primitive]
+        obj = _new_empty(context, f"SDF {label}", _EMPTY_DISPLAY[self.primitive])
+        obj.sdf.kind = "PRIMITIVE"
+        obj.sdf.primitive = self.primitive
+        return {"FINISHED"}
+
+
+class SDF_OT_add_operation(bpy.types.Operator):
+    """Add an SDF set operation at the 3D cursor; selected SDF objects can become its operands"""
+
+    bl_idname = "sdf.add_operation"
+    bl_label = "Add SDF Operation"
+    bl_options = {"REGISTER", "UNDO"}
+
+    operation: EnumProperty(name="Operation", items=OPERATION_ITEMS, default="UNION",
+                            description="How the new object combines its SDF children")
+    wrap_selected: BoolProperty(name="Wrap Selected", default=True,
+                                description="Make the selected SDF objects operands of the new operation, "
+                                            "keeping their world placement (for a Difference, the operand "
+                                            "first by name is the shape the others cut)")
+    blend: bpy.props.FloatProperty(name="Blend", default=0.0, min=0.0, soft_max=2.0, unit="LENGTH",
+                                   description="Blend radius of the new operation (0 = sharp)")
+
+    @classmethod
+    def poll(cls, context):
+        return context.mode == "OBJECT"
+
+    def execute(self, context):
+        picked = [o for o in context.selected_objects if o.sdf.kind != "NONE"] if self.wrap_selected else []
+        active = context.view_layer.objects.active
+        label = dict((k, n) for k, n, _ in OPERATION_ITEMS)[self.operation]
+        op = _new_empty(context, f"SDF {label}", "PLAIN_AXES")
+        op.sdf.kind = "OPERATION"
+        op.sdf.operation = self.operation
+        op.sdf.blend = self.blend
+        if picked:
+            centre = sum((o.matrix_world.translation for o in picked), picked[0].matrix_world.translation * 0)
+            op.location = centre / len(picked)
+            context.view_layer.update()
+            parent = picked[0].parent
+            op.parent = parent if all(o.parent == parent for o in picked) else None
+            if op.parent is not None:
+                op.matrix_parent_inverse = op.parent.matrix_world.inverted()
+            context.view_layer.update()
+            for o in picked:
+                world = o.matrix_world.copy()
+                o.parent = op
+                o.matrix_parent_inverse = op.matrix_world.inverted()
+                o.matrix_world = world
+            first = min(picked, key=lambda o: o.name)
+            if self.operation == "DIFFERENCE" and active in picked and active != first:
+                self.report({"WARNING"}, f"'{first.name}' is first by name, so the others cut it; "
+                                         f"rename '{active.name}' to make it the base shape")
+        return {"FINISHED"}
+
+
+class SDF_OT_select(bpy.types.Operator):
+    """Select this object and make it active"""
+
+    bl_idname = "sdf.select"
+    bl_label = "Select SDF Object"
+    bl_options = {"REGISTER", "UNDO"}
+
+    name: StringProperty(name="Object", description="Name of the object to select")
+
+    def execute(self, context):
+        obj = context.scene.objects.get(self.name)
+        if obj is None:
+            self.report({"ERROR"}, f"No object named '{self.name}' in this scene")
+            return {"CANCELLED"}
+        for o in context.selected_objects:
+            o.select_set(False)
+        obj.select_set(True)
+        context.view_layer.objects.active = obj
+        return {"FINISHED"}
 
 
 class SDF_OT_bake(bpy.types.Operator):
@@ -60,7 +169,7 @@ def _render_menu(self, context):
     self.layout.operator(SDF_OT_bake.bl_idname, icon="RENDER_STILL")
 
 
-_classes = (SDF_OT_bake,)
+_classes = (SDF_OT_bake, SDF_OT_add_primitive, SDF_OT_add_operation, SDF_OT_select)
 
 
 def register() -> None:

@@ -6,6 +6,13 @@ from __future__ import annotations
 import bpy
 from bpy.props import BoolProperty, EnumProperty, FloatProperty, FloatVectorProperty, IntProperty, PointerProperty
 
+def _redraw(self, context) -> None:
+    """Redraw 3D views so the overlay picks up the edit at once."""
+    from .overlay import tag_redraw
+
+    tag_redraw()
+
+
 KIND_ITEMS = (
     ("NONE", "None", "The object is not part of the SDF scene"),
     ("PRIMITIVE", "Primitive", "An exact distance function placed by this object's transform"),
@@ -31,47 +38,53 @@ OPERATION_ITEMS = (
 class SDF_PG_object(bpy.types.PropertyGroup):
     """What one object contributes to the SDF scene."""
 
-    kind: EnumProperty(name="SDF Kind", items=KIND_ITEMS, default="NONE",
+    kind: EnumProperty(name="SDF Kind", update=_redraw, items=KIND_ITEMS, default="NONE",
                        description="Whether and how this object takes part in the SDF scene")
-    primitive: EnumProperty(name="Primitive", items=PRIMITIVE_ITEMS, default="SPHERE",
+    primitive: EnumProperty(name="Primitive", update=_redraw, items=PRIMITIVE_ITEMS, default="SPHERE",
                             description="The shape this object draws")
-    operation: EnumProperty(name="Operation", items=OPERATION_ITEMS, default="UNION",
+    operation: EnumProperty(name="Operation", update=_redraw, items=OPERATION_ITEMS, default="UNION",
                             description="How this object combines its SDF children")
-    blend: FloatProperty(name="Blend", default=0.0, min=0.0, soft_max=2.0, unit="LENGTH",
+    blend: FloatProperty(name="Blend", update=_redraw, default=0.0, min=0.0, soft_max=2.0, unit="LENGTH",
                          description="Blend radius in world units: 0 gives a sharp crease, larger values a "
                                      "smooth fillet of about this width where the operands meet")
-    radius: FloatProperty(name="Radius", default=1.0, min=0.0, soft_max=10.0, unit="LENGTH",
+    radius: FloatProperty(name="Radius", update=_redraw, default=1.0, min=0.0, soft_max=10.0, unit="LENGTH",
                           description="Sphere radius; ring radius of a torus; radius of a cylinder or capsule "
                                       "(local units, scaled by the object's transform)")
-    size: FloatVectorProperty(name="Half Size", size=3, default=(1.0, 1.0, 1.0), min=0.0, soft_max=10.0,
+    size: FloatVectorProperty(name="Half Size", update=_redraw, size=3, default=(1.0, 1.0, 1.0), min=0.0, soft_max=10.0,
                               subtype="XYZ", unit="LENGTH",
                               description="Half extents of the box along local X, Y and Z")
-    rounding: FloatProperty(name="Rounding", default=0.0, min=0.0, soft_max=1.0, unit="LENGTH",
+    rounding: FloatProperty(name="Rounding", update=_redraw, default=0.0, min=0.0, soft_max=1.0, unit="LENGTH",
                             description="Radius of the box's rounded edges; the outer size stays the same")
-    minor_radius: FloatProperty(name="Minor Radius", default=0.25, min=0.0, soft_max=5.0, unit="LENGTH",
+    minor_radius: FloatProperty(name="Minor Radius", update=_redraw, default=0.25, min=0.0, soft_max=5.0, unit="LENGTH",
                                 description="Radius of the torus tube")
-    height: FloatProperty(name="Height", default=2.0, min=0.0, soft_max=20.0, unit="LENGTH",
+    height: FloatProperty(name="Height", update=_redraw, default=2.0, min=0.0, soft_max=20.0, unit="LENGTH",
                           description="Full height along local Z (for a capsule, tip to tip including the caps)")
 
 
 class SDF_PG_scene(bpy.types.PropertyGroup):
     """How the scene's SDF objects are traced and baked."""
 
-    max_steps: IntProperty(name="Step Budget", default=256, min=1, soft_max=2048,
+    max_steps: IntProperty(name="Step Budget", update=_redraw, default=256, min=1, soft_max=2048,
                            description="Most sphere-tracing steps per ray; rays that run out count as misses")
-    hit_threshold: FloatProperty(name="Hit Threshold", default=0.25, min=1e-4, soft_max=2.0, precision=3,
+    hit_threshold: FloatProperty(name="Hit Threshold", update=_redraw, default=0.25, min=1e-4, soft_max=2.0, precision=3,
                                  description="A ray hits when the distance bound falls below this fraction of "
                                              "the pixel's footprint at that depth, so far surfaces cost no more "
                                              "steps and near ones stay sharp")
-    max_distance: FloatProperty(name="Max Distance", default=1000.0, min=1e-3, unit="LENGTH",
+    max_distance: FloatProperty(name="Max Distance", update=_redraw, default=1000.0, min=1e-3, unit="LENGTH",
                                 description="Rays that travel farther than this show the background")
-    samples: IntProperty(name="Samples", default=4, min=1, soft_max=64,
+    samples: IntProperty(name="Samples", update=_redraw, default=4, min=1, soft_max=64,
                          description="Anti-aliasing rays per pixel for baked colour (depth, normal and "
                                      "step passes always use the pixel-centre ray)")
-    shadows: BoolProperty(name="Shadows", default=True,
+    shadows: BoolProperty(name="Shadows", update=_redraw, default=True,
                           description="The key light (first Sun lamp) casts soft shadows; costs a second "
                                       "trace per shaded sample")
-    tile_size: IntProperty(name="Tile Size", default=512, min=16, soft_max=4096,
+    show_in_viewport: BoolProperty(name="Show in Viewport", default=True, update=_redraw,
+                                   description="Draw the SDF scene in every 3D viewport, depth-composited "
+                                               "with Blender's own geometry")
+    viewport_samples: IntProperty(name="Viewport Samples", default=0, min=0, soft_max=256, update=_redraw,
+                                  description="Samples a still viewport accumulates before it stops refining; "
+                                              "0 uses the extension preference")
+    tile_size: IntProperty(name="Tile Size", update=_redraw, default=512, min=16, soft_max=4096,
                            description="Edge in pixels of the tiles a bake is drawn in, divided by the square "
                                        "root of the samples; smaller tiles keep each GPU draw short")
 

@@ -15,12 +15,13 @@ import gpu
 import numpy as np
 from gpu_extras.batch import batch_for_shader
 
-from ..core.codegen import Program
+from ..core.codegen import Program, read_glsl
 from ..core.frame import Lighting, TraceSettings, View, pack_frame
 from .context import ensure_gpu
 from .readback import buffer_to_array
 
 MISS_DEPTH = 1e10
+_FULLSCREEN = ((-1.0, -1.0), (3.0, -1.0), (-1.0, 3.0))
 
 
 class ShaderError(RuntimeError):
@@ -76,6 +77,7 @@ class Renderer:
         self._shaders: dict[str, gpu.types.GPUShader] = {}
         self._batches: dict[str, gpu.types.GPUBatch] = {}
         self._target: Optional[_Target] = None
+        self._failed: dict[str, str] = {}
         self.compile_count = 0
 
     # -- shaders ---------------------------------------------------------
@@ -84,6 +86,8 @@ class Renderer:
         sh = self._shaders.get(program.key)
         if sh is not None:
             return sh
+        if program.key in self._failed:  # never retry a known failure every frame
+            raise ShaderError(self._failed[program.key])
         ensure_gpu()
         info = gpu.types.GPUShaderCreateInfo()
         info.typedef_source(program.typedef_source)
@@ -103,11 +107,53 @@ class Renderer:
         try:
             sh = gpu.shader.create_from_info(info)
         except Exception as exc:  # Blender raises a bare Exception on compile errors
-            raise ShaderError(f"SDF shader failed to compile: {exc}") from exc
+            self._failed[program.key] = f"SDF shader failed to compile: {exc}"
+            raise ShaderError(self._failed[program.key]) from exc
         self.compile_count += 1
         self._shaders[program.key] = sh
-        self._batches[program.key] = batch_for_shader(sh, "TRIS", {"pos": ((-1.0, -1.0), (3.0, -1.0), (-1.0, 3.0))})
+        self._batches[program.key] = batch_for_shader(sh, "TRIS", {"pos": _FULLSCREEN})
         return sh
+
+    def utility_shader(self, name: str) -> gpu.types.GPUShader:
+        """Fixed helper shaders of the progressive viewport ('composite' or
+        'accumulate'), compiled once and cached beside the scene shaders."""
+        key = f"utility:{name}"
+        sh = self._shaders.get(key)
+        if sh is not None:
+            return sh
+        ensure_gpu()
+        info = gpu.types.GPUShaderCreateInfo()
+        info.vertex_in(0, "VEC2", "pos")
+        info.fragment_out(0, "VEC4", "out_color")
+        if name == "composite":
+            info.sampler(0, "FLOAT_2D", "color_tex")
+            info.sampler(1, "FLOAT_2D", "depth_tex")
+            info.push_constant("VEC2", "target_size")
+            info.push_constant("FLOAT", "weight")
+            info.depth_write("ANY")
+        elif name == "accumulate":
+            info.sampler(0, "FLOAT_2D", "source_tex")
+        else:
+            raise ValueError(f"unknown utility shader {name!r}")
+        info.vertex_source(read_glsl("fullscreen_vert.glsl"))
+        info.fragment_source(read_glsl(f"main_{name}.glsl"))
+        sh = gpu.shader.create_from_info(info)
+        self.compile_count += 1
+        self._shaders[key] = sh
+        self._batches[key] = batch_for_shader(sh, "TRIS", {"pos": _FULLSCREEN})
+        return sh
+
+    def draw_utility(self, name: str, **uniforms) -> None:
+        """Draw a utility shader over the bound framebuffer; textures and
+        floats/vectors are set by uniform name."""
+        sh = self.utility_shader(name)
+        sh.bind()
+        for k, v in uniforms.items():
+            if isinstance(v, gpu.types.GPUTexture):
+                sh.uniform_sampler(k, v)
+            else:
+                sh.uniform_float(k, v)
+        self._batches[f"utility:{name}"].draw(sh)
 
     def _bind_blocks(self, shader, program: Program, frame_ubo, scene_ubo) -> None:
         for name, ubo in (("frame", frame_ubo), ("scene", scene_ubo)):
@@ -181,6 +227,36 @@ class Renderer:
             steps=np.ascontiguousarray(stats[..., 0]),
         )
 
+    def trace_into(
+        self,
+        program: Program,
+        view: View,
+        trace: TraceSettings,
+        lighting: Lighting,
+        framebuffer,
+        samples: int = 1,
+        sample_base: int = 0,
+        tile_size: int = 512,
+    ) -> None:
+        """Trace a whole image into a framebuffer of the view's size, in
+        tiles (each its own draw), without reading it back."""
+        ensure_gpu()
+        sh = self.shader(program)
+        scene_ubo = gpu.types.GPUUniformBuf(np.ascontiguousarray(program.values, dtype=np.float32))
+        frame_ubo = gpu.types.GPUUniformBuf(pack_frame(view, trace, lighting, (0, 0), samples, sample_base))
+        with framebuffer.bind():
+            gpu.state.depth_test_set("ALWAYS")
+            gpu.state.depth_mask_set(True)
+            gpu.state.blend_set("NONE")
+            for x, y, cw, ch in tiles(view.width, view.height, tile_edge(tile_size, samples)):
+                gpu.state.viewport_set(x, y, cw, ch)
+                sh.bind()
+                self._bind_blocks(sh, program, frame_ubo, scene_ubo)
+                self._batches[program.key].draw(sh)
+            gpu.state.viewport_set(0, 0, view.width, view.height)
+            gpu.state.depth_test_set("NONE")
+            gpu.state.depth_mask_set(False)
+
     def probe(self, program: Program, points: np.ndarray) -> np.ndarray:
         """Evaluate the program's map() at world points (N, 3); returns (N,)."""
         ensure_gpu()
@@ -210,6 +286,7 @@ class Renderer:
         self._target = None
         self._shaders.clear()
         self._batches.clear()
+        self._failed.clear()
 
 
 _renderer: Optional[Renderer] = None

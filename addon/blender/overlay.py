@@ -1,0 +1,214 @@
+# SPDX-License-Identifier: GPL-3.0-or-later
+"""The viewport overlay: a SpaceView3D draw handler, the timer that keeps
+progressive refinement going, and per-viewport state.
+
+The handler is a thin shell over :func:`draw_view`, which takes view and
+projection matrices, a size and whatever framebuffer is bound, so tests drive
+exactly the code the viewport runs.
+"""
+from __future__ import annotations
+
+import time
+import traceback
+from dataclasses import dataclass, field
+from typing import Optional
+
+import bpy
+import gpu
+import numpy as np
+
+from ..core.codegen import generate
+from ..core.frame import TraceSettings, View
+from ..core.progressive import PREVIEW, MAX_INTERNAL_PIXELS, MAX_PREVIEW_PIXELS, Schedule, fingerprint, scaled_size
+from ..gpu.progressive import ProgressiveTarget
+from ..gpu.renderer import ShaderError, get_renderer
+from . import prefs, read_scene
+
+# Step budget of the cheap first pass after a change.
+PREVIEW_MAX_STEPS = 96
+# A viewport not drawn for this long no longer keeps the timer alive.
+STALE_SECONDS = 2.0
+TIMER_INTERVAL = 0.02
+
+
+@dataclass
+class ViewState:
+    """Progressive state of one viewport (one 3D view region)."""
+
+    schedule: Schedule = field(default_factory=Schedule)
+    target: ProgressiveTarget = field(default_factory=ProgressiveTarget)
+    error: str = ""
+    problems: list = field(default_factory=list)
+    last_draw: float = 0.0
+    passes_drawn: int = 0
+
+    @property
+    def work_remaining(self) -> bool:
+        return not self.error and not self.schedule.converged
+
+    def free(self) -> None:
+        self.target.free()
+
+
+_states: dict[int, ViewState] = {}
+_handle = None
+
+
+def state_for(key: int) -> ViewState:
+    st = _states.get(key)
+    if st is None:
+        st = _states[key] = ViewState()
+    return st
+
+
+def _depsgraph(scene):
+    if bpy.context.scene == scene:
+        return bpy.context.evaluated_depsgraph_get()
+    with bpy.context.temp_override(scene=scene, view_layer=scene.view_layers[0]):
+        return bpy.context.evaluated_depsgraph_get()
+
+
+def draw_view(scene: bpy.types.Scene, view_matrix, projection_matrix, width: int, height: int,
+              state: ViewState) -> ViewState:
+    """Advance this viewport's progressive render by at most one pass and
+    composite the result over the bound framebuffer with depth testing.
+
+    ``view_matrix`` is world -> camera (RegionView3D.view_matrix),
+    ``projection_matrix`` camera -> clip (RegionView3D.window_matrix).
+    Errors end up in ``state.error``; nothing is drawn then.
+    """
+    state.last_draw = time.monotonic()
+    dg = _depsgraph(scene)
+    tree = read_scene.read_tree(scene, dg, for_render=False)
+    state.problems = tree.problems
+    if not scene.sdf.show_in_viewport or not tree.roots:
+        state.error = ""
+        state.schedule.update("nothing to draw", 1)
+        state.schedule.finish()
+        return state
+    settings = scene.sdf
+    full = generate(tree, shadows=settings.shadows)
+    preview = generate(tree, shadows=False)
+    vm = np.array([list(r) for r in view_matrix], dtype=np.float64)
+    pm = np.array([list(r) for r in projection_matrix], dtype=np.float64)
+    size = scaled_size(width, height, MAX_INTERNAL_PIXELS)
+    psize = scaled_size(width, height, MAX_PREVIEW_PIXELS, prefs.preview_divisor())
+    trace = read_scene.trace_settings(scene)
+    light = read_scene.lighting(scene, dg, for_render=False)
+    light.transparent = True
+    key = fingerprint([full.key, full.values.tobytes(), vm.tobytes(), pm.tobytes(), repr((width, height, psize)),
+                       repr(trace), repr(light)])
+    state.schedule.update(key, settings.viewport_samples or prefs.viewport_samples())
+    renderer = get_renderer()
+    viewport = gpu.state.viewport_get()
+    try:
+        state.target.ensure(size, psize)
+        p = state.schedule.next_pass()
+        if p is not None:
+            if p.kind == PREVIEW:
+                ptrace = TraceSettings(min(trace.max_steps, PREVIEW_MAX_STEPS), trace.hit_threshold, trace.max_distance)
+                seconds = state.target.run(renderer, p, preview, View(np.linalg.inv(vm), pm, *psize), ptrace, light)
+            else:
+                seconds = state.target.run(renderer, p, full, View(np.linalg.inv(vm), pm, *size), trace, light)
+            state.schedule.complete(p, seconds)
+            state.passes_drawn += 1
+        gpu.state.viewport_set(*viewport)
+        state.target.composite(renderer, state.schedule.samples_done, (width, height))
+        state.error = ""
+    except ShaderError as exc:
+        state.error = str(exc)
+    finally:
+        gpu.state.viewport_set(*viewport)
+    return state
+
+
+def _draw_callback() -> None:
+    ctx = bpy.context
+    region, rv3d = ctx.region, ctx.region_data
+    if region is None or rv3d is None:
+        return
+    state = state_for(region.as_pointer())
+    try:
+        draw_view(ctx.scene, rv3d.view_matrix, rv3d.window_matrix, region.width, region.height, state)
+    except Exception as exc:  # never a traceback per frame: report once, keep the viewport alive
+        if not state.error:
+            traceback.print_exc()
+        state.error = f"SDF viewport: {exc}"
+    if state.work_remaining:
+        ensure_timer()
+
+
+def _active_states() -> list[ViewState]:
+    now = time.monotonic()
+    for key in [k for k, s in _states.items() if now - s.last_draw > STALE_SECONDS and s.work_remaining]:
+        _states.pop(key).free()
+    return list(_states.values())
+
+
+def _timer() -> Optional[float]:
+    """Ask for redraws while some shown viewport has work; stop otherwise."""
+    if not any(s.work_remaining for s in _active_states()):
+        return None
+    wm = bpy.context.window_manager
+    for window in (wm.windows if wm else ()):
+        for area in window.screen.areas:
+            if area.type == "VIEW_3D":
+                area.tag_redraw()
+    return TIMER_INTERVAL
+
+
+def ensure_timer() -> None:
+    if not bpy.app.timers.is_registered(_timer):
+        bpy.app.timers.register(_timer, first_interval=TIMER_INTERVAL)
+
+
+def timer_running() -> bool:
+    return bpy.app.timers.is_registered(_timer)
+
+
+def reset_states() -> None:
+    for s in _states.values():
+        s.free()
+    _states.clear()
+
+
+def states() -> dict[int, ViewState]:
+    return _states
+
+
+def tag_redraw(*_args) -> None:
+    """Property update callback: redraw 3D views so the overlay sees the change."""
+    wm = bpy.context.window_manager
+    for window in (wm.windows if wm else ()):
+        for area in window.screen.areas:
+            if area.type == "VIEW_3D":
+                area.tag_redraw()
+
+
+@bpy.app.handlers.persistent
+def _on_load_post(*_args) -> None:
+    reset_states()
+    ensure_timer()
+
+
+def register() -> None:
+    global _handle
+    _handle = bpy.types.SpaceView3D.draw_handler_add(_draw_callback, (), "WINDOW", "POST_VIEW")
+    bpy.app.handlers.load_post.append(_on_load_post)
+
+
+def unregister() -> None:
+    global _handle
+    if _on_load_post in bpy.app.handlers.load_post:
+        bpy.app.handlers.load_post.remove(_on_load_post)
+    if bpy.app.timers.is_registered(_timer):
+        bpy.app.timers.unregister(_timer)
+    if _handle is not None:
+        bpy.types.SpaceView3D.draw_handler_remove(_handle, "WINDOW")
+        _handle = None
+    reset_states()
+
+
+def handle():
+    """The registered draw handler (None when unregistered)."""
+    return _handle

@@ -1,0 +1,176 @@
+# SPDX-License-Identifier: GPL-3.0-or-later
+"""Menus and panels: Shift+A > SDF, the object and scene panels, and the
+N-panel tab with the SDF tree, its problems and the viewport's progress."""
+from __future__ import annotations
+
+import bpy
+
+from ..core.ir import Operation, Primitive
+from . import overlay, read_scene
+from .props import OPERATION_ITEMS, PRIMITIVE_ITEMS
+
+_PRIMITIVE_ICONS = {"SPHERE": "MESH_UVSPHERE", "BOX": "MESH_CUBE", "TORUS": "MESH_TORUS",
+                    "CYLINDER": "MESH_CYLINDER", "CAPSULE": "MESH_CAPSULE", "PLANE": "MESH_PLANE"}
+_OPERATION_ICONS = {"UNION": "SELECT_EXTEND", "INTERSECTION": "SELECT_INTERSECT", "DIFFERENCE": "SELECT_SUBTRACT"}
+
+
+class VIEW3D_MT_sdf_add(bpy.types.Menu):
+    bl_idname = "VIEW3D_MT_sdf_add"
+    bl_label = "SDF"
+
+    def draw(self, context):
+        layout = self.layout
+        layout.operator_context = "EXEC_REGION_WIN"
+        for key, name, _ in PRIMITIVE_ITEMS:
+            layout.operator("sdf.add_primitive", text=name, icon=_PRIMITIVE_ICONS[key]).primitive = key
+        layout.separator()
+        for key, name, _ in OPERATION_ITEMS:
+            layout.operator("sdf.add_operation", text=name, icon=_OPERATION_ICONS[key]).operation = key
+
+
+def _add_menu(self, context):
+    self.layout.menu(VIEW3D_MT_sdf_add.bl_idname, icon="META_BALL")
+
+
+def draw_object_settings(layout, obj) -> None:
+    """The obj.sdf fields that apply to the object's kind."""
+    s = obj.sdf
+    col = layout.column()
+    col.use_property_split = True
+    col.prop(s, "kind")
+    if s.kind == "PRIMITIVE":
+        col.prop(s, "primitive")
+        p = s.primitive
+        if p in ("SPHERE", "TORUS", "CYLINDER", "CAPSULE"):
+            col.prop(s, "radius", text="Ring Radius" if p == "TORUS" else "Radius")
+        if p == "TORUS":
+            col.prop(s, "minor_radius")
+        if p in ("CYLINDER", "CAPSULE"):
+            col.prop(s, "height")
+        if p == "BOX":
+            col.prop(s, "size")
+            col.prop(s, "rounding")
+    elif s.kind == "OPERATION":
+        col.prop(s, "operation")
+        col.prop(s, "blend")
+        n = sum(1 for c in obj.children if c.sdf.kind != "NONE")
+        col.label(text=f"{n} SDF operand{'s' if n != 1 else ''} (children, ordered by name)",
+                  icon="INFO" if n else "ERROR")
+
+
+class OBJECT_PT_sdf(bpy.types.Panel):
+    bl_label = "SDF"
+    bl_space_type = "PROPERTIES"
+    bl_region_type = "WINDOW"
+    bl_context = "object"
+
+    @classmethod
+    def poll(cls, context):
+        return context.object is not None
+
+    def draw(self, context):
+        draw_object_settings(self.layout, context.object)
+
+
+class SCENE_PT_sdf(bpy.types.Panel):
+    bl_label = "SDF Rendering"
+    bl_space_type = "PROPERTIES"
+    bl_region_type = "WINDOW"
+    bl_context = "scene"
+
+    def draw(self, context):
+        s = context.scene.sdf
+        col = self.layout.column()
+        col.use_property_split = True
+        col.prop(s, "max_steps")
+        col.prop(s, "hit_threshold")
+        col.prop(s, "max_distance")
+        col.prop(s, "shadows")
+        col.separator()
+        col.prop(s, "samples", text="Bake Samples")
+        col.prop(s, "tile_size")
+        col.separator()
+        col.prop(s, "show_in_viewport")
+        col.prop(s, "viewport_samples")
+        col.operator("sdf.bake", icon="RENDER_STILL")
+
+
+def _window_state(context):
+    area = context.area
+    if area is None:
+        return None
+    for region in area.regions:
+        if region.type == "WINDOW":
+            return overlay.states().get(region.as_pointer())
+    return None
+
+
+class VIEW3D_PT_sdf_tree(bpy.types.Panel):
+    bl_label = "SDF Scene"
+    bl_space_type = "VIEW_3D"
+    bl_region_type = "UI"
+    bl_category = "SDF"
+
+    def draw(self, context):
+        layout = self.layout
+        scene = context.scene
+        state = _window_state(context)
+        box = layout.box()
+        if state is None:
+            box.label(text="Viewport: not drawn yet", icon="TIME")
+        elif state.error:
+            for i, line in enumerate(state.error.splitlines()[:6]):
+                box.label(text=line, icon="ERROR" if i == 0 else "BLANK1")
+        else:
+            sch = state.schedule
+            done = "converged" if sch.converged else "refining"
+            box.label(text=f"Samples {sch.samples_done} / {sch.target_samples} ({done})", icon="RENDER_RESULT")
+            box.label(text=f"Last pass {1000 * sch.last_pass_seconds:.0f} ms", icon="TIME")
+        layout.prop(scene.sdf, "show_in_viewport")
+        tree = read_scene.read_tree(scene, context.evaluated_depsgraph_get(), for_render=False)
+        problems: dict[str, list[str]] = {}
+        for p in tree.problems:
+            problems.setdefault(p.name, []).append(p.message)
+        col = layout.column(align=True)
+        if not tree.roots:
+            col.label(text="No SDF objects: Shift+A > SDF", icon="INFO")
+
+        def row(node, depth: int) -> None:
+            kids: list = []
+            if isinstance(node, Operation) and node.children and isinstance(node.children[0], Primitive) \
+                    and node.children[0].name == node.name:
+                node, kids = node.children[0], node.children[1:]  # a primitive with SDF children
+            elif isinstance(node, Operation):
+                kids = node.children
+            line = col.row(align=True)
+            line.separator(factor=1.5 * depth)
+            if isinstance(node, Primitive):
+                icon, label = _PRIMITIVE_ICONS[node.shape], node.name
+            else:
+                icon = _OPERATION_ICONS[node.op]
+                label = f"{node.name}  ({node.op.lower()}{', blended' if node.blend > 0 else ''})"
+            line.operator("sdf.select", text=label, icon=icon, emboss=False).name = node.name
+            for msg in problems.get(node.name, ()):
+                warn = col.row()
+                warn.separator(factor=1.5 * depth + 2)
+                warn.label(text=msg, icon="ERROR")
+            for k in kids:
+                row(k, depth + 1)
+
+        for r in tree.roots:
+            row(r, 0)
+
+
+_classes = (VIEW3D_MT_sdf_add, OBJECT_PT_sdf, SCENE_PT_sdf, VIEW3D_PT_sdf_tree)
+
+
+def register() -> None:
+    for c in _classes:
+        bpy.utils.register_class(c)
+    bpy.types.VIEW3D_MT_add.append(_add_menu)
+
+
+def unregister() -> None:
+    bpy.types.VIEW3D_MT_add.remove(_add_menu)
+    for c in reversed(_classes):
+        bpy.utils.unregister_class(c)

@@ -1,0 +1,119 @@
+# SPDX-License-Identifier: GPL-3.0-or-later
+"""GPU side of progressive viewport rendering: per-viewport float targets,
+one pass at a time, and the depth-tested composite over Blender's drawing.
+
+The schedule (what to draw next) is ``core.progressive.Schedule``; this
+module only executes passes with the shared :class:`Renderer`.
+"""
+from __future__ import annotations
+
+import time
+from typing import Optional
+
+import gpu
+
+from ..core.codegen import Program
+from ..core.frame import Lighting, TraceSettings, View
+from ..core.progressive import PREVIEW, Pass
+from .renderer import Renderer
+
+
+class _Buffers:
+    """Trace outputs (colour, geometry, stats + depth) of one size."""
+
+    def __init__(self, width: int, height: int) -> None:
+        self.size = (width, height)
+        self.textures = [gpu.types.GPUTexture((width, height), format="RGBA32F") for _ in range(3)]
+        self.depth = gpu.types.GPUTexture((width, height), format="DEPTH32F_STENCIL8")
+        self.framebuffer = gpu.types.GPUFrameBuffer(color_slots=self.textures, depth_slot=self.depth)
+
+    @property
+    def color(self) -> gpu.types.GPUTexture:
+        return self.textures[0]
+
+    @property
+    def stats(self) -> gpu.types.GPUTexture:
+        return self.textures[2]
+
+
+class ProgressiveTarget:
+    """Float targets of one viewport.
+
+    ``preview`` holds the cheap first pass; ``first`` the pixel-centre sample
+    (its stats carry the window depth used for compositing); ``scratch`` each
+    later sample; ``accum`` the running sum of all samples' colour.
+    """
+
+    def __init__(self) -> None:
+        self.size: Optional[tuple[int, int]] = None
+        self.preview_size: Optional[tuple[int, int]] = None
+        self.preview: Optional[_Buffers] = None
+        self.first: Optional[_Buffers] = None
+        self.scratch: Optional[_Buffers] = None
+        self.accum: Optional[gpu.types.GPUTexture] = None
+        self.accum_fb = None
+
+    def ensure(self, size: tuple[int, int], preview_size: tuple[int, int]) -> None:
+        if size != self.size:
+            self.first = _Buffers(*size)
+            self.scratch = None
+            self.accum = gpu.types.GPUTexture(size, format="RGBA32F")
+            self.accum_fb = gpu.types.GPUFrameBuffer(color_slots=(self.accum,))
+            self.size = size
+        if preview_size != self.preview_size:
+            self.preview = _Buffers(*preview_size)
+            self.preview_size = preview_size
+
+    def run(self, renderer: Renderer, p: Pass, program: Program, view: View, trace: TraceSettings,
+            lighting: Lighting) -> float:
+        """Execute one pass; returns its wall time in seconds (GPU finished)."""
+        t0 = time.perf_counter()
+        if p.kind == PREVIEW:
+            renderer.trace_into(program, view, trace, lighting, self.preview.framebuffer)
+            _sync(self.preview.framebuffer)
+            return time.perf_counter() - t0
+        if p.index == 0:
+            buffers = self.first
+        else:
+            if self.scratch is None:
+                self.scratch = _Buffers(*self.size)
+            buffers = self.scratch
+        renderer.trace_into(program, view, trace, lighting, buffers.framebuffer, samples=1, sample_base=p.index)
+        with self.accum_fb.bind():
+            w, h = self.size
+            gpu.state.viewport_set(0, 0, w, h)
+            if p.index == 0:
+                self.accum_fb.clear(color=(0.0, 0.0, 0.0, 0.0))
+            gpu.state.depth_test_set("NONE")
+            gpu.state.blend_set("ADDITIVE_PREMULT")
+            renderer.draw_utility("accumulate", source_tex=buffers.color)
+            gpu.state.blend_set("NONE")
+        _sync(self.accum_fb)
+        return time.perf_counter() - t0
+
+    def composite(self, renderer: Renderer, samples_done: int, target_size: tuple[int, int]) -> None:
+        """Draw the current result over the bound framebuffer, depth-tested
+        against what Blender drew there."""
+        if samples_done > 0:
+            color, depth, weight = self.accum, self.first.stats, 1.0 / samples_done
+        else:
+            color, depth, weight = self.preview.color, self.preview.stats, 1.0
+        gpu.state.depth_test_set("LESS_EQUAL")
+        gpu.state.depth_mask_set(True)
+        gpu.state.blend_set("ALPHA_PREMULT")
+        renderer.draw_utility("composite", color_tex=color, depth_tex=depth,
+                              target_size=(float(target_size[0]), float(target_size[1])), weight=weight)
+        gpu.state.blend_set("NONE")
+        gpu.state.depth_mask_set(False)
+        gpu.state.depth_test_set("NONE")
+
+    def free(self) -> None:
+        self.preview = self.first = self.scratch = None
+        self.accum = self.accum_fb = None
+        self.size = self.preview_size = None
+
+
+def _sync(framebuffer) -> None:
+    """Wait for the GPU to finish (a one-pixel read-back), so pass times are real."""
+    with framebuffer.bind():
+        framebuffer.read_color(0, 0, 1, 1, 4, 0, "FLOAT")
