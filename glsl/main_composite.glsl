@@ -4,8 +4,10 @@
 // summed over the passes (weight = 1 / passes); depth_tex holds the window
 // depth of the pixel-centre ray in .z (1 on a miss). Pixels the centre ray
 // missed keep depth 1, so their anti-aliased coverage only blends where
-// nothing nearer was drawn. Colour goes out through the sRGB transfer and
-// Blender's framebuffer-space conversion, as viewport drawing expects.
+// nothing nearer was drawn. Blender's viewport overlay framebuffer is
+// sRGB-encoded (the hardware encodes what we write, and blends in linear), so
+// linear colour goes out as is there (srgb_target = 1); a plain 8-bit target
+// such as a GPUOffScreen gets sRGB-encoded values instead.
 vec3 linearToSrgb(vec3 c)
 {
   c = clamp(c, 0.0, 1.0);
@@ -22,6 +24,7 @@ void main()
   ivec2 texel = ivec2(uv * vec2(textureSize(depth_tex, 0)));
   float depth = texelFetch(depth_tex, texel, 0).z;
   vec3 straight = c.rgb / c.a;
-  out_color = blender_srgb_to_framebuffer_space(vec4(linearToSrgb(straight) * c.a, c.a));
+  vec3 encoded = srgb_target > 0.5 ? clamp(straight, 0.0, 1.0) : linearToSrgb(straight);
+  out_color = vec4(encoded * c.a, c.a);
   gl_FragDepth = depth;
 }

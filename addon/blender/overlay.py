@@ -69,12 +69,14 @@ def _depsgraph(scene):
 
 
 def draw_view(scene: bpy.types.Scene, view_matrix, projection_matrix, width: int, height: int,
-              state: ViewState) -> ViewState:
+              state: ViewState, srgb_target: bool = False) -> ViewState:
     """Advance this viewport's progressive render by at most one pass and
     composite the result over the bound framebuffer with depth testing.
 
     ``view_matrix`` is world -> camera (RegionView3D.view_matrix),
     ``projection_matrix`` camera -> clip (RegionView3D.window_matrix).
+    ``srgb_target``: the bound framebuffer encodes sRGB itself, as the
+    viewport's overlay buffer does; plain 8-bit targets get encoded colour.
     Errors end up in ``state.error``; nothing is drawn then.
     """
     state.last_draw = time.monotonic()
@@ -113,7 +115,7 @@ def draw_view(scene: bpy.types.Scene, view_matrix, projection_matrix, width: int
             state.schedule.complete(p, seconds)
             state.passes_drawn += 1
         gpu.state.viewport_set(*viewport)
-        state.target.composite(renderer, state.schedule.samples_done, (width, height))
+        state.target.composite(renderer, state.schedule.samples_done, (width, height), srgb_target)
         state.error = ""
     except ShaderError as exc:
         state.error = str(exc)
@@ -129,7 +131,8 @@ def _draw_callback() -> None:
         return
     state = state_for(region.as_pointer())
     try:
-        draw_view(ctx.scene, rv3d.view_matrix, rv3d.window_matrix, region.width, region.height, state)
+        draw_view(ctx.scene, rv3d.view_matrix, rv3d.window_matrix, region.width, region.height, state,
+                  srgb_target=True)
     except Exception as exc:  # never a traceback per frame: report once, keep the viewport alive
         if not state.error:
             traceback.print_exc()

@@ -91,9 +91,11 @@ class ProgressiveTarget:
         _sync(self.accum_fb)
         return time.perf_counter() - t0
 
-    def composite(self, renderer: Renderer, samples_done: int, target_size: tuple[int, int]) -> None:
+    def composite(self, renderer: Renderer, samples_done: int, target_size: tuple[int, int],
+                  srgb_target: bool) -> None:
         """Draw the current result over the bound framebuffer, depth-tested
-        against what Blender drew there."""
+        against what Blender drew there. ``srgb_target``: the framebuffer
+        encodes sRGB itself (Blender's viewport overlay buffer)."""
         if samples_done > 0:
             color, depth, weight = self.accum, self.first.stats, 1.0 / samples_done
         else:
@@ -102,7 +104,8 @@ class ProgressiveTarget:
         gpu.state.depth_mask_set(True)
         gpu.state.blend_set("ALPHA_PREMULT")
         renderer.draw_utility("composite", color_tex=color, depth_tex=depth,
-                              target_size=(float(target_size[0]), float(target_size[1])), weight=weight)
+                              target_size=(float(target_size[0]), float(target_size[1])), weight=weight,
+                              srgb_target=1.0 if srgb_target else 0.0)
         gpu.state.blend_set("NONE")
         gpu.state.depth_mask_set(False)
         gpu.state.depth_test_set("NONE")

@@ -130,6 +130,7 @@ class Renderer:
             info.sampler(1, "FLOAT_2D", "depth_tex")
             info.push_constant("VEC2", "target_size")
             info.push_constant("FLOAT", "weight")
+            info.push_constant("FLOAT", "srgb_target")
             info.depth_write("ANY")
         elif name == "accumulate":
             info.sampler(0, "FLOAT_2D", "source_tex")
