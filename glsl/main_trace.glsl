@@ -1,16 +1,21 @@
 // SPDX-License-Identifier: GPL-3.0-or-later
 // Fragment entry of the renderer. Sample 0 is the unjittered pixel-centre ray;
 // it alone provides depth, normal and step count. Colour and coverage average
-// frame.trace.w samples; samples after the first follow the R2 low-discrepancy
-// sequence (Roberts 2018), offset by frame.pixel.z so progressive passes
-// continue the same sequence. gl_FragCoord plus the tile origin gives the
-// full-image pixel, so a tiled render equals an untiled one exactly.
-vec2 sampleOffset(float index)
+// frame.trace.w samples, starting at sample index frame.pixel.z, so
+// progressive passes continue one sequence. Later samples come in antithetic
+// pairs mirrored about the pixel centre, their offsets from the R2
+// low-discrepancy sequence (Roberts 2018): every prefix of 1, 3, 5... samples
+// is point-symmetric, which keeps edges unbiased while samples accumulate.
+// gl_FragCoord plus the tile origin gives the full-image pixel, so a tiled
+// render equals an untiled one exactly.
+vec2 sampleOffset(int index)
 {
-  if (index < 0.5) {
+  if (index == 0) {
     return vec2(0.5);
   }
-  return fract(vec2(0.5) + index * vec2(0.7548776662466927, 0.5698402909980532));
+  float j = float((index + 1) / 2);
+  vec2 o = fract(vec2(0.5) + j * vec2(0.7548776662466927, 0.5698402909980532)) - 0.5;
+  return vec2(0.5) + ((index & 1) == 1 ? o : -o);
 }
 
 void main()
@@ -22,7 +27,8 @@ void main()
   bool transparent = frame.options.x > 0.5;
   for (int s = 0; s < samples; s++) {
     vec3 ro, rd;
-    cameraRay(pixel + sampleOffset(frame.pixel.z + float(s)), ro, rd);
+    int index = int(frame.pixel.z) + s;
+    cameraRay(pixel + sampleOffset(index), ro, rd);
     TraceResult r = sphereTrace(ro, rd);
     vec3 c;
     vec3 n = vec3(0.0);
@@ -38,7 +44,7 @@ void main()
       c = transparent ? vec3(0.0) : shadeSky(rd);
     }
     color += c;
-    if (s == 0) {
+    if (index == 0) {
       out_geometry = r.hit ? vec4(cameraDepth(p), n) : vec4(1e10, 0.0, 0.0, 0.0);
       out_stats = vec4(float(r.steps), r.hit ? r.t : -1.0, r.hit ? windowDepth(p) : 1.0, 1.0);
       gl_FragDepth = r.hit ? windowDepth(p) : 1.0;

@@ -27,8 +27,10 @@ TraceResult sphereTrace(vec3 ro, vec3 rd)
 {
   int max_steps = int(frame.trace.x);
   float threshold = frame.trace.y;
-  float max_t = frame.trace.z;
   float depth0 = cameraDepth(ro);
+  // max distance counts from the camera plane: orthographic viewports start
+  // rays on a near plane far behind the view point
+  float max_t = frame.trace.z - min(depth0, 0.0);
   float depth_rate = -dot(mat3(frame.world_to_cam) * rd, vec3(0.0, 0.0, 1.0));
   TraceResult r = TraceResult(false, 0.0, 0);
   for (int i = 0; i < max_steps; i++) {

@@ -81,8 +81,7 @@ class SceneBuilder:
             data = o.data
             self.bpy.data.objects.remove(o)
             if data is not None and data.users == 0:
-                coll = self.bpy.data.cameras if isinstance(data, self.bpy.types.Camera) else self.bpy.data.lights
-                coll.remove(data)
+                self.bpy.data.batch_remove([data])
         self.bpy.data.scenes.remove(self.scene)
 
 

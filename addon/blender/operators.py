@@ -18,7 +18,7 @@ def _new_empty(context, name: str, display: str):
     obj.empty_display_type = display
     context.collection.objects.link(obj)
     obj.location = context.scene.cursor.location
-    for o in context.selected_objects:
+    for o in list(context.view_layer.objects.selected):
         o.select_set(False)
     obj.select_set(True)
     context.view_layer.objects.active = obj
@@ -68,7 +68,7 @@ class SDF_OT_add_operation(bpy.types.Operator):
         return context.mode == "OBJECT"
 
     def execute(self, context):
-        picked = [o for o in context.selected_objects if o.sdf.kind != "NONE"] if self.wrap_selected else []
+        picked = [o for o in context.view_layer.objects.selected if o.sdf.kind != "NONE"] if self.wrap_selected else []
         active = context.view_layer.objects.active
         label = dict((k, n) for k, n, _ in OPERATION_ITEMS)[self.operation]
         op = _new_empty(context, f"SDF {label}", "PLAIN_AXES")
@@ -110,7 +110,7 @@ class SDF_OT_select(bpy.types.Operator):
         if obj is None:
             self.report({"ERROR"}, f"No object named '{self.name}' in this scene")
             return {"CANCELLED"}
-        for o in context.selected_objects:
+        for o in list(context.view_layer.objects.selected):
             o.select_set(False)
         obj.select_set(True)
         context.view_layer.objects.active = obj

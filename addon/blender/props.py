@@ -73,8 +73,9 @@ class SDF_PG_scene(bpy.types.PropertyGroup):
     max_distance: FloatProperty(name="Max Distance", update=_redraw, default=1000.0, min=1e-3, unit="LENGTH",
                                 description="Rays that travel farther than this show the background")
     samples: IntProperty(name="Samples", update=_redraw, default=4, min=1, soft_max=64,
-                         description="Anti-aliasing rays per pixel for baked colour (depth, normal and "
-                                     "step passes always use the pixel-centre ray)")
+                         description="Anti-aliasing rays per pixel for baked colour: the pixel centre, then "
+                                     "pairs mirrored about it (depth, normal and step passes always use the "
+                                     "pixel-centre ray)")
     shadows: BoolProperty(name="Shadows", update=_redraw, default=True,
                           description="The key light (first Sun lamp) casts soft shadows; costs a second "
                                       "trace per shaded sample")

@@ -46,6 +46,13 @@ def _primitive(obj, matrix: np.ndarray, problems: list[Problem]) -> Primitive:
     return prim
 
 
+def _hidden(obj, depsgraph, for_render: bool) -> bool:
+    """Hidden for render, or (viewport) not visible in the depsgraph's view layer."""
+    if for_render:
+        return obj.hide_render
+    return not obj.visible_get(view_layer=depsgraph.view_layer)
+
+
 def read_tree(scene: bpy.types.Scene, depsgraph, for_render: bool = True) -> SceneTree:
     """The scene's SDF objects as a tree.
 
@@ -64,7 +71,7 @@ def read_tree(scene: bpy.types.Scene, depsgraph, for_render: bool = True) -> Sce
         children.setdefault(key, []).append(o)
 
     def hidden(o) -> bool:
-        return o.hide_render if for_render else not o.visible_get()
+        return _hidden(o, depsgraph, for_render)
 
     def build(o) -> Optional[Node]:
         if hidden(o):
@@ -117,7 +124,7 @@ def lighting(scene: bpy.types.Scene, depsgraph, for_render: bool = True) -> Ligh
     """Key light from the first visible Sun lamp (by name), else the default."""
     look = Lighting(transparent=bool(scene.render.film_transparent))
     suns = sorted((o for o in scene.objects if o.type == "LIGHT" and o.data.type == "SUN"
-                   and not (o.hide_render if for_render else not o.visible_get())), key=lambda o: o.name)
+                   and not _hidden(o, depsgraph, for_render)), key=lambda o: o.name)
     if suns:
         sun = suns[0].evaluated_get(depsgraph)
         z = np.array(sun.matrix_world.to_3x3().col[2], dtype=np.float64)

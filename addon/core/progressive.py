@@ -25,11 +25,13 @@ MAX_PREVIEW_PIXELS = 640 * 360
 
 @dataclass(frozen=True)
 class Pass:
-    """One unit of progressive work: the cheap preview, or sample ``index``
-    at full quality (index 0 is the unjittered pixel-centre ray)."""
+    """One unit of progressive work: the cheap preview, or ``count`` samples
+    from ``index`` on at full quality. Index 0, the unjittered pixel-centre
+    ray, is a pass of its own; later passes add mirrored pairs."""
 
     kind: str
     index: int = 0
+    count: int = 1
 
 
 def scaled_size(width: int, height: int, max_pixels: int, divisor: int = 1) -> tuple[int, int]:
@@ -52,7 +54,8 @@ def fingerprint(parts: Iterable[bytes | str]) -> str:
 
 
 class Schedule:
-    """Pass sequence of one viewport: PREVIEW, then SAMPLE 0 .. target-1."""
+    """Pass sequence of one viewport: PREVIEW, the centre sample, then
+    mirrored pairs of samples up to the target."""
 
     def __init__(self, target_samples: int = 16) -> None:
         self.target_samples = max(1, target_samples)
@@ -85,7 +88,8 @@ class Schedule:
         if not self.preview_done:
             return Pass(PREVIEW)
         if self.samples_done < self.target_samples:
-            return Pass(SAMPLE, self.samples_done)
+            n = 1 if self.samples_done == 0 else min(2, self.target_samples - self.samples_done)
+            return Pass(SAMPLE, self.samples_done, n)
         return None
 
     def complete(self, p: Pass, seconds: float) -> None:
@@ -93,7 +97,7 @@ class Schedule:
         if p.kind == PREVIEW:
             self.preview_done = True
         else:
-            self.samples_done = p.index + 1
+            self.samples_done = p.index + p.count
 
     @property
     def converged(self) -> bool:

@@ -78,7 +78,7 @@ class ProgressiveTarget:
             if self.scratch is None:
                 self.scratch = _Buffers(*self.size)
             buffers = self.scratch
-        renderer.trace_into(program, view, trace, lighting, buffers.framebuffer, samples=1, sample_base=p.index)
+        renderer.trace_into(program, view, trace, lighting, buffers.framebuffer, samples=p.count, sample_base=p.index)
         with self.accum_fb.bind():
             w, h = self.size
             gpu.state.viewport_set(0, 0, w, h)
@@ -86,7 +86,7 @@ class ProgressiveTarget:
                 self.accum_fb.clear(color=(0.0, 0.0, 0.0, 0.0))
             gpu.state.depth_test_set("NONE")
             gpu.state.blend_set("ADDITIVE_PREMULT")
-            renderer.draw_utility("accumulate", source_tex=buffers.color)
+            renderer.draw_utility("accumulate", source_tex=buffers.color, scale=float(p.count))
             gpu.state.blend_set("NONE")
         _sync(self.accum_fb)
         return time.perf_counter() - t0

@@ -134,6 +134,7 @@ class Renderer:
             info.depth_write("ANY")
         elif name == "accumulate":
             info.sampler(0, "FLOAT_2D", "source_tex")
+            info.push_constant("FLOAT", "scale")
         else:
             raise ValueError(f"unknown utility shader {name!r}")
         info.vertex_source(read_glsl("fullscreen_vert.glsl"))

@@ -1,0 +1,122 @@
+# SPDX-License-Identifier: GPL-3.0-or-later
+"""Modelling UI: add operators (undoable, wrapping the selection), the
+object panel's per-kind fields, and the N-panel tree with its problems."""
+from __future__ import annotations
+
+import types
+
+import bpy
+import numpy as np
+
+
+class StubLayout:
+    """Records what a panel draws (props, labels, operators)."""
+
+    def __init__(self, log=None):
+        self.log = log if log is not None else []
+        self.use_property_split = False
+        self.operator_context = ""
+
+    def _child(self, *a, **k):
+        return StubLayout(self.log)
+
+    column = row = box = split = _child
+
+    def prop(self, data, name, **kw):
+        self.log.append(("prop", name))
+
+    def label(self, text="", icon="NONE"):
+        self.log.append(("label", text, icon))
+
+    def operator(self, idname, text="", **kw):
+        self.log.append(("operator", idname, text))
+        return types.SimpleNamespace()
+
+    def separator(self, **kw):
+        pass
+
+    def menu(self, *a, **kw):
+        pass
+
+
+def _context(scene, obj=None):
+    with bpy.context.temp_override(scene=scene, view_layer=scene.view_layers[0]):
+        dg = bpy.context.evaluated_depsgraph_get()
+    return types.SimpleNamespace(scene=scene, object=obj, area=None, evaluated_depsgraph_get=lambda: dg)
+
+
+def test_operators_are_undoable_and_documented(ext):
+    for name in ("add_primitive", "add_operation", "bake", "select"):
+        op = getattr(bpy.ops.sdf, name)
+        rna = op.get_rna_type()
+        assert rna.description, name
+        if name != "bake":  # baking writes files, it changes nothing to undo
+            assert "UNDO" in getattr(bpy.types, rna.identifier).bl_options, name
+        for prop in rna.properties:
+            if prop.identifier not in ("rna_type", "filter_glob"):
+                assert prop.description, f"sdf.{name}.{prop.identifier} needs a tooltip"
+    for group in (bpy.types.Object.bl_rna.properties["sdf"].fixed_type, bpy.types.Scene.bl_rna.properties["sdf"].fixed_type):
+        for prop in group.properties:
+            if prop.identifier not in ("rna_type", "name"):
+                assert prop.description, f"{group.identifier}.{prop.identifier} needs a tooltip"
+
+
+def test_add_primitive_and_wrap_in_operation(builder):
+    scene = builder.scene
+    with bpy.context.temp_override(scene=scene, view_layer=scene.view_layers[0], collection=scene.collection):
+        scene.cursor.location = (1.0, 2.0, 3.0)
+        assert bpy.ops.sdf.add_primitive(primitive="BOX") == {"FINISHED"}
+        box = bpy.context.view_layer.objects.active
+        builder.objects.append(box)
+        assert box.sdf.kind == "PRIMITIVE" and box.sdf.primitive == "BOX" and box.empty_display_type == "CUBE"
+        assert tuple(box.location) == (1.0, 2.0, 3.0)
+        scene.cursor.location = (-1.0, 0.0, 0.0)
+        bpy.ops.sdf.add_primitive(primitive="SPHERE")
+        ball = bpy.context.view_layer.objects.active
+        builder.objects.append(ball)
+        before = {o.name: np.array(o.matrix_world) for o in (box, ball)}
+        box.select_set(True)
+        ball.select_set(True)
+        assert bpy.ops.sdf.add_operation(operation="DIFFERENCE", blend=0.1) == {"FINISHED"}
+        op = bpy.context.view_layer.objects.active
+        builder.objects.append(op)
+        bpy.context.view_layer.update()
+    assert op.sdf.kind == "OPERATION" and op.sdf.operation == "DIFFERENCE" and abs(op.sdf.blend - 0.1) < 1e-6
+    assert box.parent == op and ball.parent == op
+    for o in (box, ball):  # wrapping keeps world placement
+        np.testing.assert_allclose(np.array(o.matrix_world), before[o.name], atol=1e-6)
+
+
+def test_object_panel_shows_only_fields_that_apply(builder, ext_mod):
+    ui = ext_mod("addon.blender.ui")
+    expect = {
+        ("PRIMITIVE", "SPHERE"): {"kind", "primitive", "radius"},
+        ("PRIMITIVE", "BOX"): {"kind", "primitive", "size", "rounding"},
+        ("PRIMITIVE", "TORUS"): {"kind", "primitive", "radius", "minor_radius"},
+        ("PRIMITIVE", "CAPSULE"): {"kind", "primitive", "radius", "height"},
+        ("PRIMITIVE", "PLANE"): {"kind", "primitive"},
+        ("OPERATION", "SPHERE"): {"kind", "operation", "blend"},
+        ("NONE", "SPHERE"): {"kind"},
+    }
+    obj = builder.empty("Panel test", "NONE")
+    for (kind, prim), props in expect.items():
+        obj.sdf.kind, obj.sdf.primitive = kind, prim
+        stub = StubLayout()
+        ui.draw_object_settings(stub, obj)
+        assert {e[1] for e in stub.log if e[0] == "prop"} == props, (kind, prim)
+
+
+def test_tree_panel_lists_objects_and_problems(builder, ext_mod):
+    ui = ext_mod("addon.blender.ui")
+    op = builder.empty("Cut", "OPERATION", operation="DIFFERENCE")
+    builder.empty("Cut.a", "PRIMITIVE", parent=op, primitive="BOX")
+    builder.empty("Cut.b", "PRIMITIVE", parent=op, primitive="SPHERE", radius=0.0)
+    builder.empty("Lonely", "OPERATION")
+    stub = StubLayout()
+    panel = types.SimpleNamespace(layout=stub)
+    ui.VIEW3D_PT_sdf_tree.draw(panel, _context(builder.scene))
+    rows = [e[2] for e in stub.log if e[0] == "operator" and e[1] == "sdf.select"]
+    assert rows == ["Cut  (difference)", "Cut.a", "Cut.b", "Lonely  (union)"]
+    labels = [e[1] for e in stub.log if e[0] == "label" and e[2] == "ERROR"]
+    assert any("zero size" in l for l in labels) and any("no SDF operands" in l for l in labels)
+    assert ("label", "Viewport: not drawn yet", "TIME") in stub.log

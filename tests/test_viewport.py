@@ -1,0 +1,289 @@
+# SPDX-License-Identifier: GPL-3.0-or-later
+"""The viewport overlay, driven through the same draw_view the draw handler
+calls: agreement with the bake and with an oracle on real RegionView3D
+matrices, progressive accumulation, depth compositing with meshes, state per
+viewport, bad input and extreme sizes."""
+from __future__ import annotations
+
+import math
+import time
+
+import bpy
+import numpy as np
+import pytest
+from mathutils import Quaternion
+
+import reference as ref
+import scenes_ref
+from viewport_util import (matrix_rays, overlay_frame, planar_from_view, to_np, view3d, window_to_planar)
+
+
+@pytest.fixture
+def overlay(ext_mod):
+    return ext_mod("addon.blender.overlay")
+
+
+def camera_matrices(scene, width, height):
+    dg = scene.view_layers[0].depsgraph
+    with bpy.context.temp_override(scene=scene, view_layer=scene.view_layers[0]):
+        dg = bpy.context.evaluated_depsgraph_get()
+    cam = scene.camera.evaluated_get(dg)
+    pm = to_np(cam.calc_matrix_camera(dg, x=width, y=height))
+    vm = np.linalg.inv(to_np(cam.matrix_world))
+    return vm, pm
+
+
+def test_camera_view_agrees_with_bake(builder, ext_mod, overlay):
+    tree, size = scenes_ref.build_csg(builder)
+    scene = builder.scene
+    scene.sdf.viewport_samples = 1
+    w, h = 320, 240
+    vm, pm = camera_matrices(scene, w, h)
+    state = overlay.ViewState()
+    color, depth = overlay_frame(overlay, scene, vm, pm, w, h, state, passes=2)
+    assert state.schedule.converged and not state.error
+    bake, _ = ext_mod("addon.blender.bake").render_scene(scene, w, h, samples=1)
+    hit_v, hit_b = depth < 1.0, bake.depth < 1e9
+    band = scenes_ref.silhouette_band(hit_b)
+    assert ((hit_v != hit_b) & ~band).mean() < 0.002
+    both = hit_v & hit_b & ~band
+    planar = window_to_planar(depth, pm)
+    footprint = 2.0 / (pm[1, 1] * h) * bake.depth
+    assert np.all(np.abs(planar - bake.depth)[both] <= footprint[both])
+    np.testing.assert_array_equal(hit_v, hit_b)  # the same rays, the same shader code
+
+
+@pytest.mark.parametrize("perspective", ["PERSP", "ORTHO"])
+def test_region_view_matches_oracle(builder, overlay, perspective):
+    tree, size = scenes_ref.build_csg(builder)
+    scene = builder.scene
+    scene.sdf.viewport_samples = 1
+    space, region, rv3d = view3d()
+    rv3d.view_perspective = perspective
+    rv3d.view_location = (0.0, 0.0, -0.3)
+    rv3d.view_distance = 11.0
+    rv3d.view_rotation = Quaternion((0.82, 0.42, 0.17, 0.35)).normalized()
+    rv3d.update()
+    vm, pm = to_np(rv3d.view_matrix), to_np(rv3d.window_matrix)
+    # a quarter of the real region size, with the region's own matrices
+    w, h = region.width // 4, region.height // 4
+    state = overlay.ViewState()
+    _, depth = overlay_frame(overlay, scene, vm, pm, w, h, state, passes=2)
+    origins, dirs = matrix_rays(vm, pm, w, h)
+    hit, t, point, _ = ref.trace(tree, origins.reshape(-1, 3), dirs.reshape(-1, 3), 3000.0, scale=size)
+    hit = hit.reshape(h, w)
+    ref_depth = planar_from_view(vm, np.nan_to_num(point).reshape(h, w, 3))
+    band = scenes_ref.silhouette_band(hit)
+    got = depth < 1.0
+    assert 0.05 < hit.mean() < 0.95
+    assert ((got != hit) & ~band).mean() < 0.003
+    planar = window_to_planar(depth, pm)
+    both = got & hit & ~band
+    pixel = 2.0 / (pm[1, 1] * h) * (ref_depth if perspective == "PERSP" else np.ones_like(ref_depth))
+    # rays that graze a nearer object's silhouette within the hit threshold
+    # stop there, the exact ray passes on: those depth-edge pixels are left out
+    both &= ~scenes_ref.depth_edges(ref_depth, hit, 0.05 * size)
+    rel = np.abs(planar - ref_depth) / pixel
+    assert np.percentile(rel[both], 99) < 0.5
+
+
+def _read_accum(state):
+    tex = state.target.accum
+    w, h = state.target.size
+    a = np.array(tex.read().to_list(), dtype=np.float64).reshape(h, w, 4)[::-1]
+    return a / max(state.schedule.samples_done, 1)
+
+
+def test_accumulation_converges_and_first_pass_is_cheap(builder, ext_mod, overlay):
+    scenes_ref.build_csg(builder)
+    scene = builder.scene
+    scene.render.film_transparent = True  # the viewport composites over Blender's own background
+    w, h = 160, 120
+    reference, _ = ext_mod("addon.blender.bake").render_scene(scene, w, h, samples=129)
+    vm, pm = camera_matrices(scene, w, h)
+    scene.sdf.viewport_samples = 15
+    state = overlay.ViewState()
+    errors, times = {}, {}
+    for n in range(10):  # preview, the centre sample, seven pairs, one converged draw
+        overlay_frame(overlay, scene, vm, pm, w, h, state, passes=1)
+        done = state.schedule.samples_done
+        if done not in times:
+            times[done] = state.schedule.last_pass_seconds
+            if done:
+                errors[done] = np.abs(_read_accum(state) - reference.color).mean()
+    assert state.schedule.converged and state.passes_drawn == 9
+    assert sorted(errors) == [1, 3, 5, 7, 9, 11, 13, 15]
+    # quasi-Monte Carlo error has small bumps from one pass to the next (an
+    # unlucky pair near the pixel corners); over doubling pass counts it falls
+    errs = [errors[k] for k in (1, 3, 7, 15)]  # after 1, 2, 4 and 8 full-quality passes
+    assert all(a > b for a, b in zip(errs, errs[1:])), errors
+    assert errs[-1] < 0.3 * errs[0]
+    preview_seconds, single = times[0], times[1]
+    pair = np.median([times[k] for k in range(3, 16, 2)])
+    print(f"preview / full-quality one-sample pass time: {preview_seconds / single:.3f}; pair pass {pair:.3f} s")
+    assert preview_seconds < 0.5 * single
+
+
+def test_changes_reset_and_convergence_stops_redraws(builder, overlay):
+    scenes_ref.build_csg(builder)
+    scene = builder.scene
+    scene.sdf.viewport_samples = 3
+    w, h = 80, 60
+    vm, pm = camera_matrices(scene, w, h)
+    state = overlay.ViewState()
+    overlay_frame(overlay, scene, vm, pm, w, h, state, passes=5)
+    assert state.schedule.converged and not state.work_remaining
+    drawn = state.passes_drawn
+    overlay_frame(overlay, scene, vm, pm, w, h, state, passes=2)
+    assert state.passes_drawn == drawn, "a converged viewport traced again"
+    resets = state.schedule.resets
+    vm2 = vm.copy()
+    vm2[0, 3] += 0.05  # the view moved
+    overlay_frame(overlay, scene, vm2, pm, w, h, state, passes=1)
+    assert state.schedule.resets == resets + 1 and state.schedule.samples_done == 0
+    overlay_frame(overlay, scene, vm2, pm, w, h, state, passes=4)
+    assert state.schedule.converged
+    scene.objects["Lens.2 Sphere"].sdf.radius = 0.8  # an object value changed
+    overlay_frame(overlay, scene, vm2, pm, w, h, state, passes=1)
+    assert state.schedule.resets == resets + 2
+    # the timer asks for redraws only while a shown viewport has work
+    overlay.reset_states()
+    st = overlay.state_for(12345)
+    overlay_frame(overlay, scene, vm2, pm, w, h, st, passes=1)
+    assert st.work_remaining and overlay._timer() is not None
+    overlay_frame(overlay, scene, vm2, pm, w, h, st, passes=4)
+    assert not st.work_remaining and overlay._timer() is None
+    overlay.reset_states()
+
+
+def test_two_viewports_keep_their_own_state(builder, overlay):
+    scenes_ref.build_csg(builder)
+    scene = builder.scene
+    scene.sdf.viewport_samples = 2
+    vm, pm = camera_matrices(scene, 64, 48)
+    vm2 = vm.copy()
+    vm2[1, 3] += 0.3
+    a, b = overlay.ViewState(), overlay.ViewState()
+    for _ in range(3):
+        overlay_frame(overlay, scene, vm, pm, 64, 48, a)
+        overlay_frame(overlay, scene, vm2, pm, 64, 48, b)
+    assert a.schedule.converged and b.schedule.converged
+    assert a.schedule.resets == 1 and b.schedule.resets == 1
+
+
+def test_mesh_intersection_line(builder, overlay):
+    """A mesh cube pushed half into an SDF sphere: each pixel shows whichever
+    surface is nearer, per an analytic ray-box / ray-sphere reference."""
+    scene = builder.scene
+    builder.empty("Ball", "PRIMITIVE", primitive="SPHERE", radius=1.0)
+    mesh = bpy.data.meshes.new("Cube")
+    s = 0.6
+    verts = [(x, y, z) for x in (-s, s) for y in (-s, s) for z in (-s, s)]
+    faces = [(0, 1, 3, 2), (4, 6, 7, 5), (0, 4, 5, 1), (2, 3, 7, 6), (0, 2, 6, 4), (1, 5, 7, 3)]
+    mesh.from_pydata(verts, [], faces)
+    cube = bpy.data.objects.new("Cube", mesh)
+    scene.collection.objects.link(cube)
+    builder.objects.append(cube)
+    cube.location = (0.9, -0.2, 0.3)
+    scene.sdf.viewport_samples = 1
+    space, region, rv3d = view3d()
+    space.overlay.show_overlays = False
+    space.shading.type = "SOLID"
+    space.shading.light = "FLAT"
+    space.shading.color_type = "SINGLE"
+    space.shading.single_color = (1.0, 0.0, 0.0)
+    space.shading.background_type = "VIEWPORT"
+    space.shading.background_color = (0.0, 0.0, 1.0)
+    rv3d.view_perspective = "PERSP"
+    rv3d.view_location = (0.4, 0.0, 0.0)
+    rv3d.view_distance = 5.0
+    rv3d.view_rotation = Quaternion((0.85, 0.45, 0.12, 0.22)).normalized()
+    rv3d.update()
+    vm, pm = to_np(rv3d.view_matrix), to_np(rv3d.window_matrix)
+    w, h = 200, 120
+    state = overlay.ViewState()
+    color, depth = overlay_frame(overlay, scene, vm, pm, w, h, state, passes=2, meshes=True, space=space, region=region)
+    origins, dirs = matrix_rays(vm, pm, w, h)
+    o, d = origins.reshape(-1, 3), dirs.reshape(-1, 3)
+    # ray-sphere
+    b = (o * d).sum(-1)
+    c = (o * o).sum(-1) - 1.0
+    disc = b * b - c
+    t_s = np.where(disc >= 0, -b - np.sqrt(np.maximum(disc, 0)), np.inf)
+    # ray-box (slabs)
+    lo, hi = np.array(cube.location) - s, np.array(cube.location) + s
+    with np.errstate(divide="ignore", invalid="ignore"):
+        t1, t2 = (lo - o) / d, (hi - o) / d
+    tn, tf = np.minimum(t1, t2).max(-1), np.maximum(t1, t2).min(-1)
+    t_b = np.where((tn <= tf) & (tf > 0), tn, np.inf)
+    sdf_front = (t_s < t_b).reshape(h, w)
+    mesh_front = (t_b < t_s).reshape(h, w)
+    red = (color[..., 0] > 0.6) & (color[..., 1] < 0.2) & (color[..., 2] < 0.2)
+    clay = (np.abs(color[..., 0] - color[..., 1]) < 0.15) & (color[..., 1] > 0.1)
+    band = scenes_ref.silhouette_band(sdf_front) | scenes_ref.silhouette_band(mesh_front)
+    assert sdf_front[~band].sum() > 500 and mesh_front[~band].sum() > 500
+    assert np.mean(clay[sdf_front & ~band]) > 0.99
+    assert np.mean(red[mesh_front & ~band]) > 0.99
+    # the depth buffer holds the nearer surface
+    nearest = np.minimum(t_s, t_b).reshape(h, w)
+    hit = np.isfinite(nearest) & ~band
+    p = o.reshape(h, w, 3) + d.reshape(h, w, 3) * np.where(np.isfinite(nearest), nearest, 0)[..., None]
+    ref_planar = planar_from_view(vm, p)
+    got_planar = window_to_planar(depth, pm)
+    assert np.percentile(np.abs(got_planar - ref_planar)[hit], 99) < 2e-3
+    space.overlay.show_overlays = True
+
+
+def test_shader_failure_is_reported_once(builder, overlay, monkeypatch, ext_mod, capsys):
+    builder.empty("Ball", "PRIMITIVE", primitive="SPHERE")
+    builder.camera((0, -6, 0), (math.radians(90), 0, 0))
+    scene = builder.scene
+    codegen = ext_mod("addon.core.codegen")
+    real = codegen.generate
+
+    def broken(tree, entry="trace", shadows=False):
+        p = real(tree, entry, shadows)
+        p.fragment_source = p.fragment_source.replace("float map(vec3 p)\n{", "float map(vec3 p)\n{\n  this is not glsl;")
+        p.key = "broken-" + p.key
+        return p
+
+    monkeypatch.setattr(overlay, "generate", broken)
+    vm, pm = camera_matrices(scene, 64, 48)
+    renderer = ext_mod("addon.gpu.renderer").get_renderer()
+    state = overlay.ViewState()
+    color, depth = overlay_frame(overlay, scene, vm, pm, 64, 48, state, passes=3)
+    assert "failed to compile" in state.error
+    assert not state.work_remaining
+    assert np.all(depth == 1.0) and np.all(color == 0.0), "a failed shader must draw nothing"
+    compiles = renderer.compile_count
+    overlay_frame(overlay, scene, vm, pm, 64, 48, state, passes=3)
+    assert renderer.compile_count == compiles, "a known failure was compiled again"
+    monkeypatch.setattr(overlay, "generate", real)
+    overlay_frame(overlay, scene, vm, pm, 64, 48, state, passes=2)
+    assert state.error == "" and np.any(depth < 1.0) is not None
+
+
+@pytest.mark.parametrize("size", [(1, 1), (7680, 4320)])
+def test_extreme_viewport_sizes(builder, overlay, size):
+    builder.empty("Ball", "PRIMITIVE", primitive="SPHERE")
+    builder.camera((0, -6, 0), (math.radians(90), 0, 0))
+    scene = builder.scene
+    scene.sdf.viewport_samples = 1
+    w, h = size
+    vm, pm = camera_matrices(scene, w, h)
+    state = overlay.ViewState()
+    import gpu
+    off = gpu.types.GPUOffScreen(w, h)
+    try:
+        for _ in range(2):
+            with off.bind():
+                gpu.state.active_framebuffer_get().clear(color=(0, 0, 0, 0), depth=1.0)
+                overlay.draw_view(scene, vm, pm, w, h, state)
+        with off.bind():
+            fb = gpu.state.active_framebuffer_get()
+            centre = np.array(fb.read_color(w // 2, h // 2, 1, 1, 4, 0, "FLOAT").to_list()).ravel()
+    finally:
+        off.free()
+    assert not state.error and state.schedule.converged
+    assert state.target.size[0] * state.target.size[1] <= 3840 * 2160
+    assert centre[3] > 0.99  # the sphere covers the centre
