@@ -156,6 +156,34 @@ def test_changes_reset_and_convergence_stops_redraws(builder, overlay):
     overlay.reset_states()
 
 
+def test_slow_passes_spread_over_redraws(builder, overlay):
+    """With a tiny time budget a full-quality pass takes several redraws,
+    shows the previous result meanwhile, and ends bit-identical."""
+    scenes_ref.build_csg(builder)
+    scene = builder.scene
+    scene.sdf.viewport_samples = 3
+    w, h = 300, 200  # 3 x 2 viewport tiles
+    vm, pm = camera_matrices(scene, w, h)
+    fast = overlay.ViewState()
+    overlay_frame(overlay, scene, vm, pm, w, h, fast, passes=3)
+    slow = overlay.ViewState()
+    draws = 0
+    while not slow.schedule.converged:
+        overlay_frame(overlay, scene, vm, pm, w, h, slow, passes=1, budget=0.0)
+        draws += 1
+        assert draws < 50
+    assert draws == 1 + 6 + 6  # preview, then one tile per redraw for two passes
+    assert slow.passes_drawn == 3
+    np.testing.assert_array_equal(_read_accum(slow), _read_accum(fast))
+    # an edit half-way through a pass starts over cleanly
+    mid = overlay.ViewState()
+    overlay_frame(overlay, scene, vm, pm, w, h, mid, passes=3, budget=0.0)
+    vm2 = vm.copy()
+    vm2[0, 3] += 0.02
+    overlay_frame(overlay, scene, vm2, pm, w, h, mid, passes=1, budget=0.0)
+    assert mid.schedule.samples_done == 0 and mid.target._pending is None
+
+
 def test_two_viewports_keep_their_own_state(builder, overlay):
     scenes_ref.build_csg(builder)
     scene = builder.scene
@@ -278,7 +306,7 @@ def test_extreme_viewport_sizes(builder, overlay, size):
         for _ in range(2):
             with off.bind():
                 gpu.state.active_framebuffer_get().clear(color=(0, 0, 0, 0), depth=1.0)
-                overlay.draw_view(scene, vm, pm, w, h, state)
+                overlay.draw_view(scene, vm, pm, w, h, state, budget=float("inf"))
         with off.bind():
             fb = gpu.state.active_framebuffer_get()
             centre = np.array(fb.read_color(w // 2, h // 2, 1, 1, 4, 0, "FLOAT").to_list()).ravel()

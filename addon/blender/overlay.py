@@ -69,7 +69,7 @@ def _depsgraph(scene):
 
 
 def draw_view(scene: bpy.types.Scene, view_matrix, projection_matrix, width: int, height: int,
-              state: ViewState, srgb_target: bool = False) -> ViewState:
+              state: ViewState, srgb_target: bool = False, budget: Optional[float] = None) -> ViewState:
     """Advance this viewport's progressive render by at most one pass and
     composite the result over the bound framebuffer with depth testing.
 
@@ -77,6 +77,8 @@ def draw_view(scene: bpy.types.Scene, view_matrix, projection_matrix, width: int
     ``projection_matrix`` camera -> clip (RegionView3D.window_matrix).
     ``srgb_target``: the bound framebuffer encodes sRGB itself, as the
     viewport's overlay buffer does; plain 8-bit targets get encoded colour.
+    ``budget``: seconds of full-quality tracing this call may spend (default:
+    the preference); a longer pass continues on the next call.
     Errors end up in ``state.error``; nothing is drawn then.
     """
     state.last_draw = time.monotonic()
@@ -100,7 +102,8 @@ def draw_view(scene: bpy.types.Scene, view_matrix, projection_matrix, width: int
     light.transparent = True
     key = fingerprint([full.key, full.values.tobytes(), vm.tobytes(), pm.tobytes(), repr((width, height, psize)),
                        repr(trace), repr(light)])
-    state.schedule.update(key, settings.viewport_samples or prefs.viewport_samples())
+    if state.schedule.update(key, settings.viewport_samples or prefs.viewport_samples()):
+        state.target.cancel()
     renderer = get_renderer()
     viewport = gpu.state.viewport_get()
     try:
@@ -111,9 +114,11 @@ def draw_view(scene: bpy.types.Scene, view_matrix, projection_matrix, width: int
                 ptrace = TraceSettings(min(trace.max_steps, PREVIEW_MAX_STEPS), trace.hit_threshold, trace.max_distance)
                 seconds = state.target.run(renderer, p, preview, View(np.linalg.inv(vm), pm, *psize), ptrace, light)
             else:
-                seconds = state.target.run(renderer, p, full, View(np.linalg.inv(vm), pm, *size), trace, light)
-            state.schedule.complete(p, seconds)
-            state.passes_drawn += 1
+                seconds = state.target.run(renderer, p, full, View(np.linalg.inv(vm), pm, *size), trace, light,
+                                           budget=prefs.redraw_budget() if budget is None else budget)
+            if seconds is not None:
+                state.schedule.complete(p, seconds)
+                state.passes_drawn += 1
         gpu.state.viewport_set(*viewport)
         state.target.composite(renderer, state.schedule.samples_done, (width, height), srgb_target)
         state.error = ""

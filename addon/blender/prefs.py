@@ -11,6 +11,7 @@ ROOT_PACKAGE = __package__.rsplit(".addon.blender", 1)[0]
 
 DEFAULT_PREVIEW_DIVISOR = 4
 DEFAULT_VIEWPORT_SAMPLES = 16
+DEFAULT_REDRAW_BUDGET_MS = 40
 
 
 class SDF_AP_preferences(bpy.types.AddonPreferences):
@@ -25,11 +26,18 @@ class SDF_AP_preferences(bpy.types.AddonPreferences):
         description="Anti-aliasing samples a still viewport accumulates before it stops refining, "
                     "for scenes whose own Viewport Samples setting is 0")
 
+    redraw_budget_ms: IntProperty(
+        name="Refinement Budget (ms)", default=DEFAULT_REDRAW_BUDGET_MS, min=5, soft_max=500,
+        description="Milliseconds of tracing a still viewport may spend per redraw while it refines; a "
+                    "full-quality pass is spread over several redraws when it takes longer, so Blender stays "
+                    "responsive on slow GPUs and heavy scenes")
+
     def draw(self, context):
         col = self.layout.column()
         col.use_property_split = True
         col.prop(self, "preview_divisor")
         col.prop(self, "viewport_samples")
+        col.prop(self, "redraw_budget_ms")
 
 
 def _prefs():
@@ -45,6 +53,12 @@ def preview_divisor() -> int:
 def viewport_samples() -> int:
     p = _prefs()
     return p.viewport_samples if p is not None else DEFAULT_VIEWPORT_SAMPLES
+
+
+def redraw_budget() -> float:
+    """Seconds of refinement work per viewport redraw."""
+    p = _prefs()
+    return (p.redraw_budget_ms if p is not None else DEFAULT_REDRAW_BUDGET_MS) / 1000.0
 
 
 _classes = (SDF_AP_preferences,)

@@ -15,7 +15,11 @@ import gpu
 from ..core.codegen import Program
 from ..core.frame import Lighting, TraceSettings, View
 from ..core.progressive import PREVIEW, Pass
-from .renderer import Renderer
+from .renderer import Renderer, tiles
+
+# Tile edge of full-quality viewport passes: small enough that one tile is a
+# short stall even on a software renderer.
+VIEWPORT_TILE = 128
 
 
 class _Buffers:
@@ -52,6 +56,8 @@ class ProgressiveTarget:
         self.scratch: Optional[_Buffers] = None
         self.accum: Optional[gpu.types.GPUTexture] = None
         self.accum_fb = None
+        self._pending: Optional[tuple[Pass, list, float]] = None  # pass, tiles left, seconds so far
+        self._tile_seconds = 0.0  # running estimate of one tile's cost, to size draws to the budget
 
     def ensure(self, size: tuple[int, int], preview_size: tuple[int, int]) -> None:
         if size != self.size:
@@ -64,9 +70,16 @@ class ProgressiveTarget:
             self.preview = _Buffers(*preview_size)
             self.preview_size = preview_size
 
+    def cancel(self) -> None:
+        """Drop a partly drawn pass (its inputs changed)."""
+        self._pending = None
+
     def run(self, renderer: Renderer, p: Pass, program: Program, view: View, trace: TraceSettings,
-            lighting: Lighting) -> float:
-        """Execute one pass; returns its wall time in seconds (GPU finished)."""
+            lighting: Lighting, budget: float = float("inf")) -> Optional[float]:
+        """Work on one pass for about ``budget`` seconds (at least one tile).
+        Returns the pass's total time (GPU finished) once it is complete, or
+        None while tiles remain for later redraws. The preview always
+        completes at once."""
         t0 = time.perf_counter()
         if p.kind == PREVIEW:
             renderer.trace_into(program, view, trace, lighting, self.preview.framebuffer)
@@ -78,7 +91,34 @@ class ProgressiveTarget:
             if self.scratch is None:
                 self.scratch = _Buffers(*self.size)
             buffers = self.scratch
-        renderer.trace_into(program, view, trace, lighting, buffers.framebuffer, samples=p.count, sample_base=p.index)
+        if self._pending is None or self._pending[0] != p:
+            self._pending = (p, tiles(view.width, view.height, VIEWPORT_TILE), 0.0)
+        _, left, spent = self._pending
+        while left:
+            # as many tiles of the current row as the remaining budget affords, as one draw
+            elapsed = time.perf_counter() - t0
+            n = 1
+            if budget == float("inf"):
+                n = len(left) + 1
+            elif self._tile_seconds > 0.0:
+                n = max(1, int((budget - elapsed) / self._tile_seconds))
+            run = [left.pop(0)]
+            while left and len(run) < n and left[0][1] == run[0][1]:
+                run.append(left.pop(0))
+            x, y = run[0][0], run[0][1]
+            rect = (x, y, run[-1][0] + run[-1][2] - x, run[0][3])
+            t1 = time.perf_counter()
+            renderer.trace_into(program, view, trace, lighting, buffers.framebuffer, samples=p.count,
+                                sample_base=p.index, only=[rect])
+            _sync(buffers.framebuffer)
+            per_tile = (time.perf_counter() - t1) / len(run)
+            self._tile_seconds = per_tile if self._tile_seconds == 0.0 else 0.5 * (self._tile_seconds + per_tile)
+            if time.perf_counter() - t0 >= budget:
+                break
+        if left:
+            self._pending = (p, left, spent + time.perf_counter() - t0)
+            return None
+        self._pending = None
         with self.accum_fb.bind():
             w, h = self.size
             gpu.state.viewport_set(0, 0, w, h)
@@ -89,7 +129,7 @@ class ProgressiveTarget:
             renderer.draw_utility("accumulate", source_tex=buffers.color, scale=float(p.count))
             gpu.state.blend_set("NONE")
         _sync(self.accum_fb)
-        return time.perf_counter() - t0
+        return spent + time.perf_counter() - t0
 
     def composite(self, renderer: Renderer, samples_done: int, target_size: tuple[int, int],
                   srgb_target: bool) -> None:
@@ -111,6 +151,7 @@ class ProgressiveTarget:
         gpu.state.depth_test_set("NONE")
 
     def free(self) -> None:
+        self._pending = None
         self.preview = self.first = self.scratch = None
         self.accum = self.accum_fb = None
         self.size = self.preview_size = None

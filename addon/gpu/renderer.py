@@ -239,9 +239,11 @@ class Renderer:
         samples: int = 1,
         sample_base: int = 0,
         tile_size: int = 512,
+        only: Optional[list[tuple[int, int, int, int]]] = None,
     ) -> None:
-        """Trace a whole image into a framebuffer of the view's size, in
-        tiles (each its own draw), without reading it back."""
+        """Trace an image into a framebuffer of the view's size, in tiles
+        (each its own draw), without reading it back; ``only`` restricts the
+        work to some of those tiles (progressive passes spread over redraws)."""
         ensure_gpu()
         sh = self.shader(program)
         scene_ubo = gpu.types.GPUUniformBuf(np.ascontiguousarray(program.values, dtype=np.float32))
@@ -250,7 +252,7 @@ class Renderer:
             gpu.state.depth_test_set("ALWAYS")
             gpu.state.depth_mask_set(True)
             gpu.state.blend_set("NONE")
-            for x, y, cw, ch in tiles(view.width, view.height, tile_edge(tile_size, samples)):
+            for x, y, cw, ch in only if only is not None else tiles(view.width, view.height, tile_edge(tile_size, samples)):
                 gpu.state.viewport_set(x, y, cw, ch)
                 sh.bind()
                 self._bind_blocks(sh, program, frame_ubo, scene_ubo)
