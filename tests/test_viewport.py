@@ -53,8 +53,26 @@ def test_camera_view_agrees_with_bake(builder, ext_mod, overlay):
     np.testing.assert_array_equal(hit_v, hit_b)  # the same rays, the same shader code
 
 
-@pytest.mark.parametrize("perspective", ["PERSP", "ORTHO"])
-def test_region_view_matches_oracle(builder, overlay, perspective):
+@pytest.fixture
+def window_camera():
+    """A camera in the window's scene, which camera views of the startup 3D view look through."""
+    scene = bpy.context.scene
+    cam = bpy.data.objects.new("viewport test camera", bpy.data.cameras.new("viewport test camera"))
+    scene.collection.objects.link(cam)
+    cam.location = (7.0, -8.5, 6.0)
+    cam.rotation_euler = scenes_ref.look_at(cam.location, (0.0, 0.0, -0.3))
+    old = scene.camera
+    scene.camera = cam
+    bpy.context.view_layer.update()
+    yield cam
+    scene.camera = old
+    data = cam.data
+    bpy.data.objects.remove(cam)
+    bpy.data.cameras.remove(data)
+
+
+@pytest.mark.parametrize("perspective", ["PERSP", "ORTHO", "CAMERA"])
+def test_region_view_matches_oracle(builder, overlay, window_camera, perspective):
     tree, size = scenes_ref.build_csg(builder)
     scene = builder.scene
     scene.sdf.viewport_samples = 1
@@ -63,8 +81,13 @@ def test_region_view_matches_oracle(builder, overlay, perspective):
     rv3d.view_location = (0.0, 0.0, -0.3)
     rv3d.view_distance = 11.0
     rv3d.view_rotation = Quaternion((0.82, 0.42, 0.17, 0.35)).normalized()
+    rv3d.view_camera_zoom = -5.0
+    rv3d.view_camera_offset = (0.08, -0.05)
     rv3d.update()
     vm, pm = to_np(rv3d.view_matrix), to_np(rv3d.window_matrix)
+    if perspective == "CAMERA":  # the region looks through the camera, with its zoom and offset
+        np.testing.assert_allclose(np.linalg.inv(vm), scenes_ref.matrix(window_camera), atol=1e-5)
+        assert abs(pm[0, 2]) > 1e-3 or abs(pm[1, 2]) > 1e-3, "the camera offset should shift the projection"
     # a quarter of the real region size, with the region's own matrices
     w, h = region.width // 4, region.height // 4
     state = overlay.ViewState()
