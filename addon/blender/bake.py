@@ -33,12 +33,6 @@ class BakeResult:
     problems: list[Problem] = field(default_factory=list)
 
 
-def _depsgraph(scene: bpy.types.Scene):
-    """The evaluated depsgraph of any scene, not only the context's."""
-    if bpy.context.scene == scene:
-        return bpy.context.evaluated_depsgraph_get()
-    with bpy.context.temp_override(scene=scene, view_layer=scene.view_layers[0]):
-        return bpy.context.evaluated_depsgraph_get()
 
 
 def render_scene(
@@ -51,7 +45,7 @@ def render_scene(
     """Render the scene camera's view; returns the images and the scene's problems."""
     if scene.camera is None:
         raise BakeError(f"scene '{scene.name}' has no camera: add one and make it the scene camera")
-    dg = _depsgraph(scene)
+    dg = read_scene.depsgraph_for(scene)
     w, h = read_scene.render_size(scene, width, height)
     tree = read_scene.read_tree(scene, dg, for_render=True)
     program = generate(tree, shadows=scene.sdf.shadows)

@@ -61,11 +61,6 @@ def state_for(key: int) -> ViewState:
     return st
 
 
-def _depsgraph(scene):
-    if bpy.context.scene == scene:
-        return bpy.context.evaluated_depsgraph_get()
-    with bpy.context.temp_override(scene=scene, view_layer=scene.view_layers[0]):
-        return bpy.context.evaluated_depsgraph_get()
 
 
 def draw_view(scene: bpy.types.Scene, view_matrix, projection_matrix, width: int, height: int,
@@ -82,7 +77,7 @@ def draw_view(scene: bpy.types.Scene, view_matrix, projection_matrix, width: int
     Errors end up in ``state.error``; nothing is drawn then.
     """
     state.last_draw = time.monotonic()
-    dg = _depsgraph(scene)
+    dg = read_scene.depsgraph_for(scene)
     tree = read_scene.read_tree(scene, dg, for_render=False)
     state.problems = tree.problems
     if not scene.sdf.show_in_viewport or not tree.roots:
@@ -157,11 +152,7 @@ def _timer() -> Optional[float]:
     """Ask for redraws while some shown viewport has work; stop otherwise."""
     if not any(s.work_remaining for s in _active_states()):
         return None
-    wm = bpy.context.window_manager
-    for window in (wm.windows if wm else ()):
-        for area in window.screen.areas:
-            if area.type == "VIEW_3D":
-                area.tag_redraw()
+    tag_redraw()
     return TIMER_INTERVAL
 
 

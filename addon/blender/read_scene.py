@@ -46,6 +46,14 @@ def _primitive(obj, matrix: np.ndarray, problems: list[Problem]) -> Primitive:
     return prim
 
 
+def depsgraph_for(scene: bpy.types.Scene):
+    """The evaluated depsgraph of any scene, not only the context's."""
+    if bpy.context.scene == scene:
+        return bpy.context.evaluated_depsgraph_get()
+    with bpy.context.temp_override(scene=scene, view_layer=scene.view_layers[0]):
+        return bpy.context.evaluated_depsgraph_get()
+
+
 def _hidden(obj, depsgraph, for_render: bool) -> bool:
     """Hidden for render, or (viewport) not visible in the depsgraph's view layer."""
     if for_render:
