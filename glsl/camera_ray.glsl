@@ -25,3 +25,9 @@ float windowDepth(vec3 p)
   vec4 clip = frame.proj * (frame.world_to_cam * vec4(p, 1.0));
   return clamp(0.5 * clip.z / clip.w + 0.5, 0.0, 1.0);
 }
+
+// World size of a pixel at a planar depth (perspective: grows with depth).
+float pixelFootprint(float depth)
+{
+  return frame.pixel.x + frame.pixel.y * max(depth, 0.0);
+}

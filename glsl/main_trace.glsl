@@ -37,6 +37,7 @@ void main()
       float footprint = pixelFootprint(cameraDepth(p));
       float e = 0.05 * frame.trace.y * footprint + 1e-5 * length(p);
       n = normalTetrahedron(p, e);
+      n = dot(n, rd) > 0.0 ? -n : n;  // two-sided surfaces face the viewer
       c = shadeSurface(p, n, rd, footprint);
       coverage += 1.0;
     }
@@ -46,7 +47,7 @@ void main()
     color += c;
     if (index == 0) {
       out_geometry = r.hit ? vec4(cameraDepth(p), n) : vec4(1e10, 0.0, 0.0, 0.0);
-      out_stats = vec4(float(r.steps), r.hit ? r.t : -1.0, r.hit ? windowDepth(p) : 1.0, 1.0);
+      out_stats = vec4(float(r.steps), r.hit ? r.t : -1.0, r.hit ? windowDepth(p) : 1.0, float(g_inner_steps));
       gl_FragDepth = r.hit ? windowDepth(p) : 1.0;
     }
   }

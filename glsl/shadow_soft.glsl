@@ -12,7 +12,7 @@ float softShadow(vec3 p, vec3 l, float t_start, float t_max)
   float lit = 1.0;
   float t = t_start;
   for (int i = 0; i < SHADOW_STEPS && t < t_max; i++) {
-    float h = map(p + l * t);
+    float h = mapRay(p + l * t, l);
     if (h < 1e-4 * t) {
       return 0.0;
     }

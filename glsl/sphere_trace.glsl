@@ -1,7 +1,8 @@
 // SPDX-License-Identifier: GPL-3.0-or-later
-// Sphere tracing (Hart 1994; Balint & Valasek 2018, Figure 1). map() returns a
-// lower bound of the distance to the surface, so stepping by it never passes
-// the first intersection. The hit threshold is a fraction of the pixel
+// Sphere tracing (Hart 1994; Balint & Valasek 2018, Figure 1). mapRay(p, v)
+// returns a lower bound of the distance along v to the surface (map(p), an
+// isotropic bound, unless algebraic surfaces step with directional
+// estimators), so stepping by it never passes the first intersection. The hit threshold is a fraction of the pixel
 // footprint at the current depth, so distant surfaces neither band nor cost
 // extra steps. After the hit a few more steps (safe for the same reason, and
 // counted) tighten the depth to a hundredth of the threshold: cheap on
@@ -18,11 +19,6 @@ struct TraceResult {
   int steps;
 };
 
-float pixelFootprint(float depth)
-{
-  return frame.pixel.x + frame.pixel.y * max(depth, 0.0);
-}
-
 TraceResult sphereTrace(vec3 ro, vec3 rd)
 {
   int max_steps = int(frame.trace.x);
@@ -34,7 +30,7 @@ TraceResult sphereTrace(vec3 ro, vec3 rd)
   float depth_rate = -dot(mat3(frame.world_to_cam) * rd, vec3(0.0, 0.0, 1.0));
   TraceResult r = TraceResult(false, 0.0, 0);
   for (int i = 0; i < max_steps; i++) {
-    float d = map(ro + rd * r.t);
+    float d = mapRay(ro + rd * r.t, rd);
     r.steps++;
     if (d < threshold * pixelFootprint(depth0 + depth_rate * r.t)) {
       r.hit = true;
@@ -51,7 +47,7 @@ TraceResult sphereTrace(vec3 ro, vec3 rd)
     bool converged = false;
     for (int k = 0; k < REFINE_STEPS; k++) {
       d_prev = d;
-      d = map(ro + rd * r.t);
+      d = mapRay(ro + rd * r.t, rd);
       r.steps++;
       if (d < 0.01 * threshold * pixelFootprint(depth0 + depth_rate * r.t)) {
         converged = true;
@@ -61,11 +57,11 @@ TraceResult sphereTrace(vec3 ro, vec3 rd)
     }
     if (!converged) {
       d_prev = d;
-      d = map(ro + rd * r.t);
+      d = mapRay(ro + rd * r.t, rd);
       r.steps += 2;
       if (d > 0.0 && d_prev > d) {
         float s = min(d * d_prev / (d_prev - d), 64.0 * d);
-        if (abs(map(ro + rd * (r.t + s))) < d) {
+        if (abs(mapRay(ro + rd * (r.t + s), rd)) < d) {
           r.t += s;
         }
       }

@@ -48,6 +48,9 @@ def render_scene(
     dg = read_scene.depsgraph_for(scene)
     w, h = read_scene.render_size(scene, width, height)
     tree = read_scene.read_tree(scene, dg, for_render=True)
+    fatal = [p for p in tree.problems if p.fatal]
+    if fatal:
+        raise BakeError(f"object '{fatal[0].name}': {fatal[0].message}")
     program = generate(tree, shadows=scene.sdf.shadows)
     try:
         result = get_renderer().render(

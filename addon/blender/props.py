@@ -4,7 +4,8 @@ and ``scene.sdf`` (how the scene is traced)."""
 from __future__ import annotations
 
 import bpy
-from bpy.props import BoolProperty, EnumProperty, FloatProperty, FloatVectorProperty, IntProperty, PointerProperty
+from bpy.props import (BoolProperty, EnumProperty, FloatProperty, FloatVectorProperty, IntProperty,
+                       PointerProperty, StringProperty)
 
 def _redraw(self, context) -> None:
     """Redraw 3D views so the overlay picks up the edit at once."""
@@ -17,6 +18,23 @@ KIND_ITEMS = (
     ("NONE", "None", "The object is not part of the SDF scene"),
     ("PRIMITIVE", "Primitive", "An exact distance function placed by this object's transform"),
     ("OPERATION", "Operation", "A set operation over this object's SDF children, ordered by name"),
+    ("ALGEBRAIC", "Algebraic", "The zero set of a polynomial in local x, y, z, inside a bound sphere"),
+)
+
+MODE_ITEMS = (
+    ("SURFACE", "Surface", "Draw the two-sided zero set f = 0 (as in the paper's Figure 4)"),
+    ("SOLID", "Solid", "Treat f < 0 as inside, clipped to the bound sphere, so the object works as a CSG operand"),
+)
+
+ESTIMATOR_ITEMS = (
+    ("EXACT", "Exact (Default)", "Exact coefficients of f along the ray, re-centred inside the bound sphere, "
+                                 "and guaranteed root isolation: never steps past the first root"),
+    ("LIPSCHITZ", "Lipschitz", "The paper's Lipschitz fixed point on exact re-centred ray coefficients, with a "
+                               "step rule that is always safe"),
+    ("TAYLOR", "Taylor (Paper)", "Algorithms 1 and 2 of Balint & Valasek as published, including their divisions "
+                                 "by the point's coordinates; can overshoot"),
+    ("QUADRATIC", "Quadratic", "Second-order estimate from value, gradient and Hessian at the point; can overshoot"),
+    ("LINEAR", "Linear", "|f| / |grad f|, the first-order estimate; can overshoot"),
 )
 
 PRIMITIVE_ITEMS = (
@@ -57,6 +75,25 @@ class SDF_PG_object(bpy.types.PropertyGroup):
                             description="Radius of the box's rounded edges; the outer size stays the same")
     minor_radius: FloatProperty(name="Minor Radius", update=_redraw, default=0.25, min=0.0, soft_max=5.0, unit="LENGTH",
                                 description="Radius of the torus tube")
+    polynomial: StringProperty(name="Polynomial", update=_redraw, default="x^2 + y^2 + z^2 - 1",
+                               description="Polynomial in local x, y, z: numbers, + - * ^ (whole powers), "
+                                           "parentheses, and names of this object's custom properties, e.g. "
+                                           "(x^2+y^2+z^2)(K1 x^2 + K2 y^2) - 2z(x^2+y^2)")
+    bound_radius: FloatProperty(name="Bound Radius", update=_redraw, default=2.0, min=1e-4, soft_max=100.0,
+                                unit="LENGTH",
+                                description="The surface is drawn inside this sphere around the object's origin "
+                                            "(local units); algebraic surfaces are usually unbounded")
+    mode: EnumProperty(name="Mode", update=_redraw, items=MODE_ITEMS, default="SURFACE",
+                       description="Two-sided surface, or a solid usable in CSG operations")
+    estimator: EnumProperty(name="Estimator", update=_redraw, items=ESTIMATOR_ITEMS, default="EXACT",
+                            description="How the tracer finds the surface along each ray")
+    taylor_lambda: FloatProperty(name="Relaxation", update=_redraw, default=0.5, min=0.01, max=1.0,
+                                 description="Relaxation lambda of the Taylor fixed-point iteration (Algorithm 2)")
+    taylor_r0: FloatProperty(name="Start Radius", update=_redraw, default=0.0, min=0.0, soft_max=10.0,
+                             description="Start radius r0 of the Taylor iteration; 0 starts from the linear "
+                                         "estimate |f| / |grad f|")
+    taylor_iterations: IntProperty(name="Iterations", update=_redraw, default=4, min=1, soft_max=32,
+                                   description="Fixed-point iterations per step (Taylor and Lipschitz estimators)")
     height: FloatProperty(name="Height", update=_redraw, default=2.0, min=0.0, soft_max=20.0, unit="LENGTH",
                           description="Full height along local Z (for a capsule, tip to tip including the caps)")
 

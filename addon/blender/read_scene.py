@@ -10,7 +10,8 @@ import bpy
 import numpy as np
 
 from ..core.frame import Lighting, TraceSettings, View
-from ..core.ir import Node, Operation, Primitive, Problem, SceneTree
+from ..core.ir import Algebraic, Node, Operation, Primitive, Problem, SceneTree
+from ..core.polynomial import PolynomialError, parse
 from ..output.image_io import DisplayTransform
 
 
@@ -54,6 +55,27 @@ def depsgraph_for(scene: bpy.types.Scene):
         return bpy.context.evaluated_depsgraph_get()
 
 
+def custom_numbers(obj) -> dict[str, float]:
+    """The object's numeric custom properties: the names a polynomial may use."""
+    out = {}
+    for key in obj.keys():
+        value = obj[key]
+        if isinstance(value, (int, float)) and not isinstance(value, bool):
+            out[key] = float(value)
+    return out
+
+
+def _algebraic(obj, matrix: np.ndarray, problems: list[Problem]) -> Optional[Algebraic]:
+    s = obj.sdf
+    try:
+        poly = parse(s.polynomial, custom_numbers(obj))
+    except PolynomialError as exc:
+        problems.append(Problem(obj.name, f"polynomial: {exc}", fatal=True))
+        return None
+    return Algebraic(obj.name, matrix, poly, bound_radius=s.bound_radius, mode=s.mode, estimator=s.estimator,
+                     taylor_lambda=s.taylor_lambda, taylor_r0=s.taylor_r0, taylor_iterations=s.taylor_iterations)
+
+
 def _hidden(obj, depsgraph, for_render: bool) -> bool:
     """Hidden for render, or (viewport) not visible in the depsgraph's view layer."""
     if for_render:
@@ -85,10 +107,15 @@ def read_tree(scene: bpy.types.Scene, depsgraph, for_render: bool = True) -> Sce
         if hidden(o):
             return None
         kids = [n for n in (build(c) for c in sorted(children.get(o.name, []), key=lambda c: c.name)) if n is not None]
-        if o.sdf.kind == "PRIMITIVE":
+        if o.sdf.kind in ("PRIMITIVE", "ALGEBRAIC"):
             matrix = _matrix(o.evaluated_get(depsgraph).matrix_world)
-            prim = _primitive(o, matrix, problems)
-            return Operation(o.name, "UNION", 0.0, [prim, *kids]) if kids else prim
+            if o.sdf.kind == "PRIMITIVE":
+                leaf = _primitive(o, matrix, problems)
+            else:
+                leaf = _algebraic(o, matrix, problems)
+                if leaf is None:  # bad polynomial: reported, the rest of the scene still draws
+                    return Operation(o.name, "UNION", 0.0, kids) if kids else None
+            return Operation(o.name, "UNION", 0.0, [leaf, *kids]) if kids else leaf
         if not kids:
             problems.append(Problem(o.name, f"{o.sdf.operation.lower()} has no SDF operands (parent SDF objects to it)"))
         return Operation(o.name, o.sdf.operation, max(float(o.sdf.blend), 0.0), kids)

@@ -16,7 +16,8 @@ from functools import lru_cache
 
 import numpy as np
 
-from .ir import Node, Operation, Primitive, SceneTree, affine_inverse_and_scale
+from .algebraic_codegen import AlgebraicCode
+from .ir import Algebraic, Node, Operation, Primitive, SceneTree, affine_inverse_and_scale
 
 GLSL_DIR = os.path.join(os.path.dirname(os.path.dirname(os.path.dirname(os.path.abspath(__file__)))), "glsl")
 
@@ -38,7 +39,7 @@ _HARD_OPS = {"UNION": "opUnion", "INTERSECTION": "opIntersection", "DIFFERENCE":
 _SMOOTH_OPS = {"UNION": "opSmoothUnion", "INTERSECTION": "opSmoothIntersection", "DIFFERENCE": "opSmoothDifference"}
 
 # Files every traced image needs, in include order, around the generated map.
-_TRACE_HEAD = ("camera_ray.glsl",)
+_TRACE_HEAD = ("trace_stats.glsl", "camera_ray.glsl")
 _TRACE_TAIL = ("sphere_trace.glsl", "normal_tetrahedron.glsl", "shading_default.glsl", "main_trace.glsl")
 _SHADOW_FILES = ("shadow_soft.glsl",)
 _PROBE_TAIL = ("main_probe.glsl",)
@@ -82,23 +83,49 @@ class Program:
 
 
 class _Emitter:
-    """State of one tree walk: code lines, values and files used."""
+    """State of one tree walk: code lines of map() and mapRay(), values,
+    files used and the algebraic nodes' functions."""
 
-    def __init__(self) -> None:
+    def __init__(self, entry: str) -> None:
+        self.entry = entry
         self.lines: list[str] = []
+        self.ray_lines: list[str] = []
         self.values: list[tuple[float, float, float, float]] = []
         self.files: set[str] = set()
         self.counter = 0
+        self.algebraic: list[AlgebraicCode] = []
 
     def slot(self, v: tuple[float, float, float, float]) -> int:
         self.values.append(tuple(float(x) for x in v))
         return len(self.values) - 1
 
-    def var(self, expr: str) -> str:
+    def var(self, expr: str, ray_expr: str | None = None) -> str:
+        """A new SSA variable in both map() and mapRay(); ``ray_expr`` is
+        mapRay's expression where it differs (algebraic steps)."""
         name = f"d{self.counter}"
         self.counter += 1
         self.lines.append(f"  float {name} = {expr};")
+        self.ray_lines.append(f"  float {name} = {ray_expr or expr};")
         return name
+
+    def algebraic_node(self, node: Algebraic) -> str | None:
+        inv, sigma = affine_inverse_and_scale(node.matrix)
+        if sigma == 0.0:
+            return None
+        base = len(self.values)
+        for row in inv[:3]:
+            self.slot(tuple(row))
+        self.slot((node.bound_radius, sigma, 0.0, 0.0))
+        self.slot((node.taylor_lambda, node.taylor_r0, float(node.taylor_iterations), 0.0))
+        coefs = list(node.polynomial.coefficients)
+        cbase = len(self.values)
+        for i in range(0, len(coefs), 4):
+            chunk = coefs[i:i + 4]
+            self.slot(tuple(chunk + [0.0] * (4 - len(chunk))))
+        code = AlgebraicCode(len(self.algebraic), node, base, cbase)
+        self.algebraic.append(code)
+        self.files |= code.files(self.entry)
+        return self.var(f"alg{code.n}Field(p)", f"alg{code.n}Step(p, v)")
 
     def primitive(self, prim: Primitive) -> str | None:
         inv, sigma = affine_inverse_and_scale(prim.matrix)
@@ -135,12 +162,19 @@ class _Emitter:
     def node(self, node: Node) -> str | None:
         if isinstance(node, Primitive):
             return self.primitive(node)
+        if isinstance(node, Algebraic):
+            return self.algebraic_node(node)
         return self.operation(node)
 
 
+_ALGEBRAIC_FILES = ("alg_poly.glsl", "alg_local.glsl", "alg_exact.glsl", "alg_lipschitz.glsl", "alg_taylor.glsl")
+
+
 def _file_order(used: set[str]) -> list[str]:
-    """Deterministic include order: transforms, primitives, then operations."""
-    order = ["op_transform.glsl"] + [f for f, _ in _PRIMITIVE_GLSL.values()] + ["op_boolean.glsl", "op_smooth.glsl"]
+    """Deterministic include order: transforms, primitives, operations, then
+    the algebraic estimators."""
+    order = (["op_transform.glsl"] + [f for f, _ in _PRIMITIVE_GLSL.values()] + ["op_boolean.glsl", "op_smooth.glsl"]
+             + list(_ALGEBRAIC_FILES))
     return [f for f in order if f in used]
 
 
@@ -148,7 +182,9 @@ def generate(tree: SceneTree, entry: str = "trace", shadows: bool = False) -> Pr
     """Generate the shader for a tree. ``entry`` is ``'trace'`` (the renderer)
     or ``'probe'`` (evaluates map at points, for tests and diagnostics);
     ``shadows`` adds the key light's soft shadow (a structural choice)."""
-    em = _Emitter()
+    if entry not in ("trace", "probe"):
+        raise ValueError(f"unknown shader entry {entry!r}")
+    em = _Emitter(entry)
     results = [d for d in (em.node(r) for r in tree.roots) if d is not None]
     if results:
         if len(results) > 1:
@@ -174,16 +210,25 @@ def generate(tree: SceneTree, entry: str = "trace", shadows: bool = False) -> Pr
         + [f"  return {ret};", "}", ""]
     )
     if entry == "trace":
+        # mapRay(p, v): the step along direction v; equal to map(p) unless
+        # algebraic surfaces step with their directional estimators
+        if em.algebraic:
+            ray_body = em.ray_lines + [f"  return {ret};"]
+        else:
+            ray_body = ["  return map(p);"]
+        map_src += "\n".join(["// Generated step along a ray (see addon/core/codegen.py).",
+                              "float mapRay(vec3 p, vec3 v)", "{", *ray_body, "}", ""])
         head, tail = _TRACE_HEAD, (_SHADOW_FILES if shadows else ()) + _TRACE_TAIL
-    elif entry == "probe":
-        head, tail = (), _PROBE_TAIL
     else:
-        raise ValueError(f"unknown shader entry {entry!r}")
+        head, tail = (), _PROBE_TAIL
     includes = tuple(head) + tuple(_file_order(em.files))
     parts = [f"// ---- {name}\n{read_glsl(name)}" for name in includes]
+    parts += [f"// ---- generated: algebraic surface {a.n}\n{a.source(entry)}" for a in em.algebraic]
     parts.append(map_src)
     parts += [f"// ---- {name}\n{read_glsl(name)}" for name in tail]
-    parts.insert(0, f"// Generated constants.\n#define SDF_SHADOWS {int(shadows and entry == 'trace')}\n")
+    alg_n = max((a.poly.degree for a in em.algebraic), default=0) + 1
+    parts.insert(0, f"// Generated constants.\n#define SDF_SHADOWS {int(shadows and entry == 'trace')}\n"
+                    f"#define ALG_N {max(alg_n, 2)}\n")
     fragment = "\n".join(parts)
     vertex = read_glsl("fullscreen_vert.glsl")
     key = hashlib.sha1("\0".join((entry, typedef, vertex, fragment)).encode()).hexdigest()

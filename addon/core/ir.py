@@ -13,6 +13,8 @@ from typing import Union
 
 import numpy as np
 
+from .polynomial import Polynomial
+
 PRIMITIVE_SHAPES = ("SPHERE", "BOX", "TORUS", "CYLINDER", "CAPSULE", "PLANE")
 OPERATIONS = ("UNION", "INTERSECTION", "DIFFERENCE")
 
@@ -36,6 +38,35 @@ class Primitive:
         self.matrix = np.asarray(self.matrix, dtype=np.float64).reshape(4, 4)
 
 
+ESTIMATORS = ("EXACT", "LIPSCHITZ", "TAYLOR", "QUADRATIC", "LINEAR")
+ALGEBRAIC_MODES = ("SURFACE", "SOLID")
+
+
+@dataclass
+class Algebraic:
+    """A leaf: the zero set of a polynomial in object-local coordinates,
+    inside the local sphere of ``bound_radius``. ``estimator`` picks how the
+    tracer steps towards it (see glsl/alg_*.glsl); the Taylor parameters are
+    those of the paper's Algorithm 2."""
+
+    name: str
+    matrix: np.ndarray
+    polynomial: "Polynomial"
+    bound_radius: float = 2.0
+    mode: str = "SURFACE"
+    estimator: str = "EXACT"
+    taylor_lambda: float = 0.5
+    taylor_r0: float = 0.0
+    taylor_iterations: int = 4
+
+    def __post_init__(self) -> None:
+        if self.mode not in ALGEBRAIC_MODES:
+            raise ValueError(f"{self.name}: unknown mode {self.mode!r}")
+        if self.estimator not in ESTIMATORS:
+            raise ValueError(f"{self.name}: unknown estimator {self.estimator!r}")
+        self.matrix = np.asarray(self.matrix, dtype=np.float64).reshape(4, 4)
+
+
 @dataclass
 class Operation:
     """An inner node: a set operation over its ordered operands."""
@@ -50,7 +81,7 @@ class Operation:
             raise ValueError(f"{self.name}: unknown operation {self.op!r}")
 
 
-Node = Union[Primitive, Operation]
+Node = Union[Primitive, Algebraic, Operation]
 
 
 @dataclass(frozen=True)
@@ -59,6 +90,7 @@ class Problem:
 
     name: str
     message: str
+    fatal: bool = False  # bad input that stops a bake (exit 2); the viewport drops the object
 
     def __str__(self) -> str:
         return f"{self.name}: {self.message}"
@@ -71,12 +103,12 @@ class SceneTree:
     roots: list[Node] = field(default_factory=list)
     problems: list[Problem] = field(default_factory=list)
 
-    def primitives(self) -> list[Primitive]:
-        """All leaves in depth-first order."""
-        out: list[Primitive] = []
+    def primitives(self) -> list[Node]:
+        """All leaves (primitives and algebraic surfaces) in depth-first order."""
+        out: list[Node] = []
 
         def walk(node: Node) -> None:
-            if isinstance(node, Primitive):
+            if not isinstance(node, Operation):
                 out.append(node)
             else:
                 for c in node.children:

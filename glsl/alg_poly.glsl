@@ -1,0 +1,74 @@
+// SPDX-License-Identifier: GPL-3.0-or-later
+// Univariate polynomial arithmetic for algebraic surfaces along a ray:
+// g(s) = sum c[n] s^n, n < ALG_N (ALG_N = highest degree in the scene + 1,
+// a generated constant). Products are truncated at ALG_N, which loses
+// nothing because the total degree never exceeds ALG_N - 1.
+
+// (a * (p + s v)): multiplies by one linear factor of the ray.
+void polyMulLinear(inout float a[ALG_N], float p, float v)
+{
+  for (int n = ALG_N - 1; n > 0; n--) {
+    a[n] = p * a[n] + v * a[n - 1];
+  }
+  a[0] = p * a[0];
+}
+
+void polyMul(in float a[ALG_N], in float b[ALG_N], out float r[ALG_N])
+{
+  for (int n = 0; n < ALG_N; n++) {
+    float acc = 0.0;
+    for (int m = 0; m <= n; m++) {
+      acc += a[m] * b[n - m];
+    }
+    r[n] = acc;
+  }
+}
+
+void polyAxpy(inout float acc[ALG_N], float k, in float b[ALG_N])
+{
+  for (int n = 0; n < ALG_N; n++) {
+    acc[n] += k * b[n];
+  }
+}
+
+float polyEval(in float c[ALG_N], float s)
+{
+  float r = c[ALG_N - 1];
+  for (int n = ALG_N - 2; n >= 0; n--) {
+    r = r * s + c[n];
+  }
+  return r;
+}
+
+// Exit distance of the ray q + t v from the sphere |q| <= R (t in the units
+// of v), or -1 when the ray misses it; q inside or on the sphere.
+float ballExit(vec3 q, vec3 v, float R)
+{
+  float a = dot(v, v);
+  float b = dot(q, v);
+  float c = dot(q, q) - R * R;
+  float disc = b * b - a * c;
+  return disc < 0.0 ? -1.0 : (-b + sqrt(disc)) / a;
+}
+
+// Along-ray distance from outside to the sphere (exact), or "never" (1e10)
+// when the ray misses it or moves away: along this ray the surface, which
+// lies inside the sphere, cannot be met. Both are safe steps along the ray.
+float ballApproach(vec3 q, vec3 v, float R)
+{
+  float a = dot(v, v);
+  float b = dot(q, v);
+  float c = dot(q, q) - R * R;
+  float disc = b * b - a * c;
+  if (disc < 0.0 || b > 0.0) {
+    return 1e10;
+  }
+  return (-b - sqrt(disc)) / a;
+}
+
+// Within this relative margin a point counts as inside the bound sphere, so
+// a step that lands on the sphere does not stall just outside it.
+bool ballInside(vec3 q, float R)
+{
+  return dot(q, q) <= R * R * (1.0 + 1e-4);
+}

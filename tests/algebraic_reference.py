@@ -1,0 +1,529 @@
+# SPDX-License-Identifier: GPL-3.0-or-later
+"""Independent float64 numpy reference ("oracle") for algebraic-surface tests.
+
+A polynomial is kept in *sparse form*: a list of terms ``(coef, i, j, k)``
+meaning ``sum coef * x^i * y^j * z^k`` in object-local coordinates.  Nothing
+here is ported from the renderer: the parser, the ray expansion and the root
+finder are written from scratch and only need numpy.
+
+* :func:`parse_poly` - a small recursive-descent expander (never ``eval``).
+* :func:`poly_eval`, :func:`poly_grad`, :func:`normal`, :func:`singular_mask`.
+* :func:`ray_coefficients` - exact binomial expansion of ``f(o + t d)`` in t.
+* :func:`first_root` - first zero of ``f`` along rays inside the bound ball
+  ``|p| <= R``; modes 'SURFACE' (two-sided zero set, touching zeros included)
+  and 'SOLID' (boundary of ``{f < 0}``, sign changes only).
+* :data:`HARD_SURFACES` - catalogue of hard cases; :func:`views` and
+  :func:`pixel_rays` - test cameras (row 0 top, column 0 left).
+
+Root finding ("derivative cascade"): along a ray, after re-centring at the
+ball entry ``t0``, ``g(s) = f(o + (t0 + s) d)`` is a polynomial in ``s`` on
+``[0, L]``.  The highest non-trivial derivative is linear; working down, the
+sign-change roots of ``g^(k+1)`` split ``[0, L]`` into pieces on which
+``g^(k)`` is monotone, so each of its sign changes is bracketed and found by
+bisection to full precision.  No root of odd multiplicity can be missed (up
+to rounding of the computed coefficients).  At level 0 the critical points
+of ``g`` are also tested for touching zeros: ``|g| <= touch_tol * gabs``
+where ``gabs`` is the same expansion with every term and coordinate replaced
+by its absolute value (a bound on the rounding scale of ``g``).
+"""
+from __future__ import annotations
+
+import math
+import re
+from typing import NamedTuple
+
+import numpy as np
+
+Terms = list  # list[tuple[float, int, int, int]]
+
+# ------------------------------------------------------------------ parser
+_TOKEN = re.compile(r"\s*(?:(\d+\.?\d*(?:[eE][+-]?\d+)?|\.\d+(?:[eE][+-]?\d+)?)"
+                    r"|([A-Za-z_][A-Za-z_0-9]*)|(\*\*|[-+*/^()]))")
+_VARS = {'x': (1, 0, 0), 'y': (0, 1, 0), 'z': (0, 0, 1)}
+
+
+def _padd(a, b, sign=1.0):
+    out = dict(a)
+    for key, c in b.items():
+        out[key] = out.get(key, 0.0) + sign * c
+    return {k: c for k, c in out.items() if c != 0.0}
+
+
+def _pmul(a, b):
+    out = {}
+    for (i1, j1, k1), c1 in a.items():
+        for (i2, j2, k2), c2 in b.items():
+            key = (i1 + i2, j1 + j2, k1 + k2)
+            out[key] = out.get(key, 0.0) + c1 * c2
+    return {k: c for k, c in out.items() if c != 0.0}
+
+
+def _ppow(a, n):
+    result, base = {(0, 0, 0): 1.0}, a
+    while n:
+        if n & 1:
+            result = _pmul(result, base)
+        n >>= 1
+        if n:
+            base = _pmul(base, base)
+    return result
+
+
+class _Parser:
+    """expr := term (('+'|'-') term)*; term := factor (('*'|'/') factor)*;
+    factor := ('-'|'+') factor | atom ['^' INT]; atom := NUM | NAME | (expr).
+    Division only by a constant; '**' is accepted as '^'."""
+
+    def __init__(self, text, names):
+        self.names, self.toks, pos = names, [], 0
+        text = text.rstrip()
+        while pos < len(text):
+            m = _TOKEN.match(text, pos)
+            if not m or m.end() == pos:
+                raise ValueError(f"bad character at {pos}: {text[pos:pos + 10]!r}")
+            num, name, op = m.groups()
+            self.toks.append(('num', num) if num else ('name', name) if name
+                             else ('op', '^' if op == '**' else op))
+            pos = m.end()
+        self.i = 0
+
+    def peek(self):
+        return self.toks[self.i] if self.i < len(self.toks) else ('end', None)
+
+    def take(self, value=None):
+        tok = self.peek()
+        if value is not None and tok != ('op', value):
+            raise ValueError(f"expected {value!r}, got {tok[1]!r}")
+        self.i += 1
+        return tok
+
+    def parse(self):
+        out = self.expr()
+        if self.peek()[0] != 'end':
+            raise ValueError(f"unexpected {self.peek()[1]!r}")
+        return out
+
+    def expr(self):
+        out = self.term()
+        while self.peek() in (('op', '+'), ('op', '-')):
+            sign = 1.0 if self.take()[1] == '+' else -1.0
+            out = _padd(out, self.term(), sign)
+        return out
+
+    def term(self):
+        out = self.factor()
+        while self.peek() in (('op', '*'), ('op', '/')):
+            if self.take()[1] == '*':
+                out = _pmul(out, self.factor())
+                continue
+            div = self.factor()
+            if set(div) - {(0, 0, 0)} or not div:
+                raise ValueError("division only by a non-zero constant")
+            out = {k: c / div[(0, 0, 0)] for k, c in out.items()}
+        return out
+
+    def factor(self):
+        if self.peek() in (('op', '-'), ('op', '+')):
+            sign = -1.0 if self.take()[1] == '-' else 1.0
+            return {k: sign * c for k, c in self.factor().items()}
+        base = self.atom()
+        if self.peek() == ('op', '^'):
+            self.take()
+            kind, val = self.take()
+            if kind != 'num' or not val.isdigit() or int(val) > 64:
+                raise ValueError(f"exponent must be an integer 0..64, got {val!r}")
+            base = _ppow(base, int(val))
+        return base
+
+    def atom(self):
+        kind, val = self.take()
+        if kind == 'num':
+            return {(0, 0, 0): float(val)} if float(val) else {}
+        if kind == 'name':
+            if val in _VARS:
+                return {_VARS[val]: 1.0}
+            if val not in self.names:
+                raise ValueError(f"unknown name {val!r}")
+            c = float(self.names[val])
+            return {(0, 0, 0): c} if c else {}
+        if val == '(':
+            out = self.expr()
+            self.take(')')
+            return out
+        raise ValueError(f"unexpected {val!r}")
+
+
+def parse_poly(text: str, names: dict | None = None) -> Terms:
+    """Expand ``text`` into sparse terms ``[(coef, i, j, k), ...]`` sorted by
+    exponents (exact zeros dropped)."""
+    poly = _Parser(text, names or {}).parse()
+    return [(c, i, j, k) for (i, j, k), c in sorted(poly.items())]
+
+
+def degree(terms: Terms) -> int:
+    """Total degree (0 for an empty/zero polynomial)."""
+    return max((i + j + k for _, i, j, k in terms), default=0)
+
+
+# ------------------------------------------------------------------ fields
+def poly_eval(terms: Terms, p) -> np.ndarray:
+    """f at points ``p`` shaped (..., 3)."""
+    p = np.asarray(p, dtype=np.float64)
+    out = np.zeros(p.shape[:-1])
+    for c, i, j, k in terms:
+        out += c * p[..., 0] ** i * p[..., 1] ** j * p[..., 2] ** k
+    return out
+
+
+def poly_grad(terms: Terms, p) -> np.ndarray:
+    """Analytic gradient of f at ``p`` (..., 3) -> (..., 3)."""
+    p = np.asarray(p, dtype=np.float64)
+    x, y, z = p[..., 0], p[..., 1], p[..., 2]
+    g = np.zeros(p.shape)
+    for c, i, j, k in terms:
+        if i:
+            g[..., 0] += c * i * x ** (i - 1) * y ** j * z ** k
+        if j:
+            g[..., 1] += c * j * x ** i * y ** (j - 1) * z ** k
+        if k:
+            g[..., 2] += c * k * x ** i * y ** j * z ** (k - 1)
+    return g
+
+
+def normal(terms: Terms, p) -> np.ndarray:
+    """Unit gradient (outward from ``{f < 0}``); the zero vector where the
+    gradient is exactly zero."""
+    g = poly_grad(terms, p)
+    n = np.linalg.norm(g, axis=-1, keepdims=True)
+    return np.divide(g, n, out=np.zeros_like(g), where=n > 0)
+
+
+def singular_mask(terms: Terms, p, tol: float = 1e-2, scale=None) -> np.ndarray:
+    """True where ``|grad f(p)| <= tol * scale``.  ``scale`` defaults to the
+    median ``|grad f|`` over the finite points in ``p`` (the typical gradient on
+    the tested hits), so the mask is invariant to rescaling f.  Near a node or
+    singular line |grad f| falls linearly with distance, so this excludes a
+    neighbourhood of relative size ~tol around the singular set."""
+    gn = np.linalg.norm(poly_grad(terms, p), axis=-1)
+    if scale is None:
+        finite = gn[np.isfinite(gn)]
+        scale = float(np.median(finite)) if finite.size else 0.0
+    return ~(gn > tol * scale)
+
+
+def near_singular(entry: dict, p, dist: float) -> np.ndarray:
+    """True where ``p`` lies within ``dist`` of a catalogue entry's listed
+    singular points / lines (geometric alternative to :func:`singular_mask`)."""
+    p = np.asarray(p, dtype=np.float64)
+    out = np.zeros(p.shape[:-1], bool)
+    for s in entry.get('singular', ()):
+        if np.ndim(s[0]) == 0:  # a point
+            out |= np.linalg.norm(p - np.asarray(s, float), axis=-1) <= dist
+        else:  # a line (point, direction)
+            q, u = np.asarray(s[0], float), np.asarray(s[1], float)
+            u = u / np.linalg.norm(u)
+            r = p - q
+            r = r - (r @ u)[..., None] * u
+            out |= np.linalg.norm(r, axis=-1) <= dist
+    return out
+
+
+# ------------------------------------------------------------------ rays
+def _binom_rows(o, d, e):
+    """(N, e+1) coefficients of (o + t d)^e in powers of t."""
+    n = np.arange(e + 1)
+    binom = np.array([math.comb(e, a) for a in n], dtype=np.float64)
+    return binom * o[:, None] ** (e - n) * d[:, None] ** n
+
+
+def _conv(a, b):
+    out = np.zeros((a.shape[0], a.shape[1] + b.shape[1] - 1))
+    for n in range(a.shape[1]):
+        out[:, n:n + b.shape[1]] += a[:, n:n + 1] * b
+    return out
+
+
+def ray_coefficients(terms: Terms, o, d) -> np.ndarray:
+    """c (N, deg+1) with ``f(o + t d) = sum_n c[:, n] t^n`` (o, d (N, 3)),
+    by binomial expansion of every monomial."""
+    o = np.asarray(o, dtype=np.float64).reshape(-1, 3)
+    d = np.asarray(d, dtype=np.float64).reshape(-1, 3)
+    out = np.zeros((o.shape[0], degree(terms) + 1))
+    cache = {}
+
+    def rows(axis, e):
+        if (axis, e) not in cache:
+            cache[axis, e] = _binom_rows(o[:, axis], d[:, axis], e)
+        return cache[axis, e]
+
+    for c, i, j, k in terms:
+        prod = _conv(_conv(rows(0, i), rows(1, j)), rows(2, k))
+        out[:, :i + j + k + 1] += c * prod
+    return out
+
+
+def _horner(c, s):
+    """Evaluate per-ray polynomials c (N, q) at s (N, P)."""
+    r = np.repeat(c[:, -1:], s.shape[1], axis=1)
+    for n in range(c.shape[1] - 2, -1, -1):
+        r = r * s + c[:, n:n + 1]
+    return r
+
+
+def _bisect(c, lo, hi, vlo, iters=80):
+    """Sign-change root of c on [lo, hi] (all (N, P)); vlo = value at lo."""
+    pos = vlo > 0
+    for _ in range(iters):
+        mid = 0.5 * (lo + hi)
+        right = (_horner(c, mid) > 0) == pos
+        lo, hi = np.where(right, mid, lo), np.where(right, hi, mid)
+    return 0.5 * (lo + hi)
+
+
+def _segment_roots(c, cabs, L, mode, touch_tol, zero_tol):
+    """First root s in [0, L] of each row of c; returns (s, touch, degenerate)."""
+    N, m1 = c.shape
+    Lp = L[:, None] ** np.arange(m1)
+    size = np.maximum((cabs * Lp).sum(1), 1e-300)
+    degenerate = (np.abs(c) * Lp).sum(1) <= zero_tol * size
+    c = c.copy()
+    for n in range(m1 - 1, 0, -1):  # strip negligible leading coefficients
+        small = (np.abs(c[:, n]) * Lp[:, n] <= 1e-13 * size) & np.all(c[:, n + 1:] == 0, 1)
+        c[small, n] = 0.0
+    fact = [math.factorial(n) for n in range(m1)]
+    breaks = np.zeros((N, 0))
+    for k in range(m1 - 1, -1, -1):
+        dk = c[:, k:] * np.array([fact[n + k] / fact[n] for n in range(m1 - k)])
+        pts = np.concatenate([np.zeros((N, 1)), np.sort(breaks, 1), L[:, None]], 1)
+        vals = _horner(dk, pts)
+        va, vb = vals[:, :-1], vals[:, 1:]
+        change = va * vb < 0
+        root = _bisect(dk, pts[:, :-1].copy(), pts[:, 1:].copy(), va)
+        root = np.where(change, root, np.where(va == 0, pts[:, :-1],
+                                               np.where(vb == 0, pts[:, 1:], np.nan)))
+        if k:
+            breaks = np.where(np.isnan(root), L[:, None], root)
+    inf = np.full(N, np.inf)
+    if mode == 'SOLID':
+        entering = vb < 0  # earlier pieces end with g >= 0, so va >= 0 here
+        first = np.argmax(entering, 1)
+        s = np.where(entering.any(1), root[np.arange(N), first], inf)
+        s = np.where(vals[:, 0] < 0, 0.0, s)
+        touch = np.zeros(N, bool)
+    else:
+        s_cross = np.nanmin(np.where(np.isnan(root), np.inf, root), 1)
+        near = np.abs(vals) <= touch_tol * _horner(cabs, pts)
+        s_touch = np.where(near, pts, np.inf).min(1)
+        s, touch = np.minimum(s_cross, s_touch), s_touch < s_cross
+    s = np.where(degenerate, 0.0, s)
+    return s, touch & ~degenerate, degenerate
+
+
+def first_root(terms: Terms, origins, dirs, R: float, mode: str = 'SURFACE',
+               t_max=np.inf, *, touch_tol: float = 1e-9, zero_tol: float = 1e-12,
+               info: bool = False, chunk: int = 4096):
+    """First zero of f on rays ``o + t d`` (t >= 0) inside the ball |p| <= R.
+
+    origins, dirs: (..., 3); returns ``(hit, t)`` shaped (...) with t = inf on
+    a miss.  SURFACE: smallest root in [t0, t1] (sign changes, touching zeros
+    at critical points of g with |g| <= touch_tol*gabs, and s = 0 / s = L
+    within that tolerance).  SOLID: t0 if f(o + t0 d) < 0, else the first
+    crossing into f < 0.  A ray along which g is identically ~0
+    (sum|c_n|L^n <= zero_tol * sum|cabs_n|L^n) hits at t0 in both modes.
+    With ``info=True`` also returns ``{'touch', 'degenerate', 't0', 't1'}``.
+    """
+    o = np.asarray(origins, dtype=np.float64)
+    d = np.broadcast_to(np.asarray(dirs, dtype=np.float64), o.shape)
+    shape = o.shape[:-1]
+    o, d = o.reshape(-1, 3), d.reshape(-1, 3)
+    tmax = np.broadcast_to(np.asarray(t_max, dtype=np.float64), shape).reshape(-1)
+    a, b, cc = (d * d).sum(1), (o * d).sum(1), (o * o).sum(1) - R * R
+    disc = b * b - a * cc
+    root = np.sqrt(np.maximum(disc, 0.0))
+    t0 = np.maximum((-b - root) / a, 0.0)
+    t1 = np.minimum((-b + root) / a, tmax)
+    live = (disc >= 0) & (t1 >= t0)
+    abs_terms = [(abs(c), i, j, k) for c, i, j, k in terms]
+    t = np.full(o.shape[0], np.inf)
+    touch, degen = np.zeros(o.shape[0], bool), np.zeros(o.shape[0], bool)
+    idx = np.nonzero(live)[0]
+    for start in range(0, idx.size, chunk):
+        sel = idx[start:start + chunk]
+        oc = o[sel] + t0[sel, None] * d[sel]
+        c = ray_coefficients(terms, oc, d[sel])
+        cabs = ray_coefficients(abs_terms, np.abs(oc), np.abs(d[sel]))
+        s, tc, dg = _segment_roots(c, cabs, t1[sel] - t0[sel], mode.upper(),
+                                   touch_tol, zero_tol)
+        t[sel], touch[sel], degen[sel] = t0[sel] + s, tc, dg
+    hit = np.isfinite(t)
+    out = (hit.reshape(shape), t.reshape(shape))
+    if info:
+        extra = {'touch': touch.reshape(shape), 'degenerate': degen.reshape(shape),
+                 't0': np.where(live, t0, np.nan).reshape(shape),
+                 't1': np.where(live, t1, np.nan).reshape(shape)}
+        return out + (extra,)
+    return out
+
+
+# ------------------------------------------------------------------ catalogue
+_PHI = (1.0 + math.sqrt(5.0)) / 2.0
+_TORUS = "((X)^2+(Y)^2+(Z)^2+A^2-B^2)^2 - 4*A^2*((X)^2+(Y)^2)"
+
+
+def _torus(X, Y, Z):
+    return '(' + _TORUS.replace('X', X).replace('Y', Y).replace('Z', Z) + ')'
+
+
+HARD_SURFACES = [
+    dict(name='kummer_paper',
+         text='(x^2+y^2+z^2)*(K1*x^2+K2*y^2) - 2*z*(x^2+y^2)',
+         names={'K1': 0.5, 'K2': 1.0}, R=5.0, mode='SURFACE',
+         notes='Union over azimuth phi of circles r = 2 u_z / (K1 cos^2 phi + '
+               'K2 sin^2 phi) through the origin (z in [0, 4]) plus the whole '
+               'z axis: every term has degree >= 2 in (x, y), so the axis lies '
+               'in f = 0 with grad f = 0 there (singular line, a double root '
+               'on rays crossing it; a ray along it is identically zero).',
+         singular=[((0.0, 0.0, 0.0), (0.0, 0.0, 1.0))]),
+    dict(name='heart', text='(x^2+9/4*y^2+z^2-1)^3 - x^2*z^3 - 9/80*y^2*z^3',
+         names={}, R=1.6, mode='SOLID',
+         notes='Degree 6 closed solid; cusps at (0, 0, +-1) (dimple and tip).',
+         singular=[(0.0, 0.0, 1.0), (0.0, 0.0, -1.0)]),
+    dict(name='barth_sextic',
+         text='4*(phi^2*x^2-y^2)*(phi^2*y^2-z^2)*(phi^2*z^2-x^2)'
+              ' - (1+2*phi)*(x^2+y^2+z^2-1)^2',
+         names={'phi': _PHI}, R=1.8, mode='SURFACE',
+         notes='Degree 6 with 65 real nodes (icosahedral symmetry), unbounded '
+               'cones cut by the ball; nodes not listed, use singular_mask.',
+         singular=[]),
+    dict(name='cayley_cubic', text='4*(x^2+y^2+z^2) + 16*x*y*z - 1',
+         names={}, R=1.5, mode='SOLID',
+         notes='Cubic with 4 nodes (conical double points), unbounded arms.',
+         singular=[(-0.5, -0.5, -0.5), (-0.5, 0.5, 0.5), (0.5, -0.5, 0.5),
+                   (0.5, 0.5, -0.5)]),
+    dict(name='double_cone', text='x^2 + y^2 - z^2', names={}, R=1.0,
+         mode='SOLID', notes='Quadric with a node at the origin; the axis_z '
+         'centre ray runs through the apex.', singular=[(0.0, 0.0, 0.0)]),
+    dict(name='whitney_umbrella', text='y^2 - z^2*x', names={}, R=1.0,
+         mode='SURFACE',
+         notes='The x axis lies in f = 0 and is singular; for x < 0 it is an '
+               'isolated "handle" line (f = y^2 + |x| z^2 >= 0), visible only '
+               'as double roots in SURFACE mode.',
+         singular=[((0.0, 0.0, 0.0), (1.0, 0.0, 0.0))]),
+    dict(name='pluecker_conoid', text='z*(x^2+y^2) - x^2 + y^2', names={},
+         R=1.5, mode='SURFACE',
+         notes='Ruled cubic z = cos(2 phi), made of lines through the z axis; '
+               'the whole z axis is a singular double line (|z| > 1: isolated).',
+         singular=[((0.0, 0.0, 0.0), (0.0, 0.0, 1.0))]),
+    dict(name='needle', text='10000*(x^2+y^2) + z^2 - 1', names={}, R=1.2,
+         mode='SOLID',
+         notes='Hair-thin spike: ellipsoid of radius 0.01 (~1e-2 R) and '
+               'half-length 1; |grad f| = 200 on the side vs 2 at the tips.',
+         singular=[]),
+    dict(name='saddle', text='z - x*y', names={}, R=1.0, mode='SURFACE',
+         notes='Unbounded ruled sheet met at grazing angles; the x and y axes '
+               'lie in it (smooth, non-singular): the axis_x centre ray and '
+               'ortho_x centre ray are identically zero.', singular=[]),
+    dict(name='shallow_sheet', text='z - 0.1*x^2', names={}, R=1.0,
+         mode='SOLID', notes='Nearly planar sheet through the origin; rays in '
+         'the plane z = 0 (axis views) graze it over a long stretch.',
+         singular=[]),
+    dict(name='near_spheres',
+         text='((x-1.01)^2+y^2+z^2-1)*((x+1.01)^2+y^2+z^2-1)', names={},
+         R=2.5, mode='SOLID',
+         notes='Two unit spheres with a gap of 0.02 at the origin; f < 0 '
+               'inside exactly one of them.', singular=[]),
+    dict(name='torus', text=_torus('x', 'y', 'z'), names={'A': 1.0, 'B': 0.35},
+         R=1.5, mode='SOLID', notes='Torus as a quartic, major A, minor B; '
+         'four roots per ray.', singular=[]),
+    dict(name='shell12', text='(x^2+y^2+z^2-1)^6 - 0.001', names={}, R=1.5,
+         mode='SOLID',
+         notes='Degree 12 with heavy cancellation: spheres r^2 = 1 +- 0.001^(1/6) '
+               '(r ~ 0.8269, 1.1472); f < 0 in the shell between.',
+         singular=[]),
+    dict(name='torus_chain12',
+         text=_torus('x+1', 'y', 'z') + '*' + _torus('x', 'z', 'y') + '*'
+              + _torus('x-1', 'y', 'z'),
+         names={'A': 1.0, 'B': 0.25}, R=2.6, mode='SOLID',
+         notes='Degree 12 product of three linked tori (xy at x = -1, xz at 0, '
+               'xy at x = +1); up to 12 roots per ray.', singular=[]),
+]
+
+
+# ------------------------------------------------------------------ cameras
+class View(NamedTuple):
+    """Pinhole (fov = vertical field of view, radians) or orthographic
+    (half_height set, fov None) camera; width/height in pixels."""
+    origin: np.ndarray
+    target: np.ndarray
+    up: np.ndarray
+    fov: float | None
+    half_height: float | None
+    width: int
+    height: int
+
+
+def views(R: float) -> dict:
+    """Named test views of the ball of radius R (odd sizes: a pixel centre
+    sits exactly on the image centre)."""
+    v = lambda *a: np.array(a, dtype=np.float64)
+    gen = v(2.0, -3.0, 1.5) / np.linalg.norm(v(2.0, -3.0, 1.5))
+    O, Z, Y = v(0, 0, 0), v(0, 0, 1), v(0, 1, 0)
+    near = 2.2 * math.asin(1.0 / 3.0)
+    return {
+        'near': View(3 * R * gen, O, Z, near, None, 65, 49),
+        'far': View(300 * R * gen, O, Z, 2.2 * math.asin(1.0 / 300.0), None, 65, 49),
+        'axis_x': View(v(3 * R, 0, 0), O, Z, near, None, 63, 47),
+        'axis_y': View(v(0, -3 * R, 0), O, Z, near, None, 63, 47),
+        'axis_z': View(v(0, 0, 3 * R), O, Y, near, None, 63, 47),
+        'ortho_x': View(v(3 * R, 0, 0), O, Z, None, 1.1 * R, 63, 47),
+        'ortho_z': View(v(0, 0, 3 * R), O, Y, None, 1.1 * R, 63, 47),
+    }
+
+
+def _frame(view):
+    f = np.asarray(view.target, float) - np.asarray(view.origin, float)
+    f /= np.linalg.norm(f)
+    r = np.cross(f, np.asarray(view.up, float))
+    r /= np.linalg.norm(r)
+    return f, r, np.cross(r, f)
+
+
+def camera_matrix(view: View) -> np.ndarray:
+    """4x4 camera-to-world matrix (Blender convention: looks down local -Z,
+    +Y up, +X right).  Blender lens for sensor_fit VERTICAL with sensor height
+    h: lens = h / (2 tan(fov / 2)); ortho_scale = 2 * half_height * W / H
+    with the AUTO fit when W > H."""
+    f, r, u = _frame(view)
+    M = np.eye(4)
+    M[:3, 0], M[:3, 1], M[:3, 2], M[:3, 3] = r, u, -f, view.origin
+    return M
+
+
+def pixel_rays(view: View):
+    """(origins, unit dirs) each (H, W, 3) through pixel centres; row 0 top,
+    column 0 left; right = forward x up, image up = right x forward."""
+    f, r, u = _frame(view)
+    W, H = view.width, view.height
+    half = view.half_height if view.fov is None else math.tan(view.fov / 2)
+    pix = 2.0 * half / H
+    X, Y = np.meshgrid((np.arange(W) + 0.5 - 0.5 * W) * pix,
+                       (0.5 * H - np.arange(H) - 0.5) * pix)
+    plane = X[..., None] * r + Y[..., None] * u
+    if view.fov is None:
+        return np.asarray(view.origin, float) + plane, np.broadcast_to(f, plane.shape).copy()
+    dirs = f + plane
+    dirs /= np.linalg.norm(dirs, axis=-1, keepdims=True)
+    return np.broadcast_to(np.asarray(view.origin, float), dirs.shape).copy(), dirs
+
+
+def entry_terms(entry: dict) -> Terms:
+    """Parsed terms of a catalogue entry."""
+    return parse_poly(entry['text'], entry['names'])
+
+
+if __name__ == '__main__':  # quick self-check of the catalogue
+    for e in HARD_SURFACES:
+        T = entry_terms(e)
+        o, dd = pixel_rays(views(e['R'])['near'])
+        hit, _ = first_root(T, o, dd, e['R'], e['mode'])
+        print(f"{e['name']:18s} deg {degree(T):2d} terms {len(T):3d} hits {hit.mean():.3f}")
