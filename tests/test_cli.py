@@ -122,3 +122,17 @@ def test_unknown_command():
     res = sdf("frobnicate")
     assert res.returncode == 2
     assert errors(res) == ["sdf: unknown command 'frobnicate' (bake, demo, test or bench)"]
+
+
+def test_bad_polynomial_exits_2_naming_the_object(scene_file, tmp_path):
+    text = GOOD_SCENE + textwrap.dedent("""
+        a = bpy.data.objects.new("Wavy", None)
+        scene.collection.objects.link(a)
+        a.sdf.kind = "ALGEBRAIC"
+        a.sdf.polynomial = "x^2 + sin(y) - 1"
+    """)
+    res = sdf("bake", scene_file(text), "--out", str(tmp_path / "x.exr"))
+    assert res.returncode == 2
+    (line,) = errors(res)
+    assert line.startswith("sdf bake: object 'Wavy': polynomial: function 'sin'")
+    assert not (tmp_path / "x.exr").exists()

@@ -47,6 +47,28 @@ class SDF_OT_add_primitive(bpy.types.Operator):
         return {"FINISHED"}
 
 
+class SDF_OT_add_algebraic(bpy.types.Operator):
+    """Add an empty that draws the zero set of a polynomial at the 3D cursor"""
+
+    bl_idname = "sdf.add_algebraic"
+    bl_label = "Add SDF Algebraic Surface"
+    bl_options = {"REGISTER", "UNDO"}
+
+    polynomial: StringProperty(name="Polynomial", default="x^2 + y^2 + z^2 - 1",
+                               description="Polynomial in local x, y, z; edit it later in the object's SDF panel")
+
+    @classmethod
+    def poll(cls, context):
+        return context.mode == "OBJECT"
+
+    def execute(self, context):
+        obj = _new_empty(context, "SDF Algebraic", "SPHERE")
+        obj.sdf.kind = "ALGEBRAIC"
+        obj.sdf.polynomial = self.polynomial
+        obj.empty_display_size = obj.sdf.bound_radius
+        return {"FINISHED"}
+
+
 class SDF_OT_add_operation(bpy.types.Operator):
     """Add an SDF set operation at the 3D cursor; selected SDF objects can become its operands"""
 
@@ -169,7 +191,7 @@ def _render_menu(self, context):
     self.layout.operator(SDF_OT_bake.bl_idname, icon="RENDER_STILL")
 
 
-_classes = (SDF_OT_bake, SDF_OT_add_primitive, SDF_OT_add_operation, SDF_OT_select)
+_classes = (SDF_OT_bake, SDF_OT_add_primitive, SDF_OT_add_algebraic, SDF_OT_add_operation, SDF_OT_select)
 
 
 def register() -> None:

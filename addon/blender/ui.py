@@ -5,7 +5,7 @@ from __future__ import annotations
 
 import bpy
 
-from ..core.ir import Operation, Primitive
+from ..core.ir import Algebraic, Operation, Primitive
 from . import overlay, read_scene
 from .props import OPERATION_ITEMS, PRIMITIVE_ITEMS
 
@@ -23,6 +23,7 @@ class VIEW3D_MT_sdf_add(bpy.types.Menu):
         layout.operator_context = "EXEC_REGION_WIN"
         for key, name, _ in PRIMITIVE_ITEMS:
             layout.operator("sdf.add_primitive", text=name, icon=_PRIMITIVE_ICONS[key]).primitive = key
+        layout.operator("sdf.add_algebraic", text="Algebraic Surface", icon="FORCE_HARMONIC")
         layout.separator()
         for key, name, _ in OPERATION_ITEMS:
             layout.operator("sdf.add_operation", text=name, icon=_OPERATION_ICONS[key]).operation = key
@@ -50,6 +51,19 @@ def draw_object_settings(layout, obj) -> None:
         if p == "BOX":
             col.prop(s, "size")
             col.prop(s, "rounding")
+    elif s.kind == "ALGEBRAIC":
+        col.prop(s, "polynomial", text="f(x, y, z)")
+        col.prop(s, "bound_radius")
+        col.prop(s, "mode")
+        col.prop(s, "estimator")
+        if s.estimator == "TAYLOR":
+            col.prop(s, "taylor_lambda")
+            col.prop(s, "taylor_r0")
+        if s.estimator in ("TAYLOR", "LIPSCHITZ"):
+            col.prop(s, "taylor_iterations")
+        names = sorted(k for k in obj.keys() if isinstance(obj[k], (int, float)) and not isinstance(obj[k], bool))
+        col.label(text="Names: " + (", ".join(names) if names else "none (add custom properties to use names)"),
+                  icon="PROPERTIES")
     elif s.kind == "OPERATION":
         col.prop(s, "operation")
         col.prop(s, "blend")
@@ -146,6 +160,8 @@ class VIEW3D_PT_sdf_tree(bpy.types.Panel):
             line.separator(factor=1.5 * depth)
             if isinstance(node, Primitive):
                 icon, label = _PRIMITIVE_ICONS[node.shape], node.name
+            elif isinstance(node, Algebraic):
+                icon, label = "FORCE_HARMONIC", f"{node.name}  (degree {node.polynomial.degree}, {node.estimator.lower()})"
             else:
                 icon = _OPERATION_ICONS[node.op]
                 label = f"{node.name}  ({node.op.lower()}{', blended' if node.blend > 0 else ''})"
@@ -159,6 +175,15 @@ class VIEW3D_PT_sdf_tree(bpy.types.Panel):
 
         for r in tree.roots:
             row(r, 0)
+        drawn = {n.name for n in tree.primitives()} | {r.name for r in tree.roots}
+        missing = [p for p in tree.problems if p.name not in drawn]
+        if missing:
+            col.separator()
+            col.label(text="Not drawn:", icon="ERROR")
+            for p in missing:
+                line = col.row(align=True)
+                line.operator("sdf.select", text=p.name, icon="OBJECT_DATA", emboss=False).name = p.name
+                col.label(text=p.message, icon="BLANK1")
 
 
 _classes = (VIEW3D_MT_sdf_add, OBJECT_PT_sdf, SCENE_PT_sdf, VIEW3D_PT_sdf_tree)

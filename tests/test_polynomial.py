@@ -1,0 +1,112 @@
+# SPDX-License-Identifier: GPL-3.0-or-later
+"""The polynomial parser (pure Python) and the algebraic shader structure."""
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+from addon.core import codegen, ir
+from addon.core.polynomial import MAX_DEGREE, PolynomialError, parse
+
+FIG4 = "(x^2+y^2+z^2)(K1 x^2 + K2 y^2) - 2z(x^2+y^2)"
+
+
+def _eval(poly, p):
+    return sum(c * p[0] ** e[0] * p[1] ** e[1] * p[2] ** e[2] for e, c in zip(poly.exponents, poly.coefficients))
+
+
+def test_figure4_expands_exactly():
+    k1, k2 = 0.5, 1.25
+    poly = parse(FIG4, {"K1": k1, "K2": k2})
+    rng = np.random.default_rng(1)
+    for p in rng.normal(size=(20, 3)):
+        x, y, z = p
+        expected = (x * x + y * y + z * z) * (k1 * x * x + k2 * y * y) - 2 * z * (x * x + y * y)
+        assert math.isclose(_eval(poly, p), expected, rel_tol=1e-12, abs_tol=1e-12)
+    assert poly.degree == 4
+
+
+@pytest.mark.parametrize("text", ["x**2 - 2*x*y + y^2", "(x-y)^2", "x^2 -2x y + y^2", "x x - 2 x y + y y"])
+def test_equivalent_spellings(text):
+    assert parse(text).as_dict() == {(2, 0, 0): 1.0, (1, 1, 0): -2.0, (0, 2, 0): 1.0}
+
+
+def test_constants_divide_and_scientific_numbers():
+    assert parse("x/4 + 1.5e-1 y - .5z + 2^3").as_dict() == {(1, 0, 0): 0.25, (0, 1, 0): 0.15, (0, 0, 1): -0.5, (0, 0, 0): 8.0}
+
+
+def test_names_keep_the_shape_when_a_coefficient_is_zero():
+    a, b = parse("K1 x^2 + y", {"K1": 0.0}), parse("K1 x^2 + y", {"K1": 3.0})
+    assert a.exponents == b.exponents and a.coefficients != b.coefficients
+
+
+def test_degree_limit():
+    assert parse(f"x^{MAX_DEGREE} + y - 1").degree == MAX_DEGREE
+    assert parse("(x^2+y^2+z^2-1)^6 - 0.001").degree == 12
+
+
+@pytest.mark.parametrize("text,names,message", [
+    ("", {}, "empty"),
+    ("   ", {}, "empty"),
+    ("sin(x) + y", {}, "function 'sin'"),
+    ("sqrt(x)", {}, "function 'sqrt'"),
+    ("1/x", {}, "division by an expression"),
+    ("x^0.5", {}, "fractional power 0.5"),
+    ("x^(1/2)", {}, "fractional power 0.5"),
+    ("x^-2", {}, "negative power -2"),
+    ("x^y", {}, "exponent with x, y or z"),
+    ("K3 x^2 - 1", {}, "unknown name 'K3'"),
+    ("x^2 + ", {}, "ends too early"),
+    ("(x + 1", {}, "missing ')'"),
+    ("x + 1)", {}, "unexpected ')'"),
+    ("x # y", {}, "unexpected character '#'"),
+    (f"x^{MAX_DEGREE + 1}", {}, "above the limit"),
+    ("(x^2+y^2)^9", {}, "above the limit"),
+    ("K x - 1", {"K": float("nan")}, "not a finite number"),
+    ("K x - 1", {"K": float("inf")}, "not a finite number"),
+    ("1e999 x", {}, "too large"),
+    ("1e300 * 1e300 * x", {}, "overflow"),
+    ("x - x", {}, "zero everywhere"),
+    ("42", {}, "no x, y or z"),
+    ("1/0 x", {}, "division by zero"),
+])
+def test_bad_input_is_explained(text, names, message):
+    with pytest.raises(PolynomialError) as err:
+        parse(text, names)
+    assert message in str(err.value)
+
+
+def _alg(text, names=None, estimator="EXACT", mode="SURFACE", matrix=None):
+    return ir.Algebraic("A", np.eye(4) if matrix is None else matrix, parse(text, names or {}), estimator=estimator,
+                        mode=mode)
+
+
+def test_coefficient_change_is_uniform_only():
+    a = codegen.generate(ir.SceneTree([_alg(FIG4, {"K1": 0.5, "K2": 1.0})]))
+    b = codegen.generate(ir.SceneTree([_alg(FIG4, {"K1": 0.9, "K2": 0.2})]))
+    assert a.key == b.key and not np.array_equal(a.values, b.values)
+    c = codegen.generate(ir.SceneTree([_alg("x^2 + y^2 + z^2 - 1")]))
+    assert c.key != a.key
+
+
+def test_estimators_include_only_their_code():
+    for est, present, absent in [
+        ("EXACT", "alg_exact.glsl", ("alg_taylor.glsl", "alg_lipschitz.glsl")),
+        ("LIPSCHITZ", "alg_lipschitz.glsl", ("alg_exact.glsl", "alg_taylor.glsl")),
+        ("TAYLOR", "alg_taylor.glsl", ("alg_exact.glsl", "alg_lipschitz.glsl")),
+        ("LINEAR", "alg_local.glsl", ("alg_exact.glsl", "alg_taylor.glsl", "alg_lipschitz.glsl")),
+    ]:
+        p = codegen.generate(ir.SceneTree([_alg("x^2 + y^2 - z", estimator=est)]))
+        assert present in p.includes, est
+        for f in absent:
+            assert f not in p.includes, (est, f)
+    plain = codegen.generate(ir.SceneTree([ir.Primitive("s", "SPHERE", np.eye(4))]))
+    assert not any(f.startswith("alg_") for f in plain.includes)
+    assert "return map(p);" in plain.fragment_source
+
+
+def test_names_are_not_in_the_source():
+    p = codegen.generate(ir.SceneTree([ir.Algebraic("My Secret Name", np.eye(4), parse("x^2 + y - 1"))]))
+    assert "Secret" not in p.fragment_source
