@@ -78,8 +78,9 @@ float algFirstRoot(in float c[ALG_N], float S, float eps)
       continue;
     }
     if (w <= eps) {
-      // a root (or a touch within tolerance) lies in [a, a + w]: refine it
-      // by bisection on sign where g changes sign, else keep the interval start
+      // a root (or a touch within tolerance) lies in [a, a + w]: bisect on
+      // the sign where g changes sign; otherwise the surface touches the ray
+      // (a double root, e.g. at a singular line): take the minimum of |g|
       float lo = a;
       float hi = a + w;
       float glo = polyEval(c, lo);
@@ -94,6 +95,17 @@ float algFirstRoot(in float c[ALG_N], float S, float eps)
             lo = mid;
             glo = gm;
           }
+        }
+        return lo;
+      }
+      for (int k = 0; k < 24; k++) {
+        float m1 = lo + (hi - lo) * 0.382;
+        float m2 = lo + (hi - lo) * 0.618;
+        if (abs(polyEval(c, m1)) <= abs(polyEval(c, m2))) {
+          hi = m2;
+        }
+        else {
+          lo = m1;
         }
       }
       return lo;

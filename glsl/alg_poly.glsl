@@ -40,15 +40,29 @@ float polyEval(in float c[ALG_N], float s)
   return r;
 }
 
-// Exit distance of the ray q + t v from the sphere |q| <= R (t in the units
-// of v), or -1 when the ray misses it; q inside or on the sphere.
-float ballExit(vec3 q, vec3 v, float R)
+// Ray q + t v against the sphere |q| <= R (t in the units of v), in the
+// cancellation-free form: the closest approach h = q + t_c v is computed
+// first, so a camera hundreds of radii away keeps the entry point accurate
+// (b^2 - ac would lose it in float32). Returns (t_entry, t_exit), or
+// t_exit < t_entry when the ray misses.
+vec2 ballHits(vec3 q, vec3 v, float R)
 {
   float a = dot(v, v);
-  float b = dot(q, v);
-  float c = dot(q, q) - R * R;
-  float disc = b * b - a * c;
-  return disc < 0.0 ? -1.0 : (-b + sqrt(disc)) / a;
+  float tc = -dot(q, v) / a;
+  vec3 h = q + tc * v;
+  float k = R * R - dot(h, h);
+  if (k < 0.0) {
+    return vec2(1.0, -1.0);
+  }
+  float half_chord = sqrt(k / a);
+  return vec2(tc - half_chord, tc + half_chord);
+}
+
+// Exit distance from the sphere for a point inside it (or -1 if none).
+float ballExit(vec3 q, vec3 v, float R)
+{
+  vec2 t = ballHits(q, v, R);
+  return t.y >= t.x ? t.y : -1.0;
 }
 
 // Along-ray distance from outside to the sphere (exact), or "never" (1e10)
@@ -56,14 +70,8 @@ float ballExit(vec3 q, vec3 v, float R)
 // lies inside the sphere, cannot be met. Both are safe steps along the ray.
 float ballApproach(vec3 q, vec3 v, float R)
 {
-  float a = dot(v, v);
-  float b = dot(q, v);
-  float c = dot(q, q) - R * R;
-  float disc = b * b - a * c;
-  if (disc < 0.0 || b > 0.0) {
-    return 1e10;
-  }
-  return (-b - sqrt(disc)) / a;
+  vec2 t = ballHits(q, v, R);
+  return (t.y < t.x || t.y < 0.0) ? 1e10 : max(t.x, 0.0);
 }
 
 // Within this relative margin a point counts as inside the bound sphere, so

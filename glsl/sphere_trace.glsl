@@ -5,12 +5,15 @@
 // estimators), so stepping by it never passes the first intersection. The hit threshold is a fraction of the pixel
 // footprint at the current depth, so distant surfaces neither band nor cost
 // extra steps. After the hit a few more steps (safe for the same reason, and
-// counted) tighten the depth to a hundredth of the threshold: cheap on
+// counted) tighten the depth to a hundredth of the threshold, each at most
+// the hit tolerance long: cheap on
 // surfaces seen head-on, capped where rays graze. Where they graze, the
 // bounds shrink geometrically (by 1 - sin of the grazing angle for a plane),
 // so the remaining distance is their geometric series d1 d0 / (d0 - d1); that
-// extrapolation is kept only if it lands closer to the surface. It refines
-// depth after the hit decision and never affects which surface is hit.
+// extrapolation is kept only if the isotropic field map() says it lands
+// closer to a surface (a directional step would measure to the next root).
+// It refines depth after the hit decision and never affects which surface
+// is hit.
 const int REFINE_STEPS = 6;
 
 struct TraceResult {
@@ -49,7 +52,14 @@ TraceResult sphereTrace(vec3 ro, vec3 rd)
       d_prev = d;
       d = mapRay(ro + rd * r.t, rd);
       r.steps++;
-      if (d < 0.01 * threshold * pixelFootprint(depth0 + depth_rate * r.t)) {
+      float tol = threshold * pixelFootprint(depth0 + depth_rate * r.t);
+      if (d < 0.01 * tol) {
+        converged = true;
+        break;
+      }
+      if (d > tol) {
+        // a refinement never moves farther than the hit tolerance: a larger
+        // directional step means rounding put us past the root
         converged = true;
         break;
       }
@@ -61,7 +71,7 @@ TraceResult sphereTrace(vec3 ro, vec3 rd)
       r.steps += 2;
       if (d > 0.0 && d_prev > d) {
         float s = min(d * d_prev / (d_prev - d), 64.0 * d);
-        if (abs(mapRay(ro + rd * (r.t + s), rd)) < d) {
+        if (abs(map(ro + rd * (r.t + s))) < d) {
           r.t += s;
         }
       }
