@@ -10,8 +10,9 @@
 // Rajan 1987). The search advances only over intervals proven root-free, so it
 // can never step past the first root (no tunnelling through thin features);
 // intervals that cannot be excluded are halved until they are narrower than
-// the hit tolerance. The exclusion margin covers float32 rounding of the
-// coefficients, so near-touching rays resolve to the tolerance, not beyond it.
+// the hit tolerance, then the root is refined (see algRefineRoot). The
+// exclusion margin covers float32 rounding of the coefficients, so
+// near-touching rays resolve to the tolerance, not beyond it.
 // Returns the root (a safe along-ray distance), or -1 when there is none.
 
 const int ALG_MAX_ITERATIONS = 96;
@@ -62,6 +63,61 @@ int algIntervalSign(in float c[ALG_N], float a, float w)
   return pos ? 1 : (neg ? -1 : 0);
 }
 
+// k-th derivative of g at s, and the size of its terms (the float32 noise scale).
+vec2 algDerivative(in float c[ALG_N], int k, float s)
+{
+  float v = 0.0;
+  float mag = 0.0;
+  for (int n = ALG_N - 1; n >= k; n--) {
+    float f = 1.0;
+    for (int m = 0; m < k; m++) {
+      f *= float(n - m);
+    }
+    v = v * s + f * c[n];
+    mag = mag * abs(s) + abs(f * c[n]);
+  }
+  return vec2(v, mag);
+}
+
+float algBisect(in float c[ALG_N], int k, float lo, float hi)
+{
+  float glo = algDerivative(c, k, lo).x;
+  for (int i = 0; i < 24; i++) {
+    float mid = 0.5 * (lo + hi);
+    float gm = algDerivative(c, k, mid).x;
+    if (glo * gm <= 0.0) {
+      hi = mid;
+    }
+    else {
+      lo = mid;
+      glo = gm;
+    }
+  }
+  return lo;
+}
+
+// The root inside an isolated interval [lo, hi] (narrower than the hit
+// tolerance). A simple root: bisection on g. A multiple root (touching rays,
+// singular lines, rays inside a coordinate plane where f restricts to a cube)
+// is ill-conditioned in g (error ~ noise^(1/m)) but simple in g^(m-1): the
+// first derivative whose sign changes and whose root is well conditioned
+// gives it. A touch with no sign change anywhere keeps the interval start.
+float algRefineRoot(in float c[ALG_N], float lo, float hi)
+{
+  for (int k = 0; k < 3 && k < ALG_N - 1; k++) {
+    if (algDerivative(c, k, lo).x * algDerivative(c, k, hi).x > 0.0) {
+      continue;
+    }
+    float r = algBisect(c, k, lo, hi);
+    vec2 g = algDerivative(c, k, r);
+    float slope = abs(algDerivative(c, k + 1, r).x);
+    if (slope * (hi - lo) > 1e3 * 1.2e-7 * g.y) {
+      return r;  // well conditioned in g^(k)
+    }
+  }
+  return lo;
+}
+
 float algFirstRoot(in float c[ALG_N], float S, float eps)
 {
   float a = 0.0;
@@ -78,37 +134,7 @@ float algFirstRoot(in float c[ALG_N], float S, float eps)
       continue;
     }
     if (w <= eps) {
-      // a root (or a touch within tolerance) lies in [a, a + w]: bisect on
-      // the sign where g changes sign; otherwise the surface touches the ray
-      // (a double root, e.g. at a singular line): take the minimum of |g|
-      float lo = a;
-      float hi = a + w;
-      float glo = polyEval(c, lo);
-      if (glo * polyEval(c, hi) < 0.0) {
-        for (int k = 0; k < 24; k++) {
-          float mid = 0.5 * (lo + hi);
-          float gm = polyEval(c, mid);
-          if (glo * gm <= 0.0) {
-            hi = mid;
-          }
-          else {
-            lo = mid;
-            glo = gm;
-          }
-        }
-        return lo;
-      }
-      for (int k = 0; k < 24; k++) {
-        float m1 = lo + (hi - lo) * 0.382;
-        float m2 = lo + (hi - lo) * 0.618;
-        if (abs(polyEval(c, m1)) <= abs(polyEval(c, m2))) {
-          hi = m2;
-        }
-        else {
-          lo = m1;
-        }
-      }
-      return lo;
+      return algRefineRoot(c, a, a + w);
     }
     w *= 0.5;
   }

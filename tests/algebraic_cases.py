@@ -64,27 +64,67 @@ def compare(entry: dict, view, result) -> dict:
     gpu_hit = result.depth < 1e9
     band = scenes_ref.silhouette_band(hit)
     inner = ~band
-    # tunnelling: the rendered ray passed the first root (hit behind it, or missed it)
-    tol = 1e-2 * R
-    tunnelled = hit & inner & (~gpu_hit | (result.depth > depth + tol))
-    false_hit = gpu_hit & ~hit & inner
-    mismatch = ((gpu_hit != hit) & inner).mean()
-    both = gpu_hit & hit & inner
-    derr = np.abs(result.depth - depth)[both] / R
-    # normals: two-sided surfaces have no preferred side; pixels near singular
-    # points and lines (and where the gradient nearly vanishes) are left out
     pixel = _pixel_size(view, depth)
+    # tunnelling: the rendered ray passed the first root (hit behind it, or
+    # missed it). Touch points on listed singular lines (the Whitney handle, a
+    # 1-D set that only rays crossing it exactly meet) are not counted.
+    touch = aref.near_singular(entry, points.reshape(-1, 3), pixel.reshape(-1)).reshape(hit.shape)
+    tol = 1e-2 * R
+    tunnelled = hit & inner & ~touch & (~gpu_hit | (result.depth > depth + tol))
+    # a false hit: a rendered hit where the oracle sees no surface and the
+    # rendered point is farther from the zero set than the hit tolerance
+    # (0.25 px, doubled), judged by the first-order distance |f| / |grad f|
+    o, d = aref.pixel_rays(view)
+    forward = -aref.camera_matrix(view)[:3, 2]
+    t_gpu = np.where(gpu_hit, result.depth, 0.0) / np.maximum((d * forward).sum(-1), 1e-12)
+    p_gpu = o + d * t_gpu[..., None]
+    f_gpu = np.abs(aref.poly_eval(terms, p_gpu.reshape(-1, 3))).reshape(hit.shape)
+    g_gpu = np.linalg.norm(aref.poly_grad(terms, p_gpu.reshape(-1, 3)), axis=-1).reshape(hit.shape)
+    off_surface = f_gpu / np.maximum(g_gpu, 1e-300) > 0.5 * pixel_at(view, result.depth)
+    on_cap = np.linalg.norm(p_gpu, axis=-1) >= R * (1 - 1e-3)  # SOLID caps lie on the bound sphere
+    if entry["mode"] == "SOLID":
+        off_surface &= ~(on_cap & (aref.poly_eval(terms, p_gpu.reshape(-1, 3)).reshape(hit.shape) < 0))
+    false_hit = gpu_hit & ~hit & off_surface
+    mismatch = ((gpu_hit != hit) & inner).mean()
+    # pixels near singular points and curves of f (listed ones, and wherever
+    # |grad f| < 1 % of its median over the surface seen, e.g. the heart's
+    # equator) are left out of the depth and normal statistics: there the
+    # root's condition number is unbounded for any finite precision. They still
+    # count for tunnelling, false hits and the hit/miss mismatch.
     near_sing = aref.near_singular(entry, points.reshape(-1, 3), 3.0 * pixel.reshape(-1)).reshape(hit.shape)
-    weak = aref.singular_mask(terms, points.reshape(-1, 3)).reshape(hit.shape)
-    ok_n = both & ~near_sing & ~weak
+    weak = np.ones(hit.shape, bool)
+    if hit.any():
+        weak[hit] = aref.singular_mask(terms, points[hit])
+    regular = ~near_sing & ~weak
+    both = gpu_hit & hit & inner & regular
+    derr = np.abs(result.depth - depth)[both] / R
+    # normals: two-sided surfaces have no preferred side
+    ok_n = both
     cosang = np.abs(np.sum(result.normal * normal, axis=-1))
     nerr = np.degrees(np.arccos(np.clip(cosang, -1.0, 1.0)))[ok_n]
     return dict(
         tunnelled=int(tunnelled.sum()), false_hits=int(false_hit.sum()), mismatch=float(mismatch),
         depth_p99=float(np.percentile(derr, 99)) if derr.size else 0.0,
         normal_p99=float(np.percentile(nerr, 99)) if nerr.size else 0.0,
-        hit_fraction=float(hit.mean()), normals_checked=int(ok_n.sum()),
+        hit_fraction=float(hit.mean()), checked=int(ok_n.sum()),
+        singular_excluded=int((gpu_hit & hit & inner & ~regular).sum()),
     )
+
+
+def _dilate(mask: np.ndarray, r: int) -> np.ndarray:
+    """Pixels within r (Chebyshev distance) of a True pixel."""
+    h, w = mask.shape
+    pad = np.pad(mask, r)
+    out = np.zeros_like(mask)
+    for dy in range(2 * r + 1):
+        for dx in range(2 * r + 1):
+            out |= pad[dy:dy + h, dx:dx + w]
+    return out
+
+
+def pixel_at(view, depth):
+    """World size of a pixel at a planar depth."""
+    return _pixel_size(view, depth)
 
 
 def _pixel_size(view, depth):

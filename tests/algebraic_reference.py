@@ -150,7 +150,7 @@ class _Parser:
             out = self.expr()
             self.take(')')
             return out
-        raise ValueError(f"unexpected {val!r}")
+        raise ValueError(f"unexpected {val or 'end of input'!r}")
 
 
 def parse_poly(text: str, names: dict | None = None) -> Terms:
@@ -303,18 +303,17 @@ def _segment_roots(c, cabs, L, mode, touch_tol, zero_tol):
                                                np.where(vb == 0, pts[:, 1:], np.nan)))
         if k:
             breaks = np.where(np.isnan(root), L[:, None], root)
-    inf = np.full(N, np.inf)
-    if mode == 'SOLID':
-        entering = vb < 0  # earlier pieces end with g >= 0, so va >= 0 here
+    inf, thr = np.full(N, np.inf), touch_tol * _horner(cabs, pts)
+    s_touch = np.where(np.abs(vals) <= thr, pts, np.inf).min(1)
+    if mode == 'SOLID':  # enter where g drops below the rounding band
+        entering = vb < -thr[:, 1:]
         first = np.argmax(entering, 1)
-        s = np.where(entering.any(1), root[np.arange(N), first], inf)
-        s = np.where(vals[:, 0] < 0, 0.0, s)
-        touch = np.zeros(N, bool)
+        pick = np.where(change, root, pts[:, :-1])[np.arange(N), first]
+        s = np.where(entering.any(1), pick, inf)
+        s = np.where(vals[:, 0] < -thr[:, 0], 0.0, s)
     else:
-        s_cross = np.nanmin(np.where(np.isnan(root), np.inf, root), 1)
-        near = np.abs(vals) <= touch_tol * _horner(cabs, pts)
-        s_touch = np.where(near, pts, np.inf).min(1)
-        s, touch = np.minimum(s_cross, s_touch), s_touch < s_cross
+        s = np.minimum(np.where(np.isnan(root), np.inf, root).min(1), s_touch)
+    touch = np.isfinite(s_touch) & (s_touch <= s + math.sqrt(touch_tol) * L)
     s = np.where(degenerate, 0.0, s)
     return s, touch & ~degenerate, degenerate
 
@@ -324,13 +323,19 @@ def first_root(terms: Terms, origins, dirs, R: float, mode: str = 'SURFACE',
                info: bool = False, chunk: int = 4096):
     """First zero of f on rays ``o + t d`` (t >= 0) inside the ball |p| <= R.
 
-    origins, dirs: (..., 3); returns ``(hit, t)`` shaped (...) with t = inf on
-    a miss.  SURFACE: smallest root in [t0, t1] (sign changes, touching zeros
-    at critical points of g with |g| <= touch_tol*gabs, and s = 0 / s = L
-    within that tolerance).  SOLID: t0 if f(o + t0 d) < 0, else the first
-    crossing into f < 0.  A ray along which g is identically ~0
-    (sum|c_n|L^n <= zero_tol * sum|cabs_n|L^n) hits at t0 in both modes.
-    With ``info=True`` also returns ``{'touch', 'degenerate', 't0', 't1'}``.
+    origins, dirs: (..., 3) (dirs need not be unit; t is in units of d);
+    returns ``(hit, t)`` shaped (...) with t = inf on a miss.  [t0, t1] is the
+    ray's overlap with the ball (t0 >= 0, t1 <= t_max); s = t - t0 in [0, L].
+    Rounding band: ``|g(s)| <= touch_tol * gabs(s)``.
+    SURFACE: smallest sign-change root or exact zero, or critical point /
+    end point of g inside the band (touching zero).  SOLID: t0 if
+    g(0) < -band, else the first crossing from g >= -band into g < -band.
+    A ray along which g is identically ~0 (sum|c_n|L^n <= zero_tol *
+    sum|cabs_n|L^n) hits at t0 in both modes.  With ``info=True`` also returns
+    a dict: 'touch' (a touching zero in the band lies at or before the hit, up
+    to sqrt(touch_tol)*L, or anywhere on a SOLID miss: the answer is fragile,
+    e.g. rays through or within ~1e-8 of a singular line), 'degenerate', 't0',
+    't1' (nan on a ball miss).
     """
     o = np.asarray(origins, dtype=np.float64)
     d = np.broadcast_to(np.asarray(dirs, dtype=np.float64), o.shape)

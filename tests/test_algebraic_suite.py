@@ -23,7 +23,7 @@ def test_default_estimator_meets_the_bars(builder, ext_mod, name, view_name):
     assert problems == []
     m = cases.compare(entry, view, result)
     assert m["tunnelled"] == 0, m
-    assert m["false_hits"] == 0 or m["mismatch"] <= 0.005, m
+    assert m["false_hits"] == 0, m
     assert m["mismatch"] <= 0.005, m
     assert m["depth_p99"] <= 1e-3, m
     assert m["normal_p99"] <= 2.0, m

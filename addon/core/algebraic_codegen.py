@@ -182,8 +182,13 @@ class AlgebraicCode:
                           "  // far away, stop a few float32 ulps short so that p + s rd cannot round",
                           "  // past the root; within the hit tolerance, the exact distance",
                           "  float margin = 4e-6 * (length(p) + abs(cameraDepth(p))) + 2e-5 * root;",
-                          "  float step = root > eps ? max(root - margin, 0.0) : root;",
-                          f"  return {sign} * (root < 0.0 ? beyond : step);"]
+                          "  if (root < 0.0) {",
+                          f"    return {sign} * beyond;",
+                          "  }",
+                          "  if (root <= eps) {",
+                          "    return root;  // at the surface: exact, whatever the (noisy) sign of f here",
+                          "  }",
+                          f"  return {sign} * max(root - margin, 0.0);"]
             else:
                 lines += [f"  float r0 = min(abs(c[0]) / max(abs(c[1]), 1e-20), S);",
                           f"  float r = algLipschitzStep(c, max(r0, 1e-6), int(scene.v[{b + 4}].z));",
