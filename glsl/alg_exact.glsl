@@ -111,7 +111,8 @@ float algRefineRoot(in float c[ALG_N], float lo, float hi)
     float r = algBisect(c, k, lo, hi);
     vec2 g = algDerivative(c, k, r);
     float slope = abs(algDerivative(c, k + 1, r).x);
-    if (slope * (hi - lo) > 1e3 * 1.2e-7 * g.y) {
+    // the root's float32 uncertainty, noise / slope, within 2 % of the interval
+    if (slope * (hi - lo) > 50.0 * float(ALG_N) * 1.2e-7 * g.y) {
       return r;  // well conditioned in g^(k)
     }
   }
@@ -122,21 +123,28 @@ float algFirstRoot(in float c[ALG_N], float S, float eps)
 {
   float a = 0.0;
   float w = S;
-  for (int i = 0; i < ALG_MAX_ITERATIONS; i++) {
+  float root = -1.0;
+  bool searching = true;
+  for (int i = 0; i < ALG_MAX_ITERATIONS && searching; i++) {
     g_inner_steps++;
     if (a >= S) {
-      return -1.0;
+      searching = false;
     }
-    w = min(w, S - a);
-    if (algIntervalSign(c, a, w) != 0) {
-      a += w;
-      w *= 2.0;
-      continue;
+    else {
+      w = min(w, S - a);
+      if (algIntervalSign(c, a, w) != 0) {
+        a += w;  // proven root-free: advance, and try a longer interval next
+        w *= 2.0;
+      }
+      else if (w <= eps) {
+        root = algRefineRoot(c, a, a + w);
+        searching = false;
+      }
+      else {
+        w *= 0.5;
+      }
     }
-    if (w <= eps) {
-      return algRefineRoot(c, a, a + w);
-    }
-    w *= 0.5;
   }
-  return a;  // iteration budget spent: a is still a safe (root-free) distance
+  // iteration budget spent: a is still a safe (root-free) distance
+  return searching ? a : root;
 }

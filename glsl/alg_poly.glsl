@@ -4,6 +4,42 @@
 // a generated constant). Products are truncated at ALG_N, which loses
 // nothing because the total degree never exceeds ALG_N - 1.
 
+void polyConstant(out float a[ALG_N], float k)
+{
+  for (int n = 0; n < ALG_N; n++) {
+    a[n] = 0.0;
+  }
+  a[0] = k;
+}
+
+// One coordinate along the ray: p + s v.
+void polyLinear(out float a[ALG_N], float p, float v)
+{
+  polyConstant(a, p);
+  a[1] = v;
+}
+
+void polyScale(in float a[ALG_N], float k, out float r[ALG_N])
+{
+  for (int n = 0; n < ALG_N; n++) {
+    r[n] = k * a[n];
+  }
+}
+
+// r = a + k b
+void polyCombine(in float a[ALG_N], in float b[ALG_N], float k, out float r[ALG_N])
+{
+  for (int n = 0; n < ALG_N; n++) {
+    r[n] = a[n] + k * b[n];
+  }
+}
+
+// Product of (value, gradient) pairs: forward-mode differentiation.
+vec4 dualMul(vec4 a, vec4 b)
+{
+  return vec4(a.x * b.x, a.x * b.yzw + b.x * a.yzw);
+}
+
 // (a * (p + s v)): multiplies by one linear factor of the ray.
 void polyMulLinear(inout float a[ALG_N], float p, float v)
 {

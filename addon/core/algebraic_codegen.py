@@ -6,8 +6,11 @@ source; its coefficients are read from the SceneData uniform buffer.
 
 Symbolic work happens here, at generation time (Balint & Valasek 2018 note
 that it is what their Taylor method avoids): the ray coefficients are a
-straight-line expansion of each monomial through products of linear factors
-(q + s v), grouped by x and y exponents like a Horner scheme.
+univariate polynomial arithmetic on the formula as typed (each x, y, z is the
+linear polynomial q + s v), which keeps its conditioning: the expanded
+monomials of (x^2+y^2+z^2-1)^6 - 0.001 cancel catastrophically in float32,
+the formula does not. The sparse form is still used where the paper's
+algorithm is defined on it (Algorithm 1) and for the Hessian.
 """
 from __future__ import annotations
 
@@ -35,6 +38,33 @@ def _powers(poly: Polynomial, q: str, lowered: int = 0) -> list[str]:
     return lines
 
 
+def _power(base: str, n: int, mul, release=None) -> str:
+    """base^n by repeated squaring with the emitter's multiply; n >= 1.
+    ``release`` (optional) is told when an intermediate is no longer needed."""
+    if n == 0:
+        raise ValueError("zero powers are folded into constants")
+    result = None
+    square = base
+    while n:
+        if n & 1:
+            if result is None:
+                result = square
+            else:
+                product = mul(result, square)
+                if release is not None and result != square:
+                    release(result)
+                result = product
+        n >>= 1
+        if n:
+            nxt = mul(square, square)
+            if release is not None and square != result:
+                release(square)
+            square = nxt
+    if release is not None and square != result:
+        release(square)
+    return result
+
+
 def _sum(terms: list[str]) -> str:
     return " + ".join(terms) if terms else "0.0"
 
@@ -47,39 +77,121 @@ def _scaled(coef: str, factor: int, mono: str) -> str:
 class AlgebraicCode:
     """The GLSL of one algebraic node; ``base`` is its first SceneData slot."""
 
-    def __init__(self, index: int, node: Algebraic, base: int, coefficient_base: int) -> None:
+    def __init__(self, index: int, node: Algebraic, base: int, coefficient_base: int, constant_base: int) -> None:
         self.n = index
         self.node = node
         self.base = base
         self.cbase = coefficient_base
+        self.kbase = constant_base
         self.poly = node.polynomial
 
     def coef(self, t: int) -> str:
         return f"scene.v[{self.cbase + t // 4}].{_COMP[t % 4]}"
 
-    def _derivative_terms(self, d: tuple[int, int, int]) -> list[str]:
-        out = []
-        for t, e in enumerate(self.poly.exponents):
-            if any(e[a] < d[a] for a in range(3)):
-                continue
-            factor = 1
-            for a in range(3):
-                for k in range(d[a]):
-                    factor *= e[a] - k
-            if factor == 0:
-                continue
-            low = tuple(e[a] - d[a] for a in range(3))
-            out.append(_scaled(self.coef(t), factor, _monomial(low)))
-        return out
+    def const(self, k: int) -> str:
+        return f"scene.v[{self.kbase + k // 4}].{_COMP[k % 4]}"
+
+    def _walk(self, ast, emit_leaf, emit_op) -> str:
+        """Post-order SSA emission of the expression tree; returns the name
+        holding the root. ``emit_leaf(ast) -> name``, ``emit_op(kind, args, n) -> name``."""
+        kind = ast[0]
+        if kind in ("c", "var"):
+            return emit_leaf(ast)
+        if kind in ("neg", "pow"):
+            return emit_op(kind, [self._walk(ast[1], emit_leaf, emit_op)], ast[2] if kind == "pow" else 0)
+        return emit_op(kind, [self._walk(ast[1], emit_leaf, emit_op), self._walk(ast[2], emit_leaf, emit_op)], 0)
+
+    def _dual_body(self) -> list[str]:
+        """f and grad f together (forward-mode differentiation) from the formula as typed."""
+        lines: list[str] = []
+        count = [0]
+
+        def new(expr: str) -> str:
+            name = f"e{count[0]}"
+            count[0] += 1
+            lines.append(f"  vec4 {name} = {expr};")
+            return name
+
+        def leaf(ast) -> str:
+            if ast[0] == "c":
+                return new(f"vec4({self.const(ast[1])}, 0.0, 0.0, 0.0)")
+            return new(f"vec4(q.{'xyz'[ast[1]]}, {', '.join('1.0' if i == ast[1] else '0.0' for i in range(3))})")
+
+        def op(kind: str, args: list[str], n: int) -> str:
+            if kind == "add":
+                return new(f"{args[0]} + {args[1]}")
+            if kind == "sub":
+                return new(f"{args[0]} - {args[1]}")
+            if kind == "neg":
+                return new(f"-{args[0]}")
+            if kind == "mul":
+                return new(f"dualMul({args[0]}, {args[1]})")
+            return _power(args[0], n, lambda a, b: new(f"dualMul({a}, {b})"))
+
+        root = self._walk(self.poly.expression, leaf, op)
+        return lines + [f"  return {root};"]
+
+    def _ray_body(self) -> list[str]:
+        """Coefficients of f(q + s v) in s, by univariate polynomial arithmetic
+        on the formula as typed (exact, and as well conditioned as the formula).
+        Temporaries are recycled as soon as they are consumed, so the number of
+        live arrays follows the depth of the formula, not its size (large
+        private arrays are slow on GPUs and have broken software rasterisers)."""
+        lines: list[str] = []
+        free: list[str] = []
+        count = [0]
+
+        def alloc() -> str:
+            if free:
+                return free.pop()
+            name = f"r{count[0]}"
+            count[0] += 1
+            lines.append(f"  float {name}[ALG_N];")
+            return name
+
+        def release(*names: str) -> None:
+            for n in names:
+                if n not in free:
+                    free.append(n)
+
+        def leaf(ast) -> str:
+            name = alloc()
+            if ast[0] == "c":
+                lines.append(f"  polyConstant({name}, {self.const(ast[1])});")
+            else:
+                comp = "xyz"[ast[1]]
+                lines.append(f"  polyLinear({name}, q.{comp}, v.{comp});")
+            return name
+
+        def mul(a: str, b: str) -> str:
+            name = alloc()
+            lines.append(f"  polyMul({a}, {b}, {name});")
+            return name
+
+        def op(kind: str, args: list[str], n: int) -> str:
+            if kind == "pow":
+                return _power(args[0], n, mul, release)
+            if kind == "mul":
+                name = mul(args[0], args[1])
+            else:
+                name = alloc()
+                if kind == "neg":
+                    lines.append(f"  polyScale({args[0]}, -1.0, {name});")
+                else:
+                    lines.append(f"  polyCombine({args[0]}, {args[1]}, {'1.0' if kind == 'add' else '-1.0'}, {name});")
+            release(*args)
+            return name
+
+        root = self._walk(self.poly.expression, leaf, op)
+        return lines + [f"  c = {root};"]
 
     def value_functions(self) -> str:
         """f, grad f (and |Hessian| for the quadratic estimator) in local coordinates."""
         n = self.n
         pw = _powers(self.poly, "q")
-        f = _sum(self._derivative_terms((0, 0, 0)))
-        gx, gy, gz = (_sum(self._derivative_terms(d)) for d in ((1, 0, 0), (0, 1, 0), (0, 0, 1)))
-        src = [f"float alg{n}F(vec3 q)", "{", *pw, f"  return {f};", "}", "",
-               f"vec3 alg{n}Grad(vec3 q)", "{", *pw, f"  return vec3({gx},", f"              {gy},", f"              {gz});", "}", ""]
+        src = [f"vec4 alg{n}FG(vec3 q)", "{", *self._dual_body(), "}", "",
+               f"float alg{n}F(vec3 q)", "{", f"  return alg{n}FG(q).x;", "}", "",
+               f"vec3 alg{n}Grad(vec3 q)", "{", f"  return alg{n}FG(q).yzw;", "}", ""]
         if self.node.estimator == "QUADRATIC":
             second = {k: _sum(self._derivative_terms(d)) for k, d in
                       (("xx", (2, 0, 0)), ("yy", (0, 2, 0)), ("zz", (0, 0, 2)),
@@ -92,38 +204,8 @@ class AlgebraicCode:
 
     def ray_function(self) -> str:
         """c[n]: the coefficients of f(q + s v) in powers of s, expanded exactly."""
-        n = self.n
-        lines = [f"void alg{n}Ray(vec3 q, vec3 v, out float c[ALG_N])", "{",
-                 "  float unit[ALG_N];", "  for (int i = 0; i < ALG_N; i++) { unit[i] = 0.0; c[i] = 0.0; }",
-                 "  unit[0] = 1.0;"]
-        for axis, var in enumerate("XYZ"):
-            top = max((e[axis] for e in self.poly.exponents), default=0)
-            comp = "xyz"[axis]
-            prev = "unit"
-            for k in range(1, top + 1):
-                lines.append(f"  float {var}{k}[ALG_N] = {prev};")
-                lines.append(f"  polyMulLinear({var}{k}, q.{comp}, v.{comp});")
-                prev = f"{var}{k}"
-        groups: dict[int, dict[int, list[tuple[int, int]]]] = defaultdict(lambda: defaultdict(list))
-        for t, (i, j, k) in enumerate(self.poly.exponents):
-            groups[i][j].append((t, k))
-        lines += ["  float inner[ALG_N];", "  float acc[ALG_N];", "  float prod[ALG_N];"]
-        for i in sorted(groups):
-            lines.append("  for (int m = 0; m < ALG_N; m++) { acc[m] = 0.0; }")
-            for j in sorted(groups[i]):
-                lines.append("  for (int m = 0; m < ALG_N; m++) { inner[m] = 0.0; }")
-                for t, k in groups[i][j]:
-                    lines.append(f"  polyAxpy(inner, {self.coef(t)}, {'Z' + str(k) if k else 'unit'});")
-                if j:
-                    lines += [f"  polyMul(Y{j}, inner, prod);", "  polyAxpy(acc, 1.0, prod);"]
-                else:
-                    lines.append("  polyAxpy(acc, 1.0, inner);")
-            if i:
-                lines += [f"  polyMul(X{i}, acc, prod);", "  polyAxpy(c, 1.0, prod);"]
-            else:
-                lines.append("  polyAxpy(c, 1.0, acc);")
-        lines += ["}", ""]
-        return "\n".join(lines)
+        return "\n".join([f"void alg{self.n}Ray(vec3 q, vec3 v, out float c[ALG_N])", "{",
+                          *self._ray_body(), "}", ""])
 
     def taylor_function(self) -> str:
         """P[n] by the paper's Algorithm 1 (term by term, with its divisions)."""

@@ -117,12 +117,14 @@ class _Emitter:
             self.slot(tuple(row))
         self.slot((node.bound_radius, sigma, 0.0, 0.0))
         self.slot((node.taylor_lambda, node.taylor_r0, float(node.taylor_iterations), 0.0))
-        coefs = list(node.polynomial.coefficients)
-        cbase = len(self.values)
-        for i in range(0, len(coefs), 4):
-            chunk = coefs[i:i + 4]
-            self.slot(tuple(chunk + [0.0] * (4 - len(chunk))))
-        code = AlgebraicCode(len(self.algebraic), node, base, cbase)
+        bases = []
+        for values in (node.polynomial.coefficients, node.polynomial.constants):
+            bases.append(len(self.values))
+            values = list(values)
+            for i in range(0, len(values), 4):
+                chunk = values[i:i + 4]
+                self.slot(tuple(chunk + [0.0] * (4 - len(chunk))))
+        code = AlgebraicCode(len(self.algebraic), node, base, bases[0], bases[1])
         self.algebraic.append(code)
         self.files |= code.files(self.entry)
         return self.var(f"alg{code.n}Field(p)", f"alg{code.n}Step(p, v)")
@@ -226,7 +228,7 @@ def generate(tree: SceneTree, entry: str = "trace", shadows: bool = False) -> Pr
     parts += [f"// ---- generated: algebraic surface {a.n}\n{a.source(entry)}" for a in em.algebraic]
     parts.append(map_src)
     parts += [f"// ---- {name}\n{read_glsl(name)}" for name in tail]
-    alg_n = max((a.poly.degree for a in em.algebraic), default=0) + 1
+    alg_n = max((a.poly.working_degree for a in em.algebraic), default=0) + 1
     parts.insert(0, f"// Generated constants.\n#define SDF_SHADOWS {int(shadows and entry == 'trace')}\n"
                     f"#define ALG_N {max(alg_n, 2)}\n")
     fragment = "\n".join(parts)

@@ -29,14 +29,27 @@ class PolynomialError(ValueError):
 @dataclass(frozen=True)
 class Polynomial:
     """Sparse polynomial: exponent triples (the shape, which decides the
-    generated code) and their coefficients (which travel as uniforms)."""
+    generated code) and their coefficients (which travel as uniforms).
+
+    ``expression`` keeps the formula as typed, with constants folded into
+    the slots of ``constants``: evaluating (x^2+y^2+z^2-1)^6 - 0.001 as
+    written is far better conditioned in float32 than its 84 expanded terms.
+    """
 
     exponents: tuple[tuple[int, int, int], ...]
     coefficients: tuple[float, ...]
+    expression: tuple = ()
+    constants: tuple[float, ...] = ()
 
     @property
     def degree(self) -> int:
         return max((sum(e) for e in self.exponents), default=0)
+
+    @property
+    def working_degree(self) -> int:
+        """The highest degree of any subexpression: what evaluating the
+        formula as written along a ray needs room for."""
+        return max(self.degree, expression_degree(self.expression)[1]) if self.expression else self.degree
 
     def as_dict(self) -> dict[tuple[int, int, int], float]:
         return dict(zip(self.exponents, self.coefficients))
@@ -101,52 +114,56 @@ class _Parser:
         return "at the end" if tok[0] == "end" else f"at position {tok[2] + 1}"
 
     # expr := term (('+'|'-') term)*
-    def expr(self) -> Poly:
-        p = self.term()
+    def expr(self):
+        p, a = self.term()
         while self.peek()[1] in ("+", "-") and self.peek()[0] == "op":
             op = self.take()[1]
-            p = _add(p, self.term(), 1.0 if op == "+" else -1.0)
-        return p
+            q, b = self.term()
+            p = _add(p, q, 1.0 if op == "+" else -1.0)
+            a = ("add" if op == "+" else "sub", a, b)
+        return p, a
 
     # term := unary (('*'|'/'|juxtaposition) unary)*
-    def term(self) -> Poly:
-        p = self.unary()
+    def term(self):
+        p, a = self.unary()
         while True:
             kind, val, _ = self.peek()
             if kind == "op" and val == "*":
                 self.take()
-                p = _mul(p, self.unary())
+                q, b = self.unary()
+                p, a = _mul(p, q), ("mul", a, b)
             elif kind == "op" and val == "/":
                 tok = self.take()
-                q = self.unary()
+                q, b = self.unary()
                 c = _constant(q)
                 if c is None:
                     raise PolynomialError(f"division by an expression with x, y or z {self.where(tok)}: "
                                           "only polynomials can be rendered")
                 if c == 0.0:
                     raise PolynomialError(f"division by zero {self.where(tok)}")
-                p = {e: v / c for e, v in p.items()}
+                p, a = {e: v / c for e, v in p.items()}, ("mul", a, ("const", 1.0 / c))
             elif kind in ("num", "name") or (kind == "op" and val == "("):
-                p = _mul(p, self.power())  # juxtaposition: 2x, K1 x^2, (x+1)(x-1)
+                q, b = self.power()  # juxtaposition: 2x, K1 x^2, (x+1)(x-1)
+                p, a = _mul(p, q), ("mul", a, b)
             else:
-                return p
+                return p, a
 
     # unary := ('-'|'+') unary | power
-    def unary(self) -> Poly:
+    def unary(self):
         kind, val, _ = self.peek()
         if kind == "op" and val in ("-", "+"):
             self.take()
-            p = self.unary()
-            return {e: -c for e, c in p.items()} if val == "-" else p
+            p, a = self.unary()
+            return ({e: -c for e, c in p.items()}, ("neg", a)) if val == "-" else (p, a)
         return self.power()
 
     # power := atom (('^'|'**') exponent)?   (right associative)
-    def power(self) -> Poly:
-        base = self.atom()
+    def power(self):
+        base, ast = self.atom()
         kind, val, _ = self.peek()
         if kind == "op" and val in ("^", "**"):
             tok = self.take()
-            e = self.unary() if self.peek()[1] in ("-", "+") else self.power()
+            e, _ = self.unary() if self.peek()[1] in ("-", "+") else self.power()
             n = _constant(e)
             if n is None:
                 raise PolynomialError(f"exponent with x, y or z {self.where(tok)}: powers must be whole numbers")
@@ -160,8 +177,8 @@ class _Parser:
             out: Poly = {(0, 0, 0): 1.0}
             for _ in range(n):
                 out = _mul(out, base)
-            return out
-        return base
+            return out, ("pow", ast, n)
+        return base, ast
 
     def atom(self) -> Poly:
         tok = self.take()
@@ -170,10 +187,10 @@ class _Parser:
             v = float(val)
             if not math.isfinite(v):
                 raise PolynomialError(f"number {val} {self.where(tok)} is too large")
-            return {(0, 0, 0): v}
+            return {(0, 0, 0): v}, ("const", v)
         if kind == "name":
             if val in _VARS:
-                return {_VARS[val]: 1.0}
+                return {_VARS[val]: 1.0}, ("var", "xyz".index(val))
             if self.peek()[1] == "(" and val not in self.names:
                 raise PolynomialError(f"function '{val}' {self.where(tok)}: only polynomials in x, y, z can "
                                       "be rendered (no sin, sqrt, exp...)")
@@ -186,7 +203,7 @@ class _Parser:
             v = float(v)
             if not math.isfinite(v):
                 raise PolynomialError(f"custom property '{val}' is {v} (not a finite number)")
-            return {(0, 0, 0): v}
+            return {(0, 0, 0): v}, ("const", v)
         if kind == "op" and val == "(":
             p = self.expr()
             close = self.take()
@@ -198,14 +215,63 @@ class _Parser:
         raise PolynomialError(f"unexpected '{val}' {self.where(tok)}")
 
 
-def _expand(text: str, names: Mapping[str, float]) -> Poly:
+def _expand(text: str, names: Mapping[str, float]):
+    """(expanded polynomial, expression tree) of the text."""
     if not text.strip():
         raise PolynomialError("the polynomial is empty: type an expression in x, y and z")
     parser = _Parser(text, names)
-    poly = parser.expr()
+    poly, ast = parser.expr()
     if parser.peek()[0] != "end":
         raise PolynomialError(f"unexpected '{parser.peek()[1]}' {parser.where(parser.peek())}")
-    return poly
+    return poly, ast
+
+
+def expression_degree(ast) -> tuple[int, int]:
+    """(degree of the node, highest degree of any node below and at it)."""
+    kind = ast[0]
+    if kind == "c":
+        return 0, 0
+    if kind == "var":
+        return 1, 1
+    if kind in ("neg", "pow"):
+        d, top = expression_degree(ast[1])
+        d = d * ast[2] if kind == "pow" else d
+        return d, max(top, d)
+    (da, ta), (db, tb) = expression_degree(ast[1]), expression_degree(ast[2])
+    d = da + db if kind == "mul" else max(da, db)
+    return d, max(ta, tb, d)
+
+
+def _fold(ast, constants: list[float]):
+    """The expression tree with every variable-free subtree folded into one
+    constant slot: ('c', index). Its shape is independent of the names'
+    values, so it can be part of the structural key."""
+    kind = ast[0]
+    if kind == "const":
+        constants.append(float(ast[1]))
+        return ("c", len(constants) - 1)
+    if kind == "var":
+        return ast
+    if kind == "pow":
+        inner = _fold(ast[1], constants)
+        if inner[0] == "c":
+            constants[inner[1]] = constants[inner[1]] ** ast[2]
+            return inner
+        return ("pow", inner, ast[2])
+    if kind == "neg":
+        inner = _fold(ast[1], constants)
+        if inner[0] == "c":
+            constants[inner[1]] = -constants[inner[1]]
+            return inner
+        return ("neg", inner)
+    a = _fold(ast[1], constants)
+    b = _fold(ast[2], constants)
+    if a[0] == "c" and b[0] == "c":
+        x, y = constants[a[1]], constants[b[1]]
+        constants[a[1]] = x + y if kind == "add" else x - y if kind == "sub" else x * y
+        constants.pop()  # b was the last slot allocated
+        return a
+    return (kind, a, b)
 
 
 def parse(text: str, names: Mapping[str, float] | None = None) -> Polynomial:
@@ -216,10 +282,10 @@ def parse(text: str, names: Mapping[str, float] | None = None) -> Polynomial:
     and changes uniforms only.
     """
     names = dict(names or {})
-    poly = _expand(text, names)
+    poly, ast = _expand(text, names)
     generic = {k: (math.pi + i) / 7.0 for i, k in enumerate(sorted(names))}
     try:
-        shape = _expand(text, generic) if names else poly
+        shape = _expand(text, generic)[0] if names else poly
     except PolynomialError:
         shape = poly  # e.g. a division by a name that is generic-nonzero only by value
     exponents = tuple(sorted(e for e, c in shape.items() if c != 0.0 or poly.get(e, 0.0) != 0.0))
@@ -234,4 +300,12 @@ def parse(text: str, names: Mapping[str, float] | None = None) -> Polynomial:
     deg = max(sum(e) for e in exponents)
     if deg > MAX_DEGREE:
         raise PolynomialError(f"degree {deg} is above the limit of {MAX_DEGREE}")
-    return Polynomial(exponents, coefficients)
+    constants: list[float] = []
+    expression = _fold(ast, constants)
+    if not all(math.isfinite(c) for c in constants):
+        raise PolynomialError("a constant in the expression overflows")
+    top = expression_degree(expression)[1]
+    if top > MAX_DEGREE:
+        raise PolynomialError(f"a part of the expression has degree {top}, above the limit of {MAX_DEGREE} "
+                              "(expand or simplify it)")
+    return Polynomial(exponents, coefficients, expression, tuple(constants))
