@@ -314,6 +314,8 @@ def _segment_roots(c, cabs, L, mode, touch_tol, zero_tol):
     else:
         s = np.minimum(np.where(np.isnan(root), np.inf, root).min(1), s_touch)
     touch = np.isfinite(s_touch) & (s_touch <= s + math.sqrt(touch_tol) * L)
+    if mode != 'SOLID':  # report the critical point, not rounding crossings
+        s = np.where(touch, s_touch, s)
     s = np.where(degenerate, 0.0, s)
     return s, touch & ~degenerate, degenerate
 
@@ -328,7 +330,8 @@ def first_root(terms: Terms, origins, dirs, R: float, mode: str = 'SURFACE',
     ray's overlap with the ball (t0 >= 0, t1 <= t_max); s = t - t0 in [0, L].
     Rounding band: ``|g(s)| <= touch_tol * gabs(s)``.
     SURFACE: smallest sign-change root or exact zero, or critical point /
-    end point of g inside the band (touching zero).  SOLID: t0 if
+    end point of g inside the band (touching zero; when 'touch' below holds
+    the critical point itself is returned, not rounding crossings near it).  SOLID: t0 if
     g(0) < -band, else the first crossing from g >= -band into g < -band.
     A ray along which g is identically ~0 (sum|c_n|L^n <= zero_tol *
     sum|cabs_n|L^n) hits at t0 in both modes.  With ``info=True`` also returns
@@ -446,11 +449,13 @@ HARD_SURFACES = [
                '(r ~ 0.8269, 1.1472); f < 0 in the shell between.',
          singular=[]),
     dict(name='torus_chain12',
-         text=_torus('x+1', 'y', 'z') + '*' + _torus('x', 'z', 'y') + '*'
-              + _torus('x-1', 'y', 'z'),
-         names={'A': 1.0, 'B': 0.25}, R=2.6, mode='SOLID',
-         notes='Degree 12 product of three linked tori (xy at x = -1, xz at 0, '
-               'xy at x = +1); up to 12 roots per ray.', singular=[]),
+         text=_torus('x+1.375', 'y', 'z') + '*' + _torus('x', 'z', 'y') + '*'
+              + _torus('x-1.375', 'y', 'z'),
+         names={'A': 1.0, 'B': 0.2}, R=2.7, mode='SOLID',
+         notes='Degree 12 product of three linked tori (xy plane at x = -1.375, '
+               'xz plane at 0, xy plane at +1.375; tube gaps 0.225 / 0.35); '
+               'up to 12 roots per ray, f < 0 inside exactly one torus.',
+         singular=[]),
 ]
 
 

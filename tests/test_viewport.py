@@ -195,7 +195,7 @@ def test_slow_passes_spread_over_redraws(builder, overlay):
         overlay_frame(overlay, scene, vm, pm, w, h, slow, passes=1, budget=0.0)
         draws += 1
         assert draws < 50
-    assert draws == 1 + 6 + 6  # preview, then one tile per redraw for two passes
+    assert draws == 1 + 6 + 2 * 6  # preview, then one tile of one sample per redraw: 1 + 2 samples
     assert slow.passes_drawn == 3
     np.testing.assert_array_equal(_read_accum(slow), _read_accum(fast))
     # an edit half-way through a pass starts over cleanly

@@ -92,7 +92,9 @@ class ProgressiveTarget:
                 self.scratch = _Buffers(*self.size)
             buffers = self.scratch
         if self._pending is None or self._pending[0] != p:
-            self._pending = (p, tiles(view.width, view.height, VIEWPORT_TILE), 0.0)
+            # one sample per draw: (sample index, tile) work items, sample by sample
+            items = [(p.index + k, t) for k in range(p.count) for t in tiles(view.width, view.height, VIEWPORT_TILE)]
+            self._pending = (p, items, 0.0)
         _, left, spent = self._pending
         while left:
             # as many tiles of the current row as the remaining budget affords, as one draw
@@ -102,15 +104,18 @@ class ProgressiveTarget:
                 n = len(left) + 1
             elif self._tile_seconds > 0.0:
                 n = max(1, int((budget - elapsed) / self._tile_seconds))
-            run = [left.pop(0)]
-            while left and len(run) < n and left[0][1] == run[0][1]:
-                run.append(left.pop(0))
-            x, y = run[0][0], run[0][1]
-            rect = (x, y, run[-1][0] + run[-1][2] - x, run[0][3])
+            sample, first = left.pop(0)
+            run = [first]
+            while left and len(run) < n and left[0][0] == sample and left[0][1][1] == first[1]:
+                run.append(left.pop(0)[1])
+            x, y = first[0], first[1]
+            rect = (x, y, run[-1][0] + run[-1][2] - x, first[3])
             t1 = time.perf_counter()
-            renderer.trace_into(program, view, trace, lighting, buffers.framebuffer, samples=p.count,
-                                sample_base=p.index, only=[rect])
+            renderer.trace_into(program, view, trace, lighting, buffers.framebuffer, samples=1,
+                                sample_base=sample, only=[rect])
             _sync(buffers.framebuffer)
+            if not left or left[0][0] != sample:
+                self._accumulate(renderer, buffers, first_sample=sample == 0)
             per_tile = (time.perf_counter() - t1) / len(run)
             self._tile_seconds = per_tile if self._tile_seconds == 0.0 else 0.5 * (self._tile_seconds + per_tile)
             if time.perf_counter() - t0 >= budget:
@@ -119,17 +124,20 @@ class ProgressiveTarget:
             self._pending = (p, left, spent + time.perf_counter() - t0)
             return None
         self._pending = None
+        return spent + time.perf_counter() - t0
+
+    def _accumulate(self, renderer: Renderer, buffers: "_Buffers", first_sample: bool) -> None:
+        """Add a finished sample's colour into the running sum."""
         with self.accum_fb.bind():
             w, h = self.size
             gpu.state.viewport_set(0, 0, w, h)
-            if p.index == 0:
+            if first_sample:
                 self.accum_fb.clear(color=(0.0, 0.0, 0.0, 0.0))
             gpu.state.depth_test_set("NONE")
             gpu.state.blend_set("ADDITIVE_PREMULT")
-            renderer.draw_utility("accumulate", source_tex=buffers.color, scale=float(p.count))
+            renderer.draw_utility("accumulate", source_tex=buffers.color, scale=1.0)
             gpu.state.blend_set("NONE")
         _sync(self.accum_fb)
-        return spent + time.perf_counter() - t0
 
     def composite(self, renderer: Renderer, samples_done: int, target_size: tuple[int, int],
                   srgb_target: bool) -> None:

@@ -192,18 +192,23 @@ class Renderer:
         tile_size: int = 512,
         progress: Optional[Callable[[int, int], None]] = None,
     ) -> RenderResult:
-        """Render a full image in tiles and read it back."""
+        """Render a full image in tiles and read it back. Each sample is its
+        own draw (the shader traces one ray per pixel and draw): the pixel
+        centre first, which also gives depth, normal and steps, then the
+        jittered ones, averaged here in float64."""
         ensure_gpu()
         w, h = view.width, view.height
-        edge = tile_edge(tile_size, samples)
+        edge = tile_edge(tile_size, 1)
         tw, th = min(edge, w), min(edge, h)
         target = self._target_for(tw, th)
         out = [np.zeros((h, w, 4), dtype=np.float32) for _ in range(3)]
+        color_sum = np.zeros((h, w, 4), dtype=np.float64)
         scene_ubo = gpu.types.GPUUniformBuf(np.ascontiguousarray(program.values, dtype=np.float32))
         frame_ubo = None
-        work = tiles(w, h, edge)
-        for i, (x, y, cw, ch) in enumerate(work):
-            data = pack_frame(view, trace, lighting, (x, y), samples)
+        samples = max(1, samples)
+        work = [(s, t) for t in tiles(w, h, edge) for s in range(samples)]
+        for i, (sample, (x, y, cw, ch)) in enumerate(work):
+            data = pack_frame(view, trace, lighting, (x, y), 1, sample)
             if frame_ubo is None:
                 frame_ubo = gpu.types.GPUUniformBuf(data)
             else:
@@ -214,13 +219,18 @@ class Renderer:
                 gpu.state.depth_mask_set(True)
                 gpu.state.blend_set("NONE")
                 self.draw(program, frame_ubo, scene_ubo)
-                for slot in range(3):
+                for slot in range(3) if sample == 0 else (0,):
                     buf = target.framebuffer.read_color(0, 0, cw, ch, 4, slot, "FLOAT")
-                    out[slot][y : y + ch, x : x + cw] = buffer_to_array(buf, ch, cw, 4)
+                    px = buffer_to_array(buf, ch, cw, 4)
+                    if slot == 0:
+                        color_sum[y : y + ch, x : x + cw] += px
+                    else:
+                        out[slot][y : y + ch, x : x + cw] = px
                 gpu.state.depth_test_set("NONE")
                 gpu.state.depth_mask_set(False)
             if progress is not None:
                 progress(i + 1, len(work))
+        out[0] = (color_sum / samples).astype(np.float32)
         color, geom, stats = (np.ascontiguousarray(a[::-1]) for a in out)
         return RenderResult(
             color=color,
