@@ -166,27 +166,40 @@ def degree(terms: Terms) -> int:
 
 
 # ------------------------------------------------------------------ fields
+def _powers(p, terms):
+    """Per axis, list of p[..., axis] ** e for e up to the highest exponent."""
+    out = []
+    for axis in range(3):
+        top = max((t[1 + axis] for t in terms), default=0)
+        pw = [np.ones(p.shape[:-1]), p[..., axis]]
+        while len(pw) <= top:
+            pw.append(pw[-1] * p[..., axis])
+        out.append(pw)
+    return out
+
+
 def poly_eval(terms: Terms, p) -> np.ndarray:
     """f at points ``p`` shaped (..., 3)."""
     p = np.asarray(p, dtype=np.float64)
+    X, Y, Z = _powers(p, terms)
     out = np.zeros(p.shape[:-1])
     for c, i, j, k in terms:
-        out += c * p[..., 0] ** i * p[..., 1] ** j * p[..., 2] ** k
+        out += c * (X[i] * Y[j] * Z[k])
     return out
 
 
 def poly_grad(terms: Terms, p) -> np.ndarray:
     """Analytic gradient of f at ``p`` (..., 3) -> (..., 3)."""
     p = np.asarray(p, dtype=np.float64)
-    x, y, z = p[..., 0], p[..., 1], p[..., 2]
+    X, Y, Z = _powers(p, terms)
     g = np.zeros(p.shape)
     for c, i, j, k in terms:
         if i:
-            g[..., 0] += c * i * x ** (i - 1) * y ** j * z ** k
+            g[..., 0] += c * i * (X[i - 1] * Y[j] * Z[k])
         if j:
-            g[..., 1] += c * j * x ** i * y ** (j - 1) * z ** k
+            g[..., 1] += c * j * (X[i] * Y[j - 1] * Z[k])
         if k:
-            g[..., 2] += c * k * x ** i * y ** j * z ** (k - 1)
+            g[..., 2] += c * k * (X[i] * Y[j] * Z[k - 1])
     return g
 
 
@@ -270,74 +283,102 @@ def _horner(c, s):
     return r
 
 
-def _bisect(c, lo, hi, vlo, iters=80):
-    """Sign-change root of c on [lo, hi] (all (N, P)); vlo = value at lo."""
+def _bisect(fun, lo, hi, vlo, iters=64):
+    """Sign-change root of ``fun`` on [lo, hi] (arrays); vlo = fun(lo)."""
     pos = vlo > 0
     for _ in range(iters):
         mid = 0.5 * (lo + hi)
-        right = (_horner(c, mid) > 0) == pos
+        right = (fun(mid) > 0) == pos
         lo, hi = np.where(right, mid, lo), np.where(right, hi, mid)
     return 0.5 * (lo + hi)
 
 
-def _segment_roots(c, cabs, L, mode, touch_tol, zero_tol):
-    """First root s in [0, L] of each row of c; returns (s, touch, degenerate)."""
-    N, m1 = c.shape
-    Lp = L[:, None] ** np.arange(m1)
-    size = np.maximum((cabs * Lp).sum(1), 1e-300)
-    degenerate = (np.abs(c) * Lp).sum(1) <= zero_tol * size
+def _strip(c, cabs, L, rel=1e-13):
+    """Zero negligible leading coefficients (degree drop along the ray)."""
     c = c.copy()
-    for n in range(m1 - 1, 0, -1):  # strip negligible leading coefficients
-        small = (np.abs(c[:, n]) * Lp[:, n] <= 1e-13 * size) & np.all(c[:, n + 1:] == 0, 1)
+    Lp = L[:, None] ** np.arange(c.shape[1])
+    size = (cabs * Lp).sum(1)
+    for n in range(c.shape[1] - 1, 0, -1):
+        small = (np.abs(c[:, n]) * Lp[:, n] <= rel * size) & np.all(c[:, n + 1:] == 0, 1)
         c[small, n] = 0.0
+    return c
+
+
+def _critical_points(c, L):
+    """Sign-change roots of g' on [0, L] per row (nan-free, padded with L),
+    by the derivative cascade on the re-centred coefficients c (N, m+1)."""
+    N, m1 = c.shape
     fact = [math.factorial(n) for n in range(m1)]
     breaks = np.zeros((N, 0))
-    for k in range(m1 - 1, -1, -1):
+    for k in range(m1 - 1, 0, -1):
         dk = c[:, k:] * np.array([fact[n + k] / fact[n] for n in range(m1 - k)])
         pts = np.concatenate([np.zeros((N, 1)), np.sort(breaks, 1), L[:, None]], 1)
         vals = _horner(dk, pts)
         va, vb = vals[:, :-1], vals[:, 1:]
-        change = va * vb < 0
-        root = _bisect(dk, pts[:, :-1].copy(), pts[:, 1:].copy(), va)
-        root = np.where(change, root, np.where(va == 0, pts[:, :-1],
-                                               np.where(vb == 0, pts[:, 1:], np.nan)))
-        if k:
-            breaks = np.where(np.isnan(root), L[:, None], root)
-    inf, thr = np.full(N, np.inf), touch_tol * _horner(cabs, pts)
-    s_touch = np.where(np.abs(vals) <= thr, pts, np.inf).min(1)
-    if mode == 'SOLID':  # enter where g drops below the rounding band
-        entering = vb < -thr[:, 1:]
-        first = np.argmax(entering, 1)
-        pick = np.where(change, root, pts[:, :-1])[np.arange(N), first]
-        s = np.where(entering.any(1), pick, inf)
-        s = np.where(vals[:, 0] < -thr[:, 0], 0.0, s)
+        root = _bisect(lambda s: _horner(dk, s), pts[:, :-1], pts[:, 1:], va)
+        root = np.where(va * vb < 0, root, np.where(va == 0, pts[:, :-1],
+                                                    np.where(vb == 0, pts[:, 1:], L[:, None])))
+        breaks = root
+    return np.sort(breaks, 1)
+
+
+def _segment_roots(terms, abs_terms, oc, d, L, R, mode, touch_tol):
+    """First root s in [0, L] of g(s) = f(oc + s d) per row; (s, touch)."""
+    N = oc.shape[0]
+    c = _strip(ray_coefficients(terms, oc, d),
+               ray_coefficients(abs_terms, np.abs(oc), np.abs(d)), L)
+    pts = np.concatenate([np.zeros((N, 1)), _critical_points(c, L), L[:, None]], 1)
+    P = oc[:, None] + pts[..., None] * d[:, None]
+    vals = poly_eval(terms, P)
+    band = (touch_tol * R * np.linalg.norm(poly_grad(terms, P), axis=-1)
+            + 1e-13 * poly_eval(abs_terms, np.abs(P)))
+    va, vb, rows = vals[:, :-1], vals[:, 1:], np.arange(N)
+    s_touch = np.where(np.abs(vals) <= band, pts, np.inf).min(1)
+    if mode == 'SOLID':  # enter where f drops below the band
+        pick = vb < -band[:, 1:]
     else:
-        s = np.minimum(np.where(np.isnan(root), np.inf, root).min(1), s_touch)
+        pick = (va * vb < 0) | (va == 0) | (vb == 0)
+    found, j = pick.any(1), np.argmax(pick, 1)
+    lo, hi, flo, fhi = pts[rows, j], pts[rows, j + 1], va[rows, j], vb[rows, j]
+    s = np.where((flo == 0) | (mode == 'SOLID'), lo, hi)
+    if mode == 'SOLID':
+        inside = vals[:, 0] < -band[:, 0]
+        s, found = np.where(inside, 0.0, s), found | inside
+    else:
+        inside = np.zeros(N, bool)
+    sub = np.nonzero(found & ~inside & (flo * fhi < 0))[0]
+    if sub.size:  # bisection on f itself, only where needed
+        o2, d2 = oc[sub], d[sub]
+        s[sub] = _bisect(lambda u: poly_eval(terms, o2 + u[:, None] * d2),
+                         lo[sub], hi[sub], flo[sub])
+    s = np.where(found, s, np.inf)
     touch = np.isfinite(s_touch) & (s_touch <= s + math.sqrt(touch_tol) * L)
     if mode != 'SOLID':  # report the critical point, not rounding crossings
         s = np.where(touch, s_touch, s)
-    s = np.where(degenerate, 0.0, s)
-    return s, touch & ~degenerate, degenerate
+    return s, touch
 
 
 def first_root(terms: Terms, origins, dirs, R: float, mode: str = 'SURFACE',
                t_max=np.inf, *, touch_tol: float = 1e-9, zero_tol: float = 1e-12,
-               info: bool = False, chunk: int = 4096):
+               pieces: int = 4, info: bool = False, chunk: int = 2048):
     """First zero of f on rays ``o + t d`` (t >= 0) inside the ball |p| <= R.
 
     origins, dirs: (..., 3) (dirs need not be unit; t is in units of d);
     returns ``(hit, t)`` shaped (...) with t = inf on a miss.  [t0, t1] is the
-    ray's overlap with the ball (t0 >= 0, t1 <= t_max); s = t - t0 in [0, L].
-    Rounding band: ``|g(s)| <= touch_tol * gabs(s)``.
-    SURFACE: smallest sign-change root or exact zero, or critical point /
-    end point of g inside the band (touching zero; when 'touch' below holds
-    the critical point itself is returned, not rounding crossings near it).  SOLID: t0 if
-    g(0) < -band, else the first crossing from g >= -band into g < -band.
-    A ray along which g is identically ~0 (sum|c_n|L^n <= zero_tol *
-    sum|cabs_n|L^n) hits at t0 in both modes.  With ``info=True`` also returns
-    a dict: 'touch' (a touching zero in the band lies at or before the hit, up
-    to sqrt(touch_tol)*L, or anywhere on a SOLID miss: the answer is fragile,
-    e.g. rays through or within ~1e-8 of a singular line), 'degenerate', 't0',
+    ray's overlap with the ball (t0 >= 0, t1 <= t_max), cut into ``pieces``
+    equal sub-segments, each re-centred exactly at its start.  Candidate
+    points are g's end points and critical points (derivative cascade); at
+    them f, grad f are evaluated directly and the zero band is
+    ``|f| <= touch_tol * R * |grad f| + 1e-13 * f_abs`` (first-order distance
+    to the zero set <= touch_tol * R, or rounding level).
+    SURFACE: smallest sign-change root (bisection on f itself) or candidate
+    inside the band (touching zero: double roots, rays crossing singular
+    lines).  SOLID: t0 if f(o + t0 d) < -band, else the first crossing into
+    f < -band.  A ray along which g is identically ~0 (sum|c_n|L^n <=
+    zero_tol * sum|cabs_n|L^n) hits at t0 in both modes.  ``info=True`` adds a
+    dict: 'touch' (a band point lies at or before the hit, up to
+    sqrt(touch_tol)*L, or anywhere on a SOLID miss: a fragile answer; for
+    SURFACE touches t is the critical point itself), 'degenerate', 't0',
     't1' (nan on a ball miss).
     """
     o = np.asarray(origins, dtype=np.float64)
@@ -355,14 +396,29 @@ def first_root(terms: Terms, origins, dirs, R: float, mode: str = 'SURFACE',
     t = np.full(o.shape[0], np.inf)
     touch, degen = np.zeros(o.shape[0], bool), np.zeros(o.shape[0], bool)
     idx = np.nonzero(live)[0]
+    K = max(int(pieces), 1)
     for start in range(0, idx.size, chunk):
         sel = idx[start:start + chunk]
-        oc = o[sel] + t0[sel, None] * d[sel]
-        c = ray_coefficients(terms, oc, d[sel])
-        cabs = ray_coefficients(abs_terms, np.abs(oc), np.abs(d[sel]))
-        s, tc, dg = _segment_roots(c, cabs, t1[sel] - t0[sel], mode.upper(),
-                                   touch_tol, zero_tol)
-        t[sel], touch[sel], degen[sel] = t0[sel] + s, tc, dg
+        n, ds, L = sel.size, d[sel], t1[sel] - t0[sel]
+        oc = o[sel] + t0[sel, None] * ds
+        Lp = L[:, None] ** np.arange(degree(terms) + 1)
+        g = np.abs(ray_coefficients(terms, oc, ds)) * Lp
+        gabs = ray_coefficients(abs_terms, np.abs(oc), np.abs(ds)) * Lp
+        dg = g.sum(1) <= zero_tol * gabs.sum(1)
+        tk = t0[sel, None] + L[:, None] * (np.arange(K + 1) / K)  # (n, K+1)
+        tt, tch = np.where(dg, t0[sel], np.inf), np.zeros(n, bool)
+        todo = np.nonzero(~dg)[0]
+        for piece in range(K):  # pieces in order, only rays still unresolved
+            if not todo.size:
+                break
+            lo, hi = tk[todo, piece], tk[todo, piece + 1]
+            s, tc = _segment_roots(terms, abs_terms, o[sel][todo] + lo[:, None] * ds[todo],
+                                   ds[todo], hi - lo, R, mode.upper(), touch_tol)
+            tch[todo] |= tc
+            done = np.isfinite(s)
+            tt[todo[done]] = lo[done] + s[done]
+            todo = todo[~done]
+        t[sel], touch[sel], degen[sel] = tt, tch & ~dg, dg
     hit = np.isfinite(t)
     out = (hit.reshape(shape), t.reshape(shape))
     if info:

@@ -49,3 +49,16 @@ def test_degree12_renders(builder, ext_mod):
         assert (result.depth < 1e9).mean() > 0.5 * m["hit_fraction"], m
         builder.bpy.data.objects.remove(obj)
         builder.objects.remove(obj)
+
+
+@pytest.mark.parametrize("estimator", ["EXACT", "LIPSCHITZ", "TAYLOR", "QUADRATIC", "LINEAR"])
+def test_every_estimator_renders_figure4(builder, ext_mod, estimator):
+    """All estimators compile and draw the paper's surface; the safe ones
+    (EXACT, LIPSCHITZ) never step past the first root."""
+    entry = next(e for e in aref.HARD_SURFACES if e["name"] == "kummer_paper")
+    _, view = cases.setup(builder, entry, "near", estimator)
+    result, problems = ext_mod("addon.blender.bake").render_scene(builder.scene, samples=1)
+    m = cases.compare(entry, view, result)
+    assert problems == [] and (result.depth < 1e9).any(), m
+    if estimator in ("EXACT", "LIPSCHITZ"):
+        assert m["tunnelled"] == 0, m

@@ -232,8 +232,11 @@ def bench_main(argv: list[str]) -> int:
 
     if argv and argv[0] == "viewport":
         return bench_viewport(os.path.join(ROOT, "scenes", "csg_showcase.py"))
+    if argv and argv[0] == "algebraic":
+        enable_from_source()
+        return importlib.import_module(MODULE + ".addon.blender.bench_algebraic").run(ROOT, MODULE)
     if argv and argv[0] not in ("demo",):
-        print(f"sdf bench: unknown benchmark '{argv[0]}' (available: demo, viewport)", file=sys.stderr)
+        print(f"sdf bench: unknown benchmark '{argv[0]}' (available: demo, viewport, algebraic)", file=sys.stderr)
         return 2
     width, height, repeats = 640, 480, 5
     rows = []

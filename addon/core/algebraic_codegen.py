@@ -91,6 +91,22 @@ class AlgebraicCode:
     def const(self, k: int) -> str:
         return f"scene.v[{self.kbase + k // 4}].{_COMP[k % 4]}"
 
+    def _derivative_terms(self, d: tuple[int, int, int]) -> list[str]:
+        """Terms of a partial derivative of the sparse form (for the Hessian)."""
+        out = []
+        for t, e in enumerate(self.poly.exponents):
+            if any(e[a] < d[a] for a in range(3)):
+                continue
+            factor = 1
+            for a in range(3):
+                for k in range(d[a]):
+                    factor *= e[a] - k
+            if factor == 0:
+                continue
+            low = tuple(e[a] - d[a] for a in range(3))
+            out.append(_scaled(self.coef(t), factor, _monomial(low)))
+        return out
+
     def _walk(self, ast, emit_leaf, emit_op) -> str:
         """Post-order SSA emission of the expression tree; returns the name
         holding the root. ``emit_leaf(ast) -> name``, ``emit_op(kind, args, n) -> name``."""

@@ -38,6 +38,7 @@ class RenderResult:
     depth: np.ndarray
     normal: np.ndarray
     steps: np.ndarray
+    inner_steps: Optional[np.ndarray] = None  # estimator iterations (algebraic surfaces)
 
 
 def tile_edge(tile_size: int, samples: int) -> int:
@@ -237,6 +238,7 @@ class Renderer:
             depth=np.ascontiguousarray(geom[..., 0]),
             normal=np.ascontiguousarray(geom[..., 1:4]),
             steps=np.ascontiguousarray(stats[..., 0]),
+            inner_steps=np.ascontiguousarray(stats[..., 3]),
         )
 
     def trace_into(
