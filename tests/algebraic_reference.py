@@ -286,10 +286,12 @@ def _horner(c, s):
 def _bisect(fun, lo, hi, vlo, iters=64):
     """Sign-change root of ``fun`` on [lo, hi] (arrays); vlo = fun(lo)."""
     pos = vlo > 0
-    for _ in range(iters):
+    for it in range(iters):
         mid = 0.5 * (lo + hi)
         right = (fun(mid) > 0) == pos
         lo, hi = np.where(right, mid, lo), np.where(right, hi, mid)
+        if it % 8 == 7 and np.all(hi - lo <= 4.5e-16 * np.maximum(np.abs(lo), np.abs(hi))):
+            break
     return 0.5 * (lo + hi)
 
 
@@ -314,19 +316,24 @@ def _critical_points(c, L):
         dk = c[:, k:] * np.array([fact[n + k] / fact[n] for n in range(m1 - k)])
         pts = np.concatenate([np.zeros((N, 1)), np.sort(breaks, 1), L[:, None]], 1)
         vals = _horner(dk, pts)
-        va, vb = vals[:, :-1], vals[:, 1:]
-        root = _bisect(lambda s: _horner(dk, s), pts[:, :-1], pts[:, 1:], va)
-        root = np.where(va * vb < 0, root, np.where(va == 0, pts[:, :-1],
-                                                    np.where(vb == 0, pts[:, 1:], L[:, None])))
-        breaks = root
+        va, vb, a, b = vals[:, :-1], vals[:, 1:], pts[:, :-1], pts[:, 1:]
+        breaks = np.where(va == 0, a, np.where(vb == 0, b, L[:, None]))
+        r, q = np.nonzero(va * vb < 0)
+        if r.size:
+            dr = dk[r]
+            breaks[r, q] = _bisect(lambda u: _horner(dr, u[:, None])[:, 0],
+                                   a[r, q], b[r, q], va[r, q])
     return np.sort(breaks, 1)
 
 
-def _segment_roots(terms, abs_terms, oc, d, L, R, mode, touch_tol):
-    """First root s in [0, L] of g(s) = f(oc + s d) per row; (s, touch)."""
+def _segment_roots(terms, abs_terms, oc, d, L, R, mode, touch_tol, zero_tol):
+    """First root s in [0, L] of g(s) = f(oc + s d) per row; returns
+    (s, touch, degenerate)."""
     N = oc.shape[0]
-    c = _strip(ray_coefficients(terms, oc, d),
-               ray_coefficients(abs_terms, np.abs(oc), np.abs(d)), L)
+    c, cabs = ray_coefficients(terms, oc, d), ray_coefficients(abs_terms, np.abs(oc), np.abs(d))
+    Lp = L[:, None] ** np.arange(c.shape[1])
+    degenerate = (np.abs(c) * Lp).sum(1) <= zero_tol * (cabs * Lp).sum(1)
+    c = _strip(c, cabs, L)
     pts = np.concatenate([np.zeros((N, 1)), _critical_points(c, L), L[:, None]], 1)
     P = oc[:, None] + pts[..., None] * d[:, None]
     vals = poly_eval(terms, P)
@@ -355,7 +362,7 @@ def _segment_roots(terms, abs_terms, oc, d, L, R, mode, touch_tol):
     touch = np.isfinite(s_touch) & (s_touch <= s + math.sqrt(touch_tol) * L)
     if mode != 'SOLID':  # report the critical point, not rounding crossings
         s = np.where(touch, s_touch, s)
-    return s, touch
+    return np.where(degenerate, 0.0, s), touch & ~degenerate, degenerate
 
 
 def first_root(terms: Terms, origins, dirs, R: float, mode: str = 'SURFACE',
@@ -400,25 +407,22 @@ def first_root(terms: Terms, origins, dirs, R: float, mode: str = 'SURFACE',
     for start in range(0, idx.size, chunk):
         sel = idx[start:start + chunk]
         n, ds, L = sel.size, d[sel], t1[sel] - t0[sel]
-        oc = o[sel] + t0[sel, None] * ds
-        Lp = L[:, None] ** np.arange(degree(terms) + 1)
-        g = np.abs(ray_coefficients(terms, oc, ds)) * Lp
-        gabs = ray_coefficients(abs_terms, np.abs(oc), np.abs(ds)) * Lp
-        dg = g.sum(1) <= zero_tol * gabs.sum(1)
         tk = t0[sel, None] + L[:, None] * (np.arange(K + 1) / K)  # (n, K+1)
-        tt, tch = np.where(dg, t0[sel], np.inf), np.zeros(n, bool)
-        todo = np.nonzero(~dg)[0]
+        tt, tch, dg = np.full(n, np.inf), np.zeros(n, bool), np.zeros(n, bool)
+        todo = np.arange(n)
         for piece in range(K):  # pieces in order, only rays still unresolved
             if not todo.size:
                 break
             lo, hi = tk[todo, piece], tk[todo, piece + 1]
-            s, tc = _segment_roots(terms, abs_terms, o[sel][todo] + lo[:, None] * ds[todo],
-                                   ds[todo], hi - lo, R, mode.upper(), touch_tol)
+            s, tc, dgp = _segment_roots(terms, abs_terms, o[sel][todo] + lo[:, None] * ds[todo],
+                                        ds[todo], hi - lo, R, mode.upper(), touch_tol, zero_tol)
+            if piece == 0:  # identically ~0 along the ray: hit at t0
+                dg = dgp
             tch[todo] |= tc
             done = np.isfinite(s)
             tt[todo[done]] = lo[done] + s[done]
             todo = todo[~done]
-        t[sel], touch[sel], degen[sel] = tt, tch & ~dg, dg
+        t[sel], touch[sel], degen[sel] = tt, tch, dg
     hit = np.isfinite(t)
     out = (hit.reshape(shape), t.reshape(shape))
     if info:
