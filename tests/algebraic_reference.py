@@ -2,29 +2,35 @@
 """Independent float64 numpy reference ("oracle") for algebraic-surface tests.
 
 A polynomial is kept in *sparse form*: a list of terms ``(coef, i, j, k)``
-meaning ``sum coef * x^i * y^j * z^k`` in object-local coordinates.  Nothing
-here is ported from the renderer: the parser, the ray expansion and the root
-finder are written from scratch and only need numpy.
+meaning ``sum coef * x^i * y^j * z^k`` in object-local coordinates.  Parser,
+ray expansion and root finder are written from scratch (numpy only).
 
-* :func:`parse_poly` - a small recursive-descent expander (never ``eval``).
-* :func:`poly_eval`, :func:`poly_grad`, :func:`normal`, :func:`singular_mask`.
-* :func:`ray_coefficients` - exact binomial expansion of ``f(o + t d)`` in t.
-* :func:`first_root` - first zero of ``f`` along rays inside the bound ball
-  ``|p| <= R``; modes 'SURFACE' (two-sided zero set, touching zeros included)
-  and 'SOLID' (boundary of ``{f < 0}``, sign changes only).
-* :data:`HARD_SURFACES` - catalogue of hard cases; :func:`views` and
-  :func:`pixel_rays` - test cameras (row 0 top, column 0 left).
+* :func:`parse_poly` - recursive-descent expander (never ``eval``).
+* :func:`poly_eval`, :func:`poly_grad`, :func:`normal`, :func:`singular_mask`,
+  :func:`near_singular`.
+* :func:`ray_coefficients` - binomial expansion of ``f(o + t d)`` in t.
+* :func:`first_root` - first zero along rays inside the bound ball |p| <= R:
+  'SURFACE' = two-sided zero set (touching zeros included), 'SOLID' =
+  boundary of ``{f < 0}`` (sign changes only).
+* :data:`HARD_SURFACES` - catalogue of dicts {name, text, names (custom
+  property values), R (bound radius), mode, notes, singular (points (x, y, z),
+  lines (point, direction), {'ellipse': (centre, u, v)})}; :func:`entry_terms`.
+* :func:`views`, :func:`pixel_rays`, :func:`camera_matrix` - test cameras
+  (row 0 top, column 0 left, right = forward x up).
 
-Root finding ("derivative cascade"): along a ray, after re-centring at the
-ball entry ``t0``, ``g(s) = f(o + (t0 + s) d)`` is a polynomial in ``s`` on
-``[0, L]``.  The highest non-trivial derivative is linear; working down, the
-sign-change roots of ``g^(k+1)`` split ``[0, L]`` into pieces on which
-``g^(k)`` is monotone, so each of its sign changes is bracketed and found by
-bisection to full precision.  No root of odd multiplicity can be missed (up
-to rounding of the computed coefficients).  At level 0 the critical points
-of ``g`` are also tested for touching zeros: ``|g| <= touch_tol * gabs``
-where ``gabs`` is the same expansion with every term and coordinate replaced
-by its absolute value (a bound on the rounding scale of ``g``).
+Root finding: the ray's part inside the ball is cut into a few sub-segments,
+each re-centred exactly at its start, ``g(s) = f(o + (t_k + s) d)``, s in
+[0, h].  Derivative cascade: the highest non-trivial derivative is linear;
+working down, the sign-change roots of g^(k+1) split [0, h] into pieces on
+which g^(k) is monotone, so every sign change of g^(k) is bracketed and
+bisected.  No odd-multiplicity root is missed (up to coefficient rounding).
+At the end points and critical points of g, f and grad f are evaluated
+directly at p; a point is a (touching) zero when
+``|f| <= touch_tol * R * |grad f| + 1e-13 * f_abs`` (``f_abs`` = f with all
+terms and coordinates made positive): the first-order distance |f|/|grad f|
+to the zero set is <= touch_tol * R (this also holds near singular lines,
+where f ~ dist^2, |grad f| ~ dist), or f is at rounding level.  Crossings are
+bisected on f itself.
 """
 from __future__ import annotations
 
@@ -42,11 +48,15 @@ _TOKEN = re.compile(r"\s*(?:(\d+\.?\d*(?:[eE][+-]?\d+)?|\.\d+(?:[eE][+-]?\d+)?)"
 _VARS = {'x': (1, 0, 0), 'y': (0, 1, 0), 'z': (0, 0, 1)}
 
 
+def _clean(p):
+    return {k: c for k, c in p.items() if c != 0.0}
+
+
 def _padd(a, b, sign=1.0):
     out = dict(a)
     for key, c in b.items():
         out[key] = out.get(key, 0.0) + sign * c
-    return {k: c for k, c in out.items() if c != 0.0}
+    return _clean(out)
 
 
 def _pmul(a, b):
@@ -55,108 +65,95 @@ def _pmul(a, b):
         for (i2, j2, k2), c2 in b.items():
             key = (i1 + i2, j1 + j2, k1 + k2)
             out[key] = out.get(key, 0.0) + c1 * c2
-    return {k: c for k, c in out.items() if c != 0.0}
+    return _clean(out)
 
 
 def _ppow(a, n):
-    result, base = {(0, 0, 0): 1.0}, a
-    while n:
-        if n & 1:
-            result = _pmul(result, base)
-        n >>= 1
-        if n:
-            base = _pmul(base, base)
+    result = {(0, 0, 0): 1.0}
+    for _ in range(n):
+        result = _pmul(result, a)
     return result
 
 
 class _Parser:
-    """expr := term (('+'|'-') term)*; term := factor (('*'|'/') factor)*;
-    factor := ('-'|'+') factor | atom ['^' INT]; atom := NUM | NAME | (expr).
-    Division only by a constant; '**' is accepted as '^'."""
+    """expr := term (('+'|'-') term)*;  term := factor (('*'|'/') factor)*;
+    factor := ('-'|'+') factor | atom ['^' INT];  atom := NUM | NAME | (expr).
+    Division only by a non-zero constant; '**' is accepted for '^'."""
 
     def __init__(self, text, names):
-        self.names, self.toks, pos = names, [], 0
-        text = text.rstrip()
+        self.names, self.toks, self.i, pos, text = names, [], 0, 0, text.rstrip()
         while pos < len(text):
             m = _TOKEN.match(text, pos)
-            if not m or m.end() == pos:
+            if not m:
                 raise ValueError(f"bad character at {pos}: {text[pos:pos + 10]!r}")
             num, name, op = m.groups()
-            self.toks.append(('num', num) if num else ('name', name) if name
-                             else ('op', '^' if op == '**' else op))
+            self.toks.append(num or name or ('^' if op == '**' else op))
             pos = m.end()
-        self.i = 0
 
     def peek(self):
-        return self.toks[self.i] if self.i < len(self.toks) else ('end', None)
+        return self.toks[self.i] if self.i < len(self.toks) else None
 
-    def take(self, value=None):
-        tok = self.peek()
-        if value is not None and tok != ('op', value):
-            raise ValueError(f"expected {value!r}, got {tok[1]!r}")
+    def take(self):
         self.i += 1
-        return tok
-
-    def parse(self):
-        out = self.expr()
-        if self.peek()[0] != 'end':
-            raise ValueError(f"unexpected {self.peek()[1]!r}")
-        return out
+        return self.toks[self.i - 1] if self.i <= len(self.toks) else None
 
     def expr(self):
         out = self.term()
-        while self.peek() in (('op', '+'), ('op', '-')):
-            sign = 1.0 if self.take()[1] == '+' else -1.0
+        while self.peek() in ('+', '-'):
+            sign = -1.0 if self.take() == '-' else 1.0
             out = _padd(out, self.term(), sign)
         return out
 
     def term(self):
         out = self.factor()
-        while self.peek() in (('op', '*'), ('op', '/')):
-            if self.take()[1] == '*':
+        while self.peek() in ('*', '/'):
+            if self.take() == '*':
                 out = _pmul(out, self.factor())
                 continue
             div = self.factor()
-            if set(div) - {(0, 0, 0)} or not div:
+            if set(div) != {(0, 0, 0)}:
                 raise ValueError("division only by a non-zero constant")
             out = {k: c / div[(0, 0, 0)] for k, c in out.items()}
         return out
 
     def factor(self):
-        if self.peek() in (('op', '-'), ('op', '+')):
-            sign = -1.0 if self.take()[1] == '-' else 1.0
+        if self.peek() in ('-', '+'):
+            sign = -1.0 if self.take() == '-' else 1.0
             return {k: sign * c for k, c in self.factor().items()}
         base = self.atom()
-        if self.peek() == ('op', '^'):
+        if self.peek() == '^':
             self.take()
-            kind, val = self.take()
-            if kind != 'num' or not val.isdigit() or int(val) > 64:
-                raise ValueError(f"exponent must be an integer 0..64, got {val!r}")
-            base = _ppow(base, int(val))
+            e = self.take()
+            if e is None or not e.isdigit() or int(e) > 64:
+                raise ValueError(f"exponent must be an integer 0..64, got {e!r}")
+            base = _ppow(base, int(e))
         return base
 
     def atom(self):
-        kind, val = self.take()
-        if kind == 'num':
-            return {(0, 0, 0): float(val)} if float(val) else {}
-        if kind == 'name':
-            if val in _VARS:
-                return {_VARS[val]: 1.0}
-            if val not in self.names:
-                raise ValueError(f"unknown name {val!r}")
-            c = float(self.names[val])
-            return {(0, 0, 0): c} if c else {}
-        if val == '(':
+        tok = self.take()
+        if tok == '(':
             out = self.expr()
-            self.take(')')
+            if self.take() != ')':
+                raise ValueError("missing ')'")
             return out
-        raise ValueError(f"unexpected {val or 'end of input'!r}")
+        if tok is None or not (tok[0].isalnum() or tok[0] in '._'):
+            raise ValueError(f"unexpected {tok or 'end of input'!r}")
+        if tok[0].isdigit() or tok[0] == '.':
+            return _clean({(0, 0, 0): float(tok)})
+        if tok in _VARS:
+            return {_VARS[tok]: 1.0}
+        if tok not in self.names:
+            raise ValueError(f"unknown name {tok!r}")
+        return _clean({(0, 0, 0): float(self.names[tok])})
 
 
 def parse_poly(text: str, names: dict | None = None) -> Terms:
     """Expand ``text`` into sparse terms ``[(coef, i, j, k), ...]`` sorted by
     exponents (exact zeros dropped)."""
-    poly = _Parser(text, names or {}).parse()
+    parser = _Parser(text, names or {})
+    poly = parser.expr()
+    if parser.peek() is not None:
+        raise ValueError(f"unexpected {parser.peek()!r}")
     return [(c, i, j, k) for (i, j, k), c in sorted(poly.items())]
 
 
@@ -225,12 +222,21 @@ def singular_mask(terms: Terms, p, tol: float = 1e-2, scale=None) -> np.ndarray:
 
 
 def near_singular(entry: dict, p, dist: float) -> np.ndarray:
-    """True where ``p`` lies within ``dist`` of a catalogue entry's listed
-    singular points / lines (geometric alternative to :func:`singular_mask`)."""
+    """True where ``p`` lies within ``dist`` (scalar or per point) of a
+    catalogue entry's listed singular set (geometric alternative to
+    :func:`singular_mask`): points (x, y, z), lines (point, direction) and
+    ellipses {'ellipse': (centre, u, v)} (distance to 4096 samples)."""
     p = np.asarray(p, dtype=np.float64)
     out = np.zeros(p.shape[:-1], bool)
     for s in entry.get('singular', ()):
-        if np.ndim(s[0]) == 0:  # a point
+        if isinstance(s, dict):  # ellipse (centre, u, v): c + u cos a + v sin a
+            c, u, v = (np.asarray(w, float) for w in s['ellipse'])
+            ang = np.linspace(0.0, 2.0 * np.pi, 4096, endpoint=False)[:, None]
+            q, flat = c + u * np.cos(ang) + v * np.sin(ang), p.reshape(-1, 3)
+            dd = [np.linalg.norm(flat[i:i + 1024, None] - q[None], axis=-1).min(1)
+                  for i in range(0, flat.shape[0], 1024)]
+            out |= np.concatenate(dd + [np.zeros(0)]).reshape(out.shape) <= dist
+        elif np.ndim(s[0]) == 0:  # a point
             out |= np.linalg.norm(p - np.asarray(s, float), axis=-1) <= dist
         else:  # a line (point, direction)
             q, u = np.asarray(s[0], float), np.asarray(s[1], float)
@@ -370,23 +376,17 @@ def first_root(terms: Terms, origins, dirs, R: float, mode: str = 'SURFACE',
                pieces: int = 4, info: bool = False, chunk: int = 2048):
     """First zero of f on rays ``o + t d`` (t >= 0) inside the ball |p| <= R.
 
-    origins, dirs: (..., 3) (dirs need not be unit; t is in units of d);
-    returns ``(hit, t)`` shaped (...) with t = inf on a miss.  [t0, t1] is the
-    ray's overlap with the ball (t0 >= 0, t1 <= t_max), cut into ``pieces``
-    equal sub-segments, each re-centred exactly at its start.  Candidate
-    points are g's end points and critical points (derivative cascade); at
-    them f, grad f are evaluated directly and the zero band is
-    ``|f| <= touch_tol * R * |grad f| + 1e-13 * f_abs`` (first-order distance
-    to the zero set <= touch_tol * R, or rounding level).
-    SURFACE: smallest sign-change root (bisection on f itself) or candidate
-    inside the band (touching zero: double roots, rays crossing singular
-    lines).  SOLID: t0 if f(o + t0 d) < -band, else the first crossing into
-    f < -band.  A ray along which g is identically ~0 (sum|c_n|L^n <=
-    zero_tol * sum|cabs_n|L^n) hits at t0 in both modes.  ``info=True`` adds a
-    dict: 'touch' (a band point lies at or before the hit, up to
-    sqrt(touch_tol)*L, or anywhere on a SOLID miss: a fragile answer; for
-    SURFACE touches t is the critical point itself), 'degenerate', 't0',
-    't1' (nan on a ball miss).
+    origins, dirs (..., 3) (dirs need not be unit; t is in units of d) ->
+    ``(hit, t)`` shaped (...), t = inf on a miss.  [t0, t1] = the ray inside
+    the ball (t0 >= 0, t1 <= t_max), cut into ``pieces`` re-centred parts.
+    SURFACE: first sign change, exact zero or band point (module docstring);
+    SOLID: t0 if f(o + t0 d) < -band, else the first crossing into f < -band.
+    A ray along which g is identically ~0 (sum|c_n| L^n <= zero_tol *
+    sum|cabs_n| L^n) hits at t0 in both modes.  ``info=True`` adds a dict:
+    'touch' (a band point lies at or before the hit, up to sqrt(touch_tol) L,
+    or anywhere on a SOLID miss: a fragile answer, e.g. tangent rays and rays
+    through or within ~touch_tol R of a singular line; SURFACE then returns
+    the critical point itself), 'degenerate', 't0', 't1' (nan: ball missed).
     """
     o = np.asarray(origins, dtype=np.float64)
     d = np.broadcast_to(np.asarray(dirs, dtype=np.float64), o.shape)
@@ -439,83 +439,79 @@ _TORUS = "((X)^2+(Y)^2+(Z)^2+A^2-B^2)^2 - 4*A^2*((X)^2+(Y)^2)"
 
 
 def _torus(X, Y, Z):
+    """Torus quartic (major A, minor B) around the axis normal to the X, Y plane."""
     return '(' + _TORUS.replace('X', X).replace('Y', Y).replace('Z', Z) + ')'
 
 
+def _signed_cycles(*bases):
+    """All sign changes of the cyclic permutations of each base point."""
+    sg = [(a, b, c) for a in (1, -1) for b in (1, -1) for c in (1, -1)]
+    return sorted({(sx * v[0] + 0.0, sy * v[1] + 0.0, sz * v[2] + 0.0)
+                   for base in bases for v in (base, base[1:] + base[:1], base[2:] + base[:2])
+                   for sx, sy, sz in sg})
+
+
+def _S(name, text, R, mode, notes, names=None, singular=()):
+    return dict(name=name, text=text, names=dict(names or {}), R=R, mode=mode,
+                notes=notes, singular=list(singular))
+
+
+_Z_AXIS, _X_AXIS = ((0.0, 0.0, 0.0), (0.0, 0.0, 1.0)), ((0.0, 0.0, 0.0), (1.0, 0.0, 0.0))
 HARD_SURFACES = [
-    dict(name='kummer_paper',
-         text='(x^2+y^2+z^2)*(K1*x^2+K2*y^2) - 2*z*(x^2+y^2)',
-         names={'K1': 0.5, 'K2': 1.0}, R=5.0, mode='SURFACE',
-         notes='Union over azimuth phi of circles r = 2 u_z / (K1 cos^2 phi + '
-               'K2 sin^2 phi) through the origin (z in [0, 4]) plus the whole '
-               'z axis: every term has degree >= 2 in (x, y), so the axis lies '
-               'in f = 0 with grad f = 0 there (singular line, a double root '
-               'on rays crossing it; a ray along it is identically zero).',
-         singular=[((0.0, 0.0, 0.0), (0.0, 0.0, 1.0))]),
-    dict(name='heart', text='(x^2+9/4*y^2+z^2-1)^3 - x^2*z^3 - 9/80*y^2*z^3',
-         names={}, R=1.6, mode='SOLID',
-         notes='Degree 6 closed solid; cusps at (0, 0, +-1) (dimple and tip).',
-         singular=[(0.0, 0.0, 1.0), (0.0, 0.0, -1.0)]),
-    dict(name='barth_sextic',
-         text='4*(phi^2*x^2-y^2)*(phi^2*y^2-z^2)*(phi^2*z^2-x^2)'
-              ' - (1+2*phi)*(x^2+y^2+z^2-1)^2',
-         names={'phi': _PHI}, R=1.8, mode='SURFACE',
-         notes='Degree 6 with 65 real nodes (icosahedral symmetry), unbounded '
-               'cones cut by the ball; nodes not listed, use singular_mask.',
-         singular=[]),
-    dict(name='cayley_cubic', text='4*(x^2+y^2+z^2) + 16*x*y*z - 1',
-         names={}, R=1.5, mode='SOLID',
-         notes='Cubic with 4 nodes (conical double points), unbounded arms.',
-         singular=[(-0.5, -0.5, -0.5), (-0.5, 0.5, 0.5), (0.5, -0.5, 0.5),
-                   (0.5, 0.5, -0.5)]),
-    dict(name='double_cone', text='x^2 + y^2 - z^2', names={}, R=1.0,
-         mode='SOLID', notes='Quadric with a node at the origin; the axis_z '
-         'centre ray runs through the apex.', singular=[(0.0, 0.0, 0.0)]),
-    dict(name='whitney_umbrella', text='y^2 - z^2*x', names={}, R=1.0,
-         mode='SURFACE',
-         notes='The x axis lies in f = 0 and is singular; for x < 0 it is an '
-               'isolated "handle" line (f = y^2 + |x| z^2 >= 0), visible only '
-               'as double roots in SURFACE mode.',
-         singular=[((0.0, 0.0, 0.0), (1.0, 0.0, 0.0))]),
-    dict(name='pluecker_conoid', text='z*(x^2+y^2) - x^2 + y^2', names={},
-         R=1.5, mode='SURFACE',
-         notes='Ruled cubic z = cos(2 phi), made of lines through the z axis; '
-               'the whole z axis is a singular double line (|z| > 1: isolated).',
-         singular=[((0.0, 0.0, 0.0), (0.0, 0.0, 1.0))]),
-    dict(name='needle', text='10000*(x^2+y^2) + z^2 - 1', names={}, R=1.2,
-         mode='SOLID',
-         notes='Hair-thin spike: ellipsoid of radius 0.01 (~1e-2 R) and '
-               'half-length 1; |grad f| = 200 on the side vs 2 at the tips.',
-         singular=[]),
-    dict(name='saddle', text='z - x*y', names={}, R=1.0, mode='SURFACE',
-         notes='Unbounded ruled sheet met at grazing angles; the x and y axes '
-               'lie in it (smooth, non-singular): the axis_x centre ray and '
-               'ortho_x centre ray are identically zero.', singular=[]),
-    dict(name='shallow_sheet', text='z - 0.1*x^2', names={}, R=1.0,
-         mode='SOLID', notes='Nearly planar sheet through the origin; rays in '
-         'the plane z = 0 (axis views) graze it over a long stretch.',
-         singular=[]),
-    dict(name='near_spheres',
-         text='((x-1.01)^2+y^2+z^2-1)*((x+1.01)^2+y^2+z^2-1)', names={},
-         R=2.5, mode='SOLID',
-         notes='Two unit spheres with a gap of 0.02 at the origin; f < 0 '
-               'inside exactly one of them.', singular=[]),
-    dict(name='torus', text=_torus('x', 'y', 'z'), names={'A': 1.0, 'B': 0.35},
-         R=1.5, mode='SOLID', notes='Torus as a quartic, major A, minor B; '
-         'four roots per ray.', singular=[]),
-    dict(name='shell12', text='(x^2+y^2+z^2-1)^6 - 0.001', names={}, R=1.5,
-         mode='SOLID',
-         notes='Degree 12 with heavy cancellation: spheres r^2 = 1 +- 0.001^(1/6) '
-               '(r ~ 0.8269, 1.1472); f < 0 in the shell between.',
-         singular=[]),
-    dict(name='torus_chain12',
-         text=_torus('x+1.375', 'y', 'z') + '*' + _torus('x', 'z', 'y') + '*'
-              + _torus('x-1.375', 'y', 'z'),
-         names={'A': 1.0, 'B': 0.2}, R=2.7, mode='SOLID',
-         notes='Degree 12 product of three linked tori (xy plane at x = -1.375, '
-               'xz plane at 0, xy plane at +1.375; tube gaps 0.225 / 0.35); '
-               'up to 12 roots per ray, f < 0 inside exactly one torus.',
-         singular=[]),
+    _S('kummer_paper', '(x^2+y^2+z^2)*(K1*x^2+K2*y^2) - 2*z*(x^2+y^2)', 5.0, 'SURFACE',
+       'Union over azimuth phi of circles r = 2 u_z / (K1 cos^2 phi + K2 sin^2 phi) '
+       'through the origin (z in [0, 4]) plus the whole z axis: every term has '
+       'degree >= 2 in (x, y), so the axis lies in f = 0 with grad f = 0 (singular '
+       'line; double root on rays crossing it, identically 0 on a ray along it).',
+       {'K1': 0.5, 'K2': 1.0}, [_Z_AXIS]),
+    _S('heart', '(x^2+9/4*y^2+z^2-1)^3 - x^2*z^3 - 9/80*y^2*z^3', 1.6, 'SOLID',
+       'Degree 6; cusps at (0, 0, +-1).  On the equator ellipse x^2 + 9/4 y^2 = 1, '
+       'z = 0 f vanishes to third order: the zero set is smooth there but '
+       'grad f = 0 and rays cross it as triple roots.',
+       None, [(0.0, 0.0, 1.0), (0.0, 0.0, -1.0), {'ellipse': ((0.0, 0.0, 0.0), (1.0, 0.0, 0.0), (0.0, 2.0 / 3.0, 0.0))}]),
+    _S('barth_sextic', '4*(phi^2*x^2-y^2)*(phi^2*y^2-z^2)*(phi^2*z^2-x^2)'
+       ' - (1+2*phi)*(x^2+y^2+z^2-1)^2', 1.8, 'SURFACE',
+       'Degree 6, 65 nodes: the 50 finite ones are listed (30 at |p| = 1, 20 at '
+       '|p| = sqrt 3), 15 lie at infinity; unbounded parts cut by the ball; the '
+       'x axis touches f = 0 from below at (+-1, 0, 0) (double root).',
+       {'phi': _PHI}, _signed_cycles((1.0, 0.0, 0.0), (1.0, 1.0, 1.0),
+                                     (0.0, 1 / _PHI, _PHI), (0.5, _PHI / 2, 0.5 / _PHI))),
+    _S('cayley_cubic', '4*(x^2+y^2+z^2) + 16*x*y*z - 1', 1.5, 'SOLID',
+       'Cubic with 4 conical nodes, unbounded arms.', None,
+       [(-0.5, -0.5, -0.5), (-0.5, 0.5, 0.5), (0.5, -0.5, 0.5), (0.5, 0.5, -0.5)]),
+    _S('double_cone', 'x^2 + y^2 - z^2', 1.0, 'SOLID',
+       'Node at the origin; the axis_z centre ray runs inside through the apex; '
+       'axis_x rays in the planes y = +-z only touch (f = x^2 along them).',
+       None, [(0.0, 0.0, 0.0)]),
+    _S('whitney_umbrella', 'y^2 - z^2*x', 1.0, 'SURFACE',
+       'The x axis lies in f = 0 and is singular; for x < 0 it is an isolated '
+       '"handle" line (f = y^2 + |x| z^2 >= 0), seen only as double roots.',
+       None, [_X_AXIS]),
+    _S('pluecker_conoid', 'z*(x^2+y^2) - x^2 + y^2', 1.5, 'SURFACE',
+       'Ruled cubic z = cos(2 phi) made of lines meeting the z axis, which is a '
+       'singular double line (isolated for |z| > 1).', None, [_Z_AXIS]),
+    _S('needle', '10000*(x^2+y^2) + z^2 - 1', 1.2, 'SOLID',
+       'Hair-thin spike: ellipsoid of radius 0.01 (~1e-2 R), half-length 1; '
+       '|grad f| = 200 on the side vs 2 at the tips.'),
+    _S('saddle', 'z - x*y', 1.0, 'SURFACE',
+       'Unbounded ruled sheet met at grazing angles; the x and y axes lie in it '
+       '(smooth): the axis_x / ortho_x centre rays are identically zero.'),
+    _S('shallow_sheet', 'z - 0.1*x^2', 1.0, 'SOLID',
+       'Nearly planar sheet; axis_x rows in z = 0 graze it; the y axis lies in '
+       'it (axis_y centre ray identically zero).'),
+    _S('near_spheres', '((x-1.01)^2+y^2+z^2-1)*((x+1.01)^2+y^2+z^2-1)', 2.5, 'SOLID',
+       'Two unit spheres 0.02 apart at the origin; f < 0 inside exactly one.'),
+    _S('torus', _torus('x', 'y', 'z'), 1.5, 'SOLID',
+       'Torus quartic, major A, minor B; up to four roots per ray.',
+       {'A': 1.0, 'B': 0.35}),
+    _S('shell12', '(x^2+y^2+z^2-1)^6 - 0.001', 1.5, 'SOLID',
+       'Degree 12, heavy cancellation: spheres r^2 = 1 +- 0.001^(1/6) '
+       '(r ~ 0.8269, 1.1472), f < 0 in the shell between.'),
+    _S('torus_chain12', _torus('x+1.375', 'y', 'z') + '*' + _torus('x', 'z', 'y')
+       + '*' + _torus('x-1.375', 'y', 'z'), 2.7, 'SOLID',
+       'Degree 12: three linked tori (xy plane at x = -1.375, xz plane at 0, xy '
+       'plane at +1.375; tube gaps 0.225 / 0.35), up to 12 roots per ray; f < 0 '
+       'inside exactly one torus.', {'A': 1.0, 'B': 0.2}),
 ]
 
 
@@ -560,9 +556,10 @@ def _frame(view):
 
 def camera_matrix(view: View) -> np.ndarray:
     """4x4 camera-to-world matrix (Blender convention: looks down local -Z,
-    +Y up, +X right).  Blender lens for sensor_fit VERTICAL with sensor height
-    h: lens = h / (2 tan(fov / 2)); ortho_scale = 2 * half_height * W / H
-    with the AUTO fit when W > H."""
+    +Y up, +X right).  Matching Blender camera: sensor_fit VERTICAL, lens =
+    sensor_height / (2 tan(fov / 2)); ORTHO: ortho_scale = 2 * half_height *
+    W / H (AUTO fit, W > H), ray origins on the camera plane (clip_start 0).
+    Checked against ``reference.camera_rays`` to 1e-15."""
     f, r, u = _frame(view)
     M = np.eye(4)
     M[:3, 0], M[:3, 1], M[:3, 2], M[:3, 3] = r, u, -f, view.origin
