@@ -35,7 +35,7 @@ def test_tiled_equals_untiled(builder, ext_mod):
     render_scene = ext_mod("addon.blender.bake").render_scene
     builder.scene.sdf.tile_size = 4096
     whole, _ = render_scene(builder.scene)
-    builder.scene.sdf.tile_size = 23  # 16-pixel tiles after the sample division, ragged edges
+    builder.scene.sdf.tile_size = 23  # 23-pixel tiles: ragged edges on a 96x64 frame
     tiled, _ = render_scene(builder.scene)
     for a, b in ((whole.color, tiled.color), (whole.depth, tiled.depth), (whole.normal, tiled.normal), (whole.steps, tiled.steps)):
         np.testing.assert_array_equal(a, b)

@@ -123,8 +123,8 @@ class SDF_PG_scene(bpy.types.PropertyGroup):
                                   description="Samples a still viewport accumulates before it stops refining; "
                                               "0 uses the extension preference")
     tile_size: IntProperty(name="Tile Size", update=_redraw, default=512, min=16, soft_max=4096,
-                           description="Edge in pixels of the tiles a bake is drawn in, divided by the square "
-                                       "root of the samples; smaller tiles keep each GPU draw short")
+                           description="Edge in pixels of the tiles a bake is drawn in, one sample per draw; "
+                                       "smaller tiles keep each GPU draw short")
 
 
 _classes = (SDF_PG_object, SDF_PG_scene)

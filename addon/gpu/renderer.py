@@ -6,7 +6,6 @@ The viewport, the bake and the tests all go through :class:`Renderer`.
 """
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass
 from typing import Callable, Optional
 
@@ -41,9 +40,9 @@ class RenderResult:
     inner_steps: Optional[np.ndarray] = None  # estimator iterations (algebraic surfaces)
 
 
-def tile_edge(tile_size: int, samples: int) -> int:
-    """Tile edge so one draw traces about tile_size^2 rays whatever the sample count."""
-    return max(16, int(tile_size / math.sqrt(max(samples, 1))))
+def tile_edge(tile_size: int) -> int:
+    """Tile edge of one draw (one ray per pixel per draw)."""
+    return max(16, int(tile_size))
 
 
 def tiles(width: int, height: int, edge: int) -> list[tuple[int, int, int, int]]:
@@ -199,7 +198,7 @@ class Renderer:
         jittered ones, averaged here in float64."""
         ensure_gpu()
         w, h = view.width, view.height
-        edge = tile_edge(tile_size, 1)
+        edge = tile_edge(tile_size)
         tw, th = min(edge, w), min(edge, h)
         target = self._target_for(tw, th)
         out = [np.zeros((h, w, 4), dtype=np.float32) for _ in range(3)]
@@ -264,7 +263,7 @@ class Renderer:
             gpu.state.depth_test_set("ALWAYS")
             gpu.state.depth_mask_set(True)
             gpu.state.blend_set("NONE")
-            for x, y, cw, ch in only if only is not None else tiles(view.width, view.height, tile_edge(tile_size, samples)):
+            for x, y, cw, ch in only if only is not None else tiles(view.width, view.height, tile_edge(tile_size)):
                 gpu.state.viewport_set(x, y, cw, ch)
                 sh.bind()
                 self._bind_blocks(sh, program, frame_ubo, scene_ubo)
