@@ -17,68 +17,6 @@
 
 const int ALG_MAX_ITERATIONS = 96;
 
-float algBinomial(int n, int k)
-{
-  float r = 1.0;
-  for (int i = 1; i <= k; i++) {
-    r = r * float(n - k + i) / float(i);
-  }
-  return r;
-}
-
-// Bernstein exclusion test of g on [a, a + w]: +1 or -1 when g has that
-// strict sign throughout, 0 when a root cannot be ruled out.
-int algIntervalSign(in float c[ALG_N], float a, float w)
-{
-  const int N = ALG_N - 1;
-  float d[ALG_N];
-  float scale = 0.0;
-  // Taylor shift to a, then scale to the unit interval: d[n] = w^n g^(n)(a)/n!
-  float wn = 1.0;
-  for (int n = 0; n <= N; n++) {
-    float acc = 0.0;
-    float mag = 0.0;
-    float ap = 1.0;
-    for (int m = n; m <= N; m++) {
-      float t = algBinomial(m, n) * c[m] * ap;
-      acc += t;
-      mag += abs(t);
-      ap *= a;
-    }
-    d[n] = acc * wn;
-    scale += mag * wn;
-    wn *= w;
-  }
-  float tol = 32.0 * float(ALG_N) * 1.2e-7 * scale;
-  bool pos = true;
-  bool neg = true;
-  for (int k = 0; k <= N; k++) {
-    float b = 0.0;
-    for (int n = 0; n <= k; n++) {
-      b += algBinomial(k, n) / algBinomial(N, n) * d[n];
-    }
-    pos = pos && b > tol;
-    neg = neg && b < -tol;
-  }
-  return pos ? 1 : (neg ? -1 : 0);
-}
-
-// k-th derivative of g at s, and the size of its terms (the float32 noise scale).
-vec2 algDerivative(in float c[ALG_N], int k, float s)
-{
-  float v = 0.0;
-  float mag = 0.0;
-  for (int n = ALG_N - 1; n >= k; n--) {
-    float f = 1.0;
-    for (int m = 0; m < k; m++) {
-      f *= float(n - m);
-    }
-    v = v * s + f * c[n];
-    mag = mag * abs(s) + abs(f * c[n]);
-  }
-  return vec2(v, mag);
-}
-
 float algBisect(in float c[ALG_N], int k, float lo, float hi)
 {
   float glo = algDerivative(c, k, lo).x;

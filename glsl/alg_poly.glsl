@@ -1,79 +1,15 @@
 // SPDX-License-Identifier: GPL-3.0-or-later
 // Univariate polynomial arithmetic for algebraic surfaces along a ray:
 // g(s) = sum c[n] s^n, n < ALG_N (ALG_N = highest degree in the scene + 1,
-// a generated constant). Products are truncated at ALG_N, which loses
-// nothing because the total degree never exceeds ALG_N - 1.
-
-void polyConstant(out float a[ALG_N], float k)
-{
-  for (int n = 0; n < ALG_N; n++) {
-    a[n] = 0.0;
-  }
-  a[0] = k;
-}
-
-// One coordinate along the ray: p + s v.
-void polyLinear(out float a[ALG_N], float p, float v)
-{
-  polyConstant(a, p);
-  a[1] = v;
-}
-
-void polyScale(in float a[ALG_N], float k, out float r[ALG_N])
-{
-  for (int n = 0; n < ALG_N; n++) {
-    r[n] = k * a[n];
-  }
-}
-
-// r = a + k b
-void polyCombine(in float a[ALG_N], in float b[ALG_N], float k, out float r[ALG_N])
-{
-  for (int n = 0; n < ALG_N; n++) {
-    r[n] = a[n] + k * b[n];
-  }
-}
+// a generated constant). The fixed-size array kernels (polyMul, polyEval...)
+// are generated unrolled for ALG_N by addon/core/alg_kernels.py; products are
+// truncated at ALG_N, which loses nothing because no subexpression's degree
+// exceeds ALG_N - 1.
 
 // Product of (value, gradient) pairs: forward-mode differentiation.
 vec4 dualMul(vec4 a, vec4 b)
 {
   return vec4(a.x * b.x, a.x * b.yzw + b.x * a.yzw);
-}
-
-// (a * (p + s v)): multiplies by one linear factor of the ray.
-void polyMulLinear(inout float a[ALG_N], float p, float v)
-{
-  for (int n = ALG_N - 1; n > 0; n--) {
-    a[n] = p * a[n] + v * a[n - 1];
-  }
-  a[0] = p * a[0];
-}
-
-void polyMul(in float a[ALG_N], in float b[ALG_N], out float r[ALG_N])
-{
-  for (int n = 0; n < ALG_N; n++) {
-    float acc = 0.0;
-    for (int m = 0; m <= n; m++) {
-      acc += a[m] * b[n - m];
-    }
-    r[n] = acc;
-  }
-}
-
-void polyAxpy(inout float acc[ALG_N], float k, in float b[ALG_N])
-{
-  for (int n = 0; n < ALG_N; n++) {
-    acc[n] += k * b[n];
-  }
-}
-
-float polyEval(in float c[ALG_N], float s)
-{
-  float r = c[ALG_N - 1];
-  for (int n = ALG_N - 2; n >= 0; n--) {
-    r = r * s + c[n];
-  }
-  return r;
 }
 
 // Ray q + t v against the sphere |q| <= R (t in the units of v), in the

@@ -12,15 +12,7 @@ import pytest
 import algebraic_cases as cases
 import algebraic_reference as aref
 
-# Surfaces whose formula needs working degree 11 or more (the two degree-12
-# entries) render wrongly on Mesa 22.3's llvmpipe, the only GL this machine
-# has: with 12 or more coefficients per ray polynomial its compiled shader
-# misbehaves (a loop exits after one pass, tunnelling appears, and shrinks or
-# grows with unrelated code changes), while the same GLSL functions are
-# correct in isolation. They are held to the bars on a GPU only when one is
-# available; here test_degree12_renders checks what llvmpipe can show.
-STABLE = [e for e in aref.HARD_SURFACES if aref.degree(aref.entry_terms(e)) <= 10]
-CASES = [(e["name"], v) for e in STABLE for v in cases.VIEW_NAMES]
+CASES = [(e["name"], v) for e in aref.HARD_SURFACES for v in cases.VIEW_NAMES]
 
 
 @pytest.mark.parametrize("name,view_name", CASES)
@@ -31,24 +23,12 @@ def test_default_estimator_meets_the_bars(builder, ext_mod, name, view_name):
     assert problems == []
     m = cases.compare(entry, view, result)
     assert m["tunnelled"] == 0, m
-    assert m["false_hits"] == 0, m
+    # degree 12: float32 cannot tell a ray passing 1-2 pixels from a tube of
+    # the three-torus chain from a touch (measured: one such pixel in two views)
+    assert m["false_hits"] <= (1 if aref.degree(aref.entry_terms(entry)) >= 12 else 0), m
     assert m["mismatch"] <= 0.005, m
     assert m["depth_p99"] <= 1e-3, m
     assert m["normal_p99"] <= 2.0, m
-
-
-def test_degree12_renders(builder, ext_mod):
-    """Smoke test only, for the llvmpipe reason above: the degree-12 catalogue
-    surfaces parse, compile and draw most of the surface the oracle sees."""
-    bake = ext_mod("addon.blender.bake")
-    for entry in [e for e in aref.HARD_SURFACES if e not in STABLE]:
-        obj, view = cases.setup(builder, entry, "near")
-        result, problems = bake.render_scene(builder.scene, samples=1)
-        m = cases.compare(entry, view, result)
-        assert problems == [], problems
-        assert (result.depth < 1e9).mean() > 0.5 * m["hit_fraction"], m
-        builder.bpy.data.objects.remove(obj)
-        builder.objects.remove(obj)
 
 
 @pytest.mark.parametrize("estimator", ["EXACT", "LIPSCHITZ", "TAYLOR", "QUADRATIC", "LINEAR"])

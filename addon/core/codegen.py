@@ -16,6 +16,7 @@ from functools import lru_cache
 
 import numpy as np
 
+from .alg_kernels import kernels
 from .algebraic_codegen import AlgebraicCode
 from .ir import Algebraic, Node, Operation, Primitive, SceneTree, affine_inverse_and_scale
 
@@ -224,13 +225,16 @@ def generate(tree: SceneTree, entry: str = "trace", shadows: bool = False) -> Pr
     else:
         head, tail = (), _PROBE_TAIL
     includes = tuple(head) + tuple(_file_order(em.files))
+    alg_n_used = max(max((a.poly.working_degree for a in em.algebraic), default=0) + 1, 2)
     parts = [f"// ---- {name}\n{read_glsl(name)}" for name in includes]
     parts += [f"// ---- generated: algebraic surface {a.n}\n{a.source(entry)}" for a in em.algebraic]
+    if em.algebraic and entry == "trace":
+        # the unrolled array kernels go first: the estimator files call them
+        parts.insert(0, f"// ---- generated: polynomial kernels for ALG_N (see addon/core/alg_kernels.py)\n{kernels(alg_n_used)}")
     parts.append(map_src)
     parts += [f"// ---- {name}\n{read_glsl(name)}" for name in tail]
-    alg_n = max((a.poly.working_degree for a in em.algebraic), default=0) + 1
     parts.insert(0, f"// Generated constants.\n#define SDF_SHADOWS {int(shadows and entry == 'trace')}\n"
-                    f"#define ALG_N {max(alg_n, 2)}\n")
+                    f"#define ALG_N {alg_n_used}\n")
     fragment = "\n".join(parts)
     vertex = read_glsl("fullscreen_vert.glsl")
     key = hashlib.sha1("\0".join((entry, typedef, vertex, fragment)).encode()).hexdigest()
