@@ -27,7 +27,7 @@ def _monomial(e: tuple[int, int, int]) -> str:
     return " * ".join(parts) if parts else "1.0"
 
 
-def _powers(poly: Polynomial, q: str, lowered: int = 0) -> list[str]:
+def _powers(poly: Polynomial, q: str) -> list[str]:
     """Declarations of the powers x1.. y1.. z1.. a body needs."""
     lines = []
     for axis, var in enumerate("xyz"):
