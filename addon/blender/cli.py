@@ -8,7 +8,7 @@ from __future__ import annotations
 import argparse
 import sys
 import time
-from typing import Optional, Sequence
+from typing import Sequence
 
 import bpy
 
@@ -57,7 +57,6 @@ class TerminalProgress:
     def __init__(self, delay: float = 0.5) -> None:
         self.start = time.perf_counter()
         self.delay = delay
-        self.shown = False
         self.tty = sys.stderr.isatty()
         self.last_pct = -1
 
@@ -70,7 +69,6 @@ class TerminalProgress:
         elif pct // 10 != self.last_pct // 10 or done == total:
             sys.stderr.write(f"sdf bake: tile {done}/{total} ({pct}%)\n")
         self.last_pct = pct
-        self.shown = True
         if done == total and self.tty:
             sys.stderr.write("\n")
         sys.stderr.flush()

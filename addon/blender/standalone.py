@@ -129,7 +129,6 @@ def bench_viewport(script: str, width: int = 1280, height: int = 720) -> int:
 
     import bpy
     import gpu
-    from mathutils import Matrix
 
     enable_from_source()
     if _run_scene(script):

@@ -14,8 +14,6 @@ algorithm is defined on it (Algorithm 1) and for the Hessian.
 """
 from __future__ import annotations
 
-from collections import defaultdict
-
 from .ir import Algebraic
 from .polynomial import Polynomial
 

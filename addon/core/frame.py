@@ -3,7 +3,7 @@
 uniform buffer declared in ``glsl/frame_data.glsl``."""
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 
 import numpy as np
 
