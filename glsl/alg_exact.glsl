@@ -34,27 +34,44 @@ float algBisect(in float c[ALG_N], int k, float lo, float hi)
   return lo;
 }
 
+// float32 noise of a value from algDerivative: the size of its terms times a
+// rounding allowance.
+float algNoise(vec2 g)
+{
+  return 50.0 * float(ALG_N) * 1.2e-7 * g.y;
+}
+
 // The root inside an isolated interval [lo, hi] (narrower than the hit
 // tolerance). A simple root: bisection on g. A multiple root (touching rays,
 // singular lines, rays inside a coordinate plane where f restricts to a cube)
-// is ill-conditioned in g (error ~ noise^(1/m)) but simple in g^(m-1): the
-// first derivative whose sign changes and whose root is well conditioned
-// gives it. A touch with no sign change anywhere keeps the interval start.
+// is ill-conditioned in g (error ~ noise^(1/m)) but simple in g^(k): the first
+// derivative whose root is well conditioned gives it, provided g itself is
+// zero there to float32 precision. That proviso keeps two close simple roots
+// apart: between them g' vanishes where g is clearly nonzero (the bottom of
+// the dip), and taking that point would step past the first root. A touch
+// with no sign change anywhere keeps the interval start.
 float algRefineRoot(in float c[ALG_N], float lo, float hi)
 {
-  for (int k = 0; k < 3 && k < ALG_N - 1; k++) {
+  float simple = -1.0;
+  if (algDerivative(c, 0, lo).x * algDerivative(c, 0, hi).x <= 0.0) {
+    simple = algBisect(c, 0, lo, hi);
+    // the root's float32 uncertainty, noise / slope, within 2 % of the interval
+    if (abs(algDerivative(c, 1, simple).x) * (hi - lo) > algNoise(algDerivative(c, 0, simple))) {
+      return simple;
+    }
+  }
+  for (int k = 1; k < 3 && k < ALG_N - 1; k++) {
     if (algDerivative(c, k, lo).x * algDerivative(c, k, hi).x > 0.0) {
       continue;
     }
     float r = algBisect(c, k, lo, hi);
-    vec2 g = algDerivative(c, k, r);
+    vec2 g = algDerivative(c, 0, r);
     float slope = abs(algDerivative(c, k + 1, r).x);
-    // the root's float32 uncertainty, noise / slope, within 2 % of the interval
-    if (slope * (hi - lo) > 50.0 * float(ALG_N) * 1.2e-7 * g.y) {
-      return r;  // well conditioned in g^(k)
+    if (slope * (hi - lo) > algNoise(algDerivative(c, k, r)) && abs(g.x) <= algNoise(g)) {
+      return r;  // well conditioned in g^(k), and a zero of g
     }
   }
-  return lo;
+  return simple >= 0.0 ? simple : lo;
 }
 
 float algFirstRoot(in float c[ALG_N], float S, float eps)
