@@ -34,11 +34,12 @@ float algBisect(in float c[ALG_N], int k, float lo, float hi)
   return lo;
 }
 
-// float32 noise of a value from algDerivative: the size of its terms times a
-// rounding allowance.
+// Float32 rounding of a value from algDerivative: the size of its terms
+// times the Horner evaluation's error bound (Higham, "Accuracy and Stability
+// of Numerical Algorithms", eq. 5.3: 2 n u).
 float algNoise(vec2 g)
 {
-  return 50.0 * float(ALG_N) * 1.2e-7 * g.y;
+  return 2.0 * float(ALG_N) * 1.2e-7 * g.y;
 }
 
 // The root inside an isolated interval [lo, hi] (narrower than the hit
@@ -56,7 +57,7 @@ float algRefineRoot(in float c[ALG_N], float lo, float hi)
   if (algDerivative(c, 0, lo).x * algDerivative(c, 0, hi).x <= 0.0) {
     simple = algBisect(c, 0, lo, hi);
     // the root's float32 uncertainty, noise / slope, within 2 % of the interval
-    if (abs(algDerivative(c, 1, simple).x) * (hi - lo) > algNoise(algDerivative(c, 0, simple))) {
+    if (abs(algDerivative(c, 1, simple).x) * (hi - lo) > 50.0 * algNoise(algDerivative(c, 0, simple))) {
       return simple;
     }
   }
@@ -67,7 +68,7 @@ float algRefineRoot(in float c[ALG_N], float lo, float hi)
     float r = algBisect(c, k, lo, hi);
     vec2 g = algDerivative(c, 0, r);
     float slope = abs(algDerivative(c, k + 1, r).x);
-    if (slope * (hi - lo) > algNoise(algDerivative(c, k, r)) && abs(g.x) <= algNoise(g)) {
+    if (slope * (hi - lo) > 50.0 * algNoise(algDerivative(c, k, r)) && abs(g.x) <= algNoise(g)) {
       return r;  // well conditioned in g^(k), and a zero of g
     }
   }

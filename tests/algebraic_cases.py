@@ -14,6 +14,15 @@ import algebraic_reference as aref
 import scenes_ref
 
 VIEW_NAMES = ("near", "far", "axis_x", "axis_z", "ortho_x", "ortho_z")
+# Benign surfaces every estimator is measured on.
+ESTIMATOR_SURFACES = ("torus", "kummer_paper")
+
+
+def views_of(entry: dict) -> tuple[str, ...]:
+    """The views an entry is tested from: the standard six (near only for
+    the degree 13-16 family) plus its own."""
+    base = ("near", "far", "axis_x") if entry in aref.HIGH_DEGREE else VIEW_NAMES
+    return base + tuple(entry.get("extra_views", {}))
 
 
 def setup(builder, entry: dict, view_name: str, estimator: str = "EXACT"):
@@ -23,7 +32,7 @@ def setup(builder, entry: dict, view_name: str, estimator: str = "EXACT"):
                         mode=entry["mode"], estimator=estimator)
     for k, v in entry["names"].items():
         obj[k] = float(v)
-    view = aref.views(entry["R"])[view_name]
+    view = aref.entry_views(entry)[view_name]
     if view.fov is None:
         cam = builder.camera((0, 0, 0), (0, 0, 0), width=view.width, height=view.height,
                              ortho_scale=2 * view.half_height * view.width / view.height)
@@ -57,56 +66,121 @@ def oracle(entry: dict, view):
     return hit, depth, normal, p, terms
 
 
-def compare(entry: dict, view, result) -> dict:
-    """The issue's metrics for one rendered view."""
+# Depth error that counts as tunnelling: the depth bar itself.
+TUNNEL_TOL = 1e-3
+# Float32 knows a GPU ray only to a few ulps of its length: a lateral shift of
+# this many units times (|origin| + t) is within its uncertainty.
+RAY_PRECISION = 2.0 ** -21
+
+
+def p99(values: np.ndarray, what: str, strict: bool = True) -> float:
+    """The 99th percentile of a statistic. An empty comparison fails
+    (``strict``) or gives NaN (benchmarks, where an estimator may hit nothing)."""
+    if values.size == 0:
+        assert not strict, f"no pixels compared for {what}"
+        return float("nan")
+    return float(np.percentile(values, 99))
+
+
+def _first_roots(entry, terms, o, d):
+    hit, t = aref.first_root(terms, o, d, entry["R"], entry["mode"])
+    return hit, np.where(hit, t, np.inf)
+
+
+def _ray_stable(entry, terms, o, d, t_gpu, gpu_hit, tol):
+    """For each ray: False where a ray within the GPU ray's float32
+    uncertainty (shifted sideways by RAY_PRECISION (|o| + t)) has its first
+    root where the GPU found one (or none where it missed): the feature is
+    thinner than float32 can place the ray, and the render is not wrong."""
+    stable = np.ones(len(o), bool)
+    if not len(o):
+        return stable
+    _, t_ref = _first_roots(entry, terms, o, d)
+    reach = np.where(np.isfinite(t_gpu), t_gpu, np.where(np.isfinite(t_ref), t_ref, 0.0))
+    delta = RAY_PRECISION * (np.linalg.norm(o, axis=-1) + reach)
+    helper = np.where(np.abs(d[:, 2:3]) < 0.9, np.array([[0.0, 0.0, 1.0]]), np.array([[1.0, 0.0, 0.0]]))
+    side = np.cross(d, helper)
+    side /= np.linalg.norm(side, axis=-1, keepdims=True)
+    up = np.cross(d, side)
+    for shift in (side, -side, up, -up):
+        ok, t = _first_roots(entry, terms, o + shift * delta[:, None], d)
+        agrees = np.where(gpu_hit, ok & (t >= t_gpu - tol), ~ok)
+        stable &= ~agrees
+    return stable
+
+
+def compare(entry: dict, view, result, strict: bool = True) -> dict:
+    """The issue's metrics for one rendered view.
+
+    - tunnelled: the oracle's ray meets the surface, and the rendered ray
+      missed it or hit more than TUNNEL_TOL R behind the first root; rays
+      within float32 precision of a different answer do not count (reported
+      as ``fragile``), nor do touches of listed singular lines. Silhouette
+      pixels count too: a thin feature lies entirely in the band.
+    - false_hits: rendered hits where the oracle sees no surface, farther
+      than half a pixel from the zero set.
+    - grazing: rendered hits in front of the first root but within half a
+      pixel of the zero set (a ray passing within the hit threshold of a node
+      or a fold stops there); left out of the depth and normal statistics.
+    - mismatch: hit/miss disagreement outside the silhouette band.
+    - depth_p99, normal_p99: over pixels where both hit, outside the band,
+      away from singular points and lines; an empty set is an error.
+    """
     hit, depth, normal, points, terms = oracle(entry, view)
     R = entry["R"]
     gpu_hit = result.depth < 1e9
     band = scenes_ref.silhouette_band(hit)
     inner = ~band
     pixel = _pixel_size(view, depth)
-    # tunnelling: the rendered ray passed the first root (hit behind it, or
-    # missed it). Touch points on listed singular lines (the Whitney handle, a
-    # 1-D set that only rays crossing it exactly meet) are not counted.
-    touch = aref.near_singular(entry, points.reshape(-1, 3), pixel.reshape(-1)).reshape(hit.shape)
-    tol = 1e-2 * R
-    tunnelled = hit & inner & ~touch & (~gpu_hit | (result.depth > depth + tol))
-    # a false hit: a rendered hit where the oracle sees no surface and the
-    # rendered point is farther from the zero set than the hit tolerance
-    # (0.25 px, doubled), judged by the first-order distance |f| / |grad f|
     o, d = aref.pixel_rays(view)
     forward = -aref.camera_matrix(view)[:3, 2]
     t_gpu = np.where(gpu_hit, result.depth, 0.0) / np.maximum((d * forward).sum(-1), 1e-12)
     p_gpu = o + d * t_gpu[..., None]
-    f_gpu = np.abs(aref.poly_eval(terms, p_gpu.reshape(-1, 3))).reshape(hit.shape)
+    f_gpu = aref.poly_eval(terms, p_gpu.reshape(-1, 3)).reshape(hit.shape)
     g_gpu = np.linalg.norm(aref.poly_grad(terms, p_gpu.reshape(-1, 3)), axis=-1).reshape(hit.shape)
-    off_surface = f_gpu / np.maximum(g_gpu, 1e-300) > 0.5 * pixel_at(view, result.depth)
-    on_cap = np.linalg.norm(p_gpu, axis=-1) >= R * (1 - 1e-3)  # SOLID caps lie on the bound sphere
-    if entry["mode"] == "SOLID":
-        off_surface &= ~(on_cap & (aref.poly_eval(terms, p_gpu.reshape(-1, 3)).reshape(hit.shape) < 0))
+    on_zero_set = np.abs(f_gpu) / np.maximum(g_gpu, 1e-300) <= 0.5 * pixel_at(view, result.depth)
+    tol = TUNNEL_TOL * R
+    touch = aref.near_singular(entry, points.reshape(-1, 3), pixel.reshape(-1)).reshape(hit.shape)
+    # behind the first root (inner pixels), or missed it (anywhere: a thin
+    # feature lies entirely inside the silhouette band)
+    candidates = hit & ~touch & (~gpu_hit | (inner & (result.depth > depth + tol)))
+    stable = np.ones(hit.shape, bool)
+    idx = np.nonzero(candidates)
+    stable[idx] = _ray_stable(entry, terms, o[idx], d[idx], np.where(gpu_hit, t_gpu, np.inf)[idx], gpu_hit[idx],
+                              tol)
+    tunnelled = candidates & stable
+    off_surface = ~on_zero_set
+    if entry["mode"] == "SOLID":  # SOLID caps lie on the bound sphere
+        on_cap = np.linalg.norm(p_gpu, axis=-1) >= R * (1 - 1e-3)
+        off_surface &= ~(on_cap & (f_gpu < 0))
     false_hit = gpu_hit & ~hit & off_surface
+    grazing = gpu_hit & hit & (result.depth < depth - tol) & on_zero_set
     mismatch = ((gpu_hit != hit) & inner).mean()
     # pixels near singular points and curves of f (listed ones, and wherever
     # |grad f| < 1 % of its median over the surface seen, e.g. the heart's
     # equator) are left out of the depth and normal statistics: there the
     # root's condition number is unbounded for any finite precision. They still
     # count for tunnelling, false hits and the hit/miss mismatch.
-    near_sing = aref.near_singular(entry, points.reshape(-1, 3), 3.0 * pixel.reshape(-1)).reshape(hit.shape)
+    near_sing = aref.near_singular(entry, points.reshape(-1, 3), 3.0 * pixel.reshape(-1),
+                                   point_dist=pixel.reshape(-1)).reshape(hit.shape)
     weak = np.ones(hit.shape, bool)
     if hit.any():
         weak[hit] = aref.singular_mask(terms, points[hit])
     regular = ~near_sing & ~weak
-    both = gpu_hit & hit & inner & regular
+    both = gpu_hit & hit & regular & ~grazing & (band if entry.get("thin") else inner)
     derr = np.abs(result.depth - depth)[both] / R
     # normals: two-sided surfaces have no preferred side
-    ok_n = both
     cosang = np.abs(np.sum(result.normal * normal, axis=-1))
-    nerr = np.degrees(np.arccos(np.clip(cosang, -1.0, 1.0)))[ok_n]
+    nerr = np.degrees(np.arccos(np.clip(cosang, -1.0, 1.0)))[both]
     return dict(
-        tunnelled=int(tunnelled.sum()), false_hits=int(false_hit.sum()), mismatch=float(mismatch),
-        depth_p99=float(np.percentile(derr, 99)) if derr.size else 0.0,
-        normal_p99=float(np.percentile(nerr, 99)) if nerr.size else 0.0,
-        hit_fraction=float(hit.mean()), checked=int(ok_n.sum()),
+        tunnelled=int(tunnelled.sum()), fragile=int((candidates & ~stable).sum()), false_hits=int(false_hit.sum()),
+        grazing=int(grazing.sum()), mismatch=float(mismatch),
+        depth_p99=p99(derr, f"depth ({entry['name']})", strict),
+        normal_p99=p99(nerr, f"normals ({entry['name']})", strict),
+        hit_fraction=float(hit.mean()), checked=int(both.sum()),
+        band_hits=int((gpu_hit & hit & band).sum()),
+        band_depth_p99=float(np.percentile(np.abs(result.depth - depth)[gpu_hit & hit & band & ~grazing] / R, 99))
+        if (gpu_hit & hit & band & ~grazing).any() else 0.0,
         singular_excluded=int((gpu_hit & hit & inner & ~regular).sum()),
     )
 

@@ -221,11 +221,12 @@ def singular_mask(terms: Terms, p, tol: float = 1e-2, scale=None) -> np.ndarray:
     return ~(gn > tol * scale)
 
 
-def near_singular(entry: dict, p, dist: float) -> np.ndarray:
+def near_singular(entry: dict, p, dist: float, point_dist=None) -> np.ndarray:
     """True where ``p`` lies within ``dist`` (scalar or per point) of a
     catalogue entry's listed singular set (geometric alternative to
     :func:`singular_mask`): points (x, y, z), lines (point, direction) and
-    ellipses {'ellipse': (centre, u, v)} (distance to 4096 samples)."""
+    ellipses {'ellipse': (centre, u, v)} (distance to 4096 samples);
+    ``point_dist`` (default ``dist``) applies to points."""
     p = np.asarray(p, dtype=np.float64)
     out = np.zeros(p.shape[:-1], bool)
     for s in entry.get('singular', ()):
@@ -237,7 +238,7 @@ def near_singular(entry: dict, p, dist: float) -> np.ndarray:
                   for i in range(0, flat.shape[0], 1024)]
             out |= np.concatenate(dd + [np.zeros(0)]).reshape(out.shape) <= dist
         elif np.ndim(s[0]) == 0:  # a point
-            out |= np.linalg.norm(p - np.asarray(s, float), axis=-1) <= dist
+            out |= np.linalg.norm(p - np.asarray(s, float), axis=-1) <= (dist if point_dist is None else point_dist)
         else:  # a line (point, direction)
             q, u = np.asarray(s[0], float), np.asarray(s[1], float)
             u = u / np.linalg.norm(u)
@@ -451,9 +452,37 @@ def _signed_cycles(*bases):
                    for sx, sy, sz in sg})
 
 
-def _S(name, text, R, mode, notes, names=None, singular=()):
+def _S(name, text, R, mode, notes, names=None, singular=(), thin=False, extra_views=None):
     return dict(name=name, text=text, names=dict(names or {}), R=R, mode=mode,
-                notes=notes, singular=list(singular))
+                notes=notes, singular=list(singular), thin=thin, extra_views=dict(extra_views or {}))
+
+
+# Chebyshev polynomials typed by their doubling formulas (T2n = 2 Tn^2 - 1),
+# the way a user would type them: well conditioned, unlike the expansion.
+_T8 = "(2*(8*U^4-8*U^2+1)^2-1)"
+_T12 = "(2*(2*(4*U^3-3*U)^2-1)^2-1)"
+
+
+def _chebyshev_sum(t):
+    """T(x) + T(y) + T(z) + 1 for a Chebyshev template in U."""
+    return " + ".join(t.replace("U", v) for v in "xyz") + " + 1"
+
+
+def _chebyshev_nodes(n):
+    """The nodes of T_n(x) + T_n(y) + T_n(z) + 1 = 0 (n even): every
+    coordinate at a critical point cos(k pi / n), 0 < k < n, exactly one of
+    them with T_n = +1 (k even)."""
+    even = [math.cos(k * math.pi / n) for k in range(2, n, 2)]
+    odd = [math.cos(k * math.pi / n) for k in range(1, n, 2)]
+    pts = set()
+    for axis in range(3):
+        for a in even:
+            for b in odd:
+                for c in odd:
+                    p = [b, c]
+                    p.insert(axis, a)
+                    pts.add(tuple(p))
+    return sorted(pts)
 
 
 _Z_AXIS, _X_AXIS = ((0.0, 0.0, 0.0), (0.0, 0.0, 1.0)), ((0.0, 0.0, 0.0), (1.0, 0.0, 0.0))
@@ -492,7 +521,9 @@ HARD_SURFACES = [
        'singular double line (isolated for |z| > 1).', None, [_Z_AXIS]),
     _S('needle', '10000*(x^2+y^2) + z^2 - 1', 1.2, 'SOLID',
        'Hair-thin spike: ellipsoid of radius 0.01 (~1e-2 R), half-length 1; '
-       '|grad f| = 200 on the side vs 2 at the tips.'),
+       '|grad f| = 200 on the side vs 2 at the tips.  Thinner than a pixel in '
+       'every view: all of it lies in the silhouette band, so its depth and '
+       'normal statistics are taken there.', thin=True),
     _S('saddle', 'z - x*y', 1.0, 'SURFACE',
        'Unbounded ruled sheet met at grazing angles; the x and y axes lie in it '
        '(smooth): the axis_x / ortho_x centre rays are identically zero.'),
@@ -500,7 +531,12 @@ HARD_SURFACES = [
        'Nearly planar sheet; axis_x rows in z = 0 graze it; the y axis lies in '
        'it (axis_y centre ray identically zero).'),
     _S('near_spheres', '((x-1.01)^2+y^2+z^2-1)*((x+1.01)^2+y^2+z^2-1)', 2.5, 'SOLID',
-       'Two unit spheres 0.02 apart at the origin; f < 0 inside exactly one.'),
+       'Two unit spheres 0.02 apart at the origin; f < 0 inside exactly one.  '
+       'The standard views see the gap as a sixth of a pixel; the "gap" view '
+       '(orthographic along y, 0.2 units high) resolves it as about five '
+       'pixels, so fused spheres would fail there.',
+       extra_views={'gap': dict(origin=(0.0, -7.5, 0.0), target=(0.0, 0.0, 0.0), up=(0.0, 0.0, 1.0),
+                                half_height=0.1, width=63, height=47)}),
     _S('torus', _torus('x', 'y', 'z'), 1.5, 'SOLID',
        'Torus quartic, major A, minor B; up to four roots per ray.',
        {'A': 1.0, 'B': 0.35}),
@@ -512,8 +548,42 @@ HARD_SURFACES = [
        'Degree 12: three linked tori (xy plane at x = -1.375, xz plane at 0, xy '
        'plane at +1.375; tube gaps 0.225 / 0.35), up to 12 roots per ray; f < 0 '
        'inside exactly one torus.', {'A': 1.0, 'B': 0.2}),
+    _S('chmutov_octic', _chebyshev_sum(_T8), 1.8, 'SURFACE',
+       'Degree 8, 144 nodes: T8(x) + T8(y) + T8(z) + 1 = 0 with the Chebyshev '
+       'polynomial typed as T8 = 2 T4^2 - 1; the nodes are the points whose '
+       'coordinates are critical points cos(k pi / 8) of T8, one with k even '
+       '(T8 = 1) and two with k odd (T8 = -1).  Inside the cube |x_i| <= 1.',
+       None, _chebyshev_nodes(8)),
+    _S('barth_decic', '8*(x^2-phi^4*y^2)*(y^2-phi^4*z^2)*(z^2-phi^4*x^2)'
+       '*(x^4+y^4+z^4-2*x^2*y^2-2*x^2*z^2-2*y^2*z^2)'
+       ' + (3+5*phi)*(x^2+y^2+z^2-1)^2*(x^2+y^2+z^2-(2-phi))^2', 1.8, 'SURFACE',
+       "Degree 10, 345 nodes (Barth's decic); thin folds met as pairs of close "
+       'simple roots (the case that once tunnelled: the dip between two roots '
+       'taken for a double root).  Nodes are not listed: the |grad f| mask '
+       'leaves them out of the depth and normal statistics.',
+       {'phi': _PHI}),
+    _S('chmutov_dodecic', _chebyshev_sum(_T12), 1.8, 'SURFACE',
+       'Degree 12, 540 nodes: T12(x) + T12(y) + T12(z) + 1 = 0, T12 typed as '
+       '2 (2 T3^2 - 1)^2 - 1; nodes as for the octic (5 even, 6 odd critical '
+       'points of T12 in (-1, 1)).',
+       None, _chebyshev_nodes(12)),
 ]
 
+
+# Degrees 13-16 (the parser's limit is 16): seen from near only, to show the
+# widest kernels render as well as the rest.
+HIGH_DEGREE = [
+    _S('shell12_plane13', '((x^2+y^2+z^2-1)^6 - 0.001)*(x - 1.3)', 1.5, 'SURFACE',
+       'Degree 13: the degree-12 shell times a plane that misses it (so the '
+       'product has no singular curve).'),
+    _S('shell14', '(x^2+y^2+z^2-1)^7 - 0.001*(z+2)', 1.5, 'SURFACE',
+       'Degree 14: a shell whose two sheets are pulled apart by the z term.'),
+    _S('shell14_plane15', '((x^2+y^2+z^2-1)^7 - 0.001*(z+2))*(y + 1.3)', 1.5, 'SURFACE',
+       'Degree 15: the degree-14 shell times a plane that misses it.'),
+    _S('shell16', '(x^2+y^2+z^2-1)^8 - 0.0001', 1.5, 'SOLID',
+       'Degree 16: spheres r^2 = 1 +- 0.0001^(1/8) (r ~ 0.827, 1.147), f < 0 '
+       'in the shell between.'),
+]
 
 # ------------------------------------------------------------------ cameras
 class View(NamedTuple):
@@ -544,6 +614,17 @@ def views(R: float) -> dict:
         'ortho_x': View(v(3 * R, 0, 0), O, Z, None, 1.1 * R, 63, 47),
         'ortho_z': View(v(0, 0, 3 * R), O, Y, None, 1.1 * R, 63, 47),
     }
+
+
+def entry_views(entry: dict) -> dict:
+    """The standard views of an entry plus its own ``extra_views``
+    (orthographic specs in absolute units)."""
+    out = views(entry['R'])
+    for name, spec in entry.get('extra_views', {}).items():
+        out[name] = View(np.array(spec['origin'], float), np.array(spec['target'], float),
+                         np.array(spec['up'], float), spec.get('fov'), spec['half_height'],
+                         spec['width'], spec['height'])
+    return out
 
 
 def _frame(view):

@@ -51,7 +51,7 @@ def run(root: str, module: str) -> int:
                             t0 = time.perf_counter()
                             result, _ = bake.render_scene(b.scene, samples=1)
                             times.append(time.perf_counter() - t0)
-                        m = cases.compare(entry, view, result)
+                        m = cases.compare(entry, view, result, strict=False)
                         rows.append(dict(estimator=est, budget=budget, surface=entry["name"], view=view_name,
                                          frame_ms=1000 * min(times), mean_steps=float(result.steps.mean()),
                                          p99_steps=float(np.percentile(result.steps, 99)),
@@ -111,8 +111,10 @@ def _summarise(rows):
                 p99_steps=max(r["p99_steps"] for r in sel),
                 mean_inner=statistics.mean(r["mean_inner"] for r in sel),
                 frame_ms=sum(r["frame_ms"] for r in sel),
-                depth_worst=max(r["depth_p99"] for r in sel),
-                depth_median=statistics.median(r["depth_p99"] for r in sel),
+                # views where the estimator hit nothing compare no depths (NaN)
+                depth_worst=max((r["depth_p99"] for r in sel if r["depth_p99"] == r["depth_p99"]), default=float("nan")),
+                depth_median=statistics.median([r["depth_p99"] for r in sel if r["depth_p99"] == r["depth_p99"]]
+                                               or [float("nan")]),
                 mismatch=statistics.mean(r["mismatch"] for r in sel),
                 tunnelled=sum(r["tunnelled"] for r in sel),
                 false_hits=sum(r["false_hits"] for r in sel),

@@ -274,15 +274,24 @@ class AlgebraicCode:
             sign = "(c[0] < 0.0 ? -1.0 : 1.0)" if solid else "1.0"
             if est == "EXACT":
                 lines += ["  float eps = frame.trace.y * pixelFootprint(cameraDepth(p));",
+                          "  // how far float32 can misplace p: a root that close behind p (g falls",
+                          "  // away from it: rounding carried p past it) is where p is",
+                          "  float ulps = 4e-6 * (length(p) + abs(cameraDepth(p)));",
+                          "  if (c[0] * c[1] >= 0.0 && abs(c[0]) <= ulps * abs(c[1])) {",
+                          "    return 0.0;",
+                          "  }",
                           "  float root = algFirstRoot(c, S, eps);",
                           "  // far away, stop a few float32 ulps short so that p + s rd cannot round",
                           "  // past the root; within the hit tolerance, the exact distance",
-                          "  float margin = 4e-6 * (length(p) + abs(cameraDepth(p))) + 2e-5 * root;",
+                          "  float margin = ulps + 2e-5 * root;",
                           "  if (root < 0.0) {",
-                          f"    return {sign} * beyond;",
+                          "    // no root before the exit: outside, the ray never meets this surface",
+                          "    // again (it lies in the ball); a short step here would read as a hit",
+                          f"    return {'c[0] < 0.0 ? -beyond : 1e10' if solid else '1e10'};",
                           "  }",
                           "  if (root <= eps) {",
-                          "    return root;  // at the surface: exact, whatever the (noisy) sign of f here",
+                          "    // at the surface: the exact distance; inside a SOLID it is the way out",
+                          f"    return {sign} * root;",
                           "  }",
                           f"  return {sign} * max(root - margin, 0.0);"]
             else:
