@@ -73,13 +73,7 @@ TUNNEL_TOL = 1e-3
 RAY_PRECISION = 2.0 ** -21
 
 
-def p99(values: np.ndarray, what: str, strict: bool = True) -> float:
-    """The 99th percentile of a statistic. An empty comparison fails
-    (``strict``) or gives NaN (benchmarks, where an estimator may hit nothing)."""
-    if values.size == 0:
-        assert not strict, f"no pixels compared for {what}"
-        return float("nan")
-    return float(np.percentile(values, 99))
+p99 = scenes_ref.p99
 
 
 def _first_roots(entry, terms, o, d):

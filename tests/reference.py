@@ -17,9 +17,11 @@ Conventions
   1-Lipschitz lower bound otherwise.  Its gradient is ``c * L^-T grad_local``
   (unit for similarity transforms, not in general).
 * CSG: union = min, intersection = max, difference = max(a, -b, ...), folded
-  left; with blend ``k > 0`` the quadratic soft-min
-  ``smin = min(a, b) - h^2 k / 4`` with ``h = max(k - |a - b|, 0) / k``.
-  ``d smin / db = t = clip(1/2 + (a - b) / (2k), 0, 1)``, ``d smin / da = 1 - t``.
+  left; with blend ``k > 0`` the quadratic soft-min: min(a, b) outside the
+  band |a - b| < k, inside it the C1 quadratic (a + b)/2 - k/4 - (a - b)^2/(4k).
+* Primitive distances are closed forms, held to an independent method (the
+  distance to parametric surface patches, ``surface_patches.py``) at 1e-9 by
+  ``test_references.py``.
 * Scene nodes: :class:`Prim` / :class:`Op` or equivalent dicts
   (``{'kind':..., 'params':..., 'matrix':...}`` / ``{'op':..., 'blend':...,
   'children': [...]}``).
@@ -194,14 +196,20 @@ def world_sdf(kind, params, M, p):
 def smin(a, ga, b, gb, k=0.0):
     """Quadratic soft-min of fields a, b with gradients ga, gb (..., 3).
     k <= 0: hard min (gradient of the selected operand, a on ties).
-    Returns (value, gradient)."""
+    Returns (value, gradient).
+
+    Derived as the blend that the paper's Figure 2a describes: min(a, b)
+    where |a - b| >= k, and inside the band the quadratic in a and b that
+    meets it with matching value and slope on both edges of the band,
+    (a + b) / 2 - k / 4 - (a - b)^2 / (4 k)."""
     a, b = np.asarray(a, np.float64), np.asarray(b, np.float64)
     if k <= 0.0:
         sel = a <= b
         return np.where(sel, a, b), np.where(sel[..., None], ga, gb)
-    h = np.maximum(k - np.abs(a - b), 0.0) / k
-    t = np.clip(0.5 + (a - b) / (2.0 * k), 0.0, 1.0)  # weight of b
-    return np.minimum(a, b) - h * h * k * 0.25, _combine2(1.0 - t, ga, t, gb)
+    band = np.abs(a - b) < k
+    blend = 0.5 * (a + b) - 0.25 * k - (a - b) ** 2 / (4.0 * k)
+    wb = np.where(band, 0.5 + (a - b) / (2.0 * k), (b < a).astype(np.float64))  # d blend / d b
+    return np.where(band, blend, np.minimum(a, b)), _combine2(1.0 - wb, ga, wb, gb)
 
 
 def smax(a, ga, b, gb, k=0.0):
@@ -376,21 +384,11 @@ def surface_samples(kind, params, M=None, n=20000):
     M = np.eye(4) if M is None else np.asarray(M, dtype=np.float64)
     if kind == 'SPHERE':
         pts = params['radius'] * _fibonacci_sphere(n)
-    elif kind == 'BOX':
+    elif kind == 'BOX':  # faces, edge quarter-cylinders and corner octants
+        import surface_patches
         s = np.asarray(params['size'], dtype=np.float64)
         h = np.sqrt(8.0 * (s[0] * s[1] + s[1] * s[2] + s[0] * s[2]) / n)
-        faces = []
-        for ax in range(3):
-            u, w = [i for i in range(3) if i != ax]
-            U, W = np.meshgrid(np.linspace(-s[u], s[u], _count(2 * s[u], h)),
-                               np.linspace(-s[w], s[w], _count(2 * s[w], h)))
-            for sign in (-1.0, 1.0):
-                f = np.zeros(U.shape + (3,))
-                f[..., u], f[..., w], f[..., ax] = U, W, sign * s[ax]
-                faces.append(f.reshape(-1, 3))
-        pts = np.concatenate(faces)
-        d, g = box(pts, s, params.get('rounding', 0.0))
-        pts = pts - d[:, None] * g      # exact closest-point projection
+        pts = surface_patches.surface_points('BOX', params, h)
     elif kind == 'TORUS':
         R, r = params['radius'], params['minor_radius']
         nu = max(8, int(np.sqrt(n * R / max(r, 1e-12))))

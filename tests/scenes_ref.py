@@ -36,13 +36,23 @@ def prim(obj) -> ref.Prim:
 
 
 def build_csg(b):
-    """Eight primitives; UNION, INTERSECTION, DIFFERENCE and a smooth UNION.
-    Returns the reference tree (roots unioned) and the scene size."""
+    """Thirteen primitives; every operation hard and smooth, a DIFFERENCE with
+    three operands. Returns the reference tree (roots unioned) and the scene
+    size."""
     e = b.empty
     ground = e("Ground", "PRIMITIVE", location=(0, 0, -1.2), primitive="BOX", size=(3.2, 3.0, 0.2), rounding=0.05)
     cut = e("Cut", "OPERATION", location=(-1.6, 0.4, 0.0), operation="DIFFERENCE")
     box = e("Cut.1 Box", "PRIMITIVE", parent=cut, rotation=(0, 0, 0.4), primitive="BOX", size=(0.8, 0.8, 0.8), rounding=0.08)
     hole = e("Cut.2 Sphere", "PRIMITIVE", parent=cut, location=(0.3, -0.3, 0.4), primitive="SPHERE", radius=0.75)
+    drill = e("Cut.3 Drill", "PRIMITIVE", parent=cut, location=(-0.3, 0.35, 0.0), primitive="CYLINDER", radius=0.28,
+              height=3.0)
+    soft_lens = e("Soft lens", "OPERATION", location=(-2.2, -1.9, -0.4), rotation=(0, 0, 0.6), operation="INTERSECTION",
+                  blend=0.25)
+    sl1 = e("Soft lens.1", "PRIMITIVE", parent=soft_lens, location=(0.4, 0, 0), primitive="SPHERE", radius=0.85)
+    sl2 = e("Soft lens.2", "PRIMITIVE", parent=soft_lens, location=(-0.4, 0, 0), primitive="SPHERE", radius=0.85)
+    soft_cut = e("Soft cut", "OPERATION", location=(2.3, 0.7, -0.55), operation="DIFFERENCE", blend=0.2)
+    sc1 = e("Soft cut.1", "PRIMITIVE", parent=soft_cut, primitive="BOX", size=(0.5, 0.5, 0.45))
+    sc2 = e("Soft cut.2", "PRIMITIVE", parent=soft_cut, location=(0.25, -0.3, 0.35), primitive="SPHERE", radius=0.45)
     lens = e("Lens", "OPERATION", location=(0.9, 1.3, 0.0), operation="INTERSECTION")
     cyl = e("Lens.1 Cylinder", "PRIMITIVE", parent=lens, rotation=(0.3, 0, 0), primitive="CYLINDER", radius=0.7, height=1.6)
     ball = e("Lens.2 Sphere", "PRIMITIVE", parent=lens, primitive="SPHERE", radius=0.85)
@@ -60,7 +70,9 @@ def build_csg(b):
     hard_ref = ref.Op("UNION", [prim(o) for o in sorted(hard.children, key=lambda o: o.name)])
     tree = ref.Op("UNION", [
         prim(ground),
-        ref.Op("DIFFERENCE", [prim(box), prim(hole)]),
+        ref.Op("DIFFERENCE", [prim(box), prim(hole), prim(drill)]),
+        ref.Op("INTERSECTION", [prim(sl1), prim(sl2)], blend=0.25),
+        ref.Op("DIFFERENCE", [prim(sc1), prim(sc2)], blend=0.2),
         ref.Op("INTERSECTION", [prim(cyl), prim(ball)]),
         ref.Op("UNION", [prim(cap), prim(tor)], blend=0.4),
         hard_ref,
@@ -75,6 +87,16 @@ def _look(location, target):
 
 
 look_at = _look
+
+
+def p99(values: np.ndarray, what: str, strict: bool = True) -> float:
+    """The 99th percentile of an error statistic. An empty comparison fails
+    (``strict``) or gives NaN (benchmarks, where an estimator may hit nothing)."""
+    values = np.asarray(values)
+    if values.size == 0:
+        assert not strict, f"no pixels compared for {what}"
+        return float("nan")
+    return float(np.percentile(values, 99))
 
 
 def silhouette_band(hit: np.ndarray) -> np.ndarray:

@@ -1,6 +1,7 @@
 # SPDX-License-Identifier: GPL-3.0-or-later
-"""Baked frames against the float64 oracle: a CSG scene of seven primitives
-with every hard operation and a smooth union, at 320x240."""
+"""Baked frames against the float64 oracle: a CSG scene of thirteen
+primitives with every operation, hard and smooth, and a three-operand
+difference, at 320x240."""
 from __future__ import annotations
 
 import numpy as np
@@ -24,8 +25,9 @@ def compare(scene, tree, size, result):
     both = gpu_hit & hit & ~band & ~edges
     derr = np.abs(result.depth - depth)[both]
     nerr = ref.angle_deg(result.normal[both], normal[both])
-    return dict(mismatch=mismatch, depth_p99=np.percentile(derr, 99) / size, normal_p99=np.percentile(nerr, 99),
-                hit_fraction=hit.mean(), ref_depth=depth, ref_hit=hit)
+    return dict(mismatch=mismatch, depth_p99=scenes_ref.p99(derr, "depth") / size,
+                normal_p99=scenes_ref.p99(nerr, "normals"), hit_fraction=hit.mean(), compared=int(both.sum()),
+                ref_depth=depth, ref_hit=hit)
 
 
 def test_csg_scene_matches_oracle(builder, ext_mod):
@@ -35,7 +37,9 @@ def test_csg_scene_matches_oracle(builder, ext_mod):
     assert problems == []
     m = compare(builder.scene, tree, size, result)
     print({k: v for k, v in m.items() if not k.startswith("ref_")})
-    assert 0.3 < m["hit_fraction"] < 0.9
-    assert m["mismatch"] <= 0.005
-    assert m["depth_p99"] <= 1e-3
-    assert m["normal_p99"] <= 1.0
+    # measured (llvmpipe, LLVM 15.0.6): mismatch 0, depth p99 2.5e-5 of the
+    # scene size, normal p99 0.18 degrees, 45.7 % of the pixels hit
+    assert 0.4 < m["hit_fraction"] < 0.5
+    assert m["mismatch"] <= 5e-4
+    assert m["depth_p99"] <= 7.5e-5
+    assert m["normal_p99"] <= 0.55

@@ -1,7 +1,11 @@
 # SPDX-License-Identifier: GPL-3.0-or-later
-"""Each primitive's generated GLSL distance against the exact float64 formula
-in reference.py, evaluated on the GPU at random points and random placements."""
+"""Each primitive's generated GLSL distance against the float64 closed forms
+of reference.py (themselves held to the distance to the shapes' parametric
+surfaces by test_references.py), evaluated on the GPU at random points and
+random placements."""
 from __future__ import annotations
+
+import zlib
 
 import numpy as np
 import pytest
@@ -53,7 +57,7 @@ def _gpu_distances(ext_mod, prim: ir.Primitive, points: np.ndarray) -> np.ndarra
 
 @pytest.mark.parametrize("name", list(SHAPES))
 def test_exact_distance_rigid_and_uniform_scale(ext_mod, name):
-    rng = np.random.default_rng(abs(hash(name)) % 2**32)
+    rng = np.random.default_rng(zlib.crc32(name.encode()))  # the same points in every run
     for scale in (1.0, 2.5, 0.4):
         m = _placement(rng, (scale,) * 3)
         pts = m[:3, 3] + rng.uniform(-3, 3, size=(4000, 3)) * scale

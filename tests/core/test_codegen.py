@@ -11,7 +11,7 @@ import numpy as np
 from addon.core import codegen, ir
 from addon.core.ir import Operation, Primitive, SceneTree
 
-ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
+ROOT = os.path.dirname(os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
 
 
 def _moved(x: float) -> np.ndarray:
