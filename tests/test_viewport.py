@@ -141,10 +141,14 @@ def test_accumulation_converges_and_first_pass_is_cheap(builder, ext_mod, overla
     errs = [errors[k] for k in (1, 3, 7, 15)]  # after 1, 2, 4 and 8 full-quality passes
     assert all(a > b for a, b in zip(errs, errs[1:])), errors
     assert errs[-1] < 0.3 * errs[0]
-    preview_seconds, single = times[0], times[1]
-    pair = np.median([times[k] for k in range(3, 16, 2)])
-    print(f"preview / full-quality one-sample pass time: {preview_seconds / single:.3f}; pair pass {pair:.3f} s")
-    assert preview_seconds < 0.5 * single
+    print(f"preview / full-quality one-sample pass time: {times[0] / times[1]:.3f}")
+    # the preview is cheap by construction: a sixteenth of the rays (divisor
+    # 4), at most 96 steps each, no shadows (timings belong to ./sdf bench)
+    (pw, ph), (fw, fh) = state.target.preview_size, state.target.size
+    assert pw * ph * 16 <= fw * fh * 1.05
+    pw_, ph_ = state.target.preview.size
+    steps = np.array(state.target.preview.stats.read().to_list(), dtype=np.float64).reshape(ph_, pw_, 4)[..., 0]
+    assert steps.max() <= ext_mod("addon.blender.overlay").PREVIEW_MAX_STEPS + 8  # 96 steps + refinement
 
 
 def test_changes_reset_and_convergence_stops_redraws(builder, overlay):
@@ -222,10 +226,7 @@ def test_two_viewports_keep_their_own_state(builder, overlay):
     assert a.schedule.resets == 1 and b.schedule.resets == 1
 
 
-def test_mesh_intersection_line(builder, overlay):
-    """A mesh cube pushed half into an SDF sphere: each pixel shows whichever
-    surface is nearer, per an analytic ray-box / ray-sphere reference."""
-    scene = builder.scene
+def _cube_into_ball(builder, scene):
     builder.empty("Ball", "PRIMITIVE", primitive="SPHERE", radius=1.0)
     mesh = bpy.data.meshes.new("Cube")
     s = 0.6
@@ -236,56 +237,94 @@ def test_mesh_intersection_line(builder, overlay):
     scene.collection.objects.link(cube)
     builder.objects.append(cube)
     cube.location = (0.9, -0.2, 0.3)
-    scene.sdf.viewport_samples = 1
-    space, region, rv3d = view3d()
-    space.overlay.show_overlays = False
-    space.shading.type = "SOLID"
-    space.shading.light = "FLAT"
-    space.shading.color_type = "SINGLE"
-    space.shading.single_color = (1.0, 0.0, 0.0)
-    space.shading.background_type = "VIEWPORT"
-    space.shading.background_color = (0.0, 0.0, 1.0)
-    rv3d.view_perspective = "PERSP"
-    rv3d.view_location = (0.4, 0.0, 0.0)
-    rv3d.view_distance = 5.0
-    rv3d.view_rotation = Quaternion((0.85, 0.45, 0.12, 0.22)).normalized()
-    rv3d.update()
-    vm, pm = to_np(rv3d.view_matrix), to_np(rv3d.window_matrix)
-    w, h = 200, 120
-    state = overlay.ViewState()
-    color, depth = overlay_frame(overlay, scene, vm, pm, w, h, state, passes=2, meshes=True, space=space, region=region)
+    return cube, s
+
+
+def _ray_nearest(vm, pm, w, h, cube, s):
+    """Analytic ray-sphere and ray-box (slabs) distances per pixel."""
     origins, dirs = matrix_rays(vm, pm, w, h)
     o, d = origins.reshape(-1, 3), dirs.reshape(-1, 3)
-    # ray-sphere
     b = (o * d).sum(-1)
     c = (o * o).sum(-1) - 1.0
     disc = b * b - c
     t_s = np.where(disc >= 0, -b - np.sqrt(np.maximum(disc, 0)), np.inf)
-    # ray-box (slabs)
     lo, hi = np.array(cube.location) - s, np.array(cube.location) + s
     with np.errstate(divide="ignore", invalid="ignore"):
         t1, t2 = (lo - o) / d, (hi - o) / d
     tn, tf = np.minimum(t1, t2).max(-1), np.maximum(t1, t2).min(-1)
-    t_b = np.where((tn <= tf) & (tf > 0), tn, np.inf)
-    sdf_front = (t_s < t_b).reshape(h, w)
-    mesh_front = (t_b < t_s).reshape(h, w)
-    red = (color[..., 0] > 0.6) & (color[..., 1] < 0.2) & (color[..., 2] < 0.2)
-    clay = (np.abs(color[..., 0] - color[..., 1]) < 0.15) & (color[..., 1] > 0.1)
+    t_b = np.where((tn <= tf) & (tf > 0), np.maximum(tn, 0.0), np.inf)
+    return o, d, t_s.reshape(h, w), t_b.reshape(h, w)
+
+
+# Material Preview (EEVEE) is left out: GPUOffScreen.draw_view3d under EEVEE
+# leaves 0 in the offscreen's depth buffer, so headless Blender cannot give
+# the depth a real viewport's draw handler sees. The overlay does not read the
+# shading mode; Rendered shading here is the Workbench engine's.
+@pytest.mark.parametrize("shading,view", [("SOLID", "PERSP"), ("SOLID", "ORTHO"), ("SOLID", "CAMERA"),
+                                          ("RENDERED", "PERSP"), ("RENDERED", "CAMERA")])
+def test_mesh_intersection_line(builder, overlay, window_camera, shading, view):
+    """A mesh cube pushed half into an SDF sphere, drawn by Blender in each
+    shading mode and kind of view: each pixel shows whichever surface is
+    nearer (an analytic ray-box / ray-sphere reference), with the nearer depth."""
+    scene = builder.scene
+    cube, s = _cube_into_ball(builder, scene)
+    scene.sdf.viewport_samples = 1
+    scene.render.engine = "BLENDER_WORKBENCH"
+    window_camera.location = (2.6, -4.2, 2.2)
+    window_camera.rotation_euler = scenes_ref.look_at(window_camera.location, (0.4, 0.0, 0.0))
+    bpy.context.view_layer.update()
+    space, region, rv3d = view3d()
+    space.overlay.show_overlays = False
+    space.shading.type = shading
+    if shading == "SOLID":
+        space.shading.light = "FLAT"
+        space.shading.color_type = "SINGLE"
+        space.shading.single_color = (1.0, 0.0, 0.0)
+        space.shading.background_type = "VIEWPORT"
+        space.shading.background_color = (0.0, 0.0, 1.0)
+    rv3d.view_perspective = view
+    rv3d.view_location = (0.4, 0.0, 0.0)
+    rv3d.view_distance = 5.0
+    rv3d.view_rotation = Quaternion((0.85, 0.45, 0.12, 0.22)).normalized()
+    rv3d.view_camera_zoom = 0.0
+    rv3d.view_camera_offset = (0.0, 0.0)
+    rv3d.update()
+    vm, pm = to_np(rv3d.view_matrix), to_np(rv3d.window_matrix)
+    w, h = 200, 120
+    try:
+        mesh_only = overlay_frame(overlay, scene, vm, pm, w, h, overlay.ViewState(), passes=1, meshes=True,
+                                  space=space, region=region, sdf=False)[0]
+        sdf_only = overlay_frame(overlay, scene, vm, pm, w, h, overlay.ViewState(), passes=2)[0]
+        state = overlay.ViewState()
+        color, depth = overlay_frame(overlay, scene, vm, pm, w, h, state, passes=2, meshes=True, space=space,
+                                     region=region)
+    finally:
+        space.overlay.show_overlays = True
+        space.shading.type = "SOLID"
+    assert not state.error
+    o, d, t_s, t_b = _ray_nearest(vm, pm, w, h, cube, s)
+    sdf_front, mesh_front = t_s < t_b, t_b < t_s
     band = scenes_ref.silhouette_band(sdf_front) | scenes_ref.silhouette_band(mesh_front)
     assert sdf_front[~band].sum() > 500 and mesh_front[~band].sum() > 500
-    assert np.mean(clay[sdf_front & ~band]) > 0.99
-    assert np.mean(red[mesh_front & ~band]) > 0.99
+    # SDF pixels are the SDF's own composite; mesh pixels are Blender's drawing
+    sdf_px = sdf_front & ~band
+    assert np.abs(color - sdf_only)[sdf_px].max() < 0.02
+    mesh_px = mesh_front & ~band
+    assert np.median(np.abs(color - mesh_only)[mesh_px][:, :3]) < 0.02
+    assert np.mean(np.abs(color - sdf_only)[mesh_px & (t_s < np.inf)][:, :3]) > 0.05
+    if shading == "SOLID":
+        red = (color[..., 0] > 0.6) & (color[..., 1] < 0.2) & (color[..., 2] < 0.2)
+        assert np.mean(red[mesh_px]) > 0.99
     # the depth buffer holds the nearer surface
-    nearest = np.minimum(t_s, t_b).reshape(h, w)
+    nearest = np.minimum(t_s, t_b)
     hit = np.isfinite(nearest) & ~band
     p = o.reshape(h, w, 3) + d.reshape(h, w, 3) * np.where(np.isfinite(nearest), nearest, 0)[..., None]
     ref_planar = planar_from_view(vm, p)
     got_planar = window_to_planar(depth, pm)
     assert np.percentile(np.abs(got_planar - ref_planar)[hit], 99) < 2e-3
-    space.overlay.show_overlays = True
 
 
-def test_shader_failure_is_reported_once(builder, overlay, monkeypatch, ext_mod, capsys):
+def test_shader_failure_is_reported_once(builder, overlay, monkeypatch, ext_mod, capfd):
     builder.empty("Ball", "PRIMITIVE", primitive="SPHERE")
     builder.camera((0, -6, 0), (math.radians(90), 0, 0))
     scene = builder.scene
@@ -302,16 +341,19 @@ def test_shader_failure_is_reported_once(builder, overlay, monkeypatch, ext_mod,
     vm, pm = camera_matrices(scene, 64, 48)
     renderer = ext_mod("addon.gpu.renderer").get_renderer()
     state = overlay.ViewState()
+    capfd.readouterr()
+    compiles = renderer.compile_count
     color, depth = overlay_frame(overlay, scene, vm, pm, 64, 48, state, passes=3)
     assert "failed to compile" in state.error
     assert not state.work_remaining
     assert np.all(depth == 1.0) and np.all(color == 0.0), "a failed shader must draw nothing"
-    compiles = renderer.compile_count
     overlay_frame(overlay, scene, vm, pm, 64, 48, state, passes=3)
-    assert renderer.compile_count == compiles, "a known failure was compiled again"
+    assert renderer.compile_count == compiles + 1, "a known failure was compiled again"
+    log = "".join(capfd.readouterr())
+    assert log.count("pyGPU_Shader") == 1 and "Traceback" not in log
     monkeypatch.setattr(overlay, "generate", real)
-    overlay_frame(overlay, scene, vm, pm, 64, 48, state, passes=2)
-    assert state.error == "" and np.any(depth < 1.0) is not None
+    color, depth = overlay_frame(overlay, scene, vm, pm, 64, 48, state, passes=2)
+    assert state.error == "" and (depth < 1.0).mean() > 0.05, "the fixed scene draws again"
 
 
 @pytest.mark.parametrize("size", [(1, 1), (7680, 4320)])

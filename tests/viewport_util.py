@@ -31,10 +31,10 @@ def read_target(width: int, height: int) -> tuple[np.ndarray, np.ndarray]:
 
 
 def overlay_frame(overlay, scene, vm, pm, width, height, state, passes=1, meshes=False, space=None, region=None,
-                  budget=float("inf")):
+                  budget=float("inf"), sdf=True):
     """Run ``passes`` overlay draws into an offscreen (over the mesh scene if
-    ``meshes``) and read the last one back. With the default unlimited
-    budget every draw completes one pass."""
+    ``meshes``; ``sdf=False`` draws only the meshes) and read the last one
+    back. With the default unlimited budget every draw completes one pass."""
     off = gpu.types.GPUOffScreen(width, height)
     if meshes:  # draw_view3d needs the scene's depsgraph to exist (it crashes otherwise)
         with bpy.context.temp_override(scene=scene, view_layer=scene.view_layers[0]):
@@ -47,7 +47,8 @@ def overlay_frame(overlay, scene, vm, pm, width, height, state, passes=1, meshes
                 if not meshes:
                     fb = gpu.state.active_framebuffer_get()
                     fb.clear(color=(0.0, 0.0, 0.0, 0.0), depth=1.0)
-                overlay.draw_view(scene, vm, pm, width, height, state, budget=budget)
+                if sdf:
+                    overlay.draw_view(scene, vm, pm, width, height, state, budget=budget)
                 color, depth = read_target(width, height)
     finally:
         off.free()

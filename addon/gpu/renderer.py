@@ -78,7 +78,7 @@ class Renderer:
         self._batches: dict[str, gpu.types.GPUBatch] = {}
         self._target: Optional[_Target] = None
         self._failed: dict[str, str] = {}
-        self.compile_count = 0
+        self.compile_count = 0  # every compile attempt, failed ones included
 
     # -- shaders ---------------------------------------------------------
     def shader(self, program: Program) -> gpu.types.GPUShader:
@@ -104,12 +104,12 @@ class Renderer:
             info.depth_write("ANY")
         info.vertex_source(program.vertex_source)
         info.fragment_source(program.fragment_source)
+        self.compile_count += 1
         try:
             sh = gpu.shader.create_from_info(info)
         except Exception as exc:  # Blender raises a bare Exception on compile errors
             self._failed[program.key] = f"SDF shader failed to compile: {exc}"
             raise ShaderError(self._failed[program.key]) from exc
-        self.compile_count += 1
         self._shaders[program.key] = sh
         self._batches[program.key] = batch_for_shader(sh, "TRIS", {"pos": _FULLSCREEN})
         return sh
