@@ -120,3 +120,75 @@ def test_tree_panel_lists_objects_and_problems(builder, ext_mod):
     labels = [e[1] for e in stub.log if e[0] == "label" and e[2] == "ERROR"]
     assert any("zero size" in l for l in labels) and any("no SDF operands" in l for l in labels)
     assert ("label", "Viewport: not drawn yet", "TIME") in stub.log
+
+
+UNDO_SCRIPT = """
+import importlib, sys
+sys.path[:0] = [sys.argv[-1], sys.argv[-1] + "/tests"]
+from addon.blender import standalone
+ext = standalone.enable_from_source()
+import bpy
+from viewport_util import overlay_frame, to_np, view3d
+overlay = importlib.import_module(ext.__name__ + ".addon.blender.overlay")
+read_scene = importlib.import_module(ext.__name__ + ".addon.blender.read_scene")
+
+
+def step(op, **kw):
+    # Blender pushes an undo step after each operator with the UNDO flag when a
+    # user runs it; operators called from a background script get none, so
+    # the push is done here, as Blender's window manager would.
+    assert "UNDO" in getattr(bpy.types, op.get_rna_type().identifier).bl_options
+    assert op(**kw) == {"FINISHED"}
+    bpy.ops.ed.undo_push(message=op.get_rna_type().name)
+
+
+def tree():
+    scene = bpy.context.scene
+    return read_scene.read_tree(scene, read_scene.depsgraph_for(scene), for_render=False)
+
+
+def drawn():
+    space, region, rv3d = view3d()
+    state = overlay.ViewState()
+    _, depth = overlay_frame(overlay, bpy.context.scene, to_np(rv3d.view_matrix), to_np(rv3d.window_matrix), 96, 64,
+                             state, passes=2)
+    assert not state.error, state.error
+    return (depth < 1.0).any()
+
+
+bpy.ops.ed.undo_push(message="start")
+bpy.context.scene.cursor.location = (0.0, 0.0, 0.0)
+step(bpy.ops.sdf.add_primitive, primitive="SPHERE")
+assert [n.shape for n in tree().roots] == ["SPHERE"] and drawn()
+bpy.ops.ed.undo()
+assert tree().roots == [] and not drawn(), "undo left the primitive"
+bpy.ops.ed.redo()
+assert [n.shape for n in tree().roots] == ["SPHERE"] and drawn()
+ball = next(o for o in bpy.context.scene.objects if o.sdf.kind == "PRIMITIVE")
+name = ball.name  # undo replaces the data: Python references to it go stale
+ball.select_set(True)
+bpy.context.view_layer.objects.active = ball
+step(bpy.ops.sdf.add_operation, operation="DIFFERENCE", blend=0.2)
+assert [r.op for r in tree().roots] == ["DIFFERENCE"]
+bpy.ops.ed.undo()
+assert [n.shape for n in tree().roots] == ["SPHERE"], "undo left the wrap"
+assert bpy.context.scene.objects[name].parent is None
+assert not [o for o in bpy.context.scene.objects if o.sdf.kind == "OPERATION"]
+bpy.ops.ed.redo()
+assert [r.op for r in tree().roots] == ["DIFFERENCE"] and drawn()
+print("UNDO-OK")
+"""
+
+
+def test_undo_and_redo_the_add_operators(tmp_path):
+    """Adding a primitive and wrapping it in an operation each undo as one
+    step and redo, and the viewport draws the scene as it is after each."""
+    import os
+    import subprocess
+    import sys
+
+    root = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
+    script = tmp_path / "undo.py"
+    script.write_text(UNDO_SCRIPT)
+    res = subprocess.run([sys.executable, str(script), root], capture_output=True, text=True, timeout=300, cwd=root)
+    assert "UNDO-OK" in res.stdout, res.stdout[-3000:] + res.stderr[-3000:]
