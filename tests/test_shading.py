@@ -1,0 +1,126 @@
+# SPDX-License-Identifier: GPL-3.0-or-later
+"""The default look, against what it documents: the key light is the first
+Sun lamp with its colour and strength (Lambertian), and shadows fall where
+the geometry says: an analytic umbra behind a sphere on a plane."""
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+import bpy  # noqa: F401  (makes mathutils importable)
+from mathutils import Vector
+
+import scenes_ref
+
+
+def _ball_on_floor(builder, width=120, height=90):
+    builder.empty("Ball", "PRIMITIVE", location=(0.0, 0.0, 1.0), primitive="SPHERE", radius=1.0)
+    builder.empty("Floor", "PRIMITIVE", primitive="PLANE")
+    builder.camera((0.0, -7.0, 6.0), scenes_ref.look_at((0.0, -7.0, 6.0), (0.0, 0.5, 0.3)), lens=35,
+                   width=width, height=height)
+    sun = builder.bpy.data.objects.new("Key", builder.bpy.data.lights.new("Key", "SUN"))
+    builder.scene.collection.objects.link(sun)
+    builder.objects.append(sun)
+    # towards the light: behind the ball and above, so its shadow falls towards the camera
+    sun.rotation_euler = Vector((0.3, 0.6, 0.74)).to_track_quat("Z", "Y").to_euler()
+    builder.update()
+    return sun
+
+
+def _points(scene, result):
+    """World hit points of the pixel-centre rays (NaN on a miss)."""
+    h, w = result.depth.shape
+    _, d = scenes_ref.camera_rays(scene, w, h)
+    cam = scenes_ref.matrix(scene.camera)
+    forward = -cam[:3, 2] / np.linalg.norm(cam[:3, 2])
+    t = result.depth / (d @ forward)  # planar depth counts from the camera's position
+    return np.where((result.depth < 1e9)[..., None], cam[:3, 3] + d * t[..., None], np.nan)
+
+
+def _light(sun):
+    z = np.array(sun.matrix_world.to_3x3().col[2], dtype=np.float64)
+    return z / np.linalg.norm(z)
+
+
+def test_sun_colour_and_strength_scale_the_key_light(builder, ext_mod):
+    """colour(C, E) - colour(sun off) = E * C * K(n): linear in the strength,
+    channel by channel the lamp's colour, and Lambertian in n . l."""
+    sun = _ball_on_floor(builder)
+    builder.scene.sdf.shadows = False
+    render = ext_mod("addon.blender.bake").render_scene
+
+    def lit(color, energy):
+        sun.data.color, sun.data.energy = color, energy
+        return render(builder.scene, samples=1)[0]
+
+    dark = lit((1.0, 1.0, 1.0), 0.0)
+    white = lit((1.0, 1.0, 1.0), 2.0).color[..., :3] - dark.color[..., :3]
+    white2 = lit((1.0, 1.0, 1.0), 4.0).color[..., :3] - dark.color[..., :3]
+    tint = np.array([1.0, 0.45, 0.1])
+    tinted = lit(tuple(tint), 2.0).color[..., :3] - dark.color[..., :3]
+    hit = dark.depth < 1e9
+    ndotl = dark.normal @ _light(sun)
+    facing = hit & (ndotl > 0.2)
+    assert facing.mean() > 0.2
+    assert white[facing].min() > 0.0, "the sun adds light where it faces the surface"
+    np.testing.assert_allclose(white2[facing], 2.0 * white[facing], rtol=1e-3, atol=1e-5)  # linear in strength
+    np.testing.assert_allclose(tinted[facing], tint * white[facing], rtol=1e-3, atol=1e-5)  # the lamp's colour
+    away = hit & (ndotl < -0.05)
+    assert np.abs(white[away]).max() < 1e-5, "the key light reaches surfaces facing away"
+    # Lambert: away from the highlight, the added light is proportional to n . l
+    view = -(_points(builder.scene, dark) - scenes_ref.matrix(builder.scene.camera)[:3, 3])
+    view /= np.linalg.norm(view, axis=-1, keepdims=True)
+    half = _light(sun) + view
+    half /= np.linalg.norm(half, axis=-1, keepdims=True)
+    matte = facing & (np.sum(dark.normal * half, axis=-1) < 0.9)
+    ratio = white[..., 1][matte] / ndotl[matte]
+    assert np.std(ratio) / np.mean(ratio) < 0.01, "the key light is not Lambertian"
+    # irradiance in W/m^2 as Blender's Sun strength: albedo * E * cos / pi,
+    # with the documented clay albedo (0.72, 0.70, 0.66)
+    np.testing.assert_allclose(np.mean(ratio), 0.70 * 2.0 / math.pi, rtol=1e-3)
+
+
+@pytest.fixture
+def shadow_scene(builder, ext_mod):
+    sun = _ball_on_floor(builder, 160, 120)
+    render = ext_mod("addon.blender.bake").render_scene
+    sun.data.energy = 3.0
+    builder.scene.sdf.shadows = True
+    shadowed, _ = render(builder.scene, samples=1)
+    builder.scene.sdf.shadows = False
+    unshadowed, _ = render(builder.scene, samples=1)
+    sun.data.energy = 0.0
+    ambient, _ = render(builder.scene, samples=1)
+    return builder.scene, _light(sun), shadowed, unshadowed, ambient
+
+
+def test_shadows_land_where_the_sphere_blocks_the_sun(shadow_scene):
+    scene, light, shadowed, unshadowed, ambient = shadow_scene
+    p = _points(scene, shadowed)
+    floor = (shadowed.depth < 1e9) & (np.abs(p[..., 2]) < 1e-3)
+    # the ray from a floor point towards the sun passes the ball's centre at this distance
+    c = np.array([0.0, 0.0, 1.0])
+    s = np.sum((c - p) * light, axis=-1)
+    miss = np.linalg.norm(p + s[..., None] * light - c, axis=-1)
+    umbra = floor & (s > 0) & (miss < 0.8)
+    clear = floor & ((s < 0) | (miss > 1.0 + 0.25 * s))  # well outside any penumbra
+    assert umbra.sum() > 100 and clear.sum() > 1000
+    # in the umbra only the ambient light remains; in the clear, nothing changed
+    np.testing.assert_allclose(shadowed.color[umbra][:, :3], ambient.color[umbra][:, :3], atol=2e-3)
+    np.testing.assert_allclose(shadowed.color[clear][:, :3], unshadowed.color[clear][:, :3], atol=2e-3)
+    # and the shadow does not reach the lit side of the ball (silhouette rays
+    # that stop within the hit threshold of it are left out)
+    on_ball = np.abs(np.linalg.norm(p - c, axis=-1) - 1.0) < 1e-3
+    ball = on_ball & (p[..., 2] > 0.05) & (np.sum(shadowed.normal * light, axis=-1) > 0.3)
+    assert ball.sum() > 200
+    np.testing.assert_allclose(shadowed.color[ball][:, :3], unshadowed.color[ball][:, :3], atol=2e-3)
+
+
+def test_no_shadow_code_without_shadows(ext_mod):
+    codegen, ir = ext_mod("addon.core.codegen"), ext_mod("addon.core.ir")
+    tree = ir.SceneTree([ir.Primitive("s", "SPHERE", np.eye(4))])
+    off, on = codegen.generate(tree, shadows=False), codegen.generate(tree, shadows=True)
+    assert "shadow_soft.glsl" not in off.includes and "float softShadow(" not in off.fragment_source
+    assert "#define SDF_SHADOWS 0" in off.fragment_source
+    assert "shadow_soft.glsl" in on.includes and "#define SDF_SHADOWS 1" in on.fragment_source
