@@ -1,0 +1,83 @@
+# SPDX-License-Identifier: GPL-3.0-or-later
+"""scene.sdf's tracing settings have the effect their tooltips document:
+the step budget, the hit threshold (a fraction of the pixel footprint) and
+the maximum distance."""
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+import scenes_ref
+
+
+def _render(ext_mod, scene, **settings):
+    for k, v in settings.items():
+        setattr(scene.sdf, k, v)
+    return ext_mod("addon.blender.bake").render_scene(scene, samples=1)[0]
+
+
+def _rays(scene, result):
+    h, w = result.depth.shape
+    _, d = scenes_ref.camera_rays(scene, w, h)
+    cam = scenes_ref.matrix(scene.camera)
+    return cam[:3, 3], d, -cam[:3, 2] / np.linalg.norm(cam[:3, 2])
+
+
+def test_step_budget_turns_long_rays_into_misses(builder, ext_mod):
+    """Rays along a floor need many steps (11 to 194 here); with a budget of
+    24 the ones that needed more come out as misses, the others are unchanged."""
+    builder.empty("Floor", "PRIMITIVE", primitive="PLANE")
+    builder.empty("Ball", "PRIMITIVE", location=(0, 4, 1), primitive="SPHERE", radius=1.0)
+    builder.camera((0.0, -6.0, 1.2), (math.radians(84), 0, 0), width=96, height=72)
+    full = _render(ext_mod, builder.scene, max_steps=256)
+    small = _render(ext_mod, builder.scene, max_steps=24)
+    refine = 6 + 2  # the post-hit refinement steps count too
+    assert small.steps.max() <= 24 + refine
+    quick = (full.depth < 1e9) & (full.steps <= 24)  # hit within the smaller budget, refinement included
+    assert quick.sum() > 200
+    np.testing.assert_array_equal(small.depth[quick], full.depth[quick])
+    lost = (full.depth < 1e9) & (small.depth >= 1e9)
+    assert lost.sum() > 200, "the budget had no effect"
+    assert np.all(full.steps[lost] > 24)
+
+
+def test_hit_threshold_is_a_fraction_of_the_pixel_footprint(builder, ext_mod):
+    """A ray passing the sphere at a distance below threshold x footprint
+    hits it; one passing farther misses it."""
+    builder.empty("Ball", "PRIMITIVE", primitive="SPHERE", radius=1.0)
+    builder.camera((0.0, -8.0, 0.0), (math.radians(90), 0, 0), lens=50, width=120, height=90)
+    scene = builder.scene
+    for threshold in (0.25, 2.0):
+        res = _render(ext_mod, scene, hit_threshold=threshold)
+        origin, d, forward = _rays(scene, res)
+        tc = -(origin @ d.reshape(-1, 3).T).reshape(d.shape[:2])  # closest approach to the centre
+        gap = np.linalg.norm(origin + d * tc[..., None], axis=-1) - 1.0  # how far the ray passes the surface
+        depth = tc * (d @ forward)
+        sensor = scene.camera.data.sensor_width / scene.camera.data.lens / res.depth.shape[1]
+        footprint = sensor * depth  # world size of a pixel at that depth
+        near, far = gap < (threshold - 0.1) * footprint, gap > (threshold + 0.1) * footprint
+        hit = res.depth < 1e9
+        assert np.all(hit[near]), threshold
+        assert not np.any(hit[far & (gap > 0)]), threshold
+        ring = (gap > 0) & (gap < threshold * footprint)  # outside the sphere, still counted as a hit
+        assert (hit & ring).sum() > (10 if threshold > 1 else 0)
+    wide, narrow = _render(ext_mod, scene, hit_threshold=2.0), _render(ext_mod, scene, hit_threshold=0.25)
+    assert (wide.depth < 1e9).sum() > (narrow.depth < 1e9).sum()
+
+
+def test_max_distance_shows_the_background_beyond(builder, ext_mod):
+    """The floor is hit exactly where the ray reaches it within max distance."""
+    builder.empty("Floor", "PRIMITIVE", primitive="PLANE")
+    builder.camera((0.0, 0.0, 3.0), (math.radians(60), 0, 0), width=80, height=80)
+    scene = builder.scene
+    res = _render(ext_mod, scene, max_distance=12.0)
+    origin, d, _ = _rays(scene, res)
+    with np.errstate(divide="ignore"):
+        t = np.where(d[..., 2] < 0, -origin[2] / d[..., 2], np.inf)  # ray length to the floor
+    hit = res.depth < 1e9
+    assert np.all(hit[t < 11.5]) and not np.any(hit[t > 12.5])
+    assert (t < 11.5).sum() > 100 and ((t > 12.5) & np.isfinite(t)).sum() > 100
+    sky = res.color[~hit & np.isfinite(t)]
+    assert np.all(sky[:, 3] == 1.0)  # the background, not a hole
+    assert (_render(ext_mod, scene, max_distance=1000.0).depth < 1e9).sum() > hit.sum()
