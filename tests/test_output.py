@@ -134,3 +134,52 @@ def test_sun_lamp_lights_the_scene(builder, ext_mod):
     facing = hit & (lit.normal[..., 0] < -0.5)
     away = hit & (lit.normal[..., 0] > 0.5)
     assert lit.color[..., 0][facing].mean() > 1.5 * lit.color[..., 0][away].mean()
+
+
+def _tinted(builder):
+    """The asymmetric scene under a strongly tinted sun, so colours are not grey."""
+    asymmetric(builder, 64, 48, lens=40)
+    sun = builder.bpy.data.objects.new("Tint", builder.bpy.data.lights.new("Tint", "SUN"))
+    builder.scene.collection.objects.link(sun)
+    builder.objects.append(sun)
+    sun.data.color, sun.data.energy = (1.0, 0.35, 0.1), 3.0
+    sun.rotation_euler = (math.radians(60), 0.0, math.radians(-30))
+    builder.scene.view_settings.view_transform = "Standard"
+    builder.scene.view_settings.look = "None"
+
+
+def test_png_exposure_and_gamma(builder, ext_mod, tmp_path):
+    """Exposure scales scene-linear light by 2^exposure before the view
+    transform; gamma raises the display values to 1/gamma after it."""
+    _tinted(builder)
+    bake = ext_mod("addon.blender.bake").bake
+    vs = builder.scene.view_settings
+    bake(builder.scene, [str(tmp_path / "a.exr"), str(tmp_path / "plain.png")], samples=1)
+    _, exr = read(str(tmp_path / "a.exr"))
+    linear = exr[..., :3] / np.maximum(exr[..., 3:4], 1e-8)
+    vs.exposure, vs.gamma = 1.0, 1.0
+    bake(builder.scene, str(tmp_path / "exposed.png"), samples=1)
+    vs.exposure, vs.gamma = -0.5, 2.2
+    bake(builder.scene, str(tmp_path / "graded.png"), samples=1)
+    for name, exposure, gamma in (("plain", 0.0, 1.0), ("exposed", 1.0, 1.0), ("graded", -0.5, 2.2)):
+        _, png = read(str(tmp_path / f"{name}.png"))
+        expected = ref.srgb_oetf(linear * 2.0 ** exposure) ** (1.0 / gamma)
+        assert np.abs(png[..., :3] - expected).max() <= 1.0 / 255 + 1e-3, name
+    _, plain = read(str(tmp_path / "plain.png"))
+    _, exposed = read(str(tmp_path / "exposed.png"))
+    assert exposed[..., :3].mean() > plain[..., :3].mean() + 0.05
+
+
+def test_png_look(builder, ext_mod, tmp_path):
+    """The scene's look is applied: AgX's Greyscale look makes every pixel grey."""
+    _tinted(builder)
+    bake = ext_mod("addon.blender.bake").bake
+    vs = builder.scene.view_settings
+    vs.view_transform = "AgX"
+    bake(builder.scene, str(tmp_path / "agx.png"), samples=1)
+    vs.look = "AgX - Greyscale"
+    bake(builder.scene, str(tmp_path / "grey.png"), samples=1)
+    _, agx = read(str(tmp_path / "agx.png"))
+    _, grey = read(str(tmp_path / "grey.png"))
+    assert np.abs(agx[..., 0] - agx[..., 2]).max() > 0.1  # the tint shows without the look
+    assert np.abs(grey[..., 0] - grey[..., 1]).max() <= 1.0 / 255 and np.abs(grey[..., 1] - grey[..., 2]).max() <= 1.0 / 255

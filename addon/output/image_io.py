@@ -67,8 +67,16 @@ def _display_pixels(rgba: np.ndarray, display: DisplayTransform) -> np.ndarray:
     pix[..., :3] *= np.float32(2.0 ** display.exposure)
     buf = oiio.ImageBuf(oiio.ImageSpec(w, h, 4, oiio.FLOAT))
     buf.set_pixels(oiio.ROI(0, w, 0, h, 0, 1, 0, 4), pix)
+    if display.look:
+        # ociodisplay's own looks argument has no effect with Blender's config
+        # (OIIO 3.0); the look transform goes scene-linear -> its process space
+        # -> look -> scene-linear, before the view, as Blender applies it
+        buf = oiio.ImageBufAlgo.ociolook(buf, display.look, "scene_linear", "scene_linear", False,
+                                         colorconfig=display.config)
+        if buf.has_error:
+            raise OutputError(f"colour management failed (look {display.look!r}): {buf.geterror()}")
     out = oiio.ImageBufAlgo.ociodisplay(
-        buf, display.display, display.view, "scene_linear", display.look, False, colorconfig=display.config
+        buf, display.display, display.view, "scene_linear", "", False, colorconfig=display.config
     )
     if out.has_error:
         raise OutputError(f"colour management failed ({display.display} / {display.view}): {out.geterror()}")
