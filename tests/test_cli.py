@@ -3,10 +3,10 @@
 from __future__ import annotations
 
 import os
-import stat
 import subprocess
 import textwrap
 
+import numpy as np
 import pytest
 
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
@@ -71,22 +71,58 @@ def test_missing_output_folder(scene_file, tmp_path):
 
 
 def test_unwritable_output_leaves_nothing(scene_file, tmp_path):
+    """A path below a regular file cannot be written by anyone, root included."""
+    blocker = tmp_path / "not a folder"
+    blocker.write_text("a regular file")
+    target = str(blocker / "x.exr")
+    res = sdf("bake", scene_file(GOOD_SCENE), "--out", target)
+    assert res.returncode == 2
+    (line,) = errors(res)
+    assert line.startswith(f"sdf bake: cannot write {target}") and "not a folder" in line, line
+    assert sorted(os.listdir(tmp_path)) == ["not a folder", "scene.py"]
+    assert blocker.read_text() == "a regular file"
+
+
+def test_read_only_folder_is_refused(scene_file, tmp_path, monkeypatch):
+    """A folder the user may not write to: simulated by the permission check
+    the bake makes (root ignores permission bits)."""
     locked = tmp_path / "locked"
     locked.mkdir()
-    locked.chmod(stat.S_IRUSR | stat.S_IXUSR)
-    try:
-        if os.access(locked, os.W_OK):  # root ignores permission bits: use a read-only path instead
-            target = "/proc/sdf-test.exr"
-        else:
-            target = str(locked / "x.exr")
-        res = sdf("bake", scene_file(GOOD_SCENE), "--out", target)
-        assert res.returncode == 2
-        (line,) = errors(res)
-        assert line.startswith(f"sdf bake: cannot write {target}")
-        assert not os.path.exists(target)
-        assert os.listdir(locked) == []
-    finally:
-        locked.chmod(stat.S_IRWXU)
+    res = sdf("bake", scene_file(GOOD_SCENE + "\nimport os\nos.access = lambda *a, **k: False\n"), "--out",
+              str(locked / "x.exr"))
+    assert res.returncode == 2
+    (line,) = errors(res)
+    assert line.startswith(f"sdf bake: cannot write {locked / 'x.exr'}"), line
+    assert os.listdir(locked) == []
+
+
+def test_missing_scene_script(tmp_path):
+    res = sdf("bake", str(tmp_path / "nowhere.py"), "--out", str(tmp_path / "x.exr"))
+    assert res.returncode == 2
+    assert errors(res) == [f"sdf bake: scene script {tmp_path / 'nowhere.py'} does not exist"]
+    res = sdf("bake", "--out", str(tmp_path / "x.exr"))
+    assert res.returncode == 2
+    assert errors(res) == ["sdf bake: missing scene script (sdf bake SCENE.py --out FILE ...)"]
+    assert os.listdir(tmp_path) == []
+
+
+def test_repeated_out_writes_every_file_from_one_render(scene_file, tmp_path):
+    res = sdf("bake", scene_file(GOOD_SCENE), "--out", str(tmp_path / "a.exr"), "--out", str(tmp_path / "b.png"),
+              "--out", str(tmp_path / "c.exr"), "--width", "48", "--height", "32")
+    assert res.returncode == 0, res.stderr
+    assert sorted(os.listdir(tmp_path)) == ["a.exr", "b.png", "c.exr", "scene.py"]
+    import OpenImageIO as oiio
+
+    def pixels(name):
+        inp = oiio.ImageInput.open(str(tmp_path / name))
+        px = inp.read_image(oiio.FLOAT)
+        inp.close()
+        return px
+
+    a, c, b = pixels("a.exr"), pixels("c.exr"), pixels("b.png")
+    np.testing.assert_array_equal(a, c)  # one render, written twice
+    assert b.shape == (32, 48, 4) and a.shape[:2] == (32, 48)
+    assert res.stdout.count("wrote") == 1 and all(n in res.stdout for n in ("a.exr", "b.png", "c.exr"))
 
 
 def test_unknown_option(scene_file, tmp_path):

@@ -40,9 +40,16 @@ def check_writable(path: str) -> None:
         raise OutputError(f"unsupported output format {ext or '(none)'!r} for {path}: use .exr or .png")
     folder = os.path.dirname(os.path.abspath(path))
     if not os.path.isdir(folder):
+        above = folder
+        while not os.path.exists(above):
+            above = os.path.dirname(above)
+        if not os.path.isdir(above):
+            raise OutputError(f"cannot write {path}: {above} is a file, not a folder")
         raise OutputError(f"cannot write {path}: folder {folder} does not exist")
     if os.path.isdir(path):
         raise OutputError(f"cannot write {path}: it is a folder")
+    if not os.access(folder, os.W_OK):
+        raise OutputError(f"cannot write {path}: no permission to write in {folder}")
     try:
         fd, tmp = tempfile.mkstemp(dir=folder, prefix=".sdf-check-")
     except OSError as exc:
