@@ -239,6 +239,35 @@ class Op:
     blend: float = 0.0
 
 
+@dataclass
+class Implicit:
+    """An algebraic operand as a field: terms (algebraic_reference's sparse
+    form) in local coordinates, bound radius R, mode, 4x4 world matrix. Its
+    documented field is f / |grad f| inside the bound sphere and the distance
+    to the sphere outside (SOLID: the larger of the two), scaled by the
+    matrix's smallest singular value, as every other operand."""
+    terms: list
+    R: float
+    mode: str = 'SOLID'
+    matrix: np.ndarray = field(default_factory=lambda: np.eye(4))
+
+    def field(self, p):
+        import algebraic_reference as aref
+        M = np.asarray(self.matrix, dtype=np.float64)
+        q = apply_inverse(M, p)
+        f, g = aref.poly_eval(self.terms, q), aref.poly_grad(self.terms, q)
+        ball, est = np.linalg.norm(q, axis=-1) - self.R, f / np.maximum(np.linalg.norm(g, axis=-1), 1e-300)
+        d = np.maximum(est, ball) if self.mode == 'SOLID' else np.where(ball > 0, ball, est)
+        return distance_scale(M) * d
+
+    def eval(self, p):
+        """The field and its gradient (central differences in float64)."""
+        p = _pts(p)
+        h = 1e-6 * (1.0 + np.abs(p).max())
+        grad = np.stack([(self.field(p + h * e) - self.field(p - h * e)) / (2 * h) for e in np.eye(3)], -1)
+        return self.field(p), grad
+
+
 _OPS = {'UNION': smin, 'INTERSECTION': smax, 'INTERSECT': smax,
         'DIFFERENCE': sdiff, 'SUBTRACT': sdiff, 'SUBTRACTION': sdiff}
 
@@ -255,6 +284,8 @@ def _eval(node, p):
     node = _node(node)
     if isinstance(node, Prim):
         return prim_eval(node.kind, node.params, node.matrix, p)
+    if isinstance(node, Implicit):
+        return node.eval(p)
     if not node.children:
         raise ValueError('Op without children')
     combine = _OPS[node.op.upper()]

@@ -121,3 +121,81 @@ def test_resolution_percentage_and_overrides(builder, ext_mod):
     assert render_size(builder.scene, height=30) == (60, 30)
     res, _ = ext_mod("addon.blender.bake").render_scene(builder.scene)
     assert res.depth.shape == (50, 100)
+
+
+def _read_viewport(builder, ext_mod):
+    rs = ext_mod("addon.blender.read_scene")
+    return rs.read_tree(builder.scene, rs.depsgraph_for(builder.scene), for_render=False)
+
+
+def test_viewport_hiding_drops_objects_from_the_viewport_only(builder, ext_mod):
+    group = builder.empty("Group", "OPERATION", operation="UNION")
+    builder.empty("Inside", "PRIMITIVE", parent=group, primitive="SPHERE")
+    eye = builder.empty("Eye hidden", "PRIMITIVE", location=(3, 0, 0), primitive="SPHERE")
+    off = builder.empty("Viewport off", "PRIMITIVE", location=(-3, 0, 0), primitive="BOX")
+    builder.empty("Render off", "PRIMITIVE", location=(0, 3, 0), primitive="TORUS").hide_render = True
+    layer = builder.scene.view_layers[0]
+    group.hide_set(True, view_layer=layer)  # the eye in the outliner: hides its subtree too
+    eye.hide_set(True, view_layer=layer)
+    off.hide_viewport = True  # the monitor: disabled in viewports
+    assert [r.name for r in _read_viewport(builder, ext_mod).roots] == ["Render off"]
+    assert [r.name for r in _read(builder, ext_mod).roots] == ["Eye hidden", "Group", "Viewport off"]
+
+
+def test_constraints_and_drivers_place_and_size_objects(builder, ext_mod):
+    ctrl = builder.empty("Ctrl", "NONE", location=(0.7, 0.0, 0.0))
+    driven = builder.empty("Driven", "PRIMITIVE", primitive="SPHERE", radius=1.0)
+    fc = driven.sdf.driver_add("radius")
+    var = fc.driver.variables.new()
+    var.name, var.type = "x", "TRANSFORMS"
+    var.targets[0].id, var.targets[0].transform_type = ctrl, "LOC_X"
+    fc.driver.expression = "x * 2"
+    follower = builder.empty("Follower", "PRIMITIVE", primitive="BOX")
+    follower.constraints.new("COPY_LOCATION").target = ctrl
+    builder.update()
+    for x in (0.7, 1.1):
+        ctrl.location.x = x
+        builder.update()
+        roots = {n.name: n for n in _read(builder, ext_mod).roots}
+        assert abs(roots["Driven"].radius - 2 * x) < 1e-6
+        np.testing.assert_allclose(roots["Follower"].matrix[:3, 3], (x, 0.0, 0.0), atol=1e-6)
+    # and the render follows: the driven sphere's silhouette grows
+    builder.camera((0, -9, 0), (math.radians(90), 0, 0), width=64, height=48)
+    render = ext_mod("addon.blender.bake").render_scene
+    small = (render(builder.scene, samples=1)[0].depth < 1e9).sum()
+    ctrl.location.x = 1.3
+    builder.update()
+    assert (render(builder.scene, samples=1)[0].depth < 1e9).sum() > small * 1.2
+
+
+def test_algebraic_solid_as_a_csg_operand(builder, ext_mod):
+    """A box minus an algebraic unit ball (a hard operation: the oracle's
+    ball is an exact sphere, the same set), and a soft union of an algebraic
+    ball with a primitive (blending the documented field f / |grad f|)."""
+    import algebraic_reference as aref
+    import reference as ref
+    import scenes_ref
+    import test_accuracy
+
+    cut = builder.empty("Cut", "OPERATION", operation="DIFFERENCE")
+    box = builder.empty("Cut.1 Box", "PRIMITIVE", parent=cut, primitive="BOX", size=(0.9, 0.9, 0.9))
+    ball = builder.empty("Cut.2 Ball", "ALGEBRAIC", parent=cut, location=(0.5, -0.5, 0.5), polynomial="x^2+y^2+z^2-1",
+                         bound_radius=1.3, mode="SOLID")
+    pair = builder.empty("Pair", "OPERATION", location=(0, 2.5, 0), operation="UNION", blend=0.3)
+    blob = builder.empty("Pair.1 Blob", "ALGEBRAIC", parent=pair, polynomial="x^2+y^2+z^2-0.49", bound_radius=1.0,
+                         mode="SOLID")
+    knob = builder.empty("Pair.2 Knob", "PRIMITIVE", parent=pair, location=(0.6, 0, 0.3), primitive="SPHERE",
+                         radius=0.4)
+    builder.camera((4.5, -5.0, 4.0), scenes_ref.look_at((4.5, -5.0, 4.0), (0, 1.0, 0)), lens=40, width=160, height=120)
+    builder.update()
+    tree = ref.Op("UNION", [
+        ref.Op("DIFFERENCE", [scenes_ref.prim(box), ref.Prim("SPHERE", dict(radius=1.0), scenes_ref.matrix(ball))]),
+        ref.Op("UNION", [ref.Implicit(aref.parse_poly("x^2+y^2+z^2-0.49"), 1.0, "SOLID", scenes_ref.matrix(blob)),
+                         scenes_ref.prim(knob)], blend=0.3)])
+    result, problems = ext_mod("addon.blender.bake").render_scene(builder.scene, samples=1)
+    assert problems == []
+    m = test_accuracy.compare(builder.scene, tree, 3.0, result)
+    print({k: v for k, v in m.items() if not k.startswith("ref_")})
+    # measured: mismatch 0, depth p99 5.8e-5 of the scene size, normal p99 0.054 degrees
+    assert m["compared"] > 1000 and m["mismatch"] <= 5e-4
+    assert m["depth_p99"] <= 1.8e-4 and m["normal_p99"] <= 0.2

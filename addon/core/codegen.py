@@ -95,6 +95,7 @@ class _Emitter:
         self.files: set[str] = set()
         self.counter = 0
         self.algebraic: list[AlgebraicCode] = []
+        self.blending = 0  # depth of soft operations around the node being emitted
 
     def slot(self, v: tuple[float, float, float, float]) -> int:
         self.values.append(tuple(float(x) for x in v))
@@ -128,6 +129,10 @@ class _Emitter:
         code = AlgebraicCode(len(self.algebraic), node, base, bases[0], bases[1])
         self.algebraic.append(code)
         self.files |= code.files(self.entry)
+        if self.blending:
+            # a soft operation blends field values: a distance along the ray
+            # would move the blended surface away from the one map() describes
+            return self.var(f"alg{code.n}Field(p)")
         return self.var(f"alg{code.n}Field(p)", f"alg{code.n}Step(p, v)")
 
     def primitive(self, prim: Primitive) -> str | None:
@@ -147,7 +152,9 @@ class _Emitter:
         return self.var(f"{expr} * scene.v[{base + 4}].x")
 
     def operation(self, op: Operation) -> str | None:
+        self.blending += op.blend > 0.0
         operands = [d for d in (self.node(c) for c in op.children) if d is not None]
+        self.blending -= op.blend > 0.0
         if not operands:
             return None
         if op.blend > 0.0:
