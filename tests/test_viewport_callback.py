@@ -158,7 +158,7 @@ def test_shader_failure_is_compiled_and_reported_once(builder, overlay, ext_mod,
     def broken(tree, entry="trace", shadows=False):
         p = real(tree, entry, shadows)
         p.fragment_source = p.fragment_source.replace("float map(vec3 p)\n{", "float map(vec3 p)\n{\n  this is not glsl;")
-        p.key = "broken-" + p.key
+        p.key = "broken-in-the-callback-" + p.key  # a key no other test has compiled
         return p
 
     monkeypatch.setattr(overlay, "generate", broken)
