@@ -1,0 +1,578 @@
+# SPDX-License-Identifier: GPL-3.0-or-later
+"""A CPU interpreter for the subset of GLSL the generator writes, so the
+generated source itself (kernels, map(), the algebraic estimators) can be
+run in float64 by tests that need no Blender and no GPU.
+
+It reads a whole fragment source (``#define``, ``#if``, structs, constants,
+globals, functions) and calls one function at a time. Supported: float,
+int, bool, vec2/3/4 with swizzles, fixed-size arrays (``in``/``out``/
+``inout`` parameters), structs, if/else, for loops, the built-ins the
+project's GLSL uses. Values are Python floats/ints/bools and numpy vectors;
+everything is evaluated in float64. It is a test tool: it trusts its input.
+"""
+from __future__ import annotations
+
+import math
+import re
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+
+_TOKEN = re.compile(r"""
+    (?P<num>(?:\d+\.\d*|\.\d+|\d+)(?:[eE][+-]?\d+)?)
+  | (?P<id>[A-Za-z_]\w*)
+  | (?P<op>\+\+|--|\+=|-=|\*=|/=|==|!=|<=|>=|&&|\|\||[-+*/%<>=!?:.,;()\[\]{}&|^~])
+  | (?P<ws>\s+)
+""", re.X)
+
+VEC = {"vec2": 2, "vec3": 3, "vec4": 4}
+TYPES = {"float", "int", "bool", "void", *VEC, "mat3", "mat4", "ivec2"}
+_SWZ = {c: i for i, c in enumerate("xyzw")} | {c: i for i, c in enumerate("rgba")}
+
+
+def _strip(src: str) -> str:
+    src = re.sub(r"//[^\n]*", "", src)
+    return re.sub(r"/\*.*?\*/", "", src, flags=re.S)
+
+
+def _preprocess(src: str, defines: dict[str, str]) -> str:
+    """#define NAME VALUE (object-like only), #if/#ifdef/#else/#endif."""
+    out, stack = [], [True]
+    for line in src.splitlines():
+        s = line.strip()
+        if s.startswith("#"):
+            words = s[1:].split(None, 2)
+            d = words[0]
+            if d == "define" and all(stack):
+                defines[words[1]] = words[2] if len(words) > 2 else "1"
+            elif d in ("if", "ifdef"):
+                expr = words[1] if len(words) > 1 else "0"
+                val = expr in defines if d == "ifdef" else bool(float(defines.get(expr, expr)))
+                stack.append(val)
+            elif d == "else":
+                stack[-1] = not stack[-1]
+            elif d == "endif":
+                stack.pop()
+            out.append("")
+            continue
+        out.append(line if all(stack) else "")
+    text = "\n".join(out)
+    for _ in range(3):  # defines may refer to defines
+        text = re.sub(r"\b[A-Za-z_]\w*\b", lambda m: defines.get(m.group(0), m.group(0)), text)
+    return text
+
+
+def tokenize(src: str) -> list[tuple[str, str]]:
+    toks, pos = [], 0
+    while pos < len(src):
+        m = _TOKEN.match(src, pos)
+        if not m:
+            raise SyntaxError(f"cannot read {src[pos:pos + 20]!r}")
+        pos = m.end()
+        kind = m.lastgroup
+        if kind != "ws":
+            toks.append((kind, m.group(0)))
+    return toks
+
+
+@dataclass
+class Function:
+    ret: str
+    name: str
+    params: list  # (qualifier, type, name, array size or None)
+    body: list
+
+
+@dataclass
+class Struct:
+    name: str
+    members: list  # (type, name, size)
+
+
+class _Parser:
+    def __init__(self, toks):
+        self.t, self.i = toks, 0
+
+    def peek(self, k=0):
+        return self.t[self.i + k] if self.i + k < len(self.t) else ("end", "")
+
+    def take(self, expect=None):
+        tok = self.peek()
+        if expect is not None and tok[1] != expect:
+            raise SyntaxError(f"expected {expect!r}, got {tok[1]!r} near {self.t[self.i - 3:self.i + 3]}")
+        self.i += 1
+        return tok
+
+    def accept(self, val):
+        if self.peek()[1] == val:
+            self.i += 1
+            return True
+        return False
+
+    # -- top level ---------------------------------------------------------
+    def program(self, structs):
+        funcs, globals_ = {}, []
+        while self.peek()[0] != "end":
+            if self.accept("struct"):
+                name = self.take()[1]
+                self.take("{")
+                members = []
+                while not self.accept("}"):
+                    typ = self.take()[1]
+                    mname = self.take()[1]
+                    size = self.array_size()
+                    self.take(";")
+                    members.append((typ, mname, size))
+                self.take(";")
+                structs[name] = Struct(name, members)
+                continue
+            const = self.accept("const")
+            typ = self.take()[1]
+            name = self.take()[1]
+            if self.peek()[1] == "(":
+                params = self.params()
+                if self.accept(";"):
+                    continue  # prototype
+                funcs[name] = Function(typ, name, params, self.block())
+            else:
+                size = self.array_size()
+                init = self.expr() if self.accept("=") else None
+                self.take(";")
+                globals_.append(("decl", typ, name, size, init))
+        return funcs, globals_
+
+    def array_size(self):
+        if self.accept("["):
+            size = self.expr()
+            self.take("]")
+            return size
+        return None
+
+    def params(self):
+        self.take("(")
+        out = []
+        while not self.accept(")"):
+            qual = "in"
+            if self.peek()[1] in ("in", "out", "inout"):
+                qual = self.take()[1]
+            typ = self.take()[1]
+            name = self.take()[1]
+            out.append((qual, typ, name, self.array_size()))
+            self.accept(",")
+        return out
+
+    # -- statements ----------------------------------------------------------
+    def block(self):
+        self.take("{")
+        body = []
+        while not self.accept("}"):
+            body.append(self.statement())
+        return body
+
+    def body(self):
+        return self.block() if self.peek()[1] == "{" else [self.statement()]
+
+    def statement(self):
+        kind, val = self.peek()
+        if val == "{":
+            return ("block", self.block())
+        if val == "if":
+            self.take()
+            self.take("(")
+            cond = self.expr()
+            self.take(")")
+            then = self.body()
+            other = self.body() if self.accept("else") else []
+            return ("if", cond, then, other)
+        if val == "for":
+            self.take()
+            self.take("(")
+            init = self.simple()
+            self.take(";")
+            cond = self.expr()
+            self.take(";")
+            step = self.simple()
+            self.take(")")
+            return ("for", init, cond, step, self.body())
+        if val == "return":
+            self.take()
+            e = None if self.peek()[1] == ";" else self.expr()
+            self.take(";")
+            return ("return", e)
+        if val in ("break", "continue"):
+            self.take()
+            self.take(";")
+            return (val,)
+        st = self.simple()
+        self.take(";")
+        return st
+
+    def simple(self):
+        kind, val = self.peek()
+        if kind == "id" and (val in TYPES or val == "const" or (self.peek(1)[0] == "id" and self.peek(2)[1] in ("=", ";", "["))):
+            self.accept("const")
+            typ = self.take()[1]
+            decls = []
+            while True:
+                name = self.take()[1]
+                size = self.array_size()
+                init = self.expr() if self.accept("=") else None
+                decls.append(("decl", typ, name, size, init))
+                if not self.accept(","):
+                    break
+            return decls[0] if len(decls) == 1 else ("block", decls)
+        target = self.expr()
+        op = self.peek()[1]
+        if op in ("=", "+=", "-=", "*=", "/="):
+            self.take()
+            return ("assign", op, target, self.expr())
+        if op in ("++", "--"):
+            self.take()
+            return ("assign", "+=" if op == "++" else "-=", target, ("num", 1))
+        return ("expr", target)
+
+    # -- expressions ---------------------------------------------------------
+    _BIN = [("||",), ("&&",), ("&",), ("==", "!="), ("<", ">", "<=", ">="), ("+", "-"), ("*", "/", "%")]
+
+    def expr(self):
+        cond = self.binary(0)
+        if self.accept("?"):
+            a = self.expr()
+            self.take(":")
+            b = self.expr()
+            return ("cond", cond, a, b)
+        return cond
+
+    def binary(self, level):
+        if level == len(self._BIN):
+            return self.unary()
+        left = self.binary(level + 1)
+        while self.peek()[1] in self._BIN[level] and self.peek()[0] == "op":
+            op = self.take()[1]
+            left = ("bin", op, left, self.binary(level + 1))
+        return left
+
+    def unary(self):
+        if self.peek()[1] in ("-", "!", "+"):
+            op = self.take()[1]
+            return ("un", op, self.unary())
+        return self.postfix()
+
+    def postfix(self):
+        node = self.atom()
+        while True:
+            if self.accept("["):
+                idx = self.expr()
+                self.take("]")
+                node = ("index", node, idx)
+            elif self.accept("."):
+                node = ("member", node, self.take()[1])
+            elif self.peek()[1] == "(" and node[0] == "name":
+                self.take("(")
+                args = []
+                while not self.accept(")"):
+                    args.append(self.expr())
+                    self.accept(",")
+                node = ("call", node[1], args)
+            else:
+                return node
+
+    def atom(self):
+        kind, val = self.take()
+        if kind == "num":
+            return ("num", float(val) if any(c in val for c in ".eE") else int(val))
+        if val == "(":
+            e = self.expr()
+            self.take(")")
+            return e
+        if val in ("true", "false"):
+            return ("num", val == "true")
+        if kind == "id":
+            return ("name", val)
+        raise SyntaxError(f"unexpected {val!r}")
+
+
+class _Return(Exception):
+    def __init__(self, value):
+        self.value = value
+
+
+class _Break(Exception):
+    pass
+
+
+class _Continue(Exception):
+    pass
+
+
+@dataclass
+class StructValue:
+    type: str
+    fields: dict = field(default_factory=dict)
+
+    def __getattr__(self, name):
+        try:
+            return self.__dict__["fields"][name]
+        except KeyError:
+            raise AttributeError(name) from None
+
+
+def _default(typ, structs):
+    if typ in VEC:
+        return np.zeros(VEC[typ])
+    if typ == "int":
+        return 0
+    if typ == "bool":
+        return False
+    if typ in structs:
+        return StructValue(typ, {n: _default(t, structs) for t, n, _ in structs[typ].members})
+    return 0.0
+
+
+class Mat:
+    """A GLSL matrix (column-major semantics: M * v is the matrix product)."""
+
+    __array_ufunc__ = None  # numpy defers to us in v * M
+
+    def __init__(self, m):
+        self.m = np.asarray(m, dtype=np.float64)
+
+    def __mul__(self, other):
+        return Mat(self.m @ other.m) if isinstance(other, Mat) else self.m @ np.asarray(other, dtype=np.float64)
+
+    def __rmul__(self, other):
+        return np.asarray(other, dtype=np.float64) @ self.m
+
+
+def _vec(n, args):
+    parts = []
+    for a in args:
+        parts.extend(np.atleast_1d(np.asarray(a, dtype=np.float64)).tolist())
+    if len(parts) == 1:
+        parts = parts * n
+    assert len(parts) == n, (n, parts)
+    return np.array(parts, dtype=np.float64)
+
+
+def _num(x):
+    return float(x) if not isinstance(x, np.ndarray) else x
+
+
+_BUILTINS = {
+    "abs": lambda x: np.abs(x) if isinstance(x, np.ndarray) else abs(x),
+    "min": lambda a, b: np.minimum(a, b) if isinstance(a, np.ndarray) or isinstance(b, np.ndarray) else min(a, b),
+    "max": lambda a, b: np.maximum(a, b) if isinstance(a, np.ndarray) or isinstance(b, np.ndarray) else max(a, b),
+    "clamp": lambda x, lo, hi: np.clip(x, lo, hi) if isinstance(x, np.ndarray) else min(max(x, lo), hi),
+    "sqrt": lambda x: np.sqrt(x) if isinstance(x, np.ndarray) else math.sqrt(x),
+    "length": lambda v: float(np.linalg.norm(v)) if isinstance(v, np.ndarray) else abs(v),
+    "dot": lambda a, b: float(np.dot(a, b)),
+    "normalize": lambda v: v / np.linalg.norm(v),
+    "pow": lambda a, b: np.power(a, b) if isinstance(a, np.ndarray) else math.pow(a, b),
+    "mod": lambda a, b: a - b * np.floor(np.asarray(a) / b) if isinstance(a, np.ndarray) else a - b * math.floor(a / b),
+    "sign": lambda x: np.sign(x) if isinstance(x, np.ndarray) else float(np.sign(x)),
+    "step": lambda e, x: np.where(np.asarray(x) < e, 0.0, 1.0) if isinstance(x, np.ndarray) else (0.0 if x < e else 1.0),
+    "mix": lambda a, b, t: a * (1 - t) + b * t,
+    "fract": lambda x: x - np.floor(x),
+    "floor": lambda x: np.floor(x) if isinstance(x, np.ndarray) else float(math.floor(x)),
+    "exp": lambda x: np.exp(x) if isinstance(x, np.ndarray) else math.exp(x),
+    "log": lambda x: np.log(x) if isinstance(x, np.ndarray) else math.log(x),
+    "float": lambda x: float(x),
+    "int": lambda x: int(x),
+    "bool": lambda x: bool(x),
+    "smoothstep": lambda a, b, x: (lambda t: t * t * (3 - 2 * t))(min(max((x - a) / (b - a), 0.0), 1.0)),
+}
+
+
+class Program:
+    """A parsed GLSL source; ``call(name, *args)`` runs one function.
+    ``uniforms`` gives the values of uniform blocks and other names the
+    source reads but does not define (``scene``, ``frame``...)."""
+
+    def __init__(self, source: str, uniforms: dict[str, Any] | None = None, defines: dict[str, str] | None = None):
+        self.defines = dict(defines or {})
+        text = _preprocess(_strip(source), self.defines)
+        self.structs: dict[str, Struct] = {}
+        self.functions, globals_ = _Parser(tokenize(text)).program(self.structs)
+        self.globals: dict[str, Any] = dict(uniforms or {})
+        self.calls = 0
+        for st in globals_:
+            self._exec(st, self.globals)
+
+    # -- running -------------------------------------------------------------
+    def call(self, name: str, *args):
+        fn = self.functions[name]
+        self.calls += 1
+        env = dict(self.globals)
+        refs = []
+        for (qual, typ, pname, size), arg in zip(fn.params, args):
+            if size is not None:
+                value = arg if qual != "in" else list(arg)
+            else:
+                value = arg.copy() if isinstance(arg, np.ndarray) else arg
+                if typ in VEC:
+                    value = _vec(VEC[typ], [value])
+                elif typ == "float":
+                    value = float(value)
+            env[pname] = value
+            refs.append((qual, pname))
+        try:
+            self._run(fn.body, env)
+            result = None
+        except _Return as r:
+            result = r.value
+        outs = [env[p] for q, p in refs if q in ("out", "inout")]
+        for k in self.globals:  # globals written by the function (g_inner_steps)
+            if k in env and not isinstance(self.globals[k], (list, StructValue)):
+                self.globals[k] = env[k]
+        if fn.ret == "float" and result is not None:
+            result = float(result)
+        return (result, *outs) if outs else result
+
+    def _run(self, body, env):
+        for st in body:
+            self._exec(st, env)
+
+    def _exec(self, st, env):
+        kind = st[0]
+        if kind == "decl":
+            _, typ, name, size, init = st
+            if size is not None:
+                n = int(self._eval(size, env))
+                env[name] = (list(self._eval(init, env)) if init is not None
+                             else [_default(typ, self.structs) for _ in range(n)])
+            else:
+                value = self._eval(init, env) if init is not None else _default(typ, self.structs)
+                if typ in VEC:
+                    value = _vec(VEC[typ], [value])
+                elif typ == "float":
+                    value = float(value)
+                elif typ == "int":
+                    value = int(value)
+                env[name] = value
+        elif kind == "assign":
+            _, op, target, e = st
+            value = self._eval(e, env)
+            if op != "=":
+                old = self._eval(target, env)
+                value = {"+=": lambda a, b: a + b, "-=": lambda a, b: a - b, "*=": lambda a, b: a * b,
+                         "/=": lambda a, b: a / b}[op](old, value)
+            self._store(target, value, env)
+        elif kind == "expr":
+            self._eval(st[1], env)
+        elif kind == "if":
+            self._run(st[2] if self._eval(st[1], env) else st[3], env)
+        elif kind == "for":
+            _, init, cond, step, body = st
+            self._exec(init, env)
+            guard = 0
+            while self._eval(cond, env):
+                guard += 1
+                assert guard < 100000, "runaway loop"
+                try:
+                    self._run(body, env)
+                except _Break:
+                    break
+                except _Continue:
+                    pass
+                self._exec(step, env)
+        elif kind == "return":
+            raise _Return(None if st[1] is None else self._eval(st[1], env))
+        elif kind == "block":
+            self._run(st[1], env)
+        elif kind == "break":
+            raise _Break()
+        elif kind == "continue":
+            raise _Continue()
+        else:
+            raise NotImplementedError(kind)
+
+    def _store(self, target, value, env):
+        kind = target[0]
+        if kind == "name":
+            old = env.get(target[1])
+            if isinstance(old, np.ndarray):
+                value = _vec(len(old), [value])
+            elif isinstance(old, list) and isinstance(value, list):
+                value = list(value)
+            elif isinstance(old, float):
+                value = float(value)
+            elif isinstance(old, int) and not isinstance(old, bool):
+                value = int(value)
+            env[target[1]] = value
+        elif kind == "index":
+            container = self._eval(target[1], env)
+            container[int(self._eval(target[2], env))] = _num(value)
+        elif kind == "member":
+            base = self._eval(target[1], env)
+            name = target[2]
+            if isinstance(base, StructValue):
+                base.fields[name] = value
+            else:  # swizzle assignment on a vector (in place)
+                for k, c in enumerate(name):
+                    base[_SWZ[c]] = np.atleast_1d(value)[k] if len(name) > 1 else value
+        else:
+            raise NotImplementedError(kind)
+
+    def _eval(self, e, env):
+        kind = e[0]
+        if kind == "num":
+            return e[1]
+        if kind == "name":
+            try:
+                return env[e[1]]
+            except KeyError:
+                raise NameError(f"GLSL name {e[1]!r} is not defined") from None
+        if kind == "bin":
+            op = e[1]
+            if op == "&&":
+                return bool(self._eval(e[2], env)) and bool(self._eval(e[3], env))
+            if op == "||":
+                return bool(self._eval(e[2], env)) or bool(self._eval(e[3], env))
+            a, b = self._eval(e[2], env), self._eval(e[3], env)
+            if op == "/" and isinstance(a, int) and isinstance(b, int) and not isinstance(a, bool):
+                return int(a / b)  # integer division truncates towards zero
+            return {"+": lambda: a + b, "-": lambda: a - b, "*": lambda: a * b, "/": lambda: a / b,
+                    "%": lambda: a % b, "<": lambda: a < b, ">": lambda: a > b, "<=": lambda: a <= b,
+                    ">=": lambda: a >= b, "==": lambda: a == b, "!=": lambda: a != b, "&": lambda: a & b}[op]()
+        if kind == "un":
+            v = self._eval(e[2], env)
+            return -v if e[1] == "-" else (not v if e[1] == "!" else v)
+        if kind == "cond":
+            return self._eval(e[2], env) if self._eval(e[1], env) else self._eval(e[3], env)
+        if kind == "index":
+            return self._eval(e[1], env)[int(self._eval(e[2], env))]
+        if kind == "member":
+            base = self._eval(e[1], env)
+            if isinstance(base, StructValue):
+                return base.fields[e[2]]
+            if isinstance(base, dict):
+                return base[e[2]]
+            if isinstance(base, np.ndarray):
+                idx = [_SWZ[c] for c in e[2]]
+                return float(base[idx[0]]) if len(idx) == 1 else base[idx].copy()
+            return getattr(base, e[2])
+        if kind == "call":
+            return self._call(e[1], e[2], env)
+        raise NotImplementedError(kind)
+
+    def _call(self, name, arg_exprs, env):
+        if name in VEC:
+            return _vec(VEC[name], [self._eval(a, env) for a in arg_exprs])
+        if name in self.structs:
+            members = self.structs[name].members
+            return StructValue(name, {m[1]: self._eval(a, env) for m, a in zip(members, arg_exprs)})
+        if name in self.functions:
+            fn = self.functions[name]
+            args = [self._eval(a, env) for a in arg_exprs]
+            res = self.call(name, *args)
+            outs = [(q, a) for (q, _, _, _), a in zip(fn.params, arg_exprs) if q in ("out", "inout")]
+            if outs:
+                values = res[1:]
+                res = res[0]
+                for (_, target), v in zip(outs, values):
+                    self._store(target, v, env)
+            return res
+        if name in _BUILTINS:
+            return _BUILTINS[name](*[self._eval(a, env) for a in arg_exprs])
+        raise NameError(f"GLSL function {name!r} is not defined")

@@ -1,0 +1,147 @@
+# SPDX-License-Identifier: GPL-3.0-or-later
+"""Mutation testing: ``./sdf mutate [core|planted] [--only ID ...] [--limit N]``.
+
+Two stages, each in a temporary copy of the checkout (which is never touched):
+
+- core: mutmut over ``addon/core`` (the pure-Python layer), driven by the fast
+  tests in ``tests/core`` that need no Blender, so thousands of mutants run in
+  minutes.
+- planted: the project's own list of GLSL and glue bugs (tools/planted.py),
+  one at a time, each through the whole suite (``pytest -x``, the files most
+  likely to catch it first).
+
+Prints both kill rates. Not part of CI; about 30 minutes on two cores.
+"""
+from __future__ import annotations
+
+import argparse
+import os
+import re
+import shutil
+import subprocess
+import sys
+import tempfile
+import time
+
+ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
+PY = os.path.join(ROOT, ".venv", "bin", "python")
+sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
+
+MUTMUT_CFG = """[mutmut]
+source_paths=addon/core
+pytest_add_cli_args_test_selection=tests/core
+also_copy=
+    addon/__init__.py
+    glsl
+do_not_mutate=
+    addon/core/plot.py
+"""
+
+
+def copy_tree(dest: str) -> None:
+    """The checkout as it is (tracked and untracked, not ignored), with the
+    launcher's venv linked in, so ./sdf in the copy needs no setup."""
+    files = subprocess.run(["git", "ls-files", "-z", "--cached", "--others", "--exclude-standard"], cwd=ROOT,
+                           capture_output=True, check=True).stdout.decode().split("\0")
+    for rel in filter(None, files):
+        src = os.path.join(ROOT, rel)
+        if not os.path.isfile(src):
+            continue
+        os.makedirs(os.path.dirname(os.path.join(dest, rel)), exist_ok=True)
+        shutil.copy2(src, os.path.join(dest, rel))
+    os.symlink(os.path.join(ROOT, ".venv"), os.path.join(dest, ".venv"))
+
+
+def run_core(args) -> tuple[int, int]:
+    """mutmut over addon/core; returns (killed, total)."""
+    with tempfile.TemporaryDirectory(prefix="sdf-mutmut-") as tmp:
+        copy_tree(tmp)
+        with open(os.path.join(tmp, "setup.cfg"), "w", encoding="utf-8") as f:
+            f.write(MUTMUT_CFG)
+        t0 = time.perf_counter()
+        env = dict(os.environ, PYTHONDONTWRITEBYTECODE="1")
+        subprocess.run([PY, "-m", "mutmut", "run", "--max-children", str(os.cpu_count() or 2)], cwd=tmp, env=env,
+                       stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+        res = subprocess.run([PY, "-m", "mutmut", "results", "--all", "true"], cwd=tmp, capture_output=True,
+                             text=True, env=env)
+        status: dict[str, str] = {}
+        for line in res.stdout.splitlines():
+            m = re.match(r"\s*([\w.]+__mutmut_\d+): (.+)", line)
+            if m:
+                status[m.group(1)] = m.group(2).strip()
+        by_module: dict[str, dict[str, int]] = {}
+        for name, st in status.items():
+            counts = by_module.setdefault(".".join(name.split(".")[:3]), {})  # addon.core.<module>
+            counts[st] = counts.get(st, 0) + 1
+        killed = sum(1 for s in status.values() if s in ("killed", "timeout"))
+        print(f"\nsdf mutate core: mutmut over addon/core with tests/core ({time.perf_counter() - t0:.0f} s)")
+        for module, counts in sorted(by_module.items()):
+            print(f"  {module:40s} " + ", ".join(f"{k} {v}" for k, v in sorted(counts.items())))
+        survivors = sorted(n for n, s in status.items() if s not in ("killed", "timeout"))
+        if args.list_survivors:
+            for n in survivors:
+                print("   ", n, status[n])
+        total = len(status)
+        print(f"sdf mutate core: {killed} of {total} mutants killed ({100 * killed / max(total, 1):.1f} %)")
+        return killed, total
+
+
+def run_planted(args) -> tuple[int, int]:
+    """Each planted bug through the whole suite; returns (killed, total)."""
+    from planted import MUTATIONS
+
+    chosen = [m for m in MUTATIONS if not args.only or m.id in args.only][: args.limit or None]
+    killed = 0
+    t_all = time.perf_counter()
+    print(f"sdf mutate planted: {len(chosen)} planted bugs, each through ./sdf test (-x)")
+    snapshot = tempfile.mkdtemp(prefix="sdf-snapshot-")  # the checkout as it was when the run started
+    copy_tree(snapshot)
+    for m in chosen:
+        with tempfile.TemporaryDirectory(prefix="sdf-planted-") as parent:
+            tmp = os.path.join(parent, "checkout")
+            shutil.copytree(snapshot, tmp, symlinks=True)
+            path = os.path.join(tmp, m.path)
+            with open(path, encoding="utf-8") as f:
+                text = f.read()
+            if text.count(m.old) != 1:
+                print(f"  {m.id:34s} STALE: the text to replace occurs {text.count(m.old)} times in {m.path}")
+                continue
+            with open(path, "w", encoding="utf-8") as f:
+                f.write(text.replace(m.old, m.new))
+            first = [os.path.join("tests", t) for t in m.first]
+            t0 = time.perf_counter()
+            env = dict(os.environ, PYTHONDONTWRITEBYTECODE="1")
+            res = subprocess.run([PY, "-m", "pytest", "-x", "-q", "-p", "no:cacheprovider", *first, "tests"],
+                                 cwd=tmp, capture_output=True, text=True, env=env, timeout=1800)
+            failed = re.findall(r"^(?:FAILED|ERROR) (\S+)", res.stdout, re.M)
+            ok = res.returncode != 0
+            killed += ok
+            verdict = f"killed by {failed[0] if failed else 'a crash'}" if ok else "SURVIVED"
+            print(f"  {m.id:34s} {time.perf_counter() - t0:5.0f} s  {verdict}", flush=True)
+    shutil.rmtree(snapshot, ignore_errors=True)
+    total = len(chosen)
+    print(f"sdf mutate planted: {killed} of {total} planted bugs killed ({100 * killed / max(total, 1):.1f} %) "
+          f"in {time.perf_counter() - t_all:.0f} s")
+    return killed, total
+
+
+def main(argv: list[str]) -> int:
+    p = argparse.ArgumentParser(prog="sdf mutate", description=__doc__.splitlines()[0])
+    p.add_argument("stage", nargs="?", choices=("core", "planted", "all"), default="all")
+    p.add_argument("--only", nargs="*", default=[], help="planted bugs to run, by id")
+    p.add_argument("--limit", type=int, default=0, help="run at most this many planted bugs")
+    p.add_argument("--list-survivors", action="store_true", help="name every surviving core mutant")
+    args = p.parse_args(argv)
+    results = {}
+    if args.stage in ("core", "all"):
+        results["core (mutmut)"] = run_core(args)
+    if args.stage in ("planted", "all"):
+        results["planted (whole suite)"] = run_planted(args)
+    print()
+    for name, (k, t) in results.items():
+        print(f"kill rate, {name}: {k}/{t} = {100 * k / max(t, 1):.1f} %")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main(sys.argv[1:]))
