@@ -11,10 +11,12 @@
 // bounds shrink geometrically (by 1 - sin of the grazing angle for a plane),
 // so the remaining distance is their geometric series d1 d0 / (d0 - d1); that
 // extrapolation is kept only if the isotropic field map() says it lands
-// closer to a surface (a directional step would measure to the next root).
+// closer to a surface (a directional step would measure to the next root),
+// and where it lands past one the crossing is bisected, keeping the near end.
 // It refines depth after the hit decision and never affects which surface
 // is hit.
 const int REFINE_STEPS = 6;
+const int BISECT_STEPS = 10;
 
 struct TraceResult {
   bool hit;
@@ -71,8 +73,28 @@ TraceResult sphereTrace(vec3 ro, vec3 rd)
       r.steps += 2;
       if (d > 0.0 && d_prev > d) {
         float s = min(d * d_prev / (d_prev - d), 64.0 * d);
-        if (abs(map(ro + rd * (r.t + s))) < d) {
-          r.t += s;
+        // kept only if the isotropic field says it lands closer to a surface;
+        // where it lands past one (the field changes sign), the crossing is
+        // bisected and the near end kept: a hit never moves past the surface
+        float here = map(ro + rd * r.t);
+        float there = map(ro + rd * (r.t + s));
+        if (abs(there) < d) {
+          if (there * here > 0.0) {
+            r.t += s;
+          }
+          else {
+            float lo = 0.0;
+            for (int k = 0; k < BISECT_STEPS; k++) {
+              float mid = 0.5 * (lo + s);
+              if (map(ro + rd * (r.t + mid)) * here > 0.0) {
+                lo = mid;
+              }
+              else {
+                s = mid;
+              }
+            }
+            r.t += lo;
+          }
         }
       }
     }

@@ -25,9 +25,18 @@ def compare(scene, tree, size, result):
     both = gpu_hit & hit & ~band & ~edges
     derr = np.abs(result.depth - depth)[both]
     nerr = ref.angle_deg(result.normal[both], normal[both])
+    # every rendered hit, silhouettes included: how far inside the solid, and
+    # how far past the oracle's first root, in pixels at that depth
+    cam = scenes_ref.matrix(scene.camera)
+    forward = -cam[:3, 2] / np.linalg.norm(cam[:3, 2])
+    p = cam[:3, 3] + dirs * (result.depth / (dirs @ forward))[..., None]
+    pixel = 2.0 * np.tan(0.5 * scene.camera.data.angle) / max(w, h) * result.depth
+    inside = np.zeros((h, w))
+    inside[gpu_hit] = -np.minimum(ref.scene_eval(tree, p[gpu_hit])[0], 0.0) / pixel[gpu_hit]
+    past = np.where(gpu_hit & hit, (result.depth - depth) / pixel, 0.0)
     return dict(mismatch=mismatch, depth_p99=scenes_ref.p99(derr, "depth") / size,
                 normal_p99=scenes_ref.p99(nerr, "normals"), hit_fraction=hit.mean(), compared=int(both.sum()),
-                ref_depth=depth, ref_hit=hit)
+                inside_px=float(inside.max()), past_px=float(past.max()), ref_depth=depth, ref_hit=hit)
 
 
 def test_csg_scene_matches_oracle(builder, ext_mod):
@@ -38,8 +47,11 @@ def test_csg_scene_matches_oracle(builder, ext_mod):
     m = compare(builder.scene, tree, size, result)
     print({k: v for k, v in m.items() if not k.startswith("ref_")})
     # measured (llvmpipe, LLVM 15.0.6): mismatch 0, depth p99 2.5e-5 of the
-    # scene size, normal p99 0.18 degrees, 45.7 % of the pixels hit
+    # scene size, normal p99 0.18 degrees, 45.7 % of the pixels hit; no hit
+    # inside a solid (deepest 3.6e-5 px: rounding) or past the first root
+    # (at most 1.6e-4 px), silhouettes included
     assert 0.4 < m["hit_fraction"] < 0.5
     assert m["mismatch"] <= 5e-4
     assert m["depth_p99"] <= 7.5e-5
     assert m["normal_p99"] <= 0.55
+    assert m["inside_px"] <= 1.1e-4 and m["past_px"] <= 5e-4

@@ -108,10 +108,14 @@ def run_planted(args) -> tuple[int, int]:
                 continue
             with open(path, "w", encoding="utf-8") as f:
                 f.write(text.replace(m.old, m.new))
+            # every test file, named one by one so that pytest keeps this order
             first = [os.path.join("tests", t) for t in m.first]
+            every = sorted(os.path.relpath(os.path.join(d, f), tmp) for d, _, fs in os.walk(os.path.join(tmp, "tests"))
+                           for f in fs if f.startswith("test_") and f.endswith(".py"))
+            order = first + [f for f in every if f not in first]
             t0 = time.perf_counter()
             env = dict(os.environ, PYTHONDONTWRITEBYTECODE="1")
-            res = subprocess.run([PY, "-m", "pytest", "-x", "-q", "-p", "no:cacheprovider", *first, "tests"],
+            res = subprocess.run([PY, "-m", "pytest", "-x", "-q", "-p", "no:cacheprovider", *order],
                                  cwd=tmp, capture_output=True, text=True, env=env, timeout=1800)
             failed = re.findall(r"^(?:FAILED|ERROR) (\S+)", res.stdout, re.M)
             ok = res.returncode != 0
