@@ -124,3 +124,24 @@ def test_no_shadow_code_without_shadows(ext_mod):
     assert "shadow_soft.glsl" not in off.includes and "float softShadow(" not in off.fragment_source
     assert "#define SDF_SHADOWS 0" in off.fragment_source
     assert "shadow_soft.glsl" in on.includes and "#define SDF_SHADOWS 1" in on.fragment_source
+
+
+def test_ambient_is_a_sky_ground_hemisphere(builder, ext_mod):
+    """With the sun at zero strength only the ambient term is left: linear in
+    the normal's z, the sky's zenith colour facing up and the ground colour
+    facing down (Lighting's defaults), times the clay albedo."""
+    sun = _ball_on_floor(builder)
+    sun.data.energy = 0.0
+    builder.scene.sdf.shadows = False
+    res, _ = ext_mod("addon.blender.bake").render_scene(builder.scene, samples=1)
+    hit = res.depth < 1e9
+    nz, rgb = res.normal[..., 2][hit], res.color[..., :3][hit]
+    A = np.stack([np.ones_like(nz), nz], 1)
+    coef, *_ = np.linalg.lstsq(A, rgb, rcond=None)
+    assert np.abs(A @ coef - rgb).max() < 1e-4, "ambient light is not linear in n.z"
+    up, down = coef[0] + coef[1], coef[0] - coef[1]
+    albedo = np.array([0.72, 0.70, 0.66])
+    zenith, ground = np.array([0.32, 0.45, 0.7]), np.array([0.28, 0.26, 0.24])
+    np.testing.assert_allclose(up / (albedo * zenith), (up / (albedo * zenith))[0], rtol=1e-3)
+    np.testing.assert_allclose(down / (albedo * ground), (down / (albedo * ground))[0], rtol=1e-3)
+    assert np.ptp(nz) > 1.5  # normals facing up and down were both seen

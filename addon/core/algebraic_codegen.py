@@ -316,10 +316,9 @@ class AlgebraicCode:
 
     def files(self, entry: str) -> set[str]:
         """glsl/ files this node needs for an entry point."""
-        out = {"op_transform.glsl"}
+        out = {"op_transform.glsl", "alg_poly.glsl"}  # dualMul and the bound sphere
         if entry != "trace":
             return out
-        out |= {"alg_poly.glsl"}
         est = self.node.estimator
         out.add({"EXACT": "alg_exact.glsl", "LIPSCHITZ": "alg_lipschitz.glsl", "TAYLOR": "alg_taylor.glsl",
                  "QUADRATIC": "alg_local.glsl", "LINEAR": "alg_local.glsl"}[est])

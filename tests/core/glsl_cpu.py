@@ -557,6 +557,9 @@ class Program:
         raise NotImplementedError(kind)
 
     def _call(self, name, arg_exprs, env):
+        if name == "mat3":
+            (m,) = [self._eval(a, env) for a in arg_exprs]
+            return Mat(m.m[:3, :3])
         if name in VEC:
             return _vec(VEC[name], [self._eval(a, env) for a in arg_exprs])
         if name in self.structs:

@@ -1,0 +1,332 @@
+# SPDX-License-Identifier: GPL-3.0-or-later
+"""The generated GLSL, run on the CPU in float64 (glsl_cpu.py), against the
+independent references: map() of random trees against reference.py, the
+algebraic kernels against numpy polynomial arithmetic, the ray coefficients
+and values of every catalogue surface against algebraic_reference.py, the
+EXACT step against the oracle's first root, and the packed FrameData against
+an independent camera model. No Blender, no GPU: this is what ``./sdf
+mutate core`` drives."""
+from __future__ import annotations
+
+import math
+import zlib
+
+import numpy as np
+import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+import algebraic_reference as aref
+import glsl_cpu
+import reference as ref
+from addon.core import alg_kernels, codegen, frame, ir
+from addon.core.polynomial import parse
+
+_settings = settings(max_examples=40, deadline=None, derandomize=True)
+
+
+def _scene(program: codegen.Program) -> dict:
+    return {"v": [np.array(r, dtype=np.float64) for r in program.values]}
+
+
+def _cpu(program: codegen.Program, **uniforms) -> glsl_cpu.Program:
+    return glsl_cpu.Program(program.typedef_source + program.fragment_source,
+                            uniforms={"scene": _scene(program), **uniforms})
+
+
+# --------------------------------------------------------------- map() of trees
+_SHAPES = {
+    "SPHERE": lambda d: dict(radius=d(st.floats(0.2, 1.5))),
+    "BOX": lambda d: dict(size=tuple(d(st.floats(0.2, 1.2)) for _ in range(3)), rounding=d(st.floats(0.0, 0.2))),
+    "TORUS": lambda d: dict(radius=d(st.floats(0.5, 1.2)), minor_radius=d(st.floats(0.05, 0.45))),
+    "CYLINDER": lambda d: dict(radius=d(st.floats(0.2, 1.0)), height=d(st.floats(0.2, 2.0))),
+    "CAPSULE": lambda d: dict(radius=d(st.floats(0.1, 0.6)), height=d(st.floats(0.2, 2.5))),
+    "PLANE": lambda d: dict(),
+}
+_REF_PARAMS = {"SPHERE": ("radius",), "BOX": ("size", "rounding"), "TORUS": ("radius", "minor_radius"),
+               "CYLINDER": ("radius", "height"), "CAPSULE": ("radius", "height"), "PLANE": ()}
+
+
+@st.composite
+def _matrix(draw):
+    q, r = np.linalg.qr(np.array([[draw(st.floats(-1, 1)) for _ in range(3)] for _ in range(3)]) + 2 * np.eye(3))
+    scale = np.diag([draw(st.floats(0.4, 2.0)) for _ in range(3)])
+    m = np.eye(4)
+    m[:3, :3] = q @ scale
+    m[:3, 3] = [draw(st.floats(-2, 2)) for _ in range(3)]
+    return m
+
+
+@st.composite
+def _node(draw, depth=0):
+    if depth >= 2 or draw(st.booleans()):
+        shape = draw(st.sampled_from(sorted(_SHAPES)))
+        return ir.Primitive(f"p{draw(st.integers(0, 10**6))}", shape, draw(_matrix()), **_SHAPES[shape](draw))
+    op = draw(st.sampled_from(("UNION", "INTERSECTION", "DIFFERENCE")))
+    blend = draw(st.sampled_from((0.0, 0.0, 0.15, 0.6)))
+    return ir.Operation("op", op, blend, draw(st.lists(_node(depth + 1), min_size=1, max_size=3)))
+
+
+def _to_ref(node):
+    if isinstance(node, ir.Primitive):
+        params = {k: getattr(node, k) for k in _REF_PARAMS[node.shape]}
+        return ref.Prim(node.shape, params, node.matrix)
+    return ref.Op(node.op, [_to_ref(c) for c in node.children], node.blend)
+
+
+@_settings
+@given(roots=st.lists(_node(), min_size=1, max_size=3), seed=st.integers(0, 2**31))
+def test_map_of_random_trees_matches_the_reference(roots, seed):
+    """Whatever the tree, map() computes the reference field: every node, its
+    placement, its parameters, every operand of every operation, in order."""
+    program = codegen.generate(ir.SceneTree(roots), entry="probe")
+    cpu = _cpu(program)
+    tree = ref.Op("UNION", [_to_ref(r) for r in roots])
+    pts = np.random.default_rng(seed).uniform(-3.0, 3.0, size=(12, 3))
+    expected = ref.scene_eval(tree, pts)[0]
+    got = np.array([cpu.call("map", p) for p in pts])
+    np.testing.assert_allclose(got, expected, rtol=1e-5, atol=1e-5)  # the scene's values travel as float32
+
+
+def test_map_of_an_empty_scene_is_far():
+    cpu = _cpu(codegen.generate(ir.SceneTree([]), entry="probe"))
+    assert cpu.call("map", np.zeros(3)) >= 1e9
+
+
+# ------------------------------------------------------------------ kernels
+@pytest.mark.parametrize("n", [2, 5, 13, 17])
+def test_polynomial_kernels(n):
+    """The unrolled kernels against numpy: products (truncated to the
+    degree), combinations, Horner evaluation, derivatives and their term size."""
+    cpu = glsl_cpu.Program(f"#define ALG_N {n}\n" + alg_kernels.kernels(n))
+    rng = np.random.default_rng(n)
+    a, b = rng.normal(size=n), rng.normal(size=n)
+    _, r = cpu.call("polyMul", list(a), list(b), [0.0] * n)
+    np.testing.assert_allclose(r, np.convolve(a, b)[:n], rtol=1e-12, atol=1e-12)
+    _, r = cpu.call("polyCombine", list(a), list(b), -0.5, [0.0] * n)
+    np.testing.assert_allclose(r, a - 0.5 * b, rtol=1e-12)
+    _, r = cpu.call("polyScale", list(a), 3.0, [0.0] * n)
+    np.testing.assert_allclose(r, 3.0 * a)
+    assert cpu.call("polyConstant", [9.0] * n, 2.5)[1] == [2.5] + [0.0] * (n - 1)
+    assert cpu.call("polyLinear", [9.0] * n, 1.5, -2.0)[1] == [1.5, -2.0] + [0.0] * (n - 2)
+    s = 0.7
+    assert math.isclose(cpu.call("polyEval", list(a), s), np.polyval(a[::-1], s), rel_tol=1e-12)
+    for k in range(min(4, n)):
+        d = np.polyder(a[::-1], k) if k else a[::-1]
+        v = cpu.call("algDerivative", list(a), k, s)
+        assert math.isclose(v[0], np.polyval(d, s), rel_tol=1e-10, abs_tol=1e-12), k
+        assert math.isclose(v[1], np.polyval(np.abs(np.polyder(a[::-1], k) if k else a[::-1]), s), rel_tol=1e-10), k
+
+
+@_settings
+@given(coefs=st.lists(st.floats(-3, 3), min_size=3, max_size=9), a=st.floats(-1.0, 1.0), w=st.floats(0.01, 2.0))
+def test_interval_sign_never_excludes_a_root(coefs, a, w):
+    """The Bernstein exclusion test: a strict sign it reports holds on the
+    whole interval (dense sampling never finds the other sign)."""
+    n = len(coefs)
+    cpu = glsl_cpu.Program(f"#define ALG_N {n}\n" + alg_kernels.kernels(n))
+    sign = cpu.call("algIntervalSign", list(coefs), a, w)
+    values = np.polyval(np.array(coefs)[::-1], np.linspace(a, a + w, 2001))
+    if sign > 0:
+        assert values.min() > 0
+    elif sign < 0:
+        assert values.max() < 0
+    elif values.min() > 0.5 * np.abs(values).max() or values.max() < -0.5 * np.abs(values).max():
+        # a clearly one-signed, slowly varying stretch is excluded once narrow enough
+        assert cpu.call("algIntervalSign", list(coefs), a, w / 64.0) != 0
+
+
+def test_interval_sign_sees_each_sign():
+    cpu = glsl_cpu.Program("#define ALG_N 3\n" + alg_kernels.kernels(3))
+    assert cpu.call("algIntervalSign", [2.0, 0.0, 1.0], -1.0, 2.0) == 1  # x^2 + 2 > 0
+    assert cpu.call("algIntervalSign", [-2.0, 0.0, -1.0], -1.0, 2.0) == -1
+    assert cpu.call("algIntervalSign", [-0.25, 0.0, 1.0], -1.0, 2.0) == 0  # roots at +-0.5
+
+
+# --------------------------------------------------------- algebraic surfaces
+_ENTRIES = {e["name"]: e for e in aref.HARD_SURFACES + aref.HIGH_DEGREE}
+
+
+def _algebraic(entry, estimator="EXACT", matrix=None):
+    poly = parse(entry["text"], entry["names"])
+    node = ir.Algebraic(entry["name"], np.eye(4) if matrix is None else matrix, poly, bound_radius=entry["R"],
+                        mode=entry["mode"], estimator=estimator)
+    return node, poly
+
+
+_FRAME = {"trace": np.array([256.0, 0.25, 1000.0, 1.0]), "pixel": np.array([0.004, 0.0, 0.0, 0.0]),
+          "world_to_cam": glsl_cpu.Mat(np.eye(4)), "viewport": np.array([64.0, 64.0, 0.0, 0.0])}
+
+
+@pytest.mark.parametrize("name", sorted(_ENTRIES))
+def test_values_gradients_and_ray_coefficients(name):
+    """f and grad f (forward-mode from the formula as typed) and the exact
+    coefficients of f along a ray, for every catalogue surface."""
+    entry = _ENTRIES[name]
+    node, poly = _algebraic(entry)
+    program = codegen.generate(ir.SceneTree([node]), entry="trace")
+    cpu = _cpu(program, frame=_FRAME)
+    terms = aref.entry_terms(entry)
+    rng = np.random.default_rng(zlib.crc32(name.encode()))
+    n = poly.working_degree + 1
+    for _ in range(4):
+        q = rng.uniform(-1.0, 1.0, 3) * entry["R"] * 0.6
+        v = rng.normal(size=3)
+        fg = cpu.call("alg0FG", q)
+        # the polynomial's constants travel as float32
+        scale = aref.poly_eval([(abs(c), i, j, k) for c, i, j, k in terms], np.abs(q)[None])[0] + 1.0
+        assert abs(fg[0] - aref.poly_eval(terms, q[None])[0]) <= 2e-6 * scale
+        np.testing.assert_allclose(fg[1:], aref.poly_grad(terms, q[None])[0], rtol=0, atol=2e-5 * scale)
+        _, c = cpu.call("alg0Ray", q, v, [0.0] * n)
+        expected = aref.ray_coefficients(terms, q[None], v[None])[0]
+        expected = np.pad(expected, (0, n - len(expected)))
+        big = aref.ray_coefficients([(abs(c_), i, j, k) for c_, i, j, k in terms], np.abs(q)[None], np.abs(v)[None])[0]
+        np.testing.assert_allclose(c, expected, rtol=0, atol=2e-6 * (1 + np.abs(big).max()))
+
+
+@pytest.mark.parametrize("name", ["kummer_paper", "heart", "torus", "needle", "barth_decic", "shell12", "near_spheres"])
+def test_exact_step_is_safe_and_lands_on_the_first_root(name):
+    """The EXACT step, run as written (root isolation, refinement, margins),
+    never passes the oracle's first root along the ray, and at the surface
+    it is the root itself; with no root in the ball, the ray never meets it."""
+    entry = _ENTRIES[name]
+    node, _ = _algebraic(entry, matrix=np.diag([1.0, 1.0, 1.0, 1.0]))
+    cpu = _cpu(codegen.generate(ir.SceneTree([node]), entry="trace"), frame=_FRAME)
+    terms = aref.entry_terms(entry)
+    R = entry["R"]
+    rng = np.random.default_rng(zlib.crc32(name.encode()) + 1)
+    eps = 0.25 * 0.004  # the hit tolerance of _FRAME
+    for _ in range(16):
+        d, o = rng.normal(size=3), rng.normal(size=3)
+        d /= np.linalg.norm(d)
+        o *= R * rng.uniform(0.0, 0.9) / np.linalg.norm(o)  # inside the ball
+        hit, t = aref.first_root(terms, o[None], d[None], R, entry["mode"])
+        step = cpu.call("alg0Step", o, d)
+        if not hit[0]:
+            # no root: never met again, unless just ahead the ray passes the
+            # zero set closer than float32 can resolve: the search reads that
+            # near miss as a touch and stops (measured: within 5.4 eps of the
+            # zero set, 0.04 ahead, once in these 112 rays)
+            ahead = o + (step + np.linspace(0.0, 0.05 * R, 501))[:, None] * d
+            gap = np.abs(aref.poly_eval(terms, ahead)) / np.linalg.norm(aref.poly_grad(terms, ahead), axis=1)
+            assert step >= 1e9 or gap.min() <= 8 * eps, (o, d, step)
+            continue
+        root = t[0]
+        if entry["mode"] == "SOLID" and aref.poly_eval(terms, o[None])[0] < 0:
+            assert step <= 0.0  # inside the solid
+            continue
+        assert step <= root + 1e-9, f"stepped past the first root: {step} > {root}"
+        # stepping on as the tracer does reaches the root (a step may stop
+        # short when the root search runs out of iterations: that is safe)
+        march = 0.0
+        for _ in range(32):
+            s = cpu.call("alg0Step", o + march * d, d)
+            if s < eps:
+                break
+            march += s
+        assert root - eps - 1e-6 <= march <= root + 1e-9, (march, root)
+        if root > 2 * eps:  # from just short of the surface, the step is the rest of the way
+            near = o + (root - 0.5 * eps) * d
+            assert abs(cpu.call("alg0Step", near, d) - 0.5 * eps) <= 1e-6
+
+
+def test_exact_step_keeps_two_close_roots_apart():
+    """The Barth decic case that tunnelled: a ray through a fold whose two
+    simple roots are 0.026 apart, so the bottom of the dip between them lies
+    within one hit tolerance of the first. The step from the first root must
+    be 0, not the way to the bottom of the dip."""
+    entry = _ENTRIES["barth_decic"]
+    node, _ = _algebraic(entry)
+    frame_ = dict(_FRAME, pixel=np.array([0.067, 0.0, 0.0, 0.0]))  # eps 0.0167, as in the defect's view
+    cpu = _cpu(codegen.generate(ir.SceneTree([node]), entry="trace"), frame=frame_)
+    terms = aref.entry_terms(entry)
+    o, d = (a[25, 26] for a in aref.pixel_rays(aref.views(1.5)["axis_x"]))  # the pixel that tunnelled
+    hit, t = aref.first_root(terms, o[None], d[None], entry["R"], "SURFACE")
+    c = aref.ray_coefficients(terms, (o + t[0] * d)[None], d[None])[0]
+    second = min(r.real for r in np.roots(c[::-1]) if abs(r.imag) < 1e-9 and r.real > 1e-9)
+    assert hit[0] and second < 2 * 0.0167, "the fixture should have two roots within two hit tolerances"
+    on_root = o + t[0] * d
+    assert abs(cpu.call("alg0Step", on_root, d)) <= 1e-6
+    before = o + (t[0] - 0.004) * d
+    assert abs(cpu.call("alg0Step", before, d) - 0.004) <= 1e-6
+
+
+@pytest.mark.parametrize("mode", ["SURFACE", "SOLID"])
+def test_field_is_the_documented_one(mode):
+    """map() of an algebraic node: the distance to the bound sphere outside
+    it, f / |grad f| inside (SOLID: the larger of the two), times sigma."""
+    entry = dict(_ENTRIES["torus"], mode=mode)
+    m = np.diag([1.5, 1.5, 1.5, 1.0])
+    m[:3, 3] = (0.3, -0.2, 0.1)
+    node, _ = _algebraic(entry, matrix=m)
+    cpu = _cpu(codegen.generate(ir.SceneTree([node]), entry="probe"))
+    implicit = ref.Implicit(aref.entry_terms(entry), entry["R"], mode, m)
+    pts = np.random.default_rng(5).uniform(-4, 4, size=(40, 3))
+    np.testing.assert_allclose([cpu.call("map", p) for p in pts], implicit.field(pts), rtol=1e-5, atol=1e-5)
+
+
+def test_taylor_coefficients_are_the_ray_coefficients():
+    """Algorithm 1 of the paper computes the Taylor coefficients of f along
+    the ray: off the coordinate planes they are the exact ray coefficients."""
+    entry = _ENTRIES["kummer_paper"]
+    node, poly = _algebraic(entry, "TAYLOR")
+    cpu = _cpu(codegen.generate(ir.SceneTree([node]), entry="trace"), frame=_FRAME)
+    terms = aref.entry_terms(entry)
+    n = poly.working_degree + 1
+    for q, v in (((0.3, -0.4, 0.7), (0.2, 0.9, -0.3)), ((-1.1, 0.5, 0.25), (-0.6, -0.1, 0.8))):
+        _, P = cpu.call("alg0Taylor", np.array(q), np.array(v), [0.0] * n)
+        expected = aref.ray_coefficients(terms, np.array([q]), np.array([v]))[0]
+        np.testing.assert_allclose(P[:len(expected)], expected, rtol=1e-9, atol=1e-9)
+
+
+# --------------------------------------------------------------- frame data
+def _frame_struct(buffer: np.ndarray, typedef: str) -> dict:
+    """The FrameData buffer read by the layout the GLSL struct declares."""
+    members = glsl_cpu.Program(typedef).structs["FrameData"].members
+    out, pos = {}, 0
+    for typ, name, _ in members:
+        size = 16 if typ == "mat4" else 4
+        chunk = np.asarray(buffer[pos:pos + size], dtype=np.float64)
+        out[name] = glsl_cpu.Mat(chunk.reshape(4, 4).T) if typ == "mat4" else chunk
+        pos += size
+    assert pos == len(buffer), "the buffer and the struct disagree in size"
+    return out
+
+
+@pytest.mark.parametrize("ortho", [False, True])
+def test_packed_frame_gives_the_camera_rays(ortho):
+    """pack_frame() laid out as frame_data.glsl declares it drives
+    cameraRay() to the rays of an independent camera model, and the footprint
+    is the size of a pixel at the hit depth."""
+    w, h = 40, 30
+    c2w = np.eye(4)
+    c2w[:3, :3] = ref._unit(np.array([[0.8, 0.0, 0.6], [0.0, 1.0, 0.0], [-0.6, 0.0, 0.8]]), (1, 0, 0)).T
+    c2w[:3, 3] = (1.0, -2.0, 3.0)
+    if ortho:
+        proj = np.array([[2 / 4.0, 0, 0, 0], [0, 2 / 3.0, 0, 0], [0, 0, -2 / 99.9, -100.1 / 99.9], [0, 0, 0, 1]])
+    else:
+        f = 1.0 / math.tan(0.4)
+        proj = np.array([[f * h / w, 0, 0, 0], [0, f, 0, 0], [0, 0, -100.1 / 99.9, -2 * 0.1 * 100 / 99.9], [0, 0, -1, 0]])
+    view = frame.View(c2w, proj, w, h)
+    data = frame.pack_frame(view, frame.TraceSettings(), frame.Lighting(), (0, 0), 1, 0)
+    program = codegen.generate(ir.SceneTree([ir.Primitive("s", "SPHERE", np.eye(4))]), entry="trace")
+    cpu = _cpu(program, frame=_frame_struct(data, program.typedef_source))
+    for px, py in ((0.5, 0.5), (39.5, 0.5), (12.25, 20.75)):
+        _, ro, rd = cpu.call("cameraRay", np.array([px, py]), np.zeros(3), np.zeros(3))
+        # independent: unproject the pixel's NDC through the inverse view-projection
+        ndc = np.array([2 * px / w - 1, 2 * py / h - 1])
+        inv = c2w @ np.linalg.inv(proj)
+        a, b = inv @ np.array([*ndc, -1.0, 1.0]), inv @ np.array([*ndc, 1.0, 1.0])
+        a, b = a[:3] / a[3], b[:3] / b[3]
+        np.testing.assert_allclose(ro, a, atol=1e-5)  # the frame travels as float32
+        np.testing.assert_allclose(rd, (b - a) / np.linalg.norm(b - a), atol=1e-6)
+        depth = 5.0
+        p = ro + rd * 7.0
+        assert math.isclose(cpu.call("cameraDepth", p), -(np.linalg.inv(c2w) @ np.append(p, 1.0))[2], rel_tol=1e-6)
+        # a pixel's world size at a depth: the distance between neighbouring pixels' rays there
+        _, ro2, rd2 = cpu.call("cameraRay", np.array([px + 1.0, py]), np.zeros(3), np.zeros(3))
+        at = lambda o_, d_: o_ + d_ * (depth - cpu.call("cameraDepth", o_)) / (-(np.linalg.inv(c2w)[:3, :3] @ d_)[2])
+        size = np.linalg.norm(at(ro2, rd2) - at(ro, rd))
+        assert math.isclose(cpu.call("pixelFootprint", depth), size, rel_tol=2e-2)
+    sun = _frame_struct(data, program.typedef_source)["sun_dir"][:3]
+    assert math.isclose(np.linalg.norm(sun), 1.0, rel_tol=1e-6)
