@@ -41,7 +41,7 @@ def test_build_validate_install(tmp_path):
     names = zipfile.ZipFile(zip_path).namelist()
     assert "blender_manifest.toml" in names and "__init__.py" in names
     assert "glsl/sd_sphere.glsl" in names and "addon/core/codegen.py" in names
-    assert not [n for n in names if n.startswith((".venv", "tests/", ".git/"))]
+    assert not [n for n in names if n.startswith((".venv", "tests/", "tools/", ".git/", ".hypothesis"))]
     val = subprocess.run([sys.executable, BLENDER_EXT, "validate", zip_path], capture_output=True, text=True)
     assert val.returncode == 0, val.stdout + val.stderr
     script = tmp_path / "install.py"

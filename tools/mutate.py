@@ -60,7 +60,7 @@ def run_core(args) -> tuple[int, int]:
             f.write(MUTMUT_CFG)
         t0 = time.perf_counter()
         env = dict(os.environ, PYTHONDONTWRITEBYTECODE="1")
-        subprocess.run([PY, "-m", "mutmut", "run", "--max-children", str(os.cpu_count() or 2)], cwd=tmp, env=env,
+        subprocess.run([PY, "-m", "mutmut", "run", "--max-children", str(args.jobs)], cwd=tmp, env=env,
                        stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
         res = subprocess.run([PY, "-m", "mutmut", "results", "--all", "true"], cwd=tmp, capture_output=True,
                              text=True, env=env)
@@ -135,6 +135,7 @@ def main(argv: list[str]) -> int:
     p.add_argument("--only", nargs="*", default=[], help="planted bugs to run, by id")
     p.add_argument("--limit", type=int, default=0, help="run at most this many planted bugs")
     p.add_argument("--list-survivors", action="store_true", help="name every surviving core mutant")
+    p.add_argument("--jobs", type=int, default=os.cpu_count() or 2, help="mutmut worker processes")
     args = p.parse_args(argv)
     results = {}
     if args.stage in ("core", "all"):
