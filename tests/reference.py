@@ -470,7 +470,7 @@ def _cam_frame(cam_matrix_world):
 def camera_rays(cam_matrix_world, width, height, type='PERSP', lens_mm=50.0,
                 sensor_width=36.0, sensor_height=24.0, sensor_fit='AUTO',
                 shift_x=0.0, shift_y=0.0, ortho_scale=7.314, clip_start=0.1,
-                persp_origin='CAMERA'):
+                persp_origin='CAMERA', pixel_aspect=(1.0, 1.0)):
     """Rays through pixel centres, (origins, unit dirs) each (height, width, 3);
     row 0 = top, column 0 = left. Camera looks down local -Z, +Y up, +X right.
     The fit picks the fitted image dimension F (AUTO: the larger one, sensor
@@ -478,16 +478,20 @@ def camera_rays(cam_matrix_world, width, height, type='PERSP', lens_mm=50.0,
     sensor_height). Perspective: F spans sensor/lens_mm at unit distance;
     ORTHO: F spans ortho_scale, origins on the camera plane z = -clip_start.
     Shifts are in units of F. persp_origin 'CLIP' moves perspective origins
-    along each ray to the plane z = -clip_start (default: camera position)."""
+    along each ray to the plane z = -clip_start (default: camera position).
+    pixel_aspect (x, y): non-square pixels; the image-plane height of a row is
+    y/x of a column's width, and the AUTO fit compares x*width with y*height."""
     R, pos = _cam_frame(cam_matrix_world)
     fit = sensor_fit.upper()
     sensor = sensor_height if fit == 'VERTICAL' else sensor_width
+    ax, ay = pixel_aspect
+    ycor = ay / ax  # a pixel is ycor times as tall as it is wide, in the image plane
     if fit == 'AUTO':
-        fit = 'HORIZONTAL' if width >= height else 'VERTICAL'
-    view = float(width if fit == 'HORIZONTAL' else height)
+        fit = 'HORIZONTAL' if ax * width >= ay * height else 'VERTICAL'
+    view = float(width) if fit == 'HORIZONTAL' else ycor * height
     pix = (ortho_scale if type.upper() == 'ORTHO' else sensor / lens_mm) / view
     x = (np.arange(width) + 0.5 - 0.5 * width + shift_x * view) * pix
-    y = (0.5 * height - (np.arange(height) + 0.5) + shift_y * view) * pix
+    y = ((0.5 * height - (np.arange(height) + 0.5)) * ycor + shift_y * view) * pix
     X, Y = np.meshgrid(x, y)
     if type.upper() == 'ORTHO':
         local = np.stack([X, Y, np.full_like(X, -clip_start)], -1)

@@ -20,7 +20,7 @@ def camera_rays(scene, width, height):
     return ref.camera_rays(matrix(cam), width, height, type=d.type, lens_mm=d.lens, sensor_width=d.sensor_width,
                            sensor_height=d.sensor_height, sensor_fit=d.sensor_fit, shift_x=d.shift_x,
                            shift_y=d.shift_y, ortho_scale=d.ortho_scale, clip_start=d.clip_start,
-                           persp_origin="CLIP")
+                           persp_origin="CLIP", pixel_aspect=(scene.render.pixel_aspect_x, scene.render.pixel_aspect_y))
 
 
 def params(obj) -> dict:

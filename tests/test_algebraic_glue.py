@@ -42,3 +42,39 @@ def test_bad_polynomial_drops_only_that_object(builder, ext_mod):
     assert not state.error and (depth < 1.0).any(), "the rest of the scene must still draw"
     (problem,) = state.problems
     assert problem.name == "Broken" and "unknown name 'K9'" in problem.message
+
+
+def test_scaled_rotated_algebraic_object_matches_the_oracle(builder, ext_mod):
+    """An algebraic object under rotation, non-uniform scale and an offset:
+    the oracle transforms each pixel's ray into the object's local frame."""
+    import algebraic_reference as aref
+    import scenes_ref
+
+    text = "((x)^2+(y)^2+(z)^2+A^2-B^2)^2 - 4*A^2*((x)^2+(y)^2)"
+    obj = builder.empty("Torus", "ALGEBRAIC", location=(0.4, -0.3, 0.2), rotation=(0.7, 0.2, -0.4),
+                        scale=(1.4, 0.7, 1.1), polynomial=text, bound_radius=1.5, mode="SOLID")
+    obj["A"], obj["B"] = 1.0, 0.35
+    builder.camera((3.5, -4.0, 3.0), scenes_ref.look_at((3.5, -4.0, 3.0), (0.4, -0.3, 0.2)), lens=40, width=96,
+                   height=72)
+    builder.update()
+    result, problems = ext_mod("addon.blender.bake").render_scene(builder.scene, samples=1)
+    assert problems == []
+    h, w = result.depth.shape
+    _, d = scenes_ref.camera_rays(builder.scene, w, h)
+    cam = scenes_ref.matrix(builder.scene.camera)
+    M = scenes_ref.matrix(obj)
+    inv = np.linalg.inv(M)
+    o_local = np.broadcast_to(inv[:3, :3] @ cam[:3, 3] + inv[:3, 3], d.shape)
+    d_local = d @ inv[:3, :3].T  # t stays the world distance along the unit ray
+    terms = aref.parse_poly(text, {"A": 1.0, "B": 0.35})
+    hit, t = aref.first_root(terms, o_local.reshape(-1, 3), d_local.reshape(-1, 3), 1.5, "SOLID")
+    hit = hit.reshape(h, w)
+    forward = -cam[:3, 2] / np.linalg.norm(cam[:3, 2])
+    depth = np.where(hit, t.reshape(h, w) * (d @ forward), 1e10)
+    band = scenes_ref.silhouette_band(hit)
+    gpu_hit = result.depth < 1e9
+    assert 0.05 < hit.mean() < 0.6
+    assert ((gpu_hit != hit) & ~band).mean() == 0.0  # measured: 0
+    both = gpu_hit & hit & ~band
+    err = np.abs(result.depth - depth)[both]
+    assert both.sum() > 500 and np.percentile(err, 99) < 2e-4  # measured p99 6.8e-5 (units; the torus is ~3 across)

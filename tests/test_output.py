@@ -43,6 +43,9 @@ CAMERAS = {
     "perspective_shift": dict(width=200, height=120, lens=40, shift_x=0.12, shift_y=-0.08),
     "portrait_vertical_fit": dict(width=110, height=180, lens=55, sensor_fit="VERTICAL", sensor_height=30),
     "orthographic_shift": dict(width=160, height=120, ortho_scale=6.0, shift_x=-0.1, shift_y=0.05),
+    # non-square pixels (anamorphic): each pixel twice as wide as tall
+    "anamorphic_pixels": dict(width=100, height=120, lens=45, pixel_aspect=(2.0, 1.0)),
+    "anamorphic_tall_pixels": dict(width=180, height=90, lens=45, pixel_aspect=(1.0, 1.6), shift_x=0.05),
 }
 
 
@@ -50,6 +53,7 @@ CAMERAS = {
 def test_orientation_and_channels(builder, ext_mod, tmp_path, name):
     cam = dict(CAMERAS[name])
     w, h = cam.pop("width"), cam.pop("height")
+    builder.scene.render.pixel_aspect_x, builder.scene.render.pixel_aspect_y = cam.pop("pixel_aspect", (1.0, 1.0))
     tree = asymmetric(builder, w, h, **cam)
     out = tmp_path / "frame.exr"
     ext_mod("addon.blender.bake").bake(builder.scene, str(out), samples=2)

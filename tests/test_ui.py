@@ -192,3 +192,30 @@ def test_undo_and_redo_the_add_operators(tmp_path):
     script.write_text(UNDO_SCRIPT)
     res = subprocess.run([sys.executable, str(script), root], capture_output=True, text=True, timeout=300, cwd=root)
     assert "UNDO-OK" in res.stdout, res.stdout[-3000:] + res.stderr[-3000:]
+
+
+def test_wrapping_keeps_world_placement_under_a_moved_parent(builder):
+    """Operands that already have a transformed parent keep where they are
+    in the world when an operation wraps them (and so does a lone one)."""
+    scene = builder.scene
+    carrier = bpy.data.objects.new("Carrier", None)
+    scene.collection.objects.link(carrier)
+    builder.objects.append(carrier)
+    carrier.location, carrier.rotation_euler, carrier.scale = (1.0, -2.0, 0.5), (0.3, 0.5, 1.1), (1.5, 1.5, 1.5)
+    a = builder.empty("A", "PRIMITIVE", location=(0.4, 0.1, 0.0), parent=carrier, primitive="BOX")
+    b = builder.empty("B", "PRIMITIVE", location=(-0.3, 0.6, 0.2), parent=carrier, primitive="SPHERE")
+    lone = builder.empty("Lone", "PRIMITIVE", location=(2.0, 2.0, 0.0), rotation=(0.0, 0.4, 0.0), primitive="TORUS")
+    builder.update()
+    before = {o.name: np.array(o.matrix_world) for o in (a, b, lone)}
+    with bpy.context.temp_override(scene=scene, view_layer=scene.view_layers[0], collection=scene.collection):
+        for group in ((a, b), (a, lone)):
+            for o in list(bpy.context.view_layer.objects.selected):
+                o.select_set(False)
+            for o in group:
+                o.select_set(True)
+            assert bpy.ops.sdf.add_operation(operation="UNION") == {"FINISHED"}
+            builder.objects.append(bpy.context.view_layer.objects.active)
+            bpy.context.view_layer.update()
+            for o in group:
+                assert o.parent == bpy.context.view_layer.objects.active
+                np.testing.assert_allclose(np.array(o.matrix_world), before[o.name], atol=1e-5)

@@ -151,6 +151,26 @@ def test_accumulation_converges_and_first_pass_is_cheap(builder, ext_mod, overla
     assert steps.max() <= ext_mod("addon.blender.overlay").PREVIEW_MAX_STEPS + 8  # 96 steps + refinement
 
 
+def test_preview_is_capped_in_steps(builder, overlay):
+    """Rays along a floor need hundreds of steps at full quality; the preview
+    stops at its budget (96, plus the refinement's few)."""
+    builder.empty("Floor", "PRIMITIVE", primitive="PLANE")
+    builder.camera((0.0, -6.0, 0.6), (math.radians(86), 0, 0), width=128, height=96)
+    scene = builder.scene
+    scene.sdf.viewport_samples = 1
+    vm, pm = camera_matrices(scene, 128, 96)
+    state = overlay.ViewState()
+    overlay_frame(overlay, scene, vm, pm, 128, 96, state, passes=2)
+    (pw, ph), (fw, fh) = state.target.preview_size, state.target.size
+
+    def steps(buffers, w, h):
+        return np.array(buffers.stats.read().to_list(), dtype=np.float64).reshape(h, w, 4)[..., 0]
+
+    cap = overlay.PREVIEW_MAX_STEPS
+    assert steps(state.target.preview, pw, ph).max() <= cap + 8
+    assert steps(state.target.first, fw, fh).max() > cap + 8, "the full-quality pass should need more"
+
+
 def test_changes_reset_and_convergence_stops_redraws(builder, overlay):
     scenes_ref.build_csg(builder)
     scene = builder.scene
@@ -170,9 +190,21 @@ def test_changes_reset_and_convergence_stops_redraws(builder, overlay):
     assert state.schedule.resets == resets + 1 and state.schedule.samples_done == 0
     overlay_frame(overlay, scene, vm2, pm, w, h, state, passes=4)
     assert state.schedule.converged
+    # what accumulated after the reset is the new view's alone
+    fresh = overlay.ViewState()
+    overlay_frame(overlay, scene, vm2, pm, w, h, fresh, passes=5)
+    np.testing.assert_array_equal(_read_accum(state), _read_accum(fresh))
     scene.objects["Lens.2 Sphere"].sdf.radius = 0.8  # an object value changed
     overlay_frame(overlay, scene, vm2, pm, w, h, state, passes=1)
     assert state.schedule.resets == resets + 2
+    # so do the tracing settings and the light
+    for change in (lambda: setattr(scene.sdf, "max_steps", 200), lambda: setattr(scene.sdf, "hit_threshold", 0.3),
+                   lambda: setattr(scene.sdf, "max_distance", 500.0), lambda: setattr(scene.sdf, "shadows", False)):
+        overlay_frame(overlay, scene, vm2, pm, w, h, state, passes=4)
+        before = state.schedule.resets
+        change()
+        overlay_frame(overlay, scene, vm2, pm, w, h, state, passes=1)
+        assert state.schedule.resets == before + 1 and state.schedule.samples_done == 0
     # the timer asks for redraws only while a shown viewport has work
     overlay.reset_states()
     st = overlay.state_for(12345)
@@ -379,4 +411,5 @@ def test_extreme_viewport_sizes(builder, overlay, size):
         off.free()
     assert not state.error and state.schedule.converged
     assert state.target.size[0] * state.target.size[1] <= 3840 * 2160
+    assert state.target.preview_size[0] * state.target.preview_size[1] <= 640 * 360 * 1.01  # the preview's cap
     assert centre[3] > 0.99  # the sphere covers the centre

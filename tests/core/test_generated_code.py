@@ -136,6 +136,23 @@ def test_interval_sign_never_excludes_a_root(coefs, a, w):
         assert cpu.call("algIntervalSign", list(coefs), a, w / 64.0) != 0
 
 
+@_settings
+@given(coefs=st.lists(st.floats(-3, 3), min_size=3, max_size=7), r0=st.floats(1e-3, 2.0), iterations=st.integers(1, 6))
+def test_lipschitz_step_is_root_free(coefs, r0, iterations):
+    """The Lipschitz fixed point's step: whatever the iteration did, g keeps
+    the sign of g(0) on [0, step) (eq. 4.3: |g'| <= Lip(r) there)."""
+    n = len(coefs)
+    if abs(coefs[0]) < 1e-3:
+        return  # on a root already
+    from addon.core.codegen import read_glsl
+
+    cpu = glsl_cpu.Program(f"#define ALG_N {n}\nint g_inner_steps = 0;\n" + read_glsl("alg_lipschitz.glsl"))
+    step = cpu.call("algLipschitzStep", list(coefs), r0, iterations)
+    assert step >= 0.0
+    values = np.polyval(np.array(coefs)[::-1], np.linspace(0.0, step, 4001, endpoint=False))
+    assert np.all(np.sign(values) == np.sign(coefs[0])), (step, values.min(), values.max())
+
+
 def test_interval_sign_sees_each_sign():
     cpu = glsl_cpu.Program("#define ALG_N 3\n" + alg_kernels.kernels(3))
     assert cpu.call("algIntervalSign", [2.0, 0.0, 1.0], -1.0, 2.0) == 1  # x^2 + 2 > 0
@@ -228,6 +245,37 @@ def test_exact_step_is_safe_and_lands_on_the_first_root(name):
         if root > 2 * eps:  # from just short of the surface, the step is the rest of the way
             near = o + (root - 0.5 * eps) * d
             assert abs(cpu.call("alg0Step", near, d) - 0.5 * eps) <= 1e-6
+
+
+_PLACED = np.array([[1.2, 0.3, 0.0, 0.4], [-0.2, 0.8, 0.1, -0.3], [0.1, 0.0, 1.3, 0.2], [0.0, 0.0, 0.0, 1.0]])
+
+
+@pytest.mark.parametrize("estimator", ["EXACT", "LIPSCHITZ"])
+@pytest.mark.parametrize("name", ["kummer_paper", "torus", "barth_sextic", "shell12"])
+def test_safe_estimators_never_pass_the_first_root(estimator, name):
+    """The safe estimators' steps, for an object under shear and non-uniform
+    scale, never pass the first root along the world ray (the oracle works
+    in the object's frame: o' = M^-1 o, d' = M^-1 d keeps t the world distance)."""
+    entry = _ENTRIES[name]
+    node, _ = _algebraic(entry, estimator, matrix=_PLACED)
+    cpu = _cpu(codegen.generate(ir.SceneTree([node]), entry="trace"), frame=_FRAME)
+    terms = aref.entry_terms(entry)
+    inv = np.linalg.inv(_PLACED)
+    rng = np.random.default_rng(zlib.crc32((estimator + name).encode()))
+    checked = 0
+    for _ in range(40):
+        o = _PLACED[:3, 3] + rng.normal(size=3) * entry["R"] * 1.2
+        d = _PLACED[:3, 3] + rng.uniform(-0.5, 0.5, 3) * entry["R"] - o  # towards the object
+        d /= np.linalg.norm(d)
+        ol, dl = inv[:3, :3] @ o + inv[:3, 3], inv[:3, :3] @ d
+        if entry["mode"] == "SOLID" and aref.poly_eval(terms, ol[None])[0] < 0 and np.linalg.norm(ol) < entry["R"]:
+            continue  # inside the solid: the step is the way out, negative
+        hit, t = aref.first_root(terms, ol[None], dl[None], entry["R"], entry["mode"])
+        step = cpu.call("alg0Step", o, d)
+        if hit[0]:
+            checked += 1
+            assert step <= t[0] + 1e-9, f"{estimator} stepped past the first root: {step} > {t[0]}"
+    assert checked >= 10
 
 
 def test_exact_step_keeps_two_close_roots_apart():
