@@ -387,7 +387,8 @@ _BUILTINS = {
 class Program:
     """A parsed GLSL source; ``call(name, *args)`` runs one function.
     ``uniforms`` gives the values of uniform blocks and other names the
-    source reads but does not define (``scene``, ``frame``...)."""
+    source reads but does not define (``scene``, ``frame``...). The syntax
+    tree is compiled into Python closures once, so running it is cheap."""
 
     def __init__(self, source: str, uniforms: dict[str, Any] | None = None, defines: dict[str, str] | None = None):
         self.defines = dict(defines or {})
@@ -396,15 +397,21 @@ class Program:
         self.functions, globals_ = _Parser(tokenize(text)).program(self.structs)
         self.globals: dict[str, Any] = dict(uniforms or {})
         self.calls = 0
+        self._compiled: dict[str, Any] = {}
         for st in globals_:
-            self._exec(st, self.globals)
+            self._cs(st)(self.globals)
+        # globals a function may write (counters such as g_inner_steps)
+        self._scalars = [k for k, v in self.globals.items() if isinstance(v, (int, float)) and not isinstance(v, bool)]
 
     # -- running -------------------------------------------------------------
     def call(self, name: str, *args):
         fn = self.functions[name]
+        body = self._compiled.get(name)
+        if body is None:
+            body = self._compiled[name] = [self._cs(st) for st in fn.body]
         self.calls += 1
         env = dict(self.globals)
-        refs = []
+        outs = []
         for (qual, typ, pname, size), arg in zip(fn.params, args):
             if size is not None:
                 value = arg if qual != "in" else list(arg)
@@ -415,167 +422,229 @@ class Program:
                 elif typ == "float":
                     value = float(value)
             env[pname] = value
-            refs.append((qual, pname))
+            if qual != "in":
+                outs.append(pname)
+        result = None
         try:
-            self._run(fn.body, env)
-            result = None
+            for st in body:
+                st(env)
         except _Return as r:
             result = r.value
-        outs = [env[p] for q, p in refs if q in ("out", "inout")]
-        for k in self.globals:  # globals written by the function (g_inner_steps)
-            if k in env and not isinstance(self.globals[k], (list, StructValue)):
-                self.globals[k] = env[k]
+        for k in self._scalars:
+            self.globals[k] = env[k]
         if fn.ret == "float" and result is not None:
             result = float(result)
-        return (result, *outs) if outs else result
+        return (result, *[env[p] for p in outs]) if outs else result
 
-    def _run(self, body, env):
-        for st in body:
-            self._exec(st, env)
-
-    def _exec(self, st, env):
+    # -- statements ----------------------------------------------------------
+    def _cs(self, st):
         kind = st[0]
         if kind == "decl":
             _, typ, name, size, init = st
+            iv = self._cx(init) if init is not None else None
+            structs = self.structs
             if size is not None:
-                n = int(self._eval(size, env))
-                env[name] = (list(self._eval(init, env)) if init is not None
-                             else [_default(typ, self.structs) for _ in range(n)])
-            else:
-                value = self._eval(init, env) if init is not None else _default(typ, self.structs)
-                if typ in VEC:
-                    value = _vec(VEC[typ], [value])
-                elif typ == "float":
-                    value = float(value)
-                elif typ == "int":
-                    value = int(value)
-                env[name] = value
-        elif kind == "assign":
+                sz = self._cx(size)
+
+                def decl_array(env):
+                    env[name] = list(iv(env)) if iv else [_default(typ, structs) for _ in range(int(sz(env)))]
+                return decl_array
+            conv = ((lambda v: _vec(VEC[typ], [v])) if typ in VEC else float if typ == "float"
+                    else int if typ == "int" else (lambda v: v))
+
+            def decl(env):
+                env[name] = conv(iv(env)) if iv else _default(typ, structs)
+            return decl
+        if kind == "assign":
             _, op, target, e = st
-            value = self._eval(e, env)
-            if op != "=":
-                old = self._eval(target, env)
-                value = {"+=": lambda a, b: a + b, "-=": lambda a, b: a - b, "*=": lambda a, b: a * b,
-                         "/=": lambda a, b: a / b}[op](old, value)
-            self._store(target, value, env)
-        elif kind == "expr":
-            self._eval(st[1], env)
-        elif kind == "if":
-            self._run(st[2] if self._eval(st[1], env) else st[3], env)
-        elif kind == "for":
+            value = self._cx(e)
+            store = self._store(target)
+            if op == "=":
+                return lambda env: store(env, value(env))
+            old = self._cx(target)
+            f = {"+=": lambda a, b: a + b, "-=": lambda a, b: a - b, "*=": lambda a, b: a * b,
+                 "/=": lambda a, b: a / b}[op]
+            return lambda env: store(env, f(old(env), value(env)))
+        if kind == "expr":
+            return self._cx(st[1])
+        if kind == "if":
+            cond, then, other = self._cx(st[1]), [self._cs(x) for x in st[2]], [self._cs(x) for x in st[3]]
+
+            def if_(env):
+                for x in (then if cond(env) else other):
+                    x(env)
+            return if_
+        if kind == "for":
             _, init, cond, step, body = st
-            self._exec(init, env)
-            guard = 0
-            while self._eval(cond, env):
-                guard += 1
-                assert guard < 100000, "runaway loop"
-                try:
-                    self._run(body, env)
-                except _Break:
-                    break
-                except _Continue:
-                    pass
-                self._exec(step, env)
-        elif kind == "return":
-            raise _Return(None if st[1] is None else self._eval(st[1], env))
-        elif kind == "block":
-            self._run(st[1], env)
-        elif kind == "break":
-            raise _Break()
-        elif kind == "continue":
-            raise _Continue()
-        else:
-            raise NotImplementedError(kind)
+            init, cond, step, body = self._cs(init), self._cx(cond), self._cs(step), [self._cs(x) for x in body]
 
-    def _store(self, target, value, env):
-        kind = target[0]
-        if kind == "name":
-            old = env.get(target[1])
-            if isinstance(old, np.ndarray):
-                value = _vec(len(old), [value])
-            elif isinstance(old, list) and isinstance(value, list):
-                value = list(value)
-            elif isinstance(old, float):
-                value = float(value)
-            elif isinstance(old, int) and not isinstance(old, bool):
-                value = int(value)
-            env[target[1]] = value
-        elif kind == "index":
-            container = self._eval(target[1], env)
-            container[int(self._eval(target[2], env))] = _num(value)
-        elif kind == "member":
-            base = self._eval(target[1], env)
-            name = target[2]
-            if isinstance(base, StructValue):
-                base.fields[name] = value
-            else:  # swizzle assignment on a vector (in place)
-                for k, c in enumerate(name):
-                    base[_SWZ[c]] = np.atleast_1d(value)[k] if len(name) > 1 else value
-        else:
-            raise NotImplementedError(kind)
+            def for_(env):
+                init(env)
+                guard = 0
+                while cond(env):
+                    guard += 1
+                    assert guard < 100000, "runaway loop"
+                    try:
+                        for x in body:
+                            x(env)
+                    except _Break:
+                        break
+                    except _Continue:
+                        pass
+                    step(env)
+            return for_
+        if kind == "return":
+            value = self._cx(st[1]) if st[1] is not None else (lambda env: None)
 
-    def _eval(self, e, env):
-        kind = e[0]
-        if kind == "num":
-            return e[1]
-        if kind == "name":
-            try:
-                return env[e[1]]
-            except KeyError:
-                raise NameError(f"GLSL name {e[1]!r} is not defined") from None
-        if kind == "bin":
-            op = e[1]
-            if op == "&&":
-                return bool(self._eval(e[2], env)) and bool(self._eval(e[3], env))
-            if op == "||":
-                return bool(self._eval(e[2], env)) or bool(self._eval(e[3], env))
-            a, b = self._eval(e[2], env), self._eval(e[3], env)
-            if op == "/" and isinstance(a, int) and isinstance(b, int) and not isinstance(a, bool):
-                return int(a / b)  # integer division truncates towards zero
-            return {"+": lambda: a + b, "-": lambda: a - b, "*": lambda: a * b, "/": lambda: a / b,
-                    "%": lambda: a % b, "<": lambda: a < b, ">": lambda: a > b, "<=": lambda: a <= b,
-                    ">=": lambda: a >= b, "==": lambda: a == b, "!=": lambda: a != b, "&": lambda: a & b}[op]()
-        if kind == "un":
-            v = self._eval(e[2], env)
-            return -v if e[1] == "-" else (not v if e[1] == "!" else v)
-        if kind == "cond":
-            return self._eval(e[2], env) if self._eval(e[1], env) else self._eval(e[3], env)
-        if kind == "index":
-            return self._eval(e[1], env)[int(self._eval(e[2], env))]
-        if kind == "member":
-            base = self._eval(e[1], env)
-            if isinstance(base, StructValue):
-                return base.fields[e[2]]
-            if isinstance(base, dict):
-                return base[e[2]]
-            if isinstance(base, np.ndarray):
-                idx = [_SWZ[c] for c in e[2]]
-                return float(base[idx[0]]) if len(idx) == 1 else base[idx].copy()
-            return getattr(base, e[2])
-        if kind == "call":
-            return self._call(e[1], e[2], env)
+            def return_(env):
+                raise _Return(value(env))
+            return return_
+        if kind == "block":
+            body = [self._cs(x) for x in st[1]]
+
+            def block(env):
+                for x in body:
+                    x(env)
+            return block
+        if kind in ("break", "continue"):
+            exc = _Break if kind == "break" else _Continue
+
+            def jump(env):
+                raise exc()
+            return jump
         raise NotImplementedError(kind)
 
-    def _call(self, name, arg_exprs, env):
+    def _store(self, target):
+        """A closure (env, value) that assigns to an lvalue."""
+        kind = target[0]
+        if kind == "name":
+            name = target[1]
+
+            def store_name(env, value):
+                old = env.get(name)
+                if isinstance(old, np.ndarray):
+                    value = _vec(len(old), [value])
+                elif isinstance(old, list) and isinstance(value, list):
+                    value = list(value)
+                elif isinstance(old, float):
+                    value = float(value)
+                elif isinstance(old, int) and not isinstance(old, bool):
+                    value = int(value)
+                env[name] = value
+            return store_name
+        if kind == "index":
+            base, idx = self._cx(target[1]), self._cx(target[2])
+
+            def store_index(env, value):
+                base(env)[int(idx(env))] = _num(value)
+            return store_index
+        if kind == "member":
+            base, name = self._cx(target[1]), target[2]
+
+            def store_member(env, value):
+                b = base(env)
+                if isinstance(b, StructValue):
+                    b.fields[name] = value
+                else:  # swizzle assignment on a vector, in place
+                    for k, c in enumerate(name):
+                        b[_SWZ[c]] = np.atleast_1d(value)[k] if len(name) > 1 else value
+            return store_member
+        raise NotImplementedError(kind)
+
+    # -- expressions ---------------------------------------------------------
+    _OPS = {"+": lambda a, b: a + b, "-": lambda a, b: a - b, "*": lambda a, b: a * b, "%": lambda a, b: a % b,
+            "<": lambda a, b: a < b, ">": lambda a, b: a > b, "<=": lambda a, b: a <= b, ">=": lambda a, b: a >= b,
+            "==": lambda a, b: a == b, "!=": lambda a, b: a != b, "&": lambda a, b: a & b}
+
+    def _cx(self, e):
+        kind = e[0]
+        if kind == "num":
+            v = e[1]
+            return lambda env: v
+        if kind == "name":
+            name = e[1]
+
+            def load(env):
+                try:
+                    return env[name]
+                except KeyError:
+                    raise NameError(f"GLSL name {name!r} is not defined") from None
+            return load
+        if kind == "bin":
+            op, a, b = e[1], self._cx(e[2]), self._cx(e[3])
+            if op == "&&":
+                return lambda env: bool(a(env)) and bool(b(env))
+            if op == "||":
+                return lambda env: bool(a(env)) or bool(b(env))
+            if op == "/":
+                def div(env):
+                    x, y = a(env), b(env)
+                    if isinstance(x, int) and isinstance(y, int) and not isinstance(x, bool):
+                        return int(x / y)  # integer division truncates towards zero
+                    return x / y
+                return div
+            f = self._OPS[op]
+            return lambda env: f(a(env), b(env))
+        if kind == "un":
+            v = self._cx(e[2])
+            if e[1] == "-":
+                return lambda env: -v(env)
+            if e[1] == "!":
+                return lambda env: not v(env)
+            return v
+        if kind == "cond":
+            c, a, b = self._cx(e[1]), self._cx(e[2]), self._cx(e[3])
+            return lambda env: a(env) if c(env) else b(env)
+        if kind == "index":
+            base, idx = self._cx(e[1]), self._cx(e[2])
+            return lambda env: base(env)[int(idx(env))]
+        if kind == "member":
+            base, name = self._cx(e[1]), e[2]
+            idx = [_SWZ.get(c) for c in name]
+
+            def member(env):
+                b = base(env)
+                if isinstance(b, np.ndarray):
+                    return float(b[idx[0]]) if len(idx) == 1 else b[idx].copy()
+                if isinstance(b, StructValue):
+                    return b.fields[name]
+                if isinstance(b, dict):
+                    return b[name]
+                return getattr(b, name)
+            return member
+        if kind == "call":
+            return self._cc(e[1], e[2])
+        raise NotImplementedError(kind)
+
+    def _cc(self, name, arg_exprs):
+        args = [self._cx(a) for a in arg_exprs]
         if name == "mat3":
-            (m,) = [self._eval(a, env) for a in arg_exprs]
-            return Mat(m.m[:3, :3])
+            return lambda env: Mat(args[0](env).m[:3, :3])
         if name in VEC:
-            return _vec(VEC[name], [self._eval(a, env) for a in arg_exprs])
+            n = VEC[name]
+            return lambda env: _vec(n, [a(env) for a in args])
         if name in self.structs:
-            members = self.structs[name].members
-            return StructValue(name, {m[1]: self._eval(a, env) for m, a in zip(members, arg_exprs)})
+            names = [m[1] for m in self.structs[name].members]
+            return lambda env: StructValue(name, {m: a(env) for m, a in zip(names, args)})
         if name in self.functions:
             fn = self.functions[name]
-            args = [self._eval(a, env) for a in arg_exprs]
-            res = self.call(name, *args)
-            outs = [(q, a) for (q, _, _, _), a in zip(fn.params, arg_exprs) if q in ("out", "inout")]
-            if outs:
-                values = res[1:]
-                res = res[0]
-                for (_, target), v in zip(outs, values):
-                    self._store(target, v, env)
-            return res
+            stores = [self._store(t) for (q, _, _, _), t in zip(fn.params, arg_exprs) if q in ("out", "inout")]
+
+            def user(env):
+                res = self.call(name, *[a(env) for a in args])
+                if stores:
+                    for store, v in zip(stores, res[1:]):
+                        store(env, v)
+                    return res[0]
+                return res
+            return user
         if name in _BUILTINS:
-            return _BUILTINS[name](*[self._eval(a, env) for a in arg_exprs])
+            f = _BUILTINS[name]
+            if len(args) == 1:
+                a0 = args[0]
+                return lambda env: f(a0(env))
+            if len(args) == 2:
+                a0, a1 = args
+                return lambda env: f(a0(env), a1(env))
+            return lambda env: f(*[a(env) for a in args])
         raise NameError(f"GLSL function {name!r} is not defined")
