@@ -51,7 +51,7 @@ ESTIMATORS = {
     ('LIPSCHITZ', 'kummer_paper'): (0.24, 9.8e-05, 0.39, 817, 0),
     ('TAYLOR', 'torus'): (0.012, 0.00012, 0.15, 57, 0),
     ('TAYLOR', 'kummer_paper'): (0.026, 0.0001, 0.39, 95, 0),
-    ('QUADRATIC', 'torus'): (0.016, 0.00018, 0.15, 61, 2),
+    ('QUADRATIC', 'torus'): (0.016, 0.00017, 0.15, 61, 0),
     ('QUADRATIC', 'kummer_paper'): (0.029, 0.00013, 0.38, 103, 0),
     ('LINEAR', 'torus'): (0.018, 0.11, 18, 71, 21),
     ('LINEAR', 'kummer_paper'): (0.021, 0.00015, 0.38, 71, 0),

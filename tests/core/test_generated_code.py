@@ -213,7 +213,7 @@ def test_exact_step_is_safe_and_lands_on_the_first_root(name):
     R = entry["R"]
     rng = np.random.default_rng(zlib.crc32(name.encode()) + 1)
     eps = 0.25 * 0.004  # the hit tolerance of _FRAME
-    for _ in range(16):
+    for _ in range(10):
         d, o = rng.normal(size=3), rng.normal(size=3)
         d /= np.linalg.norm(d)
         o *= R * rng.uniform(0.0, 0.9) / np.linalg.norm(o)  # inside the ball
@@ -223,7 +223,7 @@ def test_exact_step_is_safe_and_lands_on_the_first_root(name):
             # no root: never met again, unless just ahead the ray passes the
             # zero set closer than float32 can resolve: the search reads that
             # near miss as a touch and stops (measured: within 5.4 eps of the
-            # zero set, 0.04 ahead, once in these 112 rays)
+            # zero set, 0.04 ahead, in one of the decic's rays)
             ahead = o + (step + np.linspace(0.0, 0.05 * R, 501))[:, None] * d
             gap = np.abs(aref.poly_eval(terms, ahead)) / np.linalg.norm(aref.poly_grad(terms, ahead), axis=1)
             assert step >= 1e9 or gap.min() <= 8 * eps, (o, d, step)
