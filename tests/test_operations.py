@@ -55,58 +55,38 @@ def _with_neighbours(pairs) -> np.ndarray:
     return np.concatenate([p, moved]).astype(np.float32).astype(np.float64)
 
 
-@_settings
-@given(pairs=_pairs, k=st.floats(0.02, 4.0))
-def test_smooth_union_properties(ext_mod, pairs, k):
-    ab = _with_neighbours(pairs)
-    a, b = ab[:, 0], ab[:, 1]
-    d = _evaluate(ext_mod, "UNION", k, ab)
-    tol = _tol(a, b, k)
-    lo = np.minimum(a, b)
-    assert np.all(d <= lo + tol), "the smooth minimum is above min"
-    assert np.all(d >= lo - k / 4 - tol), "the smooth minimum is more than k/4 below min"
-    far = np.abs(a - b) >= k * (1 + 1e-5) + tol
-    assert np.all(np.abs(d[far] - lo[far]) <= tol[far]), "the blend reaches past |a - b| = k"
-    n = len(pairs)
-    step = np.maximum(np.abs(ab[n:] - ab[:n]).max(axis=1), 0.0)
-    assert np.all(np.abs(d[n:] - d[:n]) <= step + tol[:n] + tol[n:]), "not 1-Lipschitz"
-    swapped = _evaluate(ext_mod, "UNION", k, ab[:, ::-1].copy())
-    assert np.all(np.abs(swapped - d) <= tol), "the smooth union depends on operand order"
+# op -> (the hard operation it softens, which side of it the blend lies, the
+# difference whose size decides whether the blend reaches a point)
+_SOFT = {
+    "UNION": (lambda a, b: np.minimum(a, b), -1.0, lambda a, b: a - b),
+    "INTERSECTION": (lambda a, b: np.maximum(a, b), 1.0, lambda a, b: a - b),
+    "DIFFERENCE": (lambda a, b: np.maximum(a, -b), 1.0, lambda a, b: a + b),  # a minus b = smooth max(a, -b)
+}
 
 
+@pytest.mark.parametrize("op", list(_SOFT))
 @_settings
 @given(pairs=_pairs, k=st.floats(0.02, 4.0))
-def test_smooth_intersection_properties(ext_mod, pairs, k):
+def test_soft_operation_properties(ext_mod, op, pairs, k):
+    """Each soft operation lies on its side of the hard one and at most k/4
+    from it, equals it once the operands differ by k or more, and is
+    1-Lipschitz; the soft union is symmetric."""
+    hard_of, side, gap_of = _SOFT[op]
     ab = _with_neighbours(pairs)
     a, b = ab[:, 0], ab[:, 1]
-    d = _evaluate(ext_mod, "INTERSECTION", k, ab)
+    d = _evaluate(ext_mod, op, k, ab)
     tol = _tol(a, b, k)
-    hi = np.maximum(a, b)
-    assert np.all(d >= hi - tol), "the smooth maximum is below max"
-    assert np.all(d <= hi + k / 4 + tol), "the smooth maximum is more than k/4 above max"
-    far = np.abs(a - b) >= k * (1 + 1e-5) + tol
-    assert np.all(np.abs(d[far] - hi[far]) <= tol[far]), "the blend reaches past |a - b| = k"
+    hard = hard_of(a, b)
+    assert np.all(side * (d - hard) >= -tol), "the blend is on the wrong side of the hard operation"
+    assert np.all(side * (d - hard) <= k / 4 + tol), "the blend is more than k/4 from the hard operation"
+    far = np.abs(gap_of(a, b)) >= k * (1 + 1e-5) + tol
+    assert np.all(np.abs(d[far] - hard[far]) <= tol[far]), "the blend reaches past a difference of k"
     n = len(pairs)
     step = np.abs(ab[n:] - ab[:n]).max(axis=1)
     assert np.all(np.abs(d[n:] - d[:n]) <= step + tol[:n] + tol[n:]), "not 1-Lipschitz"
-
-
-@_settings
-@given(pairs=_pairs, k=st.floats(0.02, 4.0))
-def test_smooth_difference_properties(ext_mod, pairs, k):
-    """a minus b is the smooth maximum of a and -b."""
-    ab = _with_neighbours(pairs)
-    a, b = ab[:, 0], ab[:, 1]
-    d = _evaluate(ext_mod, "DIFFERENCE", k, ab)
-    tol = _tol(a, b, k)
-    hi = np.maximum(a, -b)
-    assert np.all(d >= hi - tol)
-    assert np.all(d <= hi + k / 4 + tol)
-    far = np.abs(a + b) >= k * (1 + 1e-5) + tol
-    assert np.all(np.abs(d[far] - hi[far]) <= tol[far])
-    n = len(pairs)
-    step = np.abs(ab[n:] - ab[:n]).max(axis=1)
-    assert np.all(np.abs(d[n:] - d[:n]) <= step + tol[:n] + tol[n:])
+    if op == "UNION":
+        swapped = _evaluate(ext_mod, op, k, ab[:, ::-1].copy())
+        assert np.all(np.abs(swapped - d) <= tol), "the soft union depends on operand order"
 
 
 @pytest.mark.parametrize("op,expected", [
