@@ -55,11 +55,15 @@ def copy_tree(dest: str) -> None:
 def run_core(args) -> tuple[int, int]:
     """mutmut over addon/core; returns (killed, total)."""
     with tempfile.TemporaryDirectory(prefix="sdf-mutmut-") as tmp:
+        if args.keep:
+            tmp = tempfile.mkdtemp(prefix="sdf-mutmut-kept-")
+            print(f"sdf mutate core: keeping {tmp} (mutmut show NAME there)")
         copy_tree(tmp)
         with open(os.path.join(tmp, "setup.cfg"), "w", encoding="utf-8") as f:
             f.write(MUTMUT_CFG)
         t0 = time.perf_counter()
-        env = dict(os.environ, PYTHONDONTWRITEBYTECODE="1")
+        env = dict(os.environ)
+        env.pop("PYTHONDONTWRITEBYTECODE", None)  # pytest's rewritten test modules are cached across mutants
         subprocess.run([PY, "-m", "mutmut", "run", "--max-children", str(args.jobs)], cwd=tmp, env=env,
                        stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
         res = subprocess.run([PY, "-m", "mutmut", "results", "--all", "true"], cwd=tmp, capture_output=True,
@@ -114,7 +118,8 @@ def run_planted(args) -> tuple[int, int]:
                            for f in fs if f.startswith("test_") and f.endswith(".py"))
             order = first + [f for f in every if f not in first]
             t0 = time.perf_counter()
-            env = dict(os.environ, PYTHONDONTWRITEBYTECODE="1")
+            env = dict(os.environ)
+            env.pop("PYTHONDONTWRITEBYTECODE", None)  # a temporary copy: caching rewritten tests saves seconds
             res = subprocess.run([PY, "-m", "pytest", "-x", "-q", "-p", "no:cacheprovider", *order],
                                  cwd=tmp, capture_output=True, text=True, env=env, timeout=1800)
             failed = re.findall(r"^(?:FAILED|ERROR) (\S+)", res.stdout, re.M)
@@ -136,6 +141,7 @@ def main(argv: list[str]) -> int:
     p.add_argument("--limit", type=int, default=0, help="run at most this many planted bugs")
     p.add_argument("--list-survivors", action="store_true", help="name every surviving core mutant")
     p.add_argument("--jobs", type=int, default=os.cpu_count() or 2, help="mutmut worker processes")
+    p.add_argument("--keep", action="store_true", help="keep mutmut's folder, to inspect survivors")
     args = p.parse_args(argv)
     results = {}
     if args.stage in ("core", "all"):

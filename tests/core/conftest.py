@@ -4,7 +4,7 @@ which stops at the first failure) usually dies in a fraction of a second."""
 from __future__ import annotations
 
 # tests that interpret degree-10 to 12 kernels on the CPU: seconds each
-_EXPENSIVE = ("exact_step", "safe_estimators", "values_gradients", "random_trees")
+_EXPENSIVE = ("exact_step", "safe_estimators", "values_gradients")
 
 
 def pytest_collection_modifyitems(items):

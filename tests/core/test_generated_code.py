@@ -9,6 +9,7 @@ mutate core`` drives."""
 from __future__ import annotations
 
 import math
+import os
 import zlib
 
 import numpy as np
@@ -22,7 +23,10 @@ import reference as ref
 from addon.core import alg_kernels, codegen, frame, ir
 from addon.core.polynomial import parse
 
-_settings = settings(max_examples=40, deadline=None, derandomize=True)
+# Under ./sdf mutate (mutmut sets MUTANT_UNDER_TEST) the expensive checks
+# look at fewer rays and points: a mutant usually fails on the first anyway.
+QUICK = bool(os.environ.get("MUTANT_UNDER_TEST"))
+_settings = settings(max_examples=15 if QUICK else 40, deadline=None, derandomize=True)
 
 
 def _scene(program: codegen.Program) -> dict:
@@ -186,7 +190,7 @@ def test_values_gradients_and_ray_coefficients(name):
     terms = aref.entry_terms(entry)
     rng = np.random.default_rng(zlib.crc32(name.encode()))
     n = poly.working_degree + 1
-    for _ in range(4):
+    for _ in range(2 if QUICK else 4):
         q = rng.uniform(-1.0, 1.0, 3) * entry["R"] * 0.6
         v = rng.normal(size=3)
         fg = cpu.call("alg0FG", q)
@@ -213,7 +217,7 @@ def test_exact_step_is_safe_and_lands_on_the_first_root(name):
     R = entry["R"]
     rng = np.random.default_rng(zlib.crc32(name.encode()) + 1)
     eps = 0.25 * 0.004  # the hit tolerance of _FRAME
-    for _ in range(10):
+    for _ in range(4 if QUICK else 10):
         d, o = rng.normal(size=3), rng.normal(size=3)
         d /= np.linalg.norm(d)
         o *= R * rng.uniform(0.0, 0.9) / np.linalg.norm(o)  # inside the ball
@@ -263,7 +267,7 @@ def test_safe_estimators_never_pass_the_first_root(estimator, name):
     inv = np.linalg.inv(_PLACED)
     rng = np.random.default_rng(zlib.crc32((estimator + name).encode()))
     checked = 0
-    for _ in range(40):
+    for _ in range(24 if QUICK else 40):
         o = _PLACED[:3, 3] + rng.normal(size=3) * entry["R"] * 1.2
         d = _PLACED[:3, 3] + rng.uniform(-0.5, 0.5, 3) * entry["R"] - o  # towards the object
         d /= np.linalg.norm(d)
@@ -275,7 +279,7 @@ def test_safe_estimators_never_pass_the_first_root(estimator, name):
         if hit[0]:
             checked += 1
             assert step <= t[0] + 1e-9, f"{estimator} stepped past the first root: {step} > {t[0]}"
-    assert checked >= 10
+    assert checked >= (3 if QUICK else 10)
 
 
 def test_exact_step_keeps_two_close_roots_apart():
