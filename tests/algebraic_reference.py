@@ -200,6 +200,25 @@ def poly_grad(terms: Terms, p) -> np.ndarray:
     return g
 
 
+def poly_hessian(terms: Terms, p) -> np.ndarray:
+    """Analytic Hessian of f at ``p`` (..., 3) -> (..., 3, 3)."""
+    p = np.asarray(p, dtype=np.float64)
+    pw = _powers(p, terms)
+    H = np.zeros(p.shape[:-1] + (3, 3))
+    for c, *e in terms:
+        for a in range(3):
+            for b in range(3):
+                d = list(e)
+                f = c * d[a]
+                d[a] -= 1
+                f *= d[b] if d[a] >= 0 else 0
+                d[b] -= 1
+                if f == 0 or min(d) < 0:
+                    continue
+                H[..., a, b] += f * (pw[0][d[0]] * pw[1][d[1]] * pw[2][d[2]])
+    return H
+
+
 def normal(terms: Terms, p) -> np.ndarray:
     """Unit gradient (outward from ``{f < 0}``); the zero vector where the
     gradient is exactly zero."""

@@ -382,3 +382,150 @@ def test_packed_frame_gives_the_camera_rays(ortho):
         assert math.isclose(cpu.call("pixelFootprint", depth), size, rel_tol=2e-2)
     sun = _frame_struct(data, program.typedef_source)["sun_dir"][:3]
     assert math.isclose(np.linalg.norm(sun), 1.0, rel_tol=1e-6)
+
+
+# ------------------------------------------------------------ point estimators
+def _ball_chord(o_local, v_local, R):
+    """Entry and exit of the local ray o + t v through |q| <= R (t: world distance)."""
+    a, b, c = v_local @ v_local, o_local @ v_local, o_local @ o_local - R * R
+    disc = b * b - a * c
+    if disc < 0:
+        return None
+    r = math.sqrt(disc)
+    return (-b - r) / a, (-b + r) / a
+
+
+@pytest.mark.parametrize("estimator", ["LINEAR", "QUADRATIC", "TAYLOR", "LIPSCHITZ", "EXACT"])
+@pytest.mark.parametrize("mode", ["SURFACE", "SOLID"])
+def test_estimator_steps_follow_their_definitions(estimator, mode):
+    """Each estimator's step, for a placed object, from the oracle's values:
+    outside the bound sphere the exact distance to it (or never); inside,
+    LINEAR |f| / |grad f| and QUADRATIC 2|f| / (|g| + sqrt(|g|^2 + 2|H||f|))
+    (Balint & Valasek, Figure 4's baselines) times sigma, TAYLOR the paper's
+    Algorithm 2 on the exact ray coefficients, never beyond the sphere's exit;
+    negative inside a SOLID."""
+    entry = dict(_ENTRIES["torus"], mode=mode)
+    m = np.diag([1.3, 1.3, 1.3, 1.0]) @ np.array([[1, 0, 0, 0.2], [0, 0.8, -0.6, -0.1], [0, 0.6, 0.8, 0.3], [0, 0, 0, 1.0]])
+    node, _ = _algebraic(entry, estimator, matrix=m)
+    node.taylor_iterations, node.taylor_lambda = 3, 0.6
+    cpu = _cpu(codegen.generate(ir.SceneTree([node]), entry="trace"), frame=_FRAME)
+    terms, R = aref.entry_terms(entry), entry["R"]
+    inv = np.linalg.inv(m)
+    sigma = np.linalg.svd(m[:3, :3], compute_uv=False).min()
+    rng = np.random.default_rng(zlib.crc32((estimator + mode).encode()))
+    for k in range(6 if QUICK else 14):
+        o = m[:3, 3] + rng.normal(size=3) * (3.0 if k < 4 else 1.0)
+        d = rng.normal(size=3)
+        d /= np.linalg.norm(d)
+        q, v = inv[:3, :3] @ o + inv[:3, 3], inv[:3, :3] @ d
+        step = cpu.call("alg0Step", o, d)
+        chord = _ball_chord(q, v, R)
+        if np.linalg.norm(q) > R * (1 + 1e-4):  # outside: the way to the sphere, or never
+            ahead = chord is not None and chord[1] >= 0
+            assert math.isclose(step, max(chord[0], 0.0), rel_tol=1e-6, abs_tol=1e-6) if ahead else step >= 1e9
+            continue
+        f = aref.poly_eval(terms, q[None])[0]
+        g = np.linalg.norm(aref.poly_grad(terms, q[None])[0])
+        sign = -1.0 if mode == "SOLID" and f < 0 else 1.0
+        if estimator in ("EXACT", "LIPSCHITZ"):
+            assert (step <= 0) if sign < 0 else step >= 0
+            continue
+        exit_ = chord[1]
+        if estimator == "LINEAR":
+            expected = abs(f) / g * sigma
+        elif estimator == "QUADRATIC":
+            h = np.linalg.norm(aref.poly_hessian(terms, q[None])[0])
+            expected = 2 * abs(f) / (g + math.sqrt(g * g + 2 * h * abs(f))) * sigma
+        else:  # Algorithm 2 from the linear estimate, on the Taylor (= ray) coefficients
+            P = aref.ray_coefficients(terms, q[None], v[None])[0]
+            r = abs(f) / g * sigma
+            for _ in range(node.taylor_iterations):
+                lip = sum(n * r ** (n - 1) * abs(P[n]) for n in range(1, len(P)))
+                r = (1 - node.taylor_lambda) * r + node.taylor_lambda * abs(P[0]) / lip
+            expected = r
+        assert abs(step) <= exit_ + 2.5e-3 * R / np.linalg.norm(v) + 1e-9  # never past the sphere, and its margin
+        if expected < exit_:
+            assert math.isclose(step, sign * expected, rel_tol=1e-5, abs_tol=1e-9), (estimator, step, expected)  # float32 values
+
+
+@pytest.mark.parametrize("name", ["kummer_paper", "barth_sextic", "torus_chain12"])
+def test_hessian_norm_for_the_quadratic_estimator(name):
+    entry = _ENTRIES[name]
+    node, _ = _algebraic(entry, "QUADRATIC")
+    cpu = _cpu(codegen.generate(ir.SceneTree([node]), entry="trace"), frame=_FRAME)
+    terms = aref.entry_terms(entry)
+    rng = np.random.default_rng(zlib.crc32(name.encode()) + 7)
+    for q in rng.uniform(-1, 1, size=(5, 3)) * entry["R"] * 0.7:
+        expected = np.linalg.norm(aref.poly_hessian(terms, q[None])[0])  # Frobenius
+        assert math.isclose(cpu.call("alg0Hessian", q), expected, rel_tol=2e-6, abs_tol=1e-6)
+
+
+# --------------------------------------------------------------- frame data
+def test_packed_frame_carries_every_value():
+    """Each FrameData member, read by the struct's declared layout, holds
+    what pack_frame was given."""
+    c2w = np.eye(4)
+    c2w[:3, 3] = (0.5, 1.5, -2.0)
+    proj = np.diag([1.2, 1.6, -1.002, 0.0])
+    proj[2, 3], proj[3, 2] = -0.2002, -1.0
+    view = frame.View(c2w, proj, 320, 200)
+    trace = frame.TraceSettings(max_steps=77, hit_threshold=0.4, max_distance=321.0)
+    light = frame.Lighting(sun_direction=(0.0, 3.0, 4.0), sun_color=(1.0, 2.0, 3.0), sky_zenith=(0.1, 0.2, 0.3),
+                           sky_horizon=(0.4, 0.5, 0.6), ground=(0.7, 0.8, 0.9), transparent=True)
+    data = frame.pack_frame(view, trace, light, (64, 32), 5, 9)
+    program = codegen.generate(ir.SceneTree([]), entry="trace")
+    f = _frame_struct(data, program.typedef_source)
+    np.testing.assert_allclose(f["cam_to_world"].m, c2w, atol=1e-6)
+    np.testing.assert_allclose(f["world_to_cam"].m, np.linalg.inv(c2w), atol=1e-6)
+    np.testing.assert_allclose(f["proj"].m, proj, atol=1e-6)
+    np.testing.assert_allclose(f["inv_proj"].m, np.linalg.inv(proj), atol=1e-5)
+    np.testing.assert_allclose(f["viewport"], (320, 200, 64, 32))
+    np.testing.assert_allclose(f["trace"], (77, 0.4, 321.0, 5), rtol=1e-6)
+    a, b = view.pixel_footprint()
+    np.testing.assert_allclose(f["pixel"][:3], (a, b, 9), rtol=1e-6)
+    assert a == 0.0 and math.isclose(b, min(2 / (1.2 * 320), 2 / (1.6 * 200)), rel_tol=1e-12)
+    np.testing.assert_allclose(f["sun_dir"][:3], (0.0, 0.6, 0.8), rtol=1e-6)
+    np.testing.assert_allclose(f["sun_color"][:3], (1, 2, 3))
+    for name, value in (("sky_zenith", (0.1, 0.2, 0.3)), ("sky_horizon", (0.4, 0.5, 0.6)), ("ground", (0.7, 0.8, 0.9))):
+        np.testing.assert_allclose(f[name][:3], value, rtol=1e-6)
+    assert f["options"][0] == 1.0
+    ortho = frame.View(c2w, np.diag([0.5, 0.8, -0.02, 1.0]), 100, 50)
+    assert not ortho.is_perspective() and view.is_perspective()
+    assert ortho.pixel_footprint() == (min(2 / (0.5 * 100), 2 / (0.8 * 50)), 0.0)
+    opaque = frame.pack_frame(view, trace, frame.Lighting(), (0, 0), 1, 0)
+    assert _frame_struct(opaque, program.typedef_source)["options"][0] == 0.0
+
+
+# ----------------------------------------------------------------------- ir
+def test_sigma_min_and_degenerate_matrices():
+    m = np.eye(4)
+    m[:3, :3] = np.diag([2.0, 0.5, 3.0]) @ np.array([[1, 0.4, 0], [0, 1, 0], [0, 0, 1]])
+    inv, s = ir.affine_inverse_and_scale(m)
+    assert math.isclose(s, np.linalg.svd(m[:3, :3], compute_uv=False).min(), rel_tol=1e-12)
+    np.testing.assert_allclose(inv @ m, np.eye(4), atol=1e-12)
+    for flat in (np.diag([1.0, 0.0, 1.0, 1.0]), np.diag([1.0, 1e-14, 1.0, 1.0]), np.zeros((4, 4))):
+        inv, s = ir.affine_inverse_and_scale(flat)
+        assert s == 0.0 and np.array_equal(inv, np.eye(4))
+    inv, s = ir.affine_inverse_and_scale(np.diag([1.0, 1e-9, 1.0, 1.0]))  # thin, not flat
+    assert math.isclose(s, 1e-9)
+
+
+def test_unknown_kinds_name_the_object():
+    with pytest.raises(ValueError, match="Blob: unknown primitive 'BLOB'"):
+        ir.Primitive("Blob", "BLOB", np.eye(4))
+    with pytest.raises(ValueError, match="Op: unknown operation 'XOR'"):
+        ir.Operation("Op", "XOR")
+    poly = parse("x - 1")
+    with pytest.raises(ValueError, match="A: unknown mode 'HOLLOW'"):
+        ir.Algebraic("A", np.eye(4), poly, mode="HOLLOW")
+    with pytest.raises(ValueError, match="A: unknown estimator 'GUESS'"):
+        ir.Algebraic("A", np.eye(4), poly, estimator="GUESS")
+    assert ir.Primitive("P", "BOX", np.eye(4).ravel()).matrix.shape == (4, 4)
+
+
+def test_leaves_in_depth_first_order():
+    p = [ir.Primitive(f"p{i}", "SPHERE", np.eye(4)) for i in range(4)]
+    a = ir.Algebraic("a", np.eye(4), parse("x"))
+    tree = ir.SceneTree([ir.Operation("u", "UNION", 0.0, [p[0], ir.Operation("v", "UNION", 0.0, [p[1], a])]), p[2],
+                         ir.Operation("empty", "UNION")])
+    assert [n.name for n in tree.primitives()] == ["p0", "p1", "a", "p2"]

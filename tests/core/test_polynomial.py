@@ -110,3 +110,99 @@ def test_estimators_include_only_their_code():
 def test_names_are_not_in_the_source():
     p = codegen.generate(ir.SceneTree([ir.Algebraic("My Secret Name", np.eye(4), parse("x^2 + y - 1"))]))
     assert "Secret" not in p.fragment_source
+
+
+# ------------------------------------------------- random formulas, as typed
+from hypothesis import assume, given, settings  # noqa: E402
+from hypothesis import strategies as st  # noqa: E402
+
+_NAMES = {"K1": 0.75, "Kb": -1.25}
+
+
+@st.composite
+def _formula(draw, depth=0):
+    """(text, f(x, y, z), degree, highest degree of any part) of a random
+    formula, written the ways a user may: juxtaposition, ^ and **, names,
+    division by constants, unary minus. Every operation is parenthesised, so
+    the parts are the parser's parts."""
+    if depth >= 3 or draw(st.integers(0, 2)) == 0:
+        kind = draw(st.sampled_from(["x", "y", "z", "num", "name"]))
+        if kind in "xyz":
+            i = "xyz".index(kind)
+            return kind, (lambda p, i=i: p[i]), 1, 1
+        if kind == "num":
+            text, v = draw(st.sampled_from([("2", 2.0), ("0.5", 0.5), ("1.5e-1", 0.15), (".25", 0.25), ("3", 3.0)]))
+            return text, (lambda p, v=v: v), 0, 0
+        name = draw(st.sampled_from(sorted(_NAMES)))
+        return name, (lambda p, v=_NAMES[name]: v), 0, 0
+    op = draw(st.sampled_from(["+", "-", "*", "juxt", "^", "**", "neg", "/"]))
+    a, fa, da, ta = draw(_formula(depth + 1))
+    if op == "neg":
+        return f"(-{a})", (lambda p: -fa(p)), da, ta
+    if op in ("^", "**"):
+        n = draw(st.integers(0, 3))
+        return f"({a}){op}{n}", (lambda p: fa(p) ** n), da * n, max(ta, da * n)
+    if op == "/":
+        return f"({a})/4", (lambda p: fa(p) / 4.0), da, ta
+    b, fb, db, tb = draw(_formula(depth + 1))
+    if op in ("*", "juxt"):
+        text = f"({a}) ({b})" if op == "juxt" else f"({a})*({b})"
+        return text, (lambda p: fa(p) * fb(p)), da + db, max(ta, tb, da + db)
+    sign = 1.0 if op == "+" else -1.0
+    return f"({a}) {op} ({b})", (lambda p: fa(p) + sign * fb(p)), max(da, db), max(ta, tb, da, db)
+
+
+def _eval_expression(poly, p):
+    """The folded formula, evaluated with its constant slots."""
+    def walk(n):
+        k = n[0]
+        if k == "c":
+            return poly.constants[n[1]]
+        if k == "var":
+            return p[n[1]]
+        if k == "neg":
+            return -walk(n[1])
+        if k == "pow":
+            return walk(n[1]) ** n[2]
+        a, b = walk(n[1]), walk(n[2])
+        return a + b if k == "add" else a - b if k == "sub" else a * b
+    return walk(poly.expression)
+
+
+def _folded(n) -> bool:
+    """No part without x, y or z is left unfolded."""
+    if n[0] in ("c", "var"):
+        return True
+    kids = [c for c in n[1:] if isinstance(c, tuple)]
+    return not all(c[0] == "c" for c in kids) and all(_folded(c) for c in kids)
+
+
+@settings(max_examples=120, deadline=None, derandomize=True)
+@given(formula=_formula(), seed=st.integers(0, 2**31))
+def test_random_formulas_expand_and_fold_exactly(formula, seed):
+    text, f, degree, top = formula
+    assume(top <= MAX_DEGREE)
+    pts = np.random.default_rng(seed).uniform(-1.5, 1.5, size=(6, 3))
+    expected = np.array([f(p) for p in pts])
+    try:
+        poly = parse(text, _NAMES)
+    except PolynomialError as exc:  # only for a formula that is constant or zero
+        assert "nothing to render" in str(exc), (text, exc)
+        assert np.allclose(expected, expected[0], atol=1e-9)
+        return
+    expanded = np.array([_eval(poly, p) for p in pts])
+    scale = 1.0 + np.abs(expected).max()
+    np.testing.assert_allclose(expanded, expected, rtol=0, atol=1e-9 * scale)
+    np.testing.assert_allclose([_eval_expression(poly, p) for p in pts], expected, rtol=0, atol=1e-9 * scale)
+    assert _folded(poly.expression), poly.expression
+    assert poly.degree <= degree and poly.working_degree == max(top, poly.degree)
+
+
+@pytest.mark.parametrize("text,where", [
+    ("x + * y", "at position 5"), ("x^2 + sin(y)", "at position 7"), ("(x + 1", "at the end"),
+    ("x + 1)", "at position 6"), ("  x #", "at position 5"), ("x^y", "at position 2"), ("1/x", "at position 2"),
+])
+def test_errors_name_the_place(text, where):
+    with pytest.raises(PolynomialError) as err:
+        parse(text)
+    assert where in str(err.value), str(err.value)
