@@ -37,15 +37,22 @@ def _strip(src: str) -> str:
 
 
 def _preprocess(src: str, defines: dict[str, str]) -> str:
-    """#define NAME VALUE (object-like only), #if/#ifdef/#else/#endif."""
+    """#define NAME VALUE (object-like only), #if/#ifdef/#else/#endif. As in
+    GLSL, a macro applies only to the lines after its #define."""
     out, stack = [], [True]
+
+    def expand(line: str) -> str:
+        for _ in range(3):  # defines may refer to defines
+            line = re.sub(r"\b[A-Za-z_]\w*\b", lambda m: defines.get(m.group(0), m.group(0)), line)
+        return line
+
     for line in src.splitlines():
         s = line.strip()
         if s.startswith("#"):
             words = s[1:].split(None, 2)
             d = words[0]
             if d == "define" and all(stack):
-                defines[words[1]] = words[2] if len(words) > 2 else "1"
+                defines[words[1]] = expand(words[2]) if len(words) > 2 else "1"
             elif d in ("if", "ifdef"):
                 expr = words[1] if len(words) > 1 else "0"
                 val = expr in defines if d == "ifdef" else bool(float(defines.get(expr, expr)))
@@ -56,11 +63,8 @@ def _preprocess(src: str, defines: dict[str, str]) -> str:
                 stack.pop()
             out.append("")
             continue
-        out.append(line if all(stack) else "")
-    text = "\n".join(out)
-    for _ in range(3):  # defines may refer to defines
-        text = re.sub(r"\b[A-Za-z_]\w*\b", lambda m: defines.get(m.group(0), m.group(0)), text)
-    return text
+        out.append(expand(line) if all(stack) else "")
+    return "\n".join(out)
 
 
 def tokenize(src: str) -> list[tuple[str, str]]:
@@ -384,6 +388,49 @@ _BUILTINS = {
 }
 
 
+# what the GPU provides that the source does not define: built-in functions
+# and variables, and the create-info's interface (see addon/gpu/renderer.py)
+GLSL_BUILTINS = set(_BUILTINS) | {"texelFetch", "texture", "textureSize", "ivec2", "mat3", "mat4", "discard"}
+INTERFACE = {"gl_FragCoord", "gl_FragDepth", "gl_Position", "pos", "frame", "scene", "points", "out_color",
+             "out_geometry", "out_stats", "color_tex", "depth_tex", "source_tex", "target_size", "weight",
+             "srgb_target", "scale"}
+
+
+def _names_and_calls(node, names, calls):
+    if isinstance(node, tuple):
+        if node and node[0] == "name":
+            names.add(node[1])
+        elif node and node[0] == "call":
+            calls.append(node[1])
+            for a in node[2]:
+                _names_and_calls(a, names, calls)
+            return
+        elif node and node[0] == "member":
+            _names_and_calls(node[1], names, calls)
+            return
+        for part in node[1:]:
+            _names_and_calls(part, names, calls)
+    elif isinstance(node, list):
+        for part in node:
+            _names_and_calls(part, names, calls)
+
+
+def _declared(body, out):
+    for st in body:
+        if isinstance(st, tuple) and st:
+            if st[0] == "decl":
+                out.add(st[2])
+            elif st[0] == "block":
+                _declared(st[1], out)
+            elif st[0] == "if":
+                _declared(st[2], out)
+                _declared(st[3], out)
+            elif st[0] == "for":
+                _declared([st[1]], out)
+                _declared(st[4], out)
+    return out
+
+
 class Program:
     """A parsed GLSL source; ``call(name, *args)`` runs one function.
     ``uniforms`` gives the values of uniform blocks and other names the
@@ -395,6 +442,7 @@ class Program:
         text = _preprocess(_strip(source), self.defines)
         self.structs: dict[str, Struct] = {}
         self.functions, globals_ = _Parser(tokenize(text)).program(self.structs)
+        self._global_names = [g[2] for g in globals_]
         self.globals: dict[str, Any] = dict(uniforms or {})
         self.calls = 0
         self._compiled: dict[str, Any] = {}
@@ -402,6 +450,26 @@ class Program:
             self._cs(st)(self.globals)
         # globals a function may write (counters such as g_inner_steps)
         self._scalars = [k for k, v in self.globals.items() if isinstance(v, (int, float)) and not isinstance(v, bool)]
+
+    def link_problems(self) -> list[str]:
+        """What a GLSL compiler would refuse: a call to a function not
+        defined above it, a name nothing declares."""
+        problems = []
+        order = list(self.functions)
+        known = set(self._global_names) | set(self.structs) | INTERFACE | set(VEC) | GLSL_BUILTINS
+        for i, (name, fn) in enumerate(self.functions.items()):
+            names, calls = set(), []
+            _names_and_calls(fn.body, names, calls)
+            local = _declared(fn.body, {p[2] for p in fn.params})
+            for c in calls:
+                if c in self.functions:
+                    if order.index(c) >= i:
+                        problems.append(f"{name} calls {c} before it is defined")
+                elif c not in known:
+                    problems.append(f"{name} calls undefined {c}")
+            for n in names - local - known - set(self.functions):
+                problems.append(f"{name} reads undefined {n}")
+        return problems
 
     # -- running -------------------------------------------------------------
     def call(self, name: str, *args):
@@ -536,7 +604,10 @@ class Program:
             base, idx = self._cx(target[1]), self._cx(target[2])
 
             def store_index(env, value):
-                base(env)[int(idx(env))] = _num(value)
+                i = int(idx(env))
+                if i < 0:
+                    raise IndexError(f"GLSL array index {i} is negative")
+                base(env)[i] = _num(value)
             return store_index
         if kind == "member":
             base, name = self._cx(target[1]), target[2]
@@ -597,7 +668,13 @@ class Program:
             return lambda env: a(env) if c(env) else b(env)
         if kind == "index":
             base, idx = self._cx(e[1]), self._cx(e[2])
-            return lambda env: base(env)[int(idx(env))]
+
+            def index(env):
+                i = int(idx(env))
+                if i < 0:
+                    raise IndexError(f"GLSL array index {i} is negative")
+                return base(env)[i]
+            return index
         if kind == "member":
             base, name = self._cx(e[1]), e[2]
             idx = [_SWZ.get(c) for c in name]

@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import math
 import os
+import re
 import zlib
 
 import numpy as np
@@ -155,6 +156,16 @@ def test_lipschitz_step_is_root_free(coefs, r0, iterations):
     assert step >= 0.0
     values = np.polyval(np.array(coefs)[::-1], np.linspace(0.0, step, 4001, endpoint=False))
     assert np.all(np.sign(values) == np.sign(coefs[0])), (step, values.min(), values.max())
+
+
+@pytest.mark.parametrize("n", [3, 11, 17])
+def test_interval_sign_margin_covers_float32_rounding(n):
+    """The exclusion margin is 32 n float32 epsilons of the terms' size (the
+    rounding of n-term sums, with room): with a smaller one a polynomial
+    whose Bernstein coefficients are all rounding would be excluded."""
+    src = alg_kernels.kernels(n)
+    (margin,) = re.findall(r"float tol = ([0-9.e+-]+) \* scale;", src)
+    assert math.isclose(float(margin), 32 * n * 1.2e-7, rel_tol=1e-6)
 
 
 def test_interval_sign_sees_each_sign():
@@ -529,3 +540,62 @@ def test_leaves_in_depth_first_order():
     tree = ir.SceneTree([ir.Operation("u", "UNION", 0.0, [p[0], ir.Operation("v", "UNION", 0.0, [p[1], a])]), p[2],
                          ir.Operation("empty", "UNION")])
     assert [n.name for n in tree.primitives()] == ["p0", "p1", "a", "p2"]
+
+
+# ------------------------------------------------------ what a compiler sees
+def _program_matrix():
+    m = np.eye(4)
+    prims = [ir.Primitive(f"p{s}", s, m) for s in codegen._PRIMITIVE_GLSL]
+    for op in ("UNION", "INTERSECTION", "DIFFERENCE"):
+        for blend in (0.0, 0.3):
+            yield f"{op.lower()}-{blend}", ir.SceneTree([ir.Operation(op, op, blend, prims[:3])])
+    yield "every-primitive", ir.SceneTree(prims)
+    yield "empty", ir.SceneTree([])
+    for est in ir.ESTIMATORS:
+        for mode in ir.ALGEBRAIC_MODES:
+            alg = ir.Algebraic("A", m, parse("x^2 + y^2 - z^3 + 0.5"), estimator=est, mode=mode)
+            yield f"{est.lower()}-{mode.lower()}", ir.SceneTree([alg])
+            yield f"{est.lower()}-{mode.lower()}-blended", ir.SceneTree([ir.Operation("s", "UNION", 0.2, [alg, prims[0]])])
+
+
+@pytest.mark.parametrize("name,tree", list(_program_matrix()), ids=[n for n, _ in _program_matrix()])
+def test_generated_programs_would_compile(name, tree):
+    """Every function is defined above its first call and every name is
+    declared (what a GLSL compiler checks, without one); the constants say
+    what the program holds."""
+    for entry in ("trace", "probe"):
+        for shadows in (False, True):
+            p = codegen.generate(tree, entry=entry, shadows=shadows)
+            cpu = glsl_cpu.Program(p.typedef_source + p.fragment_source)
+            assert cpu.link_problems() == [], (entry, shadows)
+            assert p.entry == entry and p.vertex_source.strip() and p.values.dtype == np.float32
+            assert p.values.ndim == 2 and p.values.shape[1] == 4 and len(p.values) >= 1
+            assert cpu.defines["SDF_SHADOWS"] == str(int(shadows and entry == "trace"))
+            assert ("softShadow" in cpu.functions) == (shadows and entry == "trace")
+            assert ("sphereTrace" in cpu.functions) == (entry == "trace") and "map" in cpu.functions
+            for f in p.includes:
+                assert codegen.read_glsl(f)  # every include exists
+    with pytest.raises(ValueError, match="unknown shader entry 'bogus'"):
+        codegen.generate(tree, entry="bogus")
+
+
+def test_map_ray_is_map_or_the_estimators_step():
+    """mapRay(p, v): map(p) without algebraic nodes; with them, each node's
+    along-ray step in hard operations and its field under soft ones."""
+    m = np.eye(4)
+    m[:3, 3] = (0.5, 0.0, 0.0)
+    prims = ir.SceneTree([ir.Operation("u", "UNION", 0.0, [ir.Primitive("s", "SPHERE", m), ir.Primitive("b", "BOX", np.eye(4))])])
+    cpu = _cpu(codegen.generate(prims, entry="trace"), frame=_FRAME)
+    rng = np.random.default_rng(3)
+    for p, v in zip(rng.uniform(-3, 3, (5, 3)), rng.normal(size=(5, 3))):
+        assert cpu.call("mapRay", p, v / np.linalg.norm(v)) == cpu.call("map", p)
+    alg = ir.Algebraic("A", np.eye(4), parse("x^2+y^2+z^2-1"), bound_radius=1.5, mode="SOLID")
+    for blend, via in ((0.0, "alg0Step"), (0.3, "alg0Field")):
+        tree = ir.SceneTree([ir.Operation("u", "UNION", blend, [alg, ir.Primitive("s", "SPHERE", m, radius=0.2)])])
+        cpu = _cpu(codegen.generate(tree, entry="trace"), frame=_FRAME)
+        p, d = np.array([0.0, -2.5, 0.3]), np.array([0.0, 1.0, 0.0])
+        own = cpu.call(via, p, d) if via == "alg0Step" else cpu.call(via, p)
+        sphere = np.linalg.norm(p - m[:3, 3]) - 0.2
+        expected = min(own, sphere) if blend == 0 else ref.smin(np.array(own), np.zeros(3), np.array(sphere),
+                                                               np.zeros(3), blend)[0]
+        assert math.isclose(cpu.call("mapRay", p, d), float(expected), rel_tol=1e-6)

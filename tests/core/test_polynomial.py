@@ -48,34 +48,46 @@ def test_degree_limit():
 
 
 @pytest.mark.parametrize("text,names,message", [
-    ("", {}, "empty"),
-    ("   ", {}, "empty"),
-    ("sin(x) + y", {}, "function 'sin'"),
-    ("sqrt(x)", {}, "function 'sqrt'"),
-    ("1/x", {}, "division by an expression"),
-    ("x^0.5", {}, "fractional power 0.5"),
-    ("x^(1/2)", {}, "fractional power 0.5"),
-    ("x^-2", {}, "negative power -2"),
-    ("x^y", {}, "exponent with x, y or z"),
-    ("K3 x^2 - 1", {}, "unknown name 'K3'"),
-    ("x^2 + ", {}, "ends too early"),
-    ("(x + 1", {}, "missing ')'"),
-    ("x + 1)", {}, "unexpected ')'"),
-    ("x # y", {}, "unexpected character '#'"),
-    (f"x^{MAX_DEGREE + 1}", {}, "above the limit"),
-    ("(x^2+y^2)^9", {}, "above the limit"),
-    ("K x - 1", {"K": float("nan")}, "not a finite number"),
-    ("K x - 1", {"K": float("inf")}, "not a finite number"),
-    ("1e999 x", {}, "too large"),
-    ("1e300 * 1e300 * x", {}, "overflow"),
-    ("x - x", {}, "zero everywhere"),
-    ("42", {}, "no x, y or z"),
-    ("1/0 x", {}, "division by zero"),
+    ("", {}, "the polynomial is empty: type an expression in x, y and z"),
+    ("   ", {}, "the polynomial is empty: type an expression in x, y and z"),
+    ("sin(x) + y", {}, "function 'sin' at position 1: only polynomials in x, y, z can be rendered (no sin, sqrt, exp...)"),
+    ("sqrt(x)", {}, "function 'sqrt' at position 1: only polynomials in x, y, z can be rendered (no sin, sqrt, exp...)"),
+    ("1/x", {}, "division by an expression with x, y or z at position 2: only polynomials can be rendered"),
+    ("x^0.5", {}, "fractional power 0.5 at position 2: only whole powers >= 0 give a polynomial"),
+    ("x^(1/2)", {}, "fractional power 0.5 at position 2: only whole powers >= 0 give a polynomial"),
+    ("x^-2", {}, "negative power -2 at position 2: only whole powers >= 0 give a polynomial"),
+    ("x^y", {}, "exponent with x, y or z at position 2: powers must be whole numbers"),
+    ("K3 x^2 - 1", {}, "unknown name 'K3' at position 1: use x, y, z or add 'K3' as a custom property of the object"),
+    ("x^2 + ", {}, "the expression ends too early"),
+    ("(x + 1", {}, "missing ')' at the end"),
+    ("x + 1)", {}, "unexpected ')' at position 6"),
+    (")", {}, "unexpected ')' at position 1"),
+    ("x # y", {}, "unexpected character '#' at position 3"),
+    (f"x^{MAX_DEGREE + 1}", {}, "degree 17 at position 2 is above the limit of 16"),
+    ("(x^2+y^2)^9", {}, "degree 18 at position 10 is above the limit of 16"),
+    ("(x^9)(y^9)", {}, "degree 18 is above the limit of 16"),
+    ("(x^9)(x^9) - (x^9)(x^9) + x", {},
+     "a part of the expression has degree 18, above the limit of 16 (expand or simplify it)"),
+    ("K x - 1", {"K": float("nan")}, "custom property 'K' is nan (not a finite number)"),
+    ("K x - 1", {"K": float("inf")}, "custom property 'K' is inf (not a finite number)"),
+    ("K x", {"K": True}, "custom property 'K' is not a number"),
+    ("K x", {"K": "abc"}, "custom property 'K' is not a number"),
+    ("1e999 x", {}, "number 1e999 at position 1 is too large"),
+    ("1e300 * 1e300 * x", {}, "coefficient of x^1 y^0 z^0 is inf (overflow)"),
+    ("x - x", {}, "the polynomial is zero everywhere: nothing to render"),
+    ("42", {}, "the polynomial has no x, y or z: nothing to render"),
+    ("1/0 x", {}, "division by zero at position 2"),
 ])
 def test_bad_input_is_explained(text, names, message):
+    """The whole message: it is what the artist reads in the N-panel and the CLI."""
     with pytest.raises(PolynomialError) as err:
         parse(text, names)
-    assert message in str(err.value)
+    assert str(err.value) == message
+
+
+def test_zeroth_powers_are_one():
+    assert parse("x^0 + y").as_dict() == {(0, 0, 0): 1.0, (0, 1, 0): 1.0}
+    assert parse("(x + y)^0 z").as_dict() == {(0, 0, 1): 1.0}
 
 
 def _alg(text, names=None, estimator="EXACT", mode="SURFACE", matrix=None):
@@ -92,16 +104,12 @@ def test_coefficient_change_is_uniform_only():
 
 
 def test_estimators_include_only_their_code():
-    for est, present, absent in [
-        ("EXACT", "alg_exact.glsl", ("alg_taylor.glsl", "alg_lipschitz.glsl")),
-        ("LIPSCHITZ", "alg_lipschitz.glsl", ("alg_exact.glsl", "alg_taylor.glsl")),
-        ("TAYLOR", "alg_taylor.glsl", ("alg_exact.glsl", "alg_lipschitz.glsl")),
-        ("LINEAR", "alg_local.glsl", ("alg_exact.glsl", "alg_taylor.glsl", "alg_lipschitz.glsl")),
-    ]:
+    own = {"EXACT": {"alg_exact.glsl"}, "LIPSCHITZ": {"alg_lipschitz.glsl"},
+           "TAYLOR": {"alg_taylor.glsl", "alg_local.glsl"},  # Taylor starts from the linear estimate
+           "QUADRATIC": {"alg_local.glsl"}, "LINEAR": {"alg_local.glsl"}}
+    for est, files in own.items():
         p = codegen.generate(ir.SceneTree([_alg("x^2 + y^2 - z", estimator=est)]))
-        assert present in p.includes, est
-        for f in absent:
-            assert f not in p.includes, (est, f)
+        assert {f for f in p.includes if f.startswith("alg_")} == files | {"alg_poly.glsl"}, est
     plain = codegen.generate(ir.SceneTree([ir.Primitive("s", "SPHERE", np.eye(4))]))
     assert not any(f.startswith("alg_") for f in plain.includes)
     assert "return map(p);" in plain.fragment_source
