@@ -35,7 +35,10 @@ also_copy=
     glsl
 do_not_mutate=
     addon/core/plot.py
+do_not_mutate_patterns=
+    ^\s*(emit\(|\[)?f?"(\\n)?\s*//[^"]*"\)?,?\s*$
 """
+# (the last: lines that only emit a GLSL comment: changing the comment changes nothing)
 
 
 def copy_tree(dest: str) -> None:

@@ -30,7 +30,8 @@ def kernels(n: int) -> str:
         emit(f"  a[{i}] = 0.0;")
     emit("}\n")
 
-    emit("// One coordinate along the ray: p + s v.\nvoid polyLinear(out float a[ALG_N], float p, float v)\n{")
+    emit("// One coordinate along the ray: p + s v.")
+    emit("void polyLinear(out float a[ALG_N], float p, float v)\n{")
     emit("  a[0] = p;\n  a[1] = v;")
     for i in range(2, n):
         emit(f"  a[{i}] = 0.0;")
@@ -41,7 +42,8 @@ def kernels(n: int) -> str:
         emit(f"  r[{i}] = k * a[{i}];")
     emit("}\n")
 
-    emit("// r = a + k b\nvoid polyCombine(in float a[ALG_N], in float b[ALG_N], float k, out float r[ALG_N])\n{")
+    emit("// r = a + k b")
+    emit("void polyCombine(in float a[ALG_N], in float b[ALG_N], float k, out float r[ALG_N])\n{")
     for i in range(n):
         emit(f"  r[{i}] = a[{i}] + k * b[{i}];")
     emit("}\n")

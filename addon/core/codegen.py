@@ -215,7 +215,8 @@ def generate(tree: SceneTree, entry: str = "trace", shadows: bool = False) -> Pr
         f"struct SceneData {{\n  vec4 v[{slots}];\n}};\n"
     )
     map_src = "\n".join(
-        ["// Generated scene distance bound (see addon/core/codegen.py).", "float map(vec3 p)", "{"]
+        ["// Generated scene distance bound (see addon/core/codegen.py).",
+         "float map(vec3 p)", "{"]
         + em.lines
         + [f"  return {ret};", "}", ""]
     )
@@ -226,8 +227,9 @@ def generate(tree: SceneTree, entry: str = "trace", shadows: bool = False) -> Pr
             ray_body = em.ray_lines + [f"  return {ret};"]
         else:
             ray_body = ["  return map(p);"]
-        map_src += "\n".join(["// Generated step along a ray (see addon/core/codegen.py).",
-                              "float mapRay(vec3 p, vec3 v)", "{", *ray_body, "}", ""])
+        map_src += "\n".join([
+            "// Generated step along a ray (see addon/core/codegen.py).",
+            "float mapRay(vec3 p, vec3 v)", "{", *ray_body, "}", ""])
         head, tail = _TRACE_HEAD, (_SHADOW_FILES if shadows else ()) + _TRACE_TAIL
     else:
         head, tail = (), _PROBE_TAIL
@@ -237,11 +239,12 @@ def generate(tree: SceneTree, entry: str = "trace", shadows: bool = False) -> Pr
     parts += [f"// ---- generated: algebraic surface {a.n}\n{a.source(entry)}" for a in em.algebraic]
     if em.algebraic and entry == "trace":
         # the unrolled array kernels go first: the estimator files call them
-        parts.insert(0, f"// ---- generated: polynomial kernels for ALG_N (see addon/core/alg_kernels.py)\n{kernels(alg_n_used)}")
+        parts.insert(0, "// ---- generated: polynomial kernels for ALG_N (see addon/core/alg_kernels.py)\n"
+                        + kernels(alg_n_used))
     parts.append(map_src)
     parts += [f"// ---- {name}\n{read_glsl(name)}" for name in tail]
-    parts.insert(0, f"// Generated constants.\n#define SDF_SHADOWS {int(shadows and entry == 'trace')}\n"
-                    f"#define ALG_N {alg_n_used}\n")
+    parts.insert(0, "// Generated constants.\n"
+                    f"#define SDF_SHADOWS {int(shadows and entry == 'trace')}\n#define ALG_N {alg_n_used}\n")
     fragment = "\n".join(parts)
     vertex = read_glsl("fullscreen_vert.glsl")
     key = hashlib.sha1("\0".join((entry, typedef, vertex, fragment)).encode()).hexdigest()
