@@ -65,7 +65,7 @@ def test_orientation_and_channels(builder, ext_mod, tmp_path, name):
     hit = hit.reshape(h, w)
     gpu_hit = px[..., 4] < 1e9
     band = scenes_ref.silhouette_band(hit)
-    assert ((gpu_hit != hit) & ~band).mean() <= 0.005
+    assert ((gpu_hit != hit) & ~band).mean() <= 5e-4  # measured: 0 for every camera
     # the big sphere is in the upper left: rows from the top, columns from the left
     ys, xs = np.nonzero(hit)
     left_top = hit[: h // 2, : w // 2].sum()
@@ -73,13 +73,15 @@ def test_orientation_and_channels(builder, ext_mod, tmp_path, name):
     assert ys.size > 0
     depth = ref.planar_depth(scenes_ref.matrix(builder.scene.camera), np.nan_to_num(point)).reshape(h, w)
     inner = hit & gpu_hit & ~band
-    np.testing.assert_allclose(px[..., 4][inner], depth[inner], atol=2e-3)
+    np.testing.assert_allclose(px[..., 4][inner], depth[inner], atol=2e-3)  # measured: at most 9.4e-4
     assert np.all(px[..., 4][~gpu_hit] == 1e10)
     n = px[..., 5:8]
-    np.testing.assert_allclose(np.linalg.norm(n[gpu_hit], axis=-1), 1.0, atol=1e-3)
-    assert np.percentile(ref.angle_deg(n[inner], normal.reshape(h, w, 3)[inner]), 99) < 1.0
+    np.testing.assert_allclose(np.linalg.norm(n[gpu_hit], axis=-1), 1.0, atol=1e-5)  # measured: 1.2e-7
+    # measured p99: 0.058 to 0.083 degrees
+    assert np.percentile(ref.angle_deg(n[inner], normal.reshape(h, w, 3)[inner]), 99) < 0.25
     steps = px[..., 8]
     assert np.all(steps >= 1) and np.all(steps == np.round(steps))
+
 
 
 def test_png_goes_through_colour_management(builder, ext_mod, tmp_path):

@@ -45,7 +45,7 @@ def test_camera_view_agrees_with_bake(builder, ext_mod, overlay):
     bake, _ = ext_mod("addon.blender.bake").render_scene(scene, w, h, samples=1)
     hit_v, hit_b = depth < 1.0, bake.depth < 1e9
     band = scenes_ref.silhouette_band(hit_b)
-    assert ((hit_v != hit_b) & ~band).mean() < 0.002
+    assert ((hit_v != hit_b) & ~band).mean() <= 5e-4  # measured: 0
     both = hit_v & hit_b & ~band
     planar = window_to_planar(depth, pm)
     footprint = 2.0 / (pm[1, 1] * h) * bake.depth
@@ -99,7 +99,7 @@ def test_region_view_matches_oracle(builder, overlay, window_camera, perspective
     band = scenes_ref.silhouette_band(hit)
     got = depth < 1.0
     assert 0.05 < hit.mean() < 0.95
-    assert ((got != hit) & ~band).mean() < 0.003
+    assert ((got != hit) & ~band).mean() <= 5e-4  # measured: 0 in all three views
     planar = window_to_planar(depth, pm)
     both = got & hit & ~band
     pixel = 2.0 / (pm[1, 1] * h) * (ref_depth if perspective == "PERSP" else np.ones_like(ref_depth))
@@ -107,7 +107,8 @@ def test_region_view_matches_oracle(builder, overlay, window_camera, perspective
     # stop there, the exact ray passes on: those depth-edge pixels are left out
     both &= ~scenes_ref.depth_edges(ref_depth, hit, 0.05 * size)
     rel = np.abs(planar - ref_depth) / pixel
-    assert np.percentile(rel[both], 99) < 0.5
+    # measured p99: 0.022 px (perspective), 0.0047 (ortho), 0.057 (camera view)
+    assert np.percentile(rel[both], 99) < 0.17
 
 
 def _read_accum(state):
@@ -340,9 +341,9 @@ def test_mesh_intersection_line(builder, overlay, window_camera, shading, view):
     assert sdf_front[~band].sum() > 500 and mesh_front[~band].sum() > 500
     # SDF pixels are the SDF's own composite; mesh pixels are Blender's drawing
     sdf_px = sdf_front & ~band
-    assert np.abs(color - sdf_only)[sdf_px].max() < 0.02
+    assert np.abs(color - sdf_only)[sdf_px].max() <= 1.0 / 255  # measured: 0, in every mode and view
     mesh_px = mesh_front & ~band
-    assert np.median(np.abs(color - mesh_only)[mesh_px][:, :3]) < 0.02
+    assert np.median(np.abs(color - mesh_only)[mesh_px][:, :3]) <= 1.0 / 255  # measured: 0
     assert np.mean(np.abs(color - sdf_only)[mesh_px & (t_s < np.inf)][:, :3]) > 0.05
     if shading == "SOLID":
         red = (color[..., 0] > 0.6) & (color[..., 1] < 0.2) & (color[..., 2] < 0.2)
@@ -353,7 +354,7 @@ def test_mesh_intersection_line(builder, overlay, window_camera, shading, view):
     p = o.reshape(h, w, 3) + d.reshape(h, w, 3) * np.where(np.isfinite(nearest), nearest, 0)[..., None]
     ref_planar = planar_from_view(vm, p)
     got_planar = window_to_planar(depth, pm)
-    assert np.percentile(np.abs(got_planar - ref_planar)[hit], 99) < 2e-3
+    assert np.percentile(np.abs(got_planar - ref_planar)[hit], 99) < 6e-4  # measured: at most 1.7e-4
 
 
 def test_shader_failure_is_reported_once(builder, overlay, monkeypatch, ext_mod, capfd):
