@@ -65,7 +65,7 @@ def test_exact_distance_rigid_and_uniform_scale(ext_mod, name):
         exact, _ = ref.world_sdf(shape, params, m, pts)
         got = _gpu_distances(ext_mod, _prim(name, m), pts)
         err = np.abs(got - exact)
-        tol = 2e-5 * (1.0 + np.abs(exact) + np.linalg.norm(pts, axis=1))
+        tol = 5e-7 * (1.0 + np.abs(exact) + np.linalg.norm(pts, axis=1))  # measured: at most 1.4e-7 (float32)
         assert np.all(err <= tol), f"{name} scale {scale}: max error {err.max():.3g}"
         assert np.all(np.sign(got[np.abs(exact) > 1e-3]) == np.sign(exact[np.abs(exact) > 1e-3]))
 
@@ -85,4 +85,4 @@ def test_non_uniform_scale_never_oversteps(ext_mod, name):
     outside = got > 0
     assert np.all(got[outside] <= upper[outside] + 1e-4), "a scaled primitive overstepped its surface"
     # still a useful bound, not a collapse to zero
-    assert np.median(got[outside] / np.maximum(upper[outside], 1e-9)) > 0.4
+    assert np.median(got[outside] / np.maximum(upper[outside], 1e-9)) > 0.6  # measured: 0.67 to 0.73
