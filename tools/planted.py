@@ -179,6 +179,10 @@ MUTATIONS = [
     M("preview-size-uncapped", "addon/blender/overlay.py",
       "    psize = scaled_size(width, height, MAX_PREVIEW_PIXELS, prefs.preview_divisor())",
       "    psize = scaled_size(width, height, 10**9, prefs.preview_divisor())", ("test_viewport.py",)),
+    M("unregister-keeps-handler", "addon/blender/overlay.py",
+      '        bpy.types.SpaceView3D.draw_handler_remove(_handle, "WINDOW")\n', "", ("test_viewport_lifecycle.py",)),
+    M("failure-not-remembered", "addon/gpu/renderer.py", "        if program.key in self._failed:", "        if False:",
+      ("test_viewport_callback.py", "test_viewport.py")),
     M("stale-never-dropped", "addon/blender/overlay.py", "if now - s.last_draw > STALE_SECONDS and s.work_remaining]",
       "if now - s.last_draw > STALE_SECONDS and s.work_remaining and False]", ("test_viewport_callback.py",)),
 ]

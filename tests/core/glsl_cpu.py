@@ -95,8 +95,9 @@ class Struct:
 
 
 class _Parser:
-    def __init__(self, toks):
+    def __init__(self, toks, structs=None):
         self.t, self.i = toks, 0
+        self.structs = structs if structs is not None else {}
 
     def peek(self, k=0):
         return self.t[self.i + k] if self.i + k < len(self.t) else ("end", "")
@@ -131,8 +132,10 @@ class _Parser:
                 self.take(";")
                 structs[name] = Struct(name, members)
                 continue
-            const = self.accept("const")
+            self.accept("const")
             typ = self.take()[1]
+            if typ not in TYPES and typ not in structs:
+                raise SyntaxError(f"unknown type {typ!r}")
             name = self.take()[1]
             if self.peek()[1] == "(":
                 params = self.params()
@@ -161,6 +164,8 @@ class _Parser:
             if self.peek()[1] in ("in", "out", "inout"):
                 qual = self.take()[1]
             typ = self.take()[1]
+            if typ not in TYPES and typ not in self.structs:
+                raise SyntaxError(f"unknown type {typ!r}")
             name = self.take()[1]
             out.append((qual, typ, name, self.array_size()))
             self.accept(",")
@@ -214,7 +219,7 @@ class _Parser:
 
     def simple(self):
         kind, val = self.peek()
-        if kind == "id" and (val in TYPES or val == "const" or (self.peek(1)[0] == "id" and self.peek(2)[1] in ("=", ";", "["))):
+        if kind == "id" and (val in TYPES or val == "const" or val in self.structs):
             self.accept("const")
             typ = self.take()[1]
             decls = []
@@ -334,6 +339,15 @@ def _default(typ, structs):
     return 0.0
 
 
+def _index(i):
+    """An array index as GLSL allows it: an int, not negative."""
+    if isinstance(i, bool) or not isinstance(i, (int, np.integer)):
+        raise TypeError(f"GLSL array index {i!r} is not an int")
+    if i < 0:
+        raise IndexError(f"GLSL array index {i} is negative")
+    return int(i)
+
+
 class Mat:
     """A GLSL matrix (column-major semantics: M * v is the matrix product)."""
 
@@ -441,7 +455,7 @@ class Program:
         self.defines = dict(defines or {})
         text = _preprocess(_strip(source), self.defines)
         self.structs: dict[str, Struct] = {}
-        self.functions, globals_ = _Parser(tokenize(text)).program(self.structs)
+        self.functions, globals_ = _Parser(tokenize(text), self.structs).program(self.structs)
         self._global_names = [g[2] for g in globals_]
         self.globals: dict[str, Any] = dict(uniforms or {})
         self.calls = 0
@@ -460,6 +474,7 @@ class Program:
         for i, (name, fn) in enumerate(self.functions.items()):
             names, calls = set(), []
             _names_and_calls(fn.body, names, calls)
+            _names_and_calls([p[3] for p in fn.params if p[3] is not None], names, calls)
             local = _declared(fn.body, {p[2] for p in fn.params})
             for c in calls:
                 if c in self.functions:
@@ -604,10 +619,7 @@ class Program:
             base, idx = self._cx(target[1]), self._cx(target[2])
 
             def store_index(env, value):
-                i = int(idx(env))
-                if i < 0:
-                    raise IndexError(f"GLSL array index {i} is negative")
-                base(env)[i] = _num(value)
+                base(env)[_index(idx(env))] = _num(value)
             return store_index
         if kind == "member":
             base, name = self._cx(target[1]), target[2]
@@ -670,9 +682,7 @@ class Program:
             base, idx = self._cx(e[1]), self._cx(e[2])
 
             def index(env):
-                i = int(idx(env))
-                if i < 0:
-                    raise IndexError(f"GLSL array index {i} is negative")
+                i = _index(idx(env))
                 return base(env)[i]
             return index
         if kind == "member":

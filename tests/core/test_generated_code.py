@@ -500,6 +500,9 @@ def test_packed_frame_carries_every_value():
     for name, value in (("sky_zenith", (0.1, 0.2, 0.3)), ("sky_horizon", (0.4, 0.5, 0.6)), ("ground", (0.7, 0.8, 0.9))):
         np.testing.assert_allclose(f[name][:3], value, rtol=1e-6)
     assert f["options"][0] == 1.0
+    tall = frame.View(c2w, proj, 200, 320)  # now the vertical pixel is the smaller
+    assert math.isclose(tall.pixel_footprint()[1], min(2 / (1.2 * 200), 2 / (1.6 * 320)), rel_tol=1e-12)
+    assert tall.pixel_footprint()[1] == 2 / (1.6 * 320)
     ortho = frame.View(c2w, np.diag([0.5, 0.8, -0.02, 1.0]), 100, 50)
     assert not ortho.is_perspective() and view.is_perspective()
     assert ortho.pixel_footprint() == (min(2 / (0.5 * 100), 2 / (0.8 * 50)), 0.0)
@@ -556,6 +559,7 @@ def _program_matrix():
             alg = ir.Algebraic("A", m, parse("x^2 + y^2 - z^3 + 0.5"), estimator=est, mode=mode)
             yield f"{est.lower()}-{mode.lower()}", ir.SceneTree([alg])
             yield f"{est.lower()}-{mode.lower()}-blended", ir.SceneTree([ir.Operation("s", "UNION", 0.2, [alg, prims[0]])])
+            yield f"{est.lower()}-{mode.lower()}-after-primitives", ir.SceneTree([prims[1], prims[4], alg])
 
 
 @pytest.mark.parametrize("name,tree", list(_program_matrix()), ids=[n for n, _ in _program_matrix()])
@@ -599,3 +603,120 @@ def test_map_ray_is_map_or_the_estimators_step():
         expected = min(own, sphere) if blend == 0 else ref.smin(np.array(own), np.zeros(3), np.array(sphere),
                                                                np.zeros(3), blend)[0]
         assert math.isclose(cpu.call("mapRay", p, d), float(expected), rel_tol=1e-6)
+
+
+# ------------------------------------------------------------- formula forms
+# (as typed, as the oracle's parser reads it)
+_FORMS = [("-(x^2 + y^2) + z^3 - 1", "-(x^2 + y^2) + z^3 - 1"), ("x^1 y^2 + (-z)^3 x", "x^1*y^2 + (-z)^3*x"),
+          ("z - x*y + 0.5 x y z", "z - x*y + 0.5*x*y*z"), ("(x y)^2 - (-(y - z))^1 + 2", "(x*y)^2 - (-(y - z))^1 + 2")]
+
+
+@pytest.mark.parametrize("text,plain", _FORMS)
+def test_every_form_of_formula(text, plain):
+    """Unary minus, first powers and mixed terms (whose Hessian entries have
+    factor 1) through values, gradients, ray coefficients and the Hessian."""
+    terms = aref.parse_poly(plain)
+    poly = parse(text)
+    node = ir.Algebraic("F", np.eye(4), poly, bound_radius=2.0, estimator="QUADRATIC")
+    for estimator in ("QUADRATIC", "EXACT"):
+        node.estimator = estimator
+        program = codegen.generate(ir.SceneTree([node]), entry="trace")
+        cpu = _cpu(program, frame=_FRAME)
+        assert cpu.link_problems() == []
+        for q, v in zip(np.random.default_rng(9).uniform(-1, 1, (3, 3)), np.random.default_rng(10).normal(size=(3, 3))):
+            fg = cpu.call("alg0FG", q)
+            assert math.isclose(fg[0], aref.poly_eval(terms, q[None])[0], rel_tol=1e-6, abs_tol=1e-6)
+            np.testing.assert_allclose(fg[1:], aref.poly_grad(terms, q[None])[0], rtol=1e-6, atol=1e-6)
+            if estimator == "QUADRATIC":
+                h = np.linalg.norm(aref.poly_hessian(terms, q[None])[0])
+                assert math.isclose(cpu.call("alg0Hessian", q), h, rel_tol=1e-6, abs_tol=1e-6)
+            else:
+                n = poly.working_degree + 1
+                _, c = cpu.call("alg0Ray", q, v, [0.0] * n)
+                expected = aref.ray_coefficients(terms, q[None], v[None])[0]
+                np.testing.assert_allclose(c[:len(expected)], expected, rtol=1e-6, atol=1e-6)
+
+
+def test_lipschitz_and_taylor_steps_use_their_own_settings():
+    """LIPSCHITZ: the fixed point of eq. 4.3 from the linear estimate with the
+    node's iteration count; TAYLOR from a given start radius r0."""
+    entry = dict(_ENTRIES["torus"], mode="SURFACE")
+    terms, R = aref.entry_terms(entry), entry["R"]
+    q, d = np.array([0.9, 0.3, 0.25]), np.array([-0.6, 0.3, 0.74])
+    d /= np.linalg.norm(d)
+    P = aref.ray_coefficients(terms, q[None], d[None])[0]
+    S = _ball_chord(q, d, R)[1]
+
+    def lipschitz(r, iterations):
+        safe = r
+        for _ in range(iterations + 1):
+            lip = sum(n * r ** (n - 1) * abs(P[n]) for n in range(1, len(P)))
+            rr = abs(P[0]) / lip
+            safe, r = min(r, rr), rr
+        return safe
+
+    for iterations in (1, 5):
+        node, _ = _algebraic(entry, "LIPSCHITZ")
+        node.taylor_iterations = iterations
+        cpu = _cpu(codegen.generate(ir.SceneTree([node]), entry="trace"), frame=_FRAME)
+        r0 = max(min(abs(P[0]) / abs(P[1]), S), 1e-6)
+        assert math.isclose(cpu.call("alg0Step", q, d), min(lipschitz(r0, iterations), S + 2e-3 * R), rel_tol=1e-5)
+    node, _ = _algebraic(entry, "TAYLOR")
+    node.taylor_r0, node.taylor_iterations, node.taylor_lambda = 0.3, 2, 0.5
+    cpu = _cpu(codegen.generate(ir.SceneTree([node]), entry="trace"), frame=_FRAME)
+    r = 0.3
+    for _ in range(2):
+        lip = sum(n * r ** (n - 1) * abs(P[n]) for n in range(1, len(P)))
+        r = 0.5 * r + 0.5 * abs(P[0]) / lip
+    assert math.isclose(cpu.call("alg0Step", q, d), min(r, S + 2e-3 * R), rel_tol=1e-5)
+
+
+@pytest.mark.parametrize("estimator", ["LINEAR", "QUADRATIC", "TAYLOR", "LIPSCHITZ", "EXACT"])
+def test_inside_a_solid_the_step_is_negative(estimator):
+    entry = dict(_ENTRIES["torus"], mode="SOLID")
+    node, _ = _algebraic(entry, estimator)
+    cpu = _cpu(codegen.generate(ir.SceneTree([node]), entry="trace"), frame=_FRAME)
+    for angle in (0.3, 2.0, 4.4):  # on the tube's core circle: inside
+        q = np.array([math.cos(angle), math.sin(angle), 0.05])
+        assert cpu.call("alg0Step", q, np.array([0.0, 0.0, 1.0])) < 0.0
+        assert cpu.call("alg0Field", q) < 0.0
+
+
+def test_plain_scenes_carry_no_polynomial_kernels():
+    p = codegen.generate(ir.SceneTree([ir.Primitive("s", "SPHERE", np.eye(4))]), entry="trace")
+    assert "polyMul" not in p.fragment_source and "#define ALG_N 2" in p.fragment_source
+
+
+@pytest.mark.parametrize("outer,inner,expect", [(0.0, 0.0, "alg0Step"), (0.3, 0.0, "alg0Field"),
+                                                (0.0, 0.3, "alg0Field")])
+def test_map_ray_steps_only_outside_soft_operations(outer, inner, expect):
+    """An algebraic node traces by its step unless some operation around it
+    blends, however deep."""
+    alg = ir.Algebraic("A", np.eye(4), parse("x^2+y^2+z^2-1"), mode="SOLID")
+    ball = ir.Primitive("s", "SPHERE", np.eye(4), radius=0.2)
+    inside = ir.Operation("in", "UNION", inner, [ir.Operation("deep", "INTERSECTION", 0.0, [alg, ball]), ball])
+    tree = ir.SceneTree([ir.Operation("out", "UNION", outer, [ball, inside]), ir.Operation("after", "UNION", 0.0, [alg])])
+    src = codegen.generate(tree, entry="trace").fragment_source
+    ray = src.split("float mapRay(vec3 p, vec3 v)")[1].split("\n}")[0]
+    first, second = ray.split("alg")[1:3]
+    assert ("alg" + first).startswith(expect), ray
+    assert ("alg" + second).startswith("alg1Step"), "a hard operation after a blended one steps again"
+
+
+def test_soft_operations_in_their_blend_zone():
+    """map() of soft operations where the blend acts (|a - b| < k), against
+    the reference soft minimum."""
+    a, b = np.eye(4), np.eye(4)
+    a[:3, 3], b[:3, 3] = (-0.6, 0, 0), (0.6, 0, 0)
+    k = 0.5
+    rng = np.random.default_rng(4)
+    pts = np.stack([rng.uniform(-0.3, 0.3, 60), rng.uniform(-1.2, 1.2, 60), rng.uniform(-0.3, 0.3, 60)], 1)
+    for op in ("UNION", "INTERSECTION", "DIFFERENCE"):
+        tree = ir.SceneTree([ir.Operation("o", op, k, [ir.Primitive("a", "SPHERE", a, radius=0.8),
+                                                       ir.Primitive("b", "SPHERE", b, radius=0.8)])])
+        cpu = _cpu(codegen.generate(tree, entry="probe"))
+        ref_tree = ref.Op(op, [ref.Prim("SPHERE", dict(radius=0.8), a), ref.Prim("SPHERE", dict(radius=0.8), b)], k)
+        expected = ref.scene_eval(ref_tree, pts)[0]
+        hard = ref.scene_eval(ref.Op(op, ref_tree.children, 0.0), pts)[0]
+        assert np.abs(expected - hard).max() > 0.05, "the points should lie where the blend acts"
+        np.testing.assert_allclose([cpu.call("map", p) for p in pts], expected, rtol=1e-6, atol=1e-6)

@@ -48,6 +48,15 @@ def test_a_new_key_starts_over_and_a_higher_target_continues():
     assert s.update("c", 0) and s.target_samples == 1  # at least one sample
 
 
+def test_a_new_schedule_starts_with_the_preview():
+    s = pg.Schedule(16)
+    assert s.target_samples == 16 and s.key is None and s.resets == 0
+    assert s.next_pass() == pg.Pass(pg.PREVIEW) and not s.converged and s.showing_preview
+    assert s.samples_done == 0 and s.last_pass_seconds == 0.0 and not s.preview_done
+    assert pg.Schedule(0).target_samples == 1
+    assert s.update(None, 16) is False  # the same (empty) key: nothing to start over
+
+
 def test_finish_marks_the_work_done():
     s = pg.Schedule()
     s.update("nothing", 4)
