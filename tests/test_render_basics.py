@@ -65,15 +65,7 @@ def _render_variant(ext_mod, scene, variant, cull=True, samples=2):
         program, rs.camera_view(scene, dg, w, h), rs.trace_settings(scene), rs.lighting(scene, dg), samples=samples)
 
 
-@pytest.mark.parametrize("variant", ["uniform", "constant"])
-def test_culling_keeps_the_image(builder, ext_mod, variant):
-    """Forty-eight primitives of every bounded kind over a floor, shadows
-    on, rigid placements (the fields are true distances): the culled image is
-    the unculled one, bit for bit, and meets the bars against the float64
-    reference (measured: mismatch outside the silhouette band 0, depth p99
-    5.0e-5 of the scene's size, normal p99 0.12 degrees)."""
-    from test_accuracy import compare
-
+def _many_primitives(builder):
     rng = np.random.default_rng(5)
     shapes = ["SPHERE", "BOX", "TORUS", "CYLINDER", "CAPSULE"]
     objs = []
@@ -85,6 +77,19 @@ def test_culling_keeps_the_image(builder, ext_mod, variant):
     builder.camera((0, -12, 7), (math.radians(58), 0, 0), width=128, height=96)
     builder.scene.sdf.shadows = True
     builder.update()
+    return objs
+
+
+@pytest.mark.parametrize("variant", ["uniform", "constant", "data"])
+def test_culling_keeps_the_image(builder, ext_mod, variant):
+    """Forty-eight primitives of every bounded kind over a floor, shadows
+    on, rigid placements (the fields are true distances): the culled image is
+    the unculled one, bit for bit, and meets the bars against the float64
+    reference (measured: mismatch outside the silhouette band 0, depth p99
+    5.0e-5 of the scene's size, normal p99 0.12 degrees)."""
+    from test_accuracy import compare
+
+    objs = _many_primitives(builder)
     tree = ref.Op("UNION", [scenes_ref.prim(o) for o in objs])
     culled = _render_variant(ext_mod, builder.scene, variant, cull=True, samples=1)
     plain = _render_variant(ext_mod, builder.scene, variant, cull=False, samples=1)
@@ -97,6 +102,43 @@ def test_culling_keeps_the_image(builder, ext_mod, variant):
     assert mp["hit_fraction"] > 0.5 and mc["compared"] > 5000
     assert mc["mismatch"] <= 5e-4 and mc["depth_p99"] <= 1.5e-4 and mc["normal_p99"] <= 0.4
     assert mc["inside_px"] <= 1.1e-4 and mc["past_px"] <= 5e-4
+
+
+def test_the_evaluators_render_the_same_image(builder, ext_mod):
+    """The data-driven evaluator combines the same bounds in the same order
+    as the generated program (measured: depth, normals and colour equal to
+    float32 rounding, 1e-6 or better; steps identical)."""
+    _many_primitives(builder)
+    constant = _render_variant(ext_mod, builder.scene, "constant", cull=True, samples=1)
+    data = _render_variant(ext_mod, builder.scene, "data", cull=True, samples=1)
+    hit = constant.depth < 1e9
+    assert hit.mean() > 0.5 and np.array_equal(hit, data.depth < 1e9)
+    np.testing.assert_allclose(data.depth[hit], constant.depth[hit], rtol=3e-6)
+    np.testing.assert_allclose(data.normal, constant.normal, atol=3e-5)
+    np.testing.assert_allclose(data.color, constant.color, atol=3e-5)
+    assert (data.steps != constant.steps).mean() <= 1e-3
+
+
+def test_a_large_scene_bakes_with_the_data_evaluator(builder, ext_mod):
+    """300 spheres seen from above at 96x72: the cost model picks the
+    data-driven evaluator (no generated map to compile), and the image meets
+    the accuracy bars against the float64 reference (measured: mismatch 0,
+    depth p99 2.4e-5 of the scene's size, normal p99 0.14 degrees; the same
+    as the constant program's to the last digit)."""
+    from test_accuracy import compare
+
+    objs = []
+    for i in range(300):
+        objs.append(builder.empty(f"S{i:03d}", "PRIMITIVE", location=(0.6 * (i % 20) - 5.7, 0.6 * (i // 20) - 4.2, 0.0),
+                                  primitive="SPHERE", radius=0.25))
+    builder.camera((0, -3, 12), (math.radians(15), 0, 0), width=96, height=72)
+    builder.update()
+    res, _ = ext_mod("addon.blender.bake").render_scene(builder.scene, samples=1)
+    assert res.variant == "data"
+    m = compare(builder.scene, ref.Op("UNION", [scenes_ref.prim(o) for o in objs]), 10.0, res)
+    print({k: v for k, v in m.items() if not k.startswith("ref_")})
+    assert m["hit_fraction"] > 0.5 and m["compared"] > 900
+    assert m["mismatch"] <= 5e-4 and m["depth_p99"] <= 7e-5 and m["normal_p99"] <= 0.4 and m["inside_px"] <= 1e-5
 
 
 def test_the_culling_setting_reaches_the_bake(builder, ext_mod):

@@ -10,7 +10,8 @@ from typing import Callable, Optional, Sequence
 import bpy
 import numpy as np
 
-from ..core.codegen import generate
+from ..core.codegen import choose_variant, generate
+from ..core.tree_data import DataError
 from ..core.ir import Problem
 from ..gpu.renderer import RenderResult, ShaderError, get_renderer
 from ..output.image_io import OutputError, check_writable, write_image
@@ -51,16 +52,22 @@ def render_scene(
     fatal = [p for p in tree.problems if p.fatal]
     if fatal:
         raise BakeError(f"object '{fatal[0].name}': {fatal[0].message}")
-    # a bake's values are fixed while it renders: the constant-folded variant
-    program = generate(tree, shadows=scene.sdf.shadows, values="constant", step_method=scene.sdf.step_method,
-                       cull=scene.sdf.culling)
+    # a bake's values are fixed while it renders: constants folded in, or
+    # the data-driven evaluator for large scenes (codegen.choose_variant)
+    n_samples = samples or scene.sdf.samples
+    variant = choose_variant(tree, interactive=False, rays=w * h * n_samples, cull=scene.sdf.culling)
+    try:
+        program = generate(tree, shadows=scene.sdf.shadows, values=variant, step_method=scene.sdf.step_method,
+                           cull=scene.sdf.culling)
+    except DataError as exc:
+        raise BakeError(str(exc)) from exc
     try:
         result = get_renderer().render(
             program,
             read_scene.camera_view(scene, dg, w, h),
             read_scene.trace_settings(scene),
             read_scene.lighting(scene, dg),
-            samples=samples or scene.sdf.samples,
+            samples=n_samples,
             tile_size=scene.sdf.tile_size,
             progress=progress,
         )

@@ -10,7 +10,12 @@ Two variants of the same program, chosen by ``values=``:
   viewport while it is being edited);
 - ``"constant"``: the same source with every ``scene.v[i]`` replaced by its
   float32 value as a literal, which the compiler folds (bakes, whose values
-  do not change while they render).
+  do not change while they render);
+- ``"data"``: no generated map(): a fixed interpreter (glsl/eval_data.glsl)
+  reads the tree from a texture (core/tree_data.py), so neither the source
+  nor the compile time grows with the scene (large scenes).
+
+:func:`choose_variant` picks one, in one place, from measurements.
 """
 from __future__ import annotations
 
@@ -26,6 +31,7 @@ from .alg_kernels import kernels
 from .algebraic_codegen import AlgebraicCode
 from .bounds import bound, enclose
 from .ir import Algebraic, Node, Operation, Primitive, SceneTree, affine_inverse_and_scale
+from . import tree_data
 
 GLSL_DIR = os.path.join(os.path.dirname(os.path.dirname(os.path.dirname(os.path.abspath(__file__)))), "glsl")
 
@@ -86,7 +92,7 @@ class Program:
     fragment_source: str
     vertex_source: str
     includes: tuple[str, ...]
-    values: np.ndarray  # float32, shape (slots, 4): the SceneData buffer
+    values: np.ndarray  # float32, shape (slots, 4): the SceneData buffer, or the data texture's texels
     key: str
     variant: str = "uniform"  # or "constant": the values are literals in the source
     step_method: str = ""  # the method the trace entry steps with
@@ -95,6 +101,13 @@ class Program:
     def uniform_values(self) -> np.ndarray:
         """What the SceneData buffer holds (one unused slot when folded)."""
         return self.values if self.variant == "uniform" else np.zeros((1, 4), dtype=np.float32)
+
+    @property
+    def data_texels(self) -> np.ndarray | None:
+        """The scene_data texture's texels, (rows, DATA_WIDTH, 4), for data programs."""
+        if self.variant != "data":
+            return None
+        return self.values.reshape(-1, tree_data.DATA_WIDTH, 4)
 
 
 # Culling: a hard union of at least CULL_MIN_OPERANDS operands is split into
@@ -304,16 +317,85 @@ def _file_order(used: set[str]) -> list[str]:
     return [f for f in order if f in used]
 
 
-VALUE_VARIANTS = ("uniform", "constant")
+VALUE_VARIANTS = ("uniform", "constant", "data")
+GENERATED_VARIANTS = VALUE_VARIANTS[:2]  # with a generated map(): the ones algebraic surfaces can use
 # vec4 slots the SceneData uniform block may hold: 16 KiB, the smallest
 # GL_MAX_UNIFORM_BLOCK_SIZE OpenGL allows (Metal and Vulkan allow more).
 UNIFORM_SLOT_LIMIT = 1024
+# Cost model of a bake, fitted to ./sdf bench perf "Scale" on llvmpipe (N
+# spread-out spheres; README "Speed"): the generated constant program's
+# compile time grows as N^1.8 (0.27 s at 16 leaves, 3.4 s at 256, 40 s at
+# 1,024) and its cost per ray as N^0.72; the data-driven evaluator compiles
+# once in about 0.3 s and its cost per ray grows with log N (a walk of the
+# bounding volume hierarchy), from about 7x the generated program's at 16
+# leaves to 1.5x at 1,024.
+_COMPILE_S = (0.2, 1.6e-4, 1.79)  # constant: a + b N^c seconds
+_RAY_US = (0.45, 0.72)  # constant: a (N / 16)^b microseconds a ray
+_DATA_COMPILE_S = 0.3
+_DATA_RAY_US = (3.5, 1.9)  # data: a + b log2(N / 16) microseconds a ray
+# Generated source a leaf adds (unculled constant program), and the size
+# from which drivers' compilers give up (renderer.LARGE_SOURCE_BYTES).
+_SOURCE_BYTES_PER_LEAF = 215
+_LARGE_SOURCE_BYTES = 256 * 1024
+
+
+def _leaf_counts(tree: SceneTree, cull: bool = False) -> tuple[int, int, bool]:
+    """(leaves, an upper bound of the uniform program's value slots, any
+    algebraic leaf), without generating it."""
+    leaves, operations = [], 0
+    todo = list(tree.roots)
+    while todo:
+        n = todo.pop()
+        if isinstance(n, Operation):
+            operations += 1
+            todo += n.children
+        else:
+            leaves.append(n)
+    algebraic = any(isinstance(n, Algebraic) for n in leaves)
+    slots = operations + 2 * len(leaves) * cull  # soft operations' radii, culling groups' spheres
+    for n in leaves:
+        slots += PRIMITIVE_SLOTS
+        if isinstance(n, Algebraic):
+            slots += sum(-(-len(v) // 4) for v in (n.polynomial.coefficients, n.polynomial.constants))
+    return len(leaves), slots, algebraic
+
+
+def estimated_seconds(variant: str, leaves: int, rays: float) -> float:
+    """The cost model's bake time (compile and trace) of ``rays`` camera rays."""
+    n = max(leaves, 1)
+    if variant == "data":
+        return _DATA_COMPILE_S + rays * 1e-6 * (_DATA_RAY_US[0] + _DATA_RAY_US[1] * max(np.log2(n / 16.0), 0.0))
+    a, b, c = _COMPILE_S
+    return a + b * n ** c + rays * 1e-6 * _RAY_US[0] * max(n / 16.0, 1.0) ** _RAY_US[1]
+
+
+def choose_variant(tree: SceneTree, interactive: bool, rays: float = 320 * 240, cull: bool = False) -> str:
+    """The value variant a tree is drawn with: the one place that decides.
+
+    - Algebraic surfaces have generated estimator code: the uniform program
+      while it fits the uniform block and values may change (interactive),
+      the constant-folded one otherwise.
+    - Interactive drawing keeps the uniform buffer so a drag never waits for
+      a compile; when the values outgrow the smallest uniform block it uses
+      the data-driven evaluator, which never recompiles either.
+    - A bake of ``rays`` camera rays (pixels times samples) takes the variant
+      the cost model says is faster, and the data-driven evaluator wherever
+      the generated source would pass the size drivers accept.
+    """
+    leaves, slots, algebraic = _leaf_counts(tree, cull)
+    if algebraic:
+        return interactive_variant(slots) if interactive else "constant"
+    if interactive:
+        return "uniform" if slots <= UNIFORM_SLOT_LIMIT else "data"
+    if leaves * _SOURCE_BYTES_PER_LEAF > _LARGE_SOURCE_BYTES:
+        return "data"
+    return min(("constant", "data"), key=lambda v: estimated_seconds(v, leaves, rays))
 
 
 def interactive_variant(slots: int) -> str:
-    """The value variant for interactive drawing: the uniform buffer (a value
-    edit never recompiles) while the scene's values fit the smallest uniform
-    block; beyond, the constant-folded program, which recompiles on edits."""
+    """The value variant for interactive drawing of generated programs: the
+    uniform buffer (a value edit never recompiles) while the scene's values
+    fit the smallest uniform block; beyond, the constant-folded program."""
     return "uniform" if slots <= UNIFORM_SLOT_LIMIT else "constant"
 # Step methods of glsl/sphere_trace.glsl, by their SDF_STEP_METHOD value.
 STEP_METHODS = ("SPHERE", "RELAXED", "ACCELERATED")
@@ -353,6 +435,39 @@ def fold_constants(source: str, values: np.ndarray) -> str:
     return _SCENE_REF.sub(literal, source)
 
 
+# Files of the data-driven evaluator: every kind of primitive and operation.
+_DATA_FILES = ["op_transform.glsl"] + [f for f, _ in _PRIMITIVE_GLSL.values()] + ["op_boolean.glsl", "op_smooth.glsl",
+                                                                                  "eval_data.glsl"]
+
+
+def _header(shadows: bool, entry: str, alg_n: int, method: str) -> str:
+    return ("// Generated constants.\n"
+            f"#define SDF_SHADOWS {int(shadows and entry == 'trace')}\n#define ALG_N {alg_n}\n"
+            f"#define SDF_STEP_METHOD {STEP_METHODS.index(method)}  // {method}\n"
+            f"#define SDF_LONG_STEPS {int(method != 'SPHERE')}\n")
+
+
+def _typedef(slots: int) -> str:
+    return read_glsl("frame_data.glsl") + (
+        "\n// Generated: the scene's uniform values (see addon/core/codegen.py).\n"
+        f"struct SceneData {{\n  vec4 v[{slots}];\n}};\n")
+
+
+def _generate_data(tree: SceneTree, entry: str, shadows: bool, step_method: str, cull: bool) -> Program:
+    """The data-driven program: a fixed source, the tree in its texels."""
+    texels = tree_data.encode(tree, cull=cull)
+    method = effective_step_method(False, step_method)
+    head, tail = (_TRACE_HEAD, (_SHADOW_FILES if shadows else ()) + _TRACE_TAIL) if entry == "trace" else ((), _PROBE_TAIL)
+    includes = tuple(head) + tuple(_DATA_FILES)
+    parts = [_header(shadows, entry, 2, method)]
+    parts += [f"// ---- {name}\n{read_glsl(name)}" for name in includes + tuple(tail)]
+    fragment = "\n".join(parts)
+    typedef, vertex = _typedef(1), read_glsl("fullscreen_vert.glsl")
+    key = hashlib.sha1("\0".join(("data", entry, typedef, vertex, fragment)).encode()).hexdigest()
+    return Program(entry, typedef, fragment, vertex, includes + tuple(tail), texels, key, "data",
+                   method if entry == "trace" else "")
+
+
 def generate(tree: SceneTree, entry: str = "trace", shadows: bool = False, values: str = "uniform",
              step_method: str = DEFAULT_STEP_METHOD, cull: bool = False) -> Program:
     """Generate the shader for a tree. ``entry`` is ``'trace'`` (the renderer)
@@ -366,8 +481,8 @@ def generate(tree: SceneTree, entry: str = "trace", shadows: bool = False, value
         raise ValueError(f"unknown shader entry {entry!r}")
     if values not in VALUE_VARIANTS:
         raise ValueError(f"unknown value variant {values!r}")
-    if values not in VALUE_VARIANTS:
-        raise ValueError(f"unknown value variant {values!r}")
+    if values == "data":
+        return _generate_data(tree, entry, shadows, step_method, cull)
     # grouping by position would make moving an object a structural change:
     # uniform programs group in tree order, so a drag never recompiles
     em = _Emitter(entry, cull=cull, spatial=values == "constant")
@@ -378,10 +493,7 @@ def generate(tree: SceneTree, entry: str = "trace", shadows: bool = False, value
     if em.values:
         values_array[: len(em.values)] = np.asarray(em.values, dtype=np.float64)
 
-    typedef = read_glsl("frame_data.glsl") + (
-        "\n// Generated: the scene's uniform values (see addon/core/codegen.py).\n"
-        f"struct SceneData {{\n  vec4 v[{slots if values == 'uniform' else 1}];\n}};\n"
-    )
+    typedef = _typedef(slots if values == "uniform" else 1)
     map_src = "\n".join(
         ["// Generated scene distance bound (see addon/core/codegen.py).",
          "float map(vec3 p)", "{"]
@@ -412,11 +524,7 @@ def generate(tree: SceneTree, entry: str = "trace", shadows: bool = False, value
     parts.append(map_src)
     parts += [f"// ---- {name}\n{read_glsl(name)}" for name in tail]
     method = effective_step_method(bool(em.algebraic), step_method)
-    parts.insert(0, "// Generated constants.\n"
-                    f"#define SDF_SHADOWS {int(shadows and entry == 'trace')}\n#define ALG_N {alg_n_used}\n"
-
-                    f"#define SDF_STEP_METHOD {STEP_METHODS.index(method)}  // {method}\n"
-                    f"#define SDF_LONG_STEPS {int(method != 'SPHERE')}\n")
+    parts.insert(0, _header(shadows, entry, alg_n_used, method))
     fragment = "\n".join(parts)
     if values == "constant":
         fragment = fold_constants(fragment, values_array)

@@ -6,6 +6,7 @@ The viewport, the bake and the tests all go through :class:`Renderer`.
 """
 from __future__ import annotations
 
+import hashlib
 from dataclasses import dataclass
 from typing import Callable, Optional
 
@@ -55,6 +56,7 @@ class RenderResult:
     normal: np.ndarray
     steps: np.ndarray
     inner_steps: Optional[np.ndarray] = None  # estimator iterations (algebraic surfaces)
+    variant: str = ""  # the program's value variant (codegen.choose_variant)
 
 
 def tile_edge(tile_size: int) -> int:
@@ -98,6 +100,7 @@ class Renderer:
         self._batches: dict[str, gpu.types.GPUBatch] = {}
         self._target: Optional[_Target] = None
         self._failed: dict[str, str] = {}
+        self._data: Optional[tuple[str, gpu.types.GPUTexture]] = None  # (content digest, texture)
         self.compile_count = 0  # every compile attempt, failed ones included
 
     # -- shaders ---------------------------------------------------------
@@ -114,6 +117,8 @@ class Renderer:
         info.uniform_buf(0, "FrameData", "frame")
         info.uniform_buf(1, "SceneData", "scene")
         info.vertex_in(0, "VEC2", "pos")
+        if program.variant == "data":
+            info.sampler(1, "FLOAT_2D", "scene_data")
         if program.entry == "probe":
             info.sampler(0, "FLOAT_2D", "points")
             info.fragment_out(0, "VEC4", "out_color")
@@ -185,6 +190,18 @@ class Renderer:
                 shader.uniform_block(name, ubo)
             except ValueError:
                 pass  # optimised away: the program does not read it
+        if program.variant == "data":
+            shader.uniform_sampler("scene_data", self._data_texture(program))
+
+    def _data_texture(self, program: Program) -> gpu.types.GPUTexture:
+        """The data-driven program's scene texture, uploaded once per content."""
+        texels = program.data_texels
+        digest = hashlib.sha1(texels.tobytes()).hexdigest()
+        if self._data is None or self._data[0] != digest:
+            h, w = texels.shape[:2]
+            buf = gpu.types.Buffer("FLOAT", (h * w * 4,), np.ascontiguousarray(texels, dtype=np.float32).ravel())
+            self._data = (digest, gpu.types.GPUTexture((w, h), format="RGBA32F", data=buf))
+        return self._data[1]
 
     def _target_for(self, width: int, height: int) -> _Target:
         t = self._target
@@ -259,6 +276,7 @@ class Renderer:
             normal=np.ascontiguousarray(geom[..., 1:4]),
             steps=np.ascontiguousarray(stats[..., 0]),
             inner_steps=np.ascontiguousarray(stats[..., 3]),
+            variant=program.variant,
         )
 
     def accumulate(self, framebuffer, size: tuple[int, int], source: gpu.types.GPUTexture, scale: float,
@@ -337,6 +355,7 @@ class Renderer:
         self._shaders.clear()
         self._batches.clear()
         self._failed.clear()
+        self._data = None
 
 
 _renderer: Optional[Renderer] = None

@@ -7,7 +7,8 @@ It reads a whole fragment source (``#define``, ``#if``, structs, constants,
 globals, functions) and calls one function at a time. Supported: float,
 int, bool, vec2/3/4 with swizzles, fixed-size arrays (``in``/``out``/
 ``inout`` parameters), structs, if/else, for loops, the built-ins the
-project's GLSL uses. Values are Python floats/ints/bools and numpy vectors;
+project's GLSL uses, ``while`` and ``texelFetch`` (a sampler is an
+array of texels). Values are Python floats/ints/bools and numpy vectors;
 everything is evaluated in float64. It is a test tool: it trusts its input.
 """
 from __future__ import annotations
@@ -204,6 +205,13 @@ class _Parser:
             step = self.simple()
             self.take(")")
             return ("for", init, cond, step, self.body())
+        if val == "while":
+            self.take()
+            self.take("(")
+            cond = self.expr()
+            self.take(")")
+            nothing = ("expr", ("num", 0))
+            return ("for", nothing, cond, nothing, self.body())
         if val == "return":
             self.take()
             e = None if self.peek()[1] == ";" else self.expr()
@@ -407,7 +415,7 @@ _BUILTINS = {
 GLSL_BUILTINS = set(_BUILTINS) | {"texelFetch", "texture", "textureSize", "ivec2", "mat3", "mat4", "discard"}
 INTERFACE = {"gl_FragCoord", "gl_FragDepth", "gl_Position", "pos", "frame", "scene", "points", "out_color",
              "out_geometry", "out_stats", "color_tex", "depth_tex", "source_tex", "target_size", "weight",
-             "srgb_target", "scale"}
+             "srgb_target", "scale", "scene_data"}
 
 
 def _names_and_calls(node, names, calls):
@@ -707,6 +715,12 @@ class Program:
         args = [self._cx(a) for a in arg_exprs]
         if name == "mat3":
             return lambda env: Mat(args[0](env).m[:3, :3])
+        if name == "ivec2":
+            return lambda env: tuple(int(a(env)) for a in args)
+        if name == "texelFetch":
+            # a sampler is given as an array of texels, rows first: (height, width, 4)
+            sampler, coord = args[0], args[1]
+            return lambda env: np.array(sampler(env)[coord(env)[1]][coord(env)[0]], dtype=np.float64)
         if name in VEC:
             n = VEC[name]
             return lambda env: _vec(n, [a(env) for a in args])

@@ -136,14 +136,3 @@ def test_the_uniform_key_is_structural_and_the_constant_key_is_not():
     assert "vec4 v[1];" not in a.typedef_source
     with pytest.raises(ValueError, match="unknown value variant 'bogus'"):
         codegen.generate(tree(1.0), values="bogus")
-
-
-def test_interactive_drawing_folds_values_beyond_the_smallest_uniform_block():
-    """Unculled, five slots a sphere: 204 spheres fit 1,024 slots (16 KiB, OpenGL's
-    minimum block size) and keep the uniform buffer; 205 do not."""
-    def spheres(n):
-        return ir.SceneTree([ir.Primitive(f"s{i}", "SPHERE", np.eye(4)) for i in range(n)])
-    assert codegen.UNIFORM_SLOT_LIMIT * 16 == 16384
-    assert len(codegen.generate(spheres(204), cull=False).values) == 1020
-    assert codegen.interactive_variant(len(codegen.generate(spheres(204), cull=False).values)) == "uniform"
-    assert codegen.interactive_variant(len(codegen.generate(spheres(205), cull=False).values)) == "constant"

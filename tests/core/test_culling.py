@@ -15,8 +15,8 @@ from hypothesis import strategies as st
 
 import glsl_cpu
 import reference as ref
-from addon.core import bounds, codegen, ir
-from test_generated_code import QUICK, _SHAPES, _matrix, _scene, _to_ref
+from addon.core import bounds, codegen, ir, tree_data
+from test_generated_code import QUICK, _SHAPES, _matrix, _to_ref, _uniforms
 
 _settings = settings(max_examples=10 if QUICK else 25, deadline=None, derandomize=True)
 
@@ -93,7 +93,7 @@ def test_soft_unions_of_algebraic_surfaces_are_unbounded():
 
 
 def _cpu(program):
-    return glsl_cpu.Program(program.typedef_source + program.fragment_source, uniforms={"scene": _scene(program)})
+    return glsl_cpu.Program(program.typedef_source + program.fragment_source, uniforms=_uniforms(program))
 
 
 @pytest.mark.parametrize("variant", codegen.VALUE_VARIANTS)
@@ -107,7 +107,11 @@ def test_culled_map_is_the_unculled_one(variant, prims, seed):
     tree = ir.SceneTree([ir.Operation("u", "UNION", 0.0, prims)])
     culled = codegen.generate(tree, entry="probe", values=variant, cull=True)
     plain = codegen.generate(tree, entry="probe", values=variant)
-    assert "length(p - " in culled.fragment_source and "length(p - " not in plain.fragment_source
+    if variant == "data":
+        ops = [{op for _, op in tree_data.instructions(p.values)} for p in (culled, plain)]
+        assert tree_data.OP_BRANCH in ops[0] and tree_data.OP_BRANCH not in ops[1]
+    else:
+        assert "length(p - " in culled.fragment_source and "length(p - " not in plain.fragment_source
     a, b = _cpu(culled), _cpu(plain)
     rng = np.random.default_rng(seed)
     near = np.concatenate([_samples(p)[rng.integers(0, 100, 3)] for p in prims])
@@ -120,18 +124,19 @@ def test_culled_map_is_the_unculled_one(variant, prims, seed):
         assert c == u, (pt, c, u)
 
 
+@pytest.mark.parametrize("variant", ["constant", "data"])
 @_settings
 @given(prims=st.lists(_solid(matrix=_matrix()), min_size=codegen.CULL_MIN_OPERANDS,
                       max_size=codegen.CULL_MIN_OPERANDS + 4), seed=st.integers(0, 2**31))
-def test_culled_map_stays_a_bound_under_any_placement(prims, seed):
+def test_culled_map_stays_a_bound_under_any_placement(variant, prims, seed):
     """Shear and non-uniform scale make the fields loose lower bounds; a
     skipped group can then only leave the value where another operand's
     bound put it: never below the unculled value, never above the distance
     to the surfaces (measured from dense surface samples, which can only
     overestimate it by their spacing)."""
     tree = ir.SceneTree([ir.Operation("u", "UNION", 0.0, prims)])
-    a = _cpu(codegen.generate(tree, entry="probe", values="constant", cull=True))
-    b = _cpu(codegen.generate(tree, entry="probe", values="constant"))
+    a = _cpu(codegen.generate(tree, entry="probe", values=variant, cull=True))
+    b = _cpu(codegen.generate(tree, entry="probe", values=variant))
     rng = np.random.default_rng(seed)
     pts = rng.uniform(-10, 10, size=(10 if QUICK else 25, 3))
     samples = np.concatenate([_samples(p) for p in prims])

@@ -22,7 +22,7 @@ from hypothesis import strategies as st
 import algebraic_reference as aref
 import glsl_cpu
 import reference as ref
-from addon.core import alg_kernels, codegen, frame, ir
+from addon.core import alg_kernels, codegen, frame, ir, tree_data
 from addon.core.polynomial import parse
 
 # Under ./sdf mutate (mutmut sets MUTANT_UNDER_TEST) the expensive checks
@@ -32,12 +32,29 @@ _settings = settings(max_examples=15 if QUICK else 40, deadline=None, derandomiz
 
 
 def _scene(program: codegen.Program) -> dict:
-    return {"v": [np.array(r, dtype=np.float64) for r in program.values]}
+    return {"v": [np.array(r, dtype=np.float64) for r in program.uniform_values]}
+
+
+def _uniforms(program: codegen.Program) -> dict:
+    """What the renderer binds: the SceneData buffer, and the data-driven
+    program's scene texture."""
+    out = {"scene": _scene(program)}
+    if program.variant == "data":
+        out["scene_data"] = program.data_texels.astype(np.float64)
+    return out
 
 
 def _cpu(program: codegen.Program, **uniforms) -> glsl_cpu.Program:
     return glsl_cpu.Program(program.typedef_source + program.fragment_source,
-                            uniforms={"scene": _scene(program), **uniforms})
+                            uniforms={**_uniforms(program), **uniforms})
+
+
+def _cpu_own(program: codegen.Program, **uniforms) -> glsl_cpu.Program:
+    """Given only what its variant reads: constant programs get no SceneData
+    buffer at all, data-driven ones their texture alone."""
+    own = {"uniform": _uniforms(program), "constant": {},
+           "data": {"scene_data": _uniforms(program).get("scene_data")}}[program.variant]
+    return glsl_cpu.Program(program.typedef_source + program.fragment_source, uniforms={**own, **uniforms})
 
 
 # --------------------------------------------------------------- map() of trees
@@ -88,7 +105,7 @@ def test_map_of_random_trees_matches_the_reference(variant, roots, seed):
     placement, its parameters, every operand of every operation, in order;
     with its values in the uniform buffer or folded into the source."""
     program = codegen.generate(ir.SceneTree(roots), entry="probe", values=variant)
-    cpu = _cpu(program) if variant == "uniform" else glsl_cpu.Program(program.typedef_source + program.fragment_source)
+    cpu = _cpu_own(program)
     tree = ref.Op("UNION", [_to_ref(r) for r in roots])
     pts = np.random.default_rng(seed).uniform(-3.0, 3.0, size=(12, 3))
     expected = ref.scene_eval(tree, pts)[0]
@@ -193,7 +210,7 @@ _FRAME = {"trace": np.array([256.0, 0.25, 1000.0, 1.0]), "pixel": np.array([0.00
           "world_to_cam": glsl_cpu.Mat(np.eye(4)), "viewport": np.array([64.0, 64.0, 0.0, 0.0])}
 
 
-@pytest.mark.parametrize("variant", codegen.VALUE_VARIANTS)
+@pytest.mark.parametrize("variant", codegen.GENERATED_VARIANTS)
 @pytest.mark.parametrize("name", sorted(_ENTRIES))
 def test_values_gradients_and_ray_coefficients(name, variant):
     """f and grad f (forward-mode from the formula as typed) and the exact
@@ -573,7 +590,12 @@ def test_generated_programs_would_compile(name, tree):
     """Every function is defined above its first call and every name is
     declared (what a GLSL compiler checks, without one); the constants say
     what the program holds."""
+    algebraic = any(isinstance(n, ir.Algebraic) for n in tree.primitives())
     for entry, shadows, variant in itertools.product(("trace", "probe"), (False, True), codegen.VALUE_VARIANTS):
+        if variant == "data" and algebraic:
+            with pytest.raises(tree_data.DataError, match="not algebraic surfaces"):
+                codegen.generate(tree, entry=entry, shadows=shadows, values=variant)
+            continue
         p = codegen.generate(tree, entry=entry, shadows=shadows, values=variant)
         cpu = glsl_cpu.Program(p.typedef_source + p.fragment_source)
         assert cpu.link_problems() == [], (entry, shadows, variant)

@@ -13,7 +13,7 @@ from hypothesis import strategies as st
 import glsl_cpu
 import reference as ref
 from addon.core import codegen, ir
-from test_generated_code import QUICK, _node, _scene, _to_ref
+from test_generated_code import QUICK, _node, _to_ref, _uniforms
 
 # threshold 0.25 px, a pixel of 0.004 at every depth: a hit tolerance of 1e-3
 _FRAME = {"trace": np.array([256.0, 0.25, 100.0, 1.0]), "pixel": np.array([0.004, 0.0, 0.0, 0.0]),
@@ -21,25 +21,27 @@ _FRAME = {"trace": np.array([256.0, 0.25, 100.0, 1.0]), "pixel": np.array([0.004
 TOL = 1e-3
 
 
-def _tracer(tree: ir.SceneTree, method: str, **frame) -> glsl_cpu.Program:
-    p = codegen.generate(tree, entry="trace", step_method=method)
+def _tracer(tree: ir.SceneTree, method: str, variant: str = "uniform", **frame) -> glsl_cpu.Program:
+    p = codegen.generate(tree, entry="trace", step_method=method, values=variant)
     assert p.step_method == method
     return glsl_cpu.Program(p.typedef_source + p.fragment_source,
-                            uniforms={"scene": _scene(p), "frame": {**_FRAME, **frame}})
+                            uniforms={**_uniforms(p), "frame": {**_FRAME, **frame}})
 
 
 def _floor() -> ir.SceneTree:
     return ir.SceneTree([ir.Primitive("floor", "PLANE", np.eye(4))])
 
 
-@pytest.mark.parametrize("method", codegen.STEP_METHODS)
+@pytest.mark.parametrize("method,variant", [(m, "uniform") for m in codegen.STEP_METHODS]
+                         + [(codegen.DEFAULT_STEP_METHOD, "data")])
 @settings(max_examples=6 if QUICK else 15, deadline=None, derandomize=True)
 @given(roots=st.lists(_node(), min_size=1, max_size=3), seed=st.integers(0, 2**31))
-def test_no_method_passes_the_first_root(method, roots, seed):
+def test_no_method_passes_the_first_root(method, variant, roots, seed):
     """Whatever the tree, a hit lies in front of the reference's first root
-    and outside every solid, and a ray the reference hits is not lost."""
+    and outside every solid, and a ray the reference hits is not lost; with
+    the generated map() and with the data-driven evaluator."""
     tree = ir.SceneTree(roots)
-    cpu = _tracer(tree, method)
+    cpu = _tracer(tree, method, variant)
     node = ref.Op("UNION", [_to_ref(r) for r in roots])
     rng = np.random.default_rng(seed)
     n = 4 if QUICK else 8

@@ -1,0 +1,149 @@
+# SPDX-License-Identifier: GPL-3.0-or-later
+"""The data-driven evaluator (addon/core/tree_data.py, glsl/eval_data.glsl),
+run as written on the CPU in float64: deep trees against the float64
+reference, its limits named, its culled walk reading few leaves; and the one
+place that chooses a variant. (Random trees, culled unions and the tracer run
+over every variant in test_generated_code, test_culling and test_step_methods.)"""
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+import reference as ref
+from addon.core import codegen, ir, tree_data
+from test_generated_code import _cpu, _to_ref
+
+
+def _at(x, y=0.0, z=0.0, s=1.0):
+    m = np.eye(4)
+    m[:3, :3] *= s
+    m[:3, 3] = (x, y, z)
+    return m
+
+
+def _chain(depth: int, deep_first: bool) -> ir.Node:
+    """Operations nested ``depth`` levels; each holds a primitive and the
+    next level, the deep operand first or last."""
+    node: ir.Node = ir.Primitive("core", "SPHERE", _at(0.0), radius=1.0)
+    ops = ("UNION", "DIFFERENCE", "INTERSECTION")
+    for i in range(depth):
+        prim = ir.Primitive(f"p{i}", ("BOX", "SPHERE", "TORUS")[i % 3], _at(0.02 * i, 0.01 * i), radius=1.2,
+                            size=(1.1, 1.1, 1.1), minor_radius=0.3)
+        op = ops[i % 3]
+        blend = 0.1 if i % 4 == 0 else 0.0
+        kids = [node, prim] if deep_first or op == "DIFFERENCE" else [prim, node]
+        node = ir.Operation(f"o{i}", op, blend, kids)
+    return node
+
+
+@pytest.mark.parametrize("deep_first", [True, False])
+def test_a_tree_100_levels_deep_fits_a_shallow_stack(deep_first):
+    """The deeper operand is emitted first (swapped where it comes last), so
+    a chain needs two stack slots at any depth, and map() is the reference."""
+    tree = ir.SceneTree([_chain(100, deep_first)])
+    program = codegen.generate(tree, entry="probe", values="data")
+    cpu = _cpu(program)
+    pts = np.random.default_rng(7).uniform(-2.0, 2.0, size=(12, 3))
+    expected = ref.scene_eval(ref.Op("UNION", [_to_ref(r) for r in tree.roots]), pts)[0]
+    got = np.array([cpu.call("map", p) for p in pts])
+    np.testing.assert_allclose(got, expected, rtol=1e-5, atol=1e-5)  # values travel as float32
+    swaps = [program.values[a, 3] for a, op in tree_data.instructions(program.values) if op == tree_data.OP_OP]
+    assert len(swaps) == 100 and (sum(swaps) > 0) == (not deep_first)
+
+
+def _balanced(levels: int, i: int = 0) -> ir.Node:
+    if levels == 0:
+        return ir.Primitive(f"b{i}", "SPHERE", _at(0.01 * i), radius=1.0)
+    return ir.Operation(f"i{levels}-{i}", "INTERSECTION", 0.0,
+                        [_balanced(levels - 1, 2 * i), _balanced(levels - 1, 2 * i + 1)])
+
+
+def test_a_tree_that_needs_more_stack_than_the_interpreter_has_is_refused_by_name():
+    """A balanced binary tree of L levels needs L + 1 slots (Sethi-Ullman)."""
+    assert codegen.generate(ir.SceneTree([_balanced(tree_data.DATA_STACK - 1)]), values="data")
+    with pytest.raises(tree_data.DataError, match=r"needs 10 stack slots.*holds 9 \(DATA_STACK\)"):
+        codegen.generate(ir.SceneTree([_balanced(tree_data.DATA_STACK)]), values="data")
+
+
+def test_non_finite_values_are_refused():
+    prim = ir.Primitive("huge", "SPHERE", _at(0.0), radius=float("inf"))
+    with pytest.raises(tree_data.DataError, match="non-finite"):
+        tree_data.encode(ir.SceneTree([prim]))
+
+
+def test_the_culled_walk_reads_few_leaves_nearest_first():
+    """A row of 1,024 unit spheres: near any of them the walk reads the two
+    leaves of its group (nearest first, the first one found prunes the
+    rest) and about two boxes a level; the value is exact."""
+    n = 1024
+    tree = ir.SceneTree([ir.Primitive(f"s{i}", "SPHERE", _at(3.0 * i), radius=1.0) for i in range(n)])
+    cpu = _cpu(codegen.generate(tree, entry="probe", values="data", cull=True))
+    real, calls = cpu.call, []
+
+    def spy(name, *args):
+        calls.append(name)
+        return real(name, *args)
+
+    cpu.call = spy
+    for x in (0.0, 3.0 * 517, 3.0 * (n - 1)):
+        calls.clear()
+        d = cpu.call("map", np.array([x, 1.5, 0.0]))
+        assert abs(d - 0.5) < 1e-6
+        assert calls.count("sdSphere") <= 3, calls.count("sdSphere")  # measured: 2
+        assert calls.count("dataBoxNear") <= 20, calls.count("dataBoxNear")  # measured: 18, two a level
+
+
+def _spheres(n: int) -> ir.SceneTree:
+    return ir.SceneTree([ir.Primitive(f"s{i}", "SPHERE", _at(3.0 * i)) for i in range(n)])
+
+
+def test_interactive_drawing_switches_to_the_data_evaluator_beyond_the_smallest_uniform_block():
+    """Unculled, five slots a sphere: 204 spheres fit 1,024 slots (16 KiB,
+    OpenGL's minimum block size) and keep the uniform buffer; 205 do not,
+    and take the data-driven evaluator, which never recompiles either."""
+    assert codegen.UNIFORM_SLOT_LIMIT * 16 == 16384
+    assert len(codegen.generate(_spheres(204), cull=False).values) == 1020
+    assert codegen.choose_variant(_spheres(204), interactive=True) == "uniform"
+    assert codegen.choose_variant(_spheres(205), interactive=True) == "data"
+    # culling adds a sphere a group: the estimate stays above the real count
+    culled = codegen.generate(_spheres(180), cull=True)
+    assert codegen._leaf_counts(_spheres(180), cull=True)[1] >= len(culled.values)
+
+
+def test_bakes_take_the_variant_the_cost_model_prefers():
+    small, large = 320 * 240, 1920 * 1080 * 16
+    assert codegen.choose_variant(_spheres(16), interactive=False, rays=large) == "constant"
+    assert codegen.choose_variant(_spheres(16), interactive=False, rays=small) == "constant"
+    # 256 leaves: the generated program's compile (3.4 s measured) outweighs a small frame...
+    assert codegen.choose_variant(_spheres(256), interactive=False, rays=small) == "data"
+    # ...but not sixteen samples at 1080p, where its cheaper rays win
+    assert codegen.choose_variant(_spheres(256), interactive=False, rays=large) == "constant"
+    # beyond the source size drivers compile, always data
+    assert codegen.choose_variant(_spheres(1300), interactive=False, rays=large) == "data"
+    for n in (16, 256, 1024, 4096):
+        for rays in (small, large):
+            best = min(("constant", "data"), key=lambda v: codegen.estimated_seconds(v, n, rays))
+            assert best == codegen.choose_variant(_spheres(n), False, rays) or n * 215 > 256 * 1024
+
+
+def test_algebraic_surfaces_keep_generated_programs():
+    from addon.core.polynomial import parse
+    alg = ir.Algebraic("a", np.eye(4), parse("x^2 + y^2 + z^2 - 1"))
+    tree = ir.SceneTree([alg] + _spheres(300).roots)
+    assert codegen.choose_variant(tree, interactive=False) == "constant"
+    assert codegen.choose_variant(tree, interactive=True) == "constant"  # too many values for the buffer
+    assert codegen.choose_variant(ir.SceneTree([alg]), interactive=True) == "uniform"
+    with pytest.raises(tree_data.DataError, match="a: the data-driven evaluator holds primitives"):
+        codegen.generate(tree, values="data")
+
+
+def test_the_data_program_does_not_change_with_the_scene():
+    """One source and key for every scene (with the same structural
+    settings): a new scene or an edit uploads texels and never recompiles."""
+    a = codegen.generate(_spheres(3), values="data")
+    b = codegen.generate(ir.SceneTree([_chain(20, True)]), values="data")
+    assert a.key == b.key and a.fragment_source == b.fragment_source
+    assert not np.array_equal(a.values, b.values)
+    assert a.uniform_values.shape == (1, 4)
+    assert a.data_texels.shape[1:] == (tree_data.DATA_WIDTH, 4)
+    assert codegen.generate(_spheres(3), values="data", shadows=True).key != a.key
