@@ -223,6 +223,46 @@ def test_changes_reset_and_convergence_stops_redraws(builder, overlay):
     overlay.reset_states()
 
 
+def test_a_redraw_reads_the_scene_only_after_a_change(builder, overlay):
+    """The tree, the light and the programs are read and generated once per
+    change: redraws of an unchanged scene reuse them (at 1,000 objects a
+    read costs 11 ms and generating 50 ms), and every kind of change is seen:
+    a transform, an SDF value, visibility, the frame, an algebraic object's
+    custom property, a lamp."""
+    scenes_ref.build_csg(builder)
+    scene = builder.scene
+    alg = builder.empty("Quadric", "ALGEBRAIC", location=(0, 0, 2), polynomial="x^2 + y^2 + z^2 - r", bound_radius=1.5)
+    alg["r"] = 0.25
+    scene.sdf.viewport_samples = 2
+    w, h = 64, 48
+    vm, pm = camera_matrices(scene, w, h)
+    state = overlay.ViewState()
+    overlay_frame(overlay, scene, vm, pm, w, h, state, passes=3)
+    reads, resets = overlay.reads, state.schedule.resets
+    overlay_frame(overlay, scene, vm, pm, w, h, state, passes=3)
+    assert overlay.reads == reads and state.schedule.resets == resets, "an unchanged redraw read the scene"
+    sun = builder.bpy.data.objects.new("Sun", builder.bpy.data.lights.new("Sun", "SUN"))
+    scene.collection.objects.link(sun)
+    builder.objects.append(sun)
+    changes = [
+        lambda: setattr(scene.objects["Lens.2 Sphere"], "location", (0.3, 0.0, 0.0)),
+        lambda: setattr(scene.objects["Lens.2 Sphere"].sdf, "radius", 0.7),
+        lambda: setattr(scene.objects["Lens.2 Sphere"], "hide_viewport", True),
+        lambda: alg.__setitem__("r", 0.5),
+        lambda: setattr(sun, "rotation_euler", (0.4, 0.2, 0.0)),
+        lambda: scene.frame_set(scene.frame_current + 1),
+    ]
+    for i, change in enumerate(changes):
+        reads, resets = overlay.reads, state.schedule.resets
+        change()
+        overlay_frame(overlay, scene, vm, pm, w, h, state, passes=1)
+        assert overlay.reads == reads + 1, f"change {i} was not seen"
+        if i < 5:  # the frame change alters nothing drawn
+            assert state.schedule.resets == resets + 1, f"change {i} did not restart the passes"
+        overlay_frame(overlay, scene, vm, pm, w, h, state, passes=2)
+        assert overlay.reads == reads + 1, f"redraws after change {i} read again"
+
+
 def test_slow_passes_spread_over_redraws(builder, overlay):
     """With a tiny time budget a full-quality pass takes several redraws,
     shows the previous result meanwhile, and ends bit-identical."""
@@ -392,6 +432,7 @@ def test_shader_failure_is_reported_once(builder, overlay, monkeypatch, ext_mod,
     log = "".join(capfd.readouterr())
     assert log.count("pyGPU_Shader") == 1 and "Traceback" not in log
     monkeypatch.setattr(overlay, "generate", real)
+    overlay.reset_states()  # what reloading the fixed add-on does
     color, depth = overlay_frame(overlay, scene, vm, pm, 64, 48, state, passes=2)
     assert state.error == "" and (depth < 1.0).mean() > 0.05, "the fixed scene draws again"
 

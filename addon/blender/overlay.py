@@ -17,8 +17,11 @@ import bpy
 import gpu
 import numpy as np
 
-from ..core.codegen import generate, interactive_variant
-from ..core.frame import TraceSettings, View
+from ..core.codegen import choose_variant, generate
+from ..core.tree_data import DataError
+from ..core.codegen import Program
+from ..core.frame import Lighting, TraceSettings, View
+from ..core.ir import SceneTree
 from ..core.progressive import PREVIEW, MAX_INTERNAL_PIXELS, MAX_PREVIEW_PIXELS, Schedule, fingerprint, scaled_size
 from ..gpu.progressive import ProgressiveTarget
 from ..gpu.renderer import ShaderError, get_renderer
@@ -54,6 +57,75 @@ _states: dict[int, ViewState] = {}
 _handle = None
 
 
+@dataclass
+class Prepared:
+    """What a redraw needs from the scene, read and generated once per
+    change: the tree, the key light, the programs and their fingerprint."""
+
+    key: tuple
+    tree: SceneTree
+    light: Lighting
+    full: Optional[Program]
+    preview: Optional[Program]
+    digest: str
+    error: str = ""
+    inputs: tuple = ()  # the algebraic objects' custom numbers when read
+
+
+# Bumped by every depsgraph update, frame change, undo, redo and file load:
+# a redraw that sees the same generation (and settings) reuses what it read.
+_generation = 0
+_prepared: dict[int, Prepared] = {}
+reads = 0  # scene reads (read_tree calls) by the overlay; tests watch it
+
+
+def _changed(*_args) -> None:
+    global _generation
+    _generation += 1
+
+
+def _algebraic_inputs(tree) -> tuple:
+    """The custom properties algebraic objects read: assigning one from a
+    script fires no depsgraph update, so redraws compare them."""
+    out = []
+    for leaf in tree.primitives() if tree is not None else ():
+        if not hasattr(leaf, "polynomial"):
+            continue
+        obj = bpy.data.objects.get(leaf.name)
+        out.append((leaf.name, tuple(sorted(read_scene.custom_numbers(obj).items())) if obj else None))
+    return tuple(out)
+
+
+def prepare(scene: bpy.types.Scene, dg) -> Prepared:
+    """The scene's tree, light and programs for the viewport, cached per
+    change (depsgraph update, frame, undo, load) and per structural setting."""
+    global reads
+    settings = scene.sdf
+    key = (_generation, dg.as_pointer(), settings.show_in_viewport, settings.shadows, settings.step_method,
+           settings.culling)
+    cached = _prepared.get(scene.session_uid)
+    if cached is not None and cached.key == key and _algebraic_inputs(cached.tree) == cached.inputs:
+        return cached
+    reads += 1
+    tree = read_scene.read_tree(scene, dg, for_render=False)
+    light = read_scene.lighting(scene, dg, for_render=False)
+    light.transparent = True
+    full = preview = None
+    error, digest = "", ""
+    if settings.show_in_viewport and tree.roots:
+        options = dict(step_method=settings.step_method, cull=settings.culling,
+                       values=choose_variant(tree, interactive=True, cull=settings.culling))
+        try:
+            full = generate(tree, shadows=settings.shadows, **options)
+            preview = generate(tree, shadows=False, **options)
+            digest = fingerprint([full.key, full.values.tobytes(), repr(light)])
+        except DataError as exc:
+            error = f"SDF viewport: {exc}"
+    out = Prepared(key, tree, light, full, preview, digest, error, _algebraic_inputs(tree))
+    _prepared[scene.session_uid] = out
+    return out
+
+
 def state_for(key: int) -> ViewState:
     st = _states.get(key)
     if st is None:
@@ -78,29 +150,24 @@ def draw_view(scene: bpy.types.Scene, view_matrix, projection_matrix, width: int
     """
     state.last_draw = time.monotonic()
     dg = read_scene.depsgraph_for(scene)
-    tree = read_scene.read_tree(scene, dg, for_render=False)
-    state.problems = tree.problems
-    if not scene.sdf.show_in_viewport or not tree.roots:
+    prep = prepare(scene, dg)
+    state.problems = prep.tree.problems
+    if prep.error:
+        state.error = prep.error
+        return state
+    if prep.full is None:
         state.error = ""
         state.schedule.update("nothing to draw", 1)
         state.schedule.finish()
         return state
     settings = scene.sdf
-    options = dict(step_method=settings.step_method, cull=settings.culling)
-    full = generate(tree, shadows=settings.shadows, **options)
-    variant = interactive_variant(len(full.values))
-    if variant != full.variant:
-        full = generate(tree, shadows=settings.shadows, values=variant, **options)
-    preview = generate(tree, shadows=False, values=variant, **options)
+    full, preview, light = prep.full, prep.preview, prep.light
     vm = np.array([list(r) for r in view_matrix], dtype=np.float64)
     pm = np.array([list(r) for r in projection_matrix], dtype=np.float64)
     size = scaled_size(width, height, MAX_INTERNAL_PIXELS)
     psize = scaled_size(width, height, MAX_PREVIEW_PIXELS, prefs.preview_divisor())
     trace = read_scene.trace_settings(scene)
-    light = read_scene.lighting(scene, dg, for_render=False)
-    light.transparent = True
-    key = fingerprint([full.key, full.values.tobytes(), vm.tobytes(), pm.tobytes(), repr((width, height, psize)),
-                       repr(trace), repr(light)])
+    key = fingerprint([prep.digest, vm.tobytes(), pm.tobytes(), repr((width, height, psize)), repr(trace)])
     if state.schedule.update(key, settings.viewport_samples or prefs.viewport_samples()):
         state.target.cancel()
     renderer = get_renderer()
@@ -173,6 +240,7 @@ def reset_states() -> None:
     for s in _states.values():
         s.free()
     _states.clear()
+    _prepared.clear()
 
 
 def states() -> dict[int, ViewState]:
@@ -190,18 +258,34 @@ def tag_redraw(*_args) -> None:
 
 @bpy.app.handlers.persistent
 def _on_load_post(*_args) -> None:
+    _changed()
     reset_states()
     ensure_timer()
+
+
+@bpy.app.handlers.persistent
+def _on_change(*_args) -> None:
+    _changed()
+
+
+# handlers after which a redraw reads the scene again
+_CHANGE_HANDLERS = ("depsgraph_update_post", "frame_change_post", "undo_post", "redo_post")
 
 
 def register() -> None:
     global _handle
     _handle = bpy.types.SpaceView3D.draw_handler_add(_draw_callback, (), "WINDOW", "POST_VIEW")
     bpy.app.handlers.load_post.append(_on_load_post)
+    for name in _CHANGE_HANDLERS:
+        getattr(bpy.app.handlers, name).append(_on_change)
 
 
 def unregister() -> None:
     global _handle
+    for name in _CHANGE_HANDLERS:
+        handlers = getattr(bpy.app.handlers, name)
+        if _on_change in handlers:
+            handlers.remove(_on_change)
     if _on_load_post in bpy.app.handlers.load_post:
         bpy.app.handlers.load_post.remove(_on_load_post)
     if bpy.app.timers.is_registered(_timer):
