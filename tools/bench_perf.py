@@ -9,8 +9,9 @@
   float64 reference (tests/reference.py) at a lower resolution;
 - variants: the uniform-buffer and constant-folded programs of the same
   scenes, compile time and frame time;
-- scale: N spread-out spheres, compile time, frame time and shader size,
-  with the fitted growth exponent.
+- scale: N spread-out spheres, compile time, frame time and shader size of
+  every evaluator, culled and not, with the fitted growth exponent; and
+  whole-process bakes of 16 to 10,000 spheres and of a tree 100 levels deep.
 
 Writes bench/perf.csv, bench/perf.md and bench/perf_*.png (matplotlib).
 Each measurement runs in its own process (``standalone.py bench-perf-worker``)
@@ -34,7 +35,12 @@ STANDALONE = os.path.join(ROOT, "addon", "blender", "standalone.py")
 SCENES = [os.path.join(ROOT, "scenes", n) for n in ("bracket.py", "csg_showcase.py", "soft_blends.py")]
 SCENES += [os.path.join(ROOT, "tools", "bench_scenes", n) for n in ("csg5.py", "grazing_floor.py")]
 METHODS = ("SPHERE", "RELAXED", "ACCELERATED")
-SCALE_N = (1, 4, 16, 64, 256, 1024, 4096)
+SCALE_N = (1, 4, 16, 64, 256, 1024, 4096, 10000)
+# (variant, culled, largest N): each stops where it would take minutes to compile or draw
+SCALE_RUNS = (("data", True, 10000), ("data", False, 256), ("constant", True, 256), ("constant", False, 1024),
+              ("uniform", False, 256))
+# whole-process ./sdf bake of tools/bench_scenes/spheres.py at these N, and of deep_tree.py
+BAKE_N = (16, 1024, 4096, 10000)
 SCENE_SIZE = 5.0  # the demo scenes' extent, the unit of the depth error
 FRAME_W, FRAME_H, ERR_W, ERR_H = 640, 480, 160, 120
 WORKER_TIMEOUT = 240
@@ -137,7 +143,9 @@ def worker_variants(script: str) -> dict:
     rs, codegen = mod(".addon.blender.read_scene"), mod(".addon.core.codegen")
     tree = rs.read_tree(scene, rs.depsgraph_for(scene), for_render=True)
     rows = []
-    for variant in codegen.VALUE_VARIANTS:
+    variants = codegen.VALUE_VARIANTS if all(hasattr(n, "shape") for n in tree.primitives()) \
+        else codegen.GENERATED_VARIANTS
+    for variant in variants:
         program = codegen.generate(tree, shadows=scene.sdf.shadows, values=variant)
         _, frame, compile_s = _timed_render(mod, program, scene, FRAME_W, FRAME_H)
         rows.append({"scene": os.path.splitext(os.path.basename(script))[0], "variant": variant,
@@ -227,11 +235,11 @@ def _scene_rows(kind: str, rows: list[dict], md: list[str], line) -> list[dict]:
     return out
 
 
-def _wall(cmd: list[str], repeats: int = 2) -> float:
+def _wall(cmd: list[str], repeats: int = 2, env: dict | None = None, timeout: float | None = None) -> float:
     times = []
     for _ in range(repeats):
         t0 = time.perf_counter()
-        subprocess.run(cmd, capture_output=True, check=True)
+        subprocess.run(cmd, capture_output=True, check=True, env={**os.environ, **(env or {})}, timeout=timeout)
         times.append(time.perf_counter() - t0)
     return min(times)
 
@@ -311,12 +319,12 @@ def run() -> int:
 
     # scale
     md += ["## Scale", "", "N spheres spread over a 40-unit square, 320x240, 1 sample, shadows off; compile "
-           "time is the first render's excess over the next (Mesa's shader cache off). Uniform programs stop at "
-           "256, like unculled constant ones, to keep the bench short.", "",
+           "time is the first render's excess over the next (Mesa's shader cache off). Each evaluator stops where "
+           "it would take minutes (SCALE_RUNS in tools/bench_perf.py); generate ms for data is the encoding.", "",
            "| N | variant | read ms | generate ms | source KiB | compile s | frame ms |",
            "|---:|---|---:|---:|---:|---:|---:|"]
     scale_rows = []
-    for variant, cull, top in (("constant", True, SCALE_N[-1]), ("constant", False, 256), ("uniform", False, 256)):
+    for variant, cull, top in SCALE_RUNS:
         for n in [n for n in SCALE_N if n <= top]:
             r = _run_worker("scale", str(n), variant, "cull" if cull else "nocull")
             if isinstance(r, str):
@@ -326,14 +334,35 @@ def run() -> int:
             row = r["rows"][0]
             scale_rows.append(row)
             rows.append({"section": "scale", **row})
-            md.append(f"| {n} | {variant} | {row['read_ms']:.0f} | {row['generate_ms']:.0f} | "
+            md.append(f"| {n} | {row['variant']} | {row['read_ms']:.0f} | {row['generate_ms']:.0f} | "
                       f"{row['source_kb']:.0f} | {row['compile_s']:.2f} | {row['frame_ms']:.0f} |")
             print(f"scale {n} {variant}: {row['frame_ms']:.0f} ms", flush=True)
-    for variant in ("constant, culled", "constant", "uniform"):
+    for variant in sorted({r["variant"] for r in scale_rows}):
         sub = [r for r in scale_rows if r["variant"] == variant]
         md.append(f"\nGrowth exponent ({variant}, N >= 16): frame time "
                   f"N^{_fit_exponent([r['n'] for r in sub], [r['frame_ms'] for r in sub]):.2f}, compile time "
                   f"N^{_fit_exponent([r['n'] for r in sub], [r['compile_s'] for r in sub]):.2f}.")
+
+    # whole bakes at scale, as a user runs them: the variant the bake chooses
+    md += ["", "## Bakes at scale", "", "`./sdf bake` whole-process wall time (Blender's start included), 320x240, "
+           "1 sample, the evaluator codegen.choose_variant picks; best of 2.", "",
+           "| scene | seconds | ratio to 16 spheres |", "|---|---:|---:|"]
+    bake_cmd = [os.path.join(ROOT, "sdf"), "bake", "", "--out", os.path.join(tmp, "scale.exr"), "--samples", "1"]
+    base = None
+    runs = [(f"{n} spheres", os.path.join(ROOT, "tools", "bench_scenes", "spheres.py"), {"SDF_BENCH_SPHERES": str(n)})
+            for n in BAKE_N]
+    runs.append(("tree 100 levels deep", os.path.join(ROOT, "tools", "bench_scenes", "deep_tree.py"), {}))
+    for label, script, env in runs:
+        bake_cmd[2] = script
+        try:
+            seconds = _wall(bake_cmd, env=env, timeout=WORKER_TIMEOUT)
+        except (subprocess.SubprocessError, OSError) as exc:
+            md.append(f"| {label} | failed: {type(exc).__name__} | |")
+            continue
+        base = seconds if base is None else base
+        rows.append({"section": "bake scale", "what": label, "seconds": seconds})
+        md.append(f"| {label} | {seconds:.2f} | {seconds / base:.2f} |")
+        print(f"bake {label}: {seconds:.2f} s", flush=True)
 
     with open(os.path.join(out_dir, "perf.csv"), "w", newline="", encoding="utf-8") as f:
         keys = sorted({k for r in rows for k in r})
@@ -371,7 +400,7 @@ def _plots(out_dir: str, method_rows: list[dict], scale_rows: list[dict], render
         plt.close(fig)
     if scale_rows:
         fig, ax = plt.subplots(figsize=(7, 4))
-        for variant in ("constant, culled", "constant", "uniform"):
+        for variant in sorted({r["variant"] for r in scale_rows}):
             sub = [r for r in scale_rows if r["variant"] == variant]
             if sub:
                 ax.loglog([r["n"] for r in sub], [r["frame_ms"] / 1000 for r in sub], "o-", label=f"frame, {variant}")

@@ -33,8 +33,6 @@ pytest_add_cli_args_test_selection=tests/core
 also_copy=
     addon/__init__.py
     glsl
-do_not_mutate=
-    addon/core/plot.py
 do_not_mutate_patterns=
     ^\s*(emit\(|\[)?f?"(\\n)?\s*//[^"]*"\)?,?\s*$
 """

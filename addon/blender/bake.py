@@ -10,6 +10,7 @@ from typing import Callable, Optional, Sequence
 import bpy
 import numpy as np
 
+from ..core.bounds import beyond_reach
 from ..core.codegen import choose_variant, generate
 from ..core.tree_data import DataError
 from ..core.ir import Problem
@@ -73,7 +74,24 @@ def render_scene(
         )
     except ShaderError as exc:
         raise BakeError(str(exc).splitlines()[0]) from exc
-    return result, tree.problems
+    return result, tree.problems + _render_problems(scene, tree, result, dg)
+
+
+# Share of pixels that may use the whole step budget before a bake warns.
+BUDGET_WARNING_FRACTION = 0.01
+
+
+def _render_problems(scene, tree, result: RenderResult, dg) -> list[Problem]:
+    """What the finished image says about the settings: roots out of the
+    camera's reach, and a step budget too small for the view."""
+    eye = np.array(scene.camera.evaluated_get(dg).matrix_world.translation, dtype=np.float64)
+    out = beyond_reach(tree.roots, eye, scene.sdf.max_distance)
+    budget = scene.sdf.max_steps
+    spent = float((result.steps >= budget).mean())
+    if spent > BUDGET_WARNING_FRACTION:
+        out.append(Problem(scene.name, f"{100 * spent:.0f} % of pixels used the whole step budget ({budget}); "
+                                       "raise Step Budget if edges or grazing surfaces look cut"))
+    return out
 
 
 def exr_channels(result: RenderResult) -> dict[str, np.ndarray]:

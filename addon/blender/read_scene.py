@@ -9,6 +9,7 @@ from typing import Optional
 import bpy
 import numpy as np
 
+from ..core.bounds import blend_problems, value_range_problem
 from ..core.frame import Lighting, TraceSettings, View
 from ..core.ir import Algebraic, Node, Operation, Primitive, Problem, SceneTree
 from ..core.polynomial import PolynomialError, parse
@@ -28,10 +29,14 @@ def _sdf_parent(obj) -> Optional[bpy.types.Object]:
     return p
 
 
-def _primitive(obj, matrix: np.ndarray, problems: list[Problem]) -> Primitive:
+def _primitive(obj, matrix: np.ndarray, problems: list[Problem]) -> Optional[Primitive]:
     s = obj.sdf
     prim = Primitive(obj.name, s.primitive, matrix, radius=s.radius, size=tuple(s.size),
                      rounding=s.rounding, minor_radius=s.minor_radius, height=s.height)
+    problem = value_range_problem(prim)
+    if problem is not None:
+        problems.append(problem)
+        return None
     sizes = {
         "SPHERE": (s.radius,),
         "BOX": tuple(s.size),
@@ -109,16 +114,15 @@ def read_tree(scene: bpy.types.Scene, depsgraph, for_render: bool = True) -> Sce
         kids = [n for n in (build(c) for c in sorted(children.get(o.name, []), key=lambda c: c.name)) if n is not None]
         if o.sdf.kind in ("PRIMITIVE", "ALGEBRAIC"):
             matrix = _matrix(o.evaluated_get(depsgraph).matrix_world)
-            if o.sdf.kind == "PRIMITIVE":
-                leaf = _primitive(o, matrix, problems)
-            else:
-                leaf = _algebraic(o, matrix, problems)
-                if leaf is None:  # bad polynomial: reported, the rest of the scene still draws
-                    return Operation(o.name, "UNION", 0.0, kids) if kids else None
+            leaf = (_primitive if o.sdf.kind == "PRIMITIVE" else _algebraic)(o, matrix, problems)
+            if leaf is None:  # bad input: reported, the rest of the scene still draws
+                return Operation(o.name, "UNION", 0.0, kids) if kids else None
             return Operation(o.name, "UNION", 0.0, [leaf, *kids]) if kids else leaf
         if not kids:
             problems.append(Problem(o.name, f"{o.sdf.operation.lower()} has no SDF operands (parent SDF objects to it)"))
-        return Operation(o.name, o.sdf.operation, max(float(o.sdf.blend), 0.0), kids)
+        op = Operation(o.name, o.sdf.operation, max(float(o.sdf.blend), 0.0), kids)
+        problems.extend(blend_problems(op))
+        return op
 
     roots = [n for n in (build(o) for o in sorted(children.get(None, []), key=lambda c: c.name)) if n is not None]
     return SceneTree(roots, problems)

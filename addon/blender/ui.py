@@ -6,7 +6,7 @@ from __future__ import annotations
 import bpy
 
 from ..core.ir import Algebraic, Operation, Primitive
-from . import overlay, read_scene
+from . import overlay
 from .props import OPERATION_ITEMS, PRIMITIVE_ITEMS
 
 _PRIMITIVE_ICONS = {"SPHERE": "MESH_UVSPHERE", "BOX": "MESH_CUBE", "TORUS": "MESH_TORUS",
@@ -143,7 +143,7 @@ class VIEW3D_PT_sdf_tree(bpy.types.Panel):
             box.label(text=f"Samples {sch.samples_done} / {sch.target_samples} ({done})", icon="RENDER_RESULT")
             box.label(text=f"Last pass {1000 * sch.last_pass_seconds:.0f} ms", icon="TIME")
         layout.prop(scene.sdf, "show_in_viewport")
-        tree = read_scene.read_tree(scene, context.evaluated_depsgraph_get(), for_render=False)
+        tree = overlay.prepare(scene, context.evaluated_depsgraph_get()).tree  # read once per change
         problems: dict[str, list[str]] = {}
         for p in tree.problems:
             problems.setdefault(p.name, []).append(p.message)

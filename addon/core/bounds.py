@@ -14,7 +14,7 @@ from typing import Optional
 
 import numpy as np
 
-from .ir import Algebraic, Node, Operation, Primitive
+from .ir import Algebraic, Node, Operation, Primitive, Problem
 
 Sphere = tuple[np.ndarray, float]
 
@@ -95,3 +95,48 @@ def bound(node: Node) -> Optional[Sphere]:
     candidates = kids if node.op == "INTERSECTION" else kids[:1]
     bounded = [k for k in candidates if k is not None]
     return min(bounded, key=lambda k: k[1]) if bounded else None
+
+
+# Largest magnitude a scene value may have: float32 (the GPU's floats) holds
+# 3.4e38, and a distance computation squares lengths.
+MAX_SCENE_VALUE = 1e18
+
+
+def value_range_problem(prim: Primitive) -> Optional[Problem]:
+    """A fatal problem where a primitive's transform or sizes are not finite
+    or too large for the GPU's 32-bit floats, which would overflow to
+    infinities; None when they are fine."""
+    values = np.concatenate([np.ravel(prim.matrix), np.ravel(prim.size),
+                             [prim.radius, prim.rounding, prim.minor_radius, prim.height]])
+    largest = float(np.max(np.abs(values))) if np.all(np.isfinite(values)) else float("inf")
+    if largest <= MAX_SCENE_VALUE:
+        return None
+    return Problem(prim.name, f"a transform or size of {largest:.3g} is too large for the GPU's 32-bit floats "
+                              f"(at most {MAX_SCENE_VALUE:.0e}); it draws nothing", fatal=True)
+
+
+def blend_problems(op: Operation) -> list[Problem]:
+    """A warning where a soft operation's blend radius exceeds every
+    operand's size: the blend then swallows its operands whole."""
+    if op.blend <= 0.0:
+        return []
+    sizes = [b[1] * 2.0 for b in (bound(c) for c in op.children) if b is not None]
+    if not sizes or op.blend <= max(sizes):
+        return []
+    return [Problem(op.name, f"blend radius {op.blend:.3g} is larger than its operands (the largest is "
+                             f"{max(sizes):.3g} across): the blend swallows them; use a smaller Blend")]
+
+
+def beyond_reach(roots: list[Node], eye: np.ndarray, max_distance: float) -> list[Problem]:
+    """A warning for each root whose bound lies wholly beyond ``max_distance``
+    of the camera at ``eye``: rays stop before it, so it is not drawn."""
+    out = []
+    for root in roots:
+        b = bound(root)
+        if b is None:
+            continue
+        gap = float(np.linalg.norm(np.asarray(b[0]) - np.asarray(eye))) - b[1]
+        if gap > max_distance:
+            out.append(Problem(root.name, f"lies {gap:.3g} units from the camera, beyond the max distance "
+                                          f"({max_distance:.3g}): it is not drawn; raise Max Distance"))
+    return out

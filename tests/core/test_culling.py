@@ -187,3 +187,31 @@ def test_uniform_programs_group_in_tree_order():
     kept = codegen.generate(tree(31.0), cull=True)
     first = int(re.search(r"sdSphere\(opTransform\(p, scene\.v\[(\d+)\]", kept.fragment_source).group(1))
     assert kept.values[first][3] == -31.0  # the uniform program still reads s0 first
+
+
+def test_out_of_range_values_are_refused_and_never_culled():
+    """A value past float32's safe range is a fatal problem; a non-finite
+    transform has no bound (so it is never culled, when in doubt evaluated)."""
+    ok = ir.Primitive("ok", "SPHERE", np.eye(4), radius=1e17)
+    assert bounds.value_range_problem(ok) is None
+    for bad in (ir.Primitive("big", "SPHERE", np.eye(4), radius=1e19),
+                ir.Primitive("inf", "BOX", np.diag([np.inf, 1.0, 1.0, 1.0])),
+                ir.Primitive("nan", "TORUS", np.eye(4), minor_radius=float("nan"))):
+        p = bounds.value_range_problem(bad)
+        assert p is not None and p.fatal and p.name == bad.name and "32-bit floats" in p.message
+    assert bounds.bound(ir.Primitive("inf", "SPHERE", np.diag([np.inf, 1.0, 1.0, 1.0]))) is None
+
+
+def test_reach_and_blend_warnings_need_a_bound():
+    far = np.eye(4)
+    far[:3, 3] = (0.0, 50.0, 0.0)
+    ball = ir.Primitive("ball", "SPHERE", far, radius=2.0)
+    floor = ir.Primitive("floor", "PLANE", np.eye(4))
+    assert [p.name for p in bounds.beyond_reach([ball, floor], np.zeros(3), 47.9)] == ["ball"]
+    assert bounds.beyond_reach([ball, floor], np.zeros(3), 48.1) == []  # 48 to the sphere's near side
+    soft = ir.Operation("soft", "UNION", 4.5, [ball, ir.Primitive("b2", "SPHERE", np.eye(4), radius=1.0)])
+    (p,) = bounds.blend_problems(soft)
+    assert p.name == "soft" and "larger than its operands (the largest is 4 across)" in p.message
+    soft.blend = 3.9
+    assert bounds.blend_problems(soft) == []
+    assert bounds.blend_problems(ir.Operation("s", "UNION", 9.0, [floor])) == []  # unbounded: no size to compare

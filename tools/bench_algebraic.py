@@ -32,7 +32,6 @@ def run(root: str, module: str) -> int:
     from conftest import SceneBuilder
 
     bake = importlib.import_module(module + ".addon.blender.bake")
-    plot = importlib.import_module(module + ".addon.core.plot")
     surfaces = [e for e in aref.HARD_SURFACES if aref.degree(aref.entry_terms(e)) <= 10]
     rows = []
     t_start = time.perf_counter()
@@ -85,16 +84,24 @@ def run(root: str, module: str) -> int:
         pts = [s for s in summary if s["estimator"] == est]
         series_a.append(dict(label=est, x=[p["mean_steps"] for p in pts], y=[max(p["depth_median"], 1e-7) for p in pts]))
         series_b.append(dict(label=est, x=[p["frame_ms"] for p in pts], y=[max(p["mismatch"], 1e-5) for p in pts]))
-    left = plot.line_plot(series_a, title="Depth error against steps", xlabel="mean steps per pixel",
-                          ylabel="depth p99 / R (median case)", logx=True, logy=True, width=700, height=500)
-    right = plot.line_plot(series_b, title="Hit/miss mismatch against frame time", xlabel=f"frame time, ms ({renderer.split(' (')[0]})",
-                           ylabel="mismatch rate (mean)", logx=True, logy=True, width=700, height=500)
     docs = os.path.join(root, "docs")
     os.makedirs(docs, exist_ok=True)
-    figure = plot.hstack_images([left, right], gap=8)
+    plt = _pyplot()
+    fig, axes = plt.subplots(1, 2, figsize=(13, 4.8))
+    for ax, series, title, xlabel, ylabel in (
+            (axes[0], series_a, "Depth error against steps", "mean steps per pixel", "depth p99 / R (median case)"),
+            (axes[1], series_b, "Hit/miss mismatch against frame time",
+             f"frame time, ms ({renderer.split(' (')[0]})", "mismatch rate (mean)")):
+        for s in series:
+            ax.loglog(s["x"], s["y"], marker="o", label=s["label"])
+        ax.set(title=title, xlabel=xlabel, ylabel=ylabel)
+        ax.grid(True, which="both", alpha=0.3)
+        ax.legend()
+    fig.tight_layout()
     for folder in (out, docs):  # docs/ holds the copies the README shows
-        plot.write_png(os.path.join(folder, "algebraic.png"), figure)
-    _heatmaps(root, module, plot, SceneBuilder, cases, aref, bake, (out, docs))
+        fig.savefig(os.path.join(folder, "algebraic.png"), dpi=100)
+    plt.close(fig)
+    _heatmaps(SceneBuilder, cases, aref, bake, (out, docs))
     print(f"sdf bench: wrote bench/algebraic.csv, .md, .png and algebraic_heatmap.png "
           f"in {time.perf_counter() - t_start:.0f} s")
     return 0
@@ -122,10 +129,22 @@ def _summarise(rows):
     return out
 
 
-def _heatmaps(root, module, plot, SceneBuilder, cases, aref, bake, folders):
-    """Steps per pixel on the paper's Figure 4 surface, one map per estimator."""
+def _pyplot():
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    return plt
+
+
+def _heatmaps(SceneBuilder, cases, aref, bake, folders):
+    """Steps per pixel on the paper's Figure 4 surface, one map per estimator
+    (light blue 1 step, red 70 or more)."""
+    from matplotlib.colors import LinearSegmentedColormap
+
     entry = next(e for e in aref.HARD_SURFACES if e["name"] == "kummer_paper")
-    images = []
+    maps = []
     for est in ESTIMATORS:
         b = SceneBuilder(f"heatmap {est}")
         try:
@@ -134,10 +153,17 @@ def _heatmaps(root, module, plot, SceneBuilder, cases, aref, bake, folders):
             b.scene.sdf.max_steps = 256
             b.scene.sdf.shadows = False
             result, _ = bake.render_scene(b.scene, samples=1)
-            images.append(plot.label_image(plot.heatmap(result.steps, low=1, high=70), est))
+            maps.append(result.steps)
         finally:
             b.remove()
-    strip = plot.hstack_images(images, gap=6)
-    figure = plot.vstack_images([strip, plot.heatmap_legend(320, 44, 1, 70)], gap=6)
+    plt = _pyplot()
+    cmap = LinearSegmentedColormap.from_list("steps", ["#bfe3ff", "#3a7bd5", "#f2c14e", "#d62828"])
+    fig, axes = plt.subplots(1, len(maps), figsize=(3.2 * len(maps), 3.0))
+    for ax, est, steps in zip(axes, ESTIMATORS, maps):
+        image = ax.imshow(np.clip(steps, 1, 70), cmap=cmap, vmin=1, vmax=70)
+        ax.set_title(est)
+        ax.axis("off")
+    fig.colorbar(image, ax=list(axes), shrink=0.8, label="steps per pixel")
     for folder in folders:
-        plot.write_png(os.path.join(folder, "algebraic_heatmap.png"), figure)
+        fig.savefig(os.path.join(folder, "algebraic_heatmap.png"), dpi=100)
+    plt.close(fig)

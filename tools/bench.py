@@ -1,0 +1,256 @@
+# SPDX-License-Identifier: GPL-3.0-or-later
+"""``./sdf bench [demo|viewport|algebraic|perf]``: the benches (dev tools, not
+shipped with the extension), run by addon/blender/standalone.py under the
+bpy wheel's Python.
+
+- demo: frame time and steps per pixel of every demo scene;
+- viewport: the overlay's progressive passes (docs/viewport.png, bench/viewport.md);
+- algebraic: tools/bench_algebraic.py; perf: tools/bench_perf.py.
+"""
+from __future__ import annotations
+
+import importlib
+import os
+import sys
+
+import numpy as np
+
+ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
+STANDALONE = os.path.join(ROOT, "addon", "blender", "standalone.py")
+sys.path.insert(0, os.path.dirname(STANDALONE))
+import standalone  # noqa: E402
+
+
+def bench_one(script: str, width: int, height: int, repeats: int) -> int:
+    """Time one scene: median wall time of ``repeats`` single-sample renders
+    after a warm-up (which compiles), plus steps per pixel. Prints JSON."""
+    import json
+    import statistics
+    import time
+
+    import bpy
+    import gpu
+
+    standalone.enable_from_source()
+    if standalone._run_scene(script):
+        return 1
+    bake = importlib.import_module(standalone.MODULE + ".addon.blender.bake")
+    scene = bpy.context.scene
+    result, _ = bake.render_scene(scene, width, height, samples=1)
+    times = []
+    for _ in range(repeats):
+        t0 = time.perf_counter()
+        result, _ = bake.render_scene(scene, width, height, samples=1)
+        times.append(time.perf_counter() - t0)
+    steps = result.steps
+    print(json.dumps({
+        "scene": os.path.splitext(os.path.basename(script))[0],
+        "width": width, "height": height,
+        "frame_ms": 1000 * statistics.median(times),
+        "mean_steps": float(steps.mean()), "p99_steps": float(np.percentile(steps, 99)),
+        "hit_fraction": float((result.depth < 1e9).mean()),
+        "renderer": gpu.platform.renderer_get(),
+    }))
+    return 0
+
+
+def bench_viewport(script: str, width: int = 1280, height: int = 720) -> int:
+    """``sdf bench viewport``: the overlay's progressive passes on a demo scene
+    seen through its camera, over Blender's own drawing of a mesh pushed into
+    it, exactly as the draw handler runs them. Writes docs/viewport.png and
+    bench/viewport.md."""
+    import time
+
+    import bpy
+    import gpu
+
+    standalone.enable_from_source()
+    if standalone._run_scene(script):
+        return 1
+    overlay = importlib.import_module(standalone.MODULE + ".addon.blender.overlay")
+    scene = bpy.context.scene
+    bpy.ops.mesh.primitive_monkey_add(size=1.3, location=(2.0, -0.6, 1.0), rotation=(0.0, 0.0, 0.6))
+    bpy.context.active_object.select_set(False)
+    screen = bpy.data.screens["Layout"]
+    area = next(a for a in screen.areas if a.type == "VIEW_3D")
+    region = next(r for r in area.regions if r.type == "WINDOW")
+    space = area.spaces.active
+    space.shading.type = "SOLID"
+    dg = bpy.context.evaluated_depsgraph_get()
+    cam = scene.camera.evaluated_get(dg)
+    pm = cam.calc_matrix_camera(dg, x=width, y=height)
+    vm = cam.matrix_world.normalized().inverted()
+    state = overlay.ViewState()
+    off = gpu.types.GPUOffScreen(width, height)
+    for _ in range(2):  # warm-up: compiles the preview and full shaders, as a first edit would
+        with off.bind():
+            overlay.draw_view(scene, vm, pm, width, height, state)
+    moved = next(o for o in sorted(scene.objects, key=lambda o: o.name) if o.sdf.kind == "PRIMITIVE" and o.parent)
+    moved.location.x += 0.01  # an edit: values only, no compile
+    dg.update()
+    passes, redraws = [], []
+    t_start = time.perf_counter()
+    while not state.schedule.converged:
+        off.draw_view3d(scene, scene.view_layers[0], space, region, vm, pm)
+        before = state.passes_drawn
+        t0 = time.perf_counter()
+        with off.bind():
+            overlay.draw_view(scene, vm, pm, width, height, state)
+        redraws.append(time.perf_counter() - t0)
+        if state.error:
+            print(f"sdf bench: {state.error}", file=sys.stderr)
+            return 1
+        if state.passes_drawn != before:
+            passes.append((state.schedule.samples_done, state.schedule.last_pass_seconds))
+    wall = time.perf_counter() - t_start
+    # the same refinement with no per-redraw budget: whole passes as single draws
+    unbudgeted = overlay.ViewState()
+    for _ in range(2):
+        with off.bind():
+            overlay.draw_view(scene, vm, pm, width, height, unbudgeted, budget=float("inf"))
+    moved.location.x -= 0.01
+    dg.update()
+    whole = []
+    while not unbudgeted.schedule.converged:
+        with off.bind():
+            overlay.draw_view(scene, vm, pm, width, height, unbudgeted, budget=float("inf"))
+        whole.append(unbudgeted.schedule.last_pass_seconds)
+    # the screenshot: Blender's drawing, then the converged result composited over it
+    off.draw_view3d(scene, scene.view_layers[0], space, region, vm, pm)
+    with off.bind():
+        overlay.draw_view(scene, vm, pm, width, height, unbudgeted, budget=float("inf"))
+    assert unbudgeted.schedule.converged
+    moved.location.x += 0.01
+    dg.update()
+    with off.bind():
+        fb = gpu.state.active_framebuffer_get()
+        buf = fb.read_color(0, 0, width, height, 4, 0, "FLOAT")
+    pixels = np.array(buf.to_list(), dtype=np.float32).reshape(height, width, 4)[::-1]
+    off.free()
+    os.makedirs(os.path.join(ROOT, "docs"), exist_ok=True)
+    # the offscreen holds display-referred 8-bit values already: write them untouched
+    import OpenImageIO as oiio
+    img = oiio.ImageBuf(oiio.ImageSpec(width, height, 3, oiio.UINT8))
+    img.set_pixels(oiio.ROI(0, width, 0, height, 0, 1, 0, 3), np.ascontiguousarray(pixels[..., :3]))
+    shot = os.path.join(ROOT, "docs", "viewport.png")
+    img.write(shot)
+    preview = passes[0][1]
+    first_full = passes[1][1]
+    converged = sum(t for _, t in passes)
+    lines = [
+        f"GL renderer: {gpu.platform.renderer_get()}; {os.path.basename(script)} through its camera at "
+        f"{width}x{height}, a mesh composited in, after a value edit (shaders already compiled); "
+        "per-pass times include a GPU sync.", "",
+        "| measure | value |", "|---|---:|",
+        f"| first pass after a change (preview, 1/{overlay.prefs.preview_divisor()} res, no shadows) | "
+        f"{1000 * preview:.0f} ms |",
+        f"| first full-quality pass (pixel-centre sample) | {1000 * first_full:.0f} ms |",
+        f"| passes to convergence | {len(passes)} ({state.schedule.samples_done} samples) |",
+        f"| sum of pass times to convergence | {converged:.2f} s |",
+        f"| wall time to convergence, Blender's mesh drawing included | {wall:.2f} s |",
+        f"| redraws to convergence (budget {1000 * overlay.prefs.redraw_budget():.0f} ms each) | {len(redraws)} |",
+        f"| longest redraw while refining | {1000 * max(redraws):.0f} ms |",
+        f"| preview / full pass time | {preview / first_full:.2f} |",
+        f"| sum of pass times with whole passes as single draws (no budget) | {sum(whole):.2f} s |",
+    ]
+    lines += _redraw_at_scale(overlay)
+    text = "\n".join(lines) + "\n"
+    os.makedirs(os.path.join(ROOT, "bench"), exist_ok=True)
+    with open(os.path.join(ROOT, "bench", "viewport.md"), "w", encoding="utf-8") as f:
+        f.write(text)
+    print(text, end="")
+    print(f"sdf bench: screenshot {shot}, table bench/viewport.md")
+    return 0
+
+
+def _redraw_at_scale(overlay, n: int = 1000, width: int = 320, height: int = 240) -> list[str]:
+    """The Python cost of viewport redraws with ``n`` SDF objects: one that
+    changes nothing (a converged view, as Blender redraws for any reason)
+    and one after a value edit (the scene read and programs generated)."""
+    import statistics
+    import time
+
+    import bpy
+    import gpu
+
+    scene = bpy.data.scenes.new("redraw bench")
+    side = int(np.ceil(np.sqrt(n)))
+    for i in range(n):
+        obj = bpy.data.objects.new(f"Ball {i:04d}", None)
+        scene.collection.objects.link(obj)
+        obj.location = (40.0 * (i % side) / side - 20.0, 40.0 * (i // side) / side - 20.0, 0.0)
+        obj.sdf.kind = "PRIMITIVE"
+        obj.sdf.radius = 0.4
+    scene.sdf.viewport_samples = 1
+    vm = np.array([[1, 0, 0, 0], [0, 0.6, -0.8, 0], [0, 0.8, 0.6, -60], [0, 0, 0, 1]], dtype=np.float64)
+    f = 1.0 / np.tan(np.radians(25.0))
+    pm = np.array([[f * height / width, 0, 0, 0], [0, f, 0, 0], [0, 0, -1.0002, -0.2], [0, 0, -1, 0]])
+    state = overlay.ViewState()
+    off = gpu.types.GPUOffScreen(width, height)
+    with bpy.context.temp_override(scene=scene, view_layer=scene.view_layers[0]):
+        while not state.schedule.converged:
+            with off.bind():
+                overlay.draw_view(scene, vm, pm, width, height, state, budget=float("inf"))
+        idle = []
+        for _ in range(30):
+            t0 = time.perf_counter()
+            with off.bind():
+                overlay.draw_view(scene, vm, pm, width, height, state)
+            idle.append(time.perf_counter() - t0)
+        edited = []
+        for k in range(3):
+            scene.objects["Ball 0000"].location.z = 0.01 * (k + 1)
+            t0 = time.perf_counter()
+            overlay.prepare(scene, overlay.read_scene.depsgraph_for(scene))
+            edited.append(time.perf_counter() - t0)
+    off.free()
+    variant = overlay.prepare(scene, scene.view_layers[0].depsgraph).full.variant
+    return [f"| {n} objects ({variant} evaluator): unchanged redraw, median / worst of 30 | "
+            f"{1000 * statistics.median(idle):.2f} / {1000 * max(idle):.2f} ms |",
+            f"| {n} objects: read and generate after an edit (median of 3) | {1000 * statistics.median(edited):.0f} ms |"]
+
+
+def main(argv: list[str]) -> int:
+    """``sdf bench [demo|viewport]``: frame time and steps per pixel of every
+    demo scene, or the viewport overlay's progressive timings."""
+    import json
+    import subprocess
+
+    if argv and argv[0] == "viewport":
+        return bench_viewport(os.path.join(ROOT, "scenes", "csg_showcase.py"))
+    if argv and argv[0] == "perf":
+        return _bench_perf().run()
+    if argv and argv[0] == "algebraic":
+        standalone.enable_from_source()
+        return importlib.import_module(standalone.MODULE + ".addon.blender.bench_algebraic").run(ROOT, MODULE)
+    if argv and argv[0] not in ("demo",):
+        print(f"sdf bench: unknown benchmark '{argv[0]}' (available: demo, viewport, algebraic, perf)",
+              file=sys.stderr)
+        return 2
+    width, height, repeats = 640, 480, 5
+    rows = []
+    for name in sorted(os.listdir(os.path.join(ROOT, "scenes"))):
+        if not name.endswith(".py"):
+            continue
+        res = subprocess.run([sys.executable, STANDALONE, "bench-one", os.path.join(ROOT, "scenes", name),
+                              str(width), str(height), str(repeats)], capture_output=True, text=True)
+        line = [l for l in res.stdout.splitlines() if l.startswith("{")]
+        if res.returncode != 0 or not line:
+            sys.stderr.write(res.stderr)
+            print(f"sdf bench: scene {name} failed", file=sys.stderr)
+            return 1
+        rows.append(json.loads(line[-1]))
+    out_dir = os.path.join(ROOT, "bench")
+    os.makedirs(out_dir, exist_ok=True)
+    table = [f"GL renderer: {rows[0]['renderer']}; {width}x{height}, 1 sample per pixel, median of {repeats} frames.", "",
+             "| scene | frame time (ms) | mean steps/pixel | p99 steps/pixel | pixels hit |",
+             "|---|---:|---:|---:|---:|"]
+    for r in rows:
+        table.append(f"| {r['scene']} | {r['frame_ms']:.0f} | {r['mean_steps']:.1f} | {r['p99_steps']:.0f} | "
+                     f"{100 * r['hit_fraction']:.0f} % |")
+    text = "\n".join(table) + "\n"
+    with open(os.path.join(out_dir, "demo.md"), "w", encoding="utf-8") as f:
+        f.write(text)
+    print(text, end="")
+    print(f"sdf bench: table written to {os.path.join(out_dir, 'demo.md')}")
+    return 0
