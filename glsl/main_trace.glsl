@@ -18,38 +18,52 @@ vec2 sampleOffset(int index)
   return vec2(0.5) + ((index & 1) == 1 ? o : -o);
 }
 
+// One sample: its colour and coverage added in. Sample 0 (``first``) also
+// refines its depth and writes depth, normal and steps. main() calls it
+// with a literal ``first``, so the compiler keeps the refinement out of the
+// loop over the other samples.
+void traceSample(vec2 pixel, int index, bool first, bool transparent, inout vec3 color, inout float coverage)
+{
+  vec3 ro, rd;
+  cameraRay(pixel + sampleOffset(index), ro, rd);
+  TraceResult r = sphereTrace(ro, rd, first);
+  vec3 c;
+  vec3 n = vec3(0.0);
+  vec3 p = ro + rd * r.t;
+  if (r.hit) {
+    float footprint = pixelFootprint(cameraDepth(p));
+    float e = 0.05 * frame.trace.y * footprint + 1e-5 * length(p);
+    n = normalTetrahedron(p, e);
+    n = dot(n, rd) > 0.0 ? -n : n;  // two-sided surfaces face the viewer
+    c = shadeSurface(p, n, rd, footprint);
+    coverage += 1.0;
+  }
+  else {
+    c = transparent ? vec3(0.0) : shadeSky(rd);
+  }
+  color += c;
+  if (first) {
+    out_geometry = r.hit ? vec4(cameraDepth(p), n) : vec4(1e10, 0.0, 0.0, 0.0);
+    out_stats = vec4(float(r.steps), r.hit ? r.t : -1.0, r.hit ? windowDepth(p) : 1.0, float(g_inner_steps));
+    gl_FragDepth = r.hit ? windowDepth(p) : 1.0;
+  }
+}
+
 void main()
 {
   vec2 pixel = gl_FragCoord.xy - 0.5 + frame.viewport.zw;
   int samples = max(int(frame.trace.w), 1);
+  int base = int(frame.pixel.z);
   vec3 color = vec3(0.0);
   float coverage = 0.0;
   bool transparent = frame.options.x > 0.5;
-  for (int s = 0; s < samples; s++) {
-    vec3 ro, rd;
-    int index = int(frame.pixel.z) + s;
-    cameraRay(pixel + sampleOffset(index), ro, rd);
-    TraceResult r = sphereTrace(ro, rd, index == 0);
-    vec3 c;
-    vec3 n = vec3(0.0);
-    vec3 p = ro + rd * r.t;
-    if (r.hit) {
-      float footprint = pixelFootprint(cameraDepth(p));
-      float e = 0.05 * frame.trace.y * footprint + 1e-5 * length(p);
-      n = normalTetrahedron(p, e);
-      n = dot(n, rd) > 0.0 ? -n : n;  // two-sided surfaces face the viewer
-      c = shadeSurface(p, n, rd, footprint);
-      coverage += 1.0;
-    }
-    else {
-      c = transparent ? vec3(0.0) : shadeSky(rd);
-    }
-    color += c;
-    if (index == 0) {
-      out_geometry = r.hit ? vec4(cameraDepth(p), n) : vec4(1e10, 0.0, 0.0, 0.0);
-      out_stats = vec4(float(r.steps), r.hit ? r.t : -1.0, r.hit ? windowDepth(p) : 1.0, float(g_inner_steps));
-      gl_FragDepth = r.hit ? windowDepth(p) : 1.0;
-    }
+  int rest = 0;
+  if (base == 0) {
+    traceSample(pixel, 0, true, transparent, color, coverage);
+    rest = 1;
+  }
+  for (int s = rest; s < samples; s++) {
+    traceSample(pixel, base + s, false, transparent, color, coverage);
   }
   float alpha = transparent ? coverage / float(samples) : 1.0;
   out_color = vec4(color / float(samples), alpha);

@@ -78,6 +78,7 @@ TraceResult sphereTrace(vec3 ro, vec3 rd, bool refine)
   float best_err = 1e30;
   bool far = false;
   bool relax = true;
+  bool keep_relaxing = true;
   for (int i = 0; i < max_steps; i++) {
     float tol = threshold * pixelFootprint(depth0 + depth_rate * r.t);
     if (d < tol) {
@@ -94,40 +95,39 @@ TraceResult sphereTrace(vec3 ro, vec3 rd, bool refine)
     if (r.steps >= max_steps) {
       break;
     }
-    float step = relax ? d * stepFactor(d, d_prev, last) : d;
-    // SPHERE compiles no second call site: mapRay can be large (algebraic steps)
+    if (r.t + d > max_t) {
+      far = true;  // nothing within reach: the plain step alone passes max distance
+      break;
+    }
+    float step = d;
 #if SDF_LONG_STEPS
-    if (step > d) {
-      float d_next = mapRay(ro + rd * (r.t + step), rd);
-      r.steps++;
-      if (step <= d + d_next) {
-        d_prev = d;
-        d = d_next;
-        last = step;
-        r.t += step;
-        if (r.t > max_t) {
-          far = true;
-          break;
-        }
-        continue;
-      }
-      // RELAXED stays plain after its first refusal (Keinert et al.); the
-      // accelerated step adapts to the slope it just measured
-      relax = SDF_STEP_METHOD != 1;
-      if (r.steps >= max_steps) {
-        break;
-      }
+    if (relax) {
+      step = d * stepFactor(d, d_prev, last);
     }
 #endif
+    // one evaluation an iteration, accepted or not: a refused long step is
+    // retried as a plain one on the next iteration, so SIMD lanes that
+    // refuse never make the others wait for a second evaluation
+    float d_next = mapRay(ro + rd * (r.t + step), rd);
+    r.steps++;
+#if SDF_LONG_STEPS
+    if (step > d && step > d + d_next) {
+      // RELAXED stays plain after its first refusal (Keinert et al.); the
+      // accelerated step adapts to the slope it measures next
+      relax = false;
+      keep_relaxing = keep_relaxing && SDF_STEP_METHOD != 1;
+      continue;
+    }
+    relax = keep_relaxing;
+#endif
     d_prev = d;
-    last = d;
-    r.t += d;
+    d = d_next;
+    last = step;
+    r.t += step;
     if (r.t > max_t) {
       far = true;
       break;
     }
-    d = mapRay(ro + rd * r.t, rd);
-    r.steps++;
   }
   if (!r.hit && !far && best_err < CANDIDATE_PIXELS) {
     r.hit = true;

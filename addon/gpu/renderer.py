@@ -64,6 +64,18 @@ def tile_edge(tile_size: int) -> int:
     return max(16, int(tile_size))
 
 
+# Ray samples one bake draw may trace (pixels times samples): a 512 x 512
+# tile with 16 samples. Fewer, longer draws cost less (2x measured at
+# 1080p, 16 samples, llvmpipe); the cap keeps each draw short enough for
+# drivers' watchdogs.
+RAYS_PER_DRAW = 512 * 512 * 16
+
+
+def samples_per_draw(pixels: int, samples: int) -> int:
+    """Samples a bake draw of ``pixels`` traces at once."""
+    return max(1, min(samples, RAYS_PER_DRAW // max(pixels, 1)))
+
+
 def tiles(width: int, height: int, edge: int) -> list[tuple[int, int, int, int]]:
     """(x, y, w, h) tiles covering the image, y measured from the bottom row."""
     return [
@@ -229,11 +241,11 @@ class Renderer:
         tile_size: int = 512,
         progress: Optional[Callable[[int, int], None]] = None,
     ) -> RenderResult:
-        """Render a full image in tiles and read it back. Each sample is its
-        own draw (the shader traces one ray per pixel and draw): the pixel
-        centre first, which also gives depth, normal and steps, then the
-        jittered ones. Samples are summed on the GPU by :meth:`accumulate`,
-        the viewport's path, and each tile is read back once."""
+        """Render a full image in tiles and read it back. A draw traces
+        several samples per pixel (samples_per_draw): the pixel centre first,
+        which also gives depth, normal and steps, then the jittered ones.
+        Each draw's mean is summed on the GPU by :meth:`accumulate`, the
+        viewport's path, and each tile is read back once."""
         ensure_gpu()
         w, h = view.width, view.height
         edge = tile_edge(tile_size)
@@ -245,8 +257,10 @@ class Renderer:
         samples = max(1, samples)
         todo = tiles(w, h, edge)
         for i, (x, y, cw, ch) in enumerate(todo):
-            for sample in range(samples):
-                data = pack_frame(view, trace, lighting, (x, y), 1, sample)
+            per_draw = samples_per_draw(cw * ch, samples)
+            for sample in range(0, samples, per_draw):
+                count = min(per_draw, samples - sample)
+                data = pack_frame(view, trace, lighting, (x, y), count, sample)
                 if frame_ubo is None:
                     frame_ubo = gpu.types.GPUUniformBuf(data)
                 else:
@@ -263,7 +277,7 @@ class Renderer:
                             out[slot][y : y + ch, x : x + cw] = buffer_to_array(buf, ch, cw, 4)
                     gpu.state.depth_test_set("NONE")
                     gpu.state.depth_mask_set(False)
-                self.accumulate(target.accum_fb, (cw, ch), target.textures[0], 1.0 / samples, clear=sample == 0)
+                self.accumulate(target.accum_fb, (cw, ch), target.textures[0], count / samples, clear=sample == 0)
             with target.accum_fb.bind():
                 buf = target.accum_fb.read_color(0, 0, cw, ch, 4, 0, "FLOAT")
             out[0][y : y + ch, x : x + cw] = buffer_to_array(buf, ch, cw, 4)
