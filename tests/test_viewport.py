@@ -263,6 +263,31 @@ def test_a_redraw_reads_the_scene_only_after_a_change(builder, overlay):
         assert overlay.reads == reads + 1, f"redraws after change {i} read again"
 
 
+@pytest.mark.parametrize("preview", ["SPHERE", "RELAXED"])
+def test_the_preview_pass_steps_with_its_own_method(builder, overlay, preview):
+    """scene.sdf.preview_step_method: the first pass after a change steps
+    with it, the full passes with step_method; the converged image is that
+    of the full passes alone, whatever the preview used."""
+    scenes_ref.build_csg(builder)
+    scene = builder.scene
+    scene.sdf.viewport_samples = 2
+    w, h = 64, 48
+    vm, pm = camera_matrices(scene, w, h)
+    same = overlay.ViewState()
+    color_same, depth_same = overlay_frame(overlay, scene, vm, pm, w, h, same, passes=4)
+    assert overlay.prepare(scene, scene.view_layers[0].depsgraph).preview.step_method == "ACCELERATED"
+    scene.sdf.preview_step_method = preview
+    prep = overlay.prepare(scene, scene.view_layers[0].depsgraph)
+    assert prep.preview.step_method == preview and prep.full.step_method == "ACCELERATED"
+    state = overlay.ViewState()
+    overlay_frame(overlay, scene, vm, pm, w, h, state, passes=1)
+    assert state.schedule.samples_done == 0 and not state.error  # the preview pass drew
+    color, depth = overlay_frame(overlay, scene, vm, pm, w, h, state, passes=3)
+    assert same.schedule.converged and state.schedule.converged
+    np.testing.assert_array_equal(depth, depth_same)
+    np.testing.assert_array_equal(color, color_same)
+
+
 def test_slow_passes_spread_over_redraws(builder, overlay):
     """With a tiny time budget a full-quality pass takes several redraws,
     shows the previous result meanwhile, and ends bit-identical."""

@@ -102,7 +102,7 @@ def prepare(scene: bpy.types.Scene, dg) -> Prepared:
     global reads
     settings = scene.sdf
     key = (_generation, dg.as_pointer(), settings.show_in_viewport, settings.shadows, settings.step_method,
-           settings.culling)
+           settings.preview_step_method, settings.culling)
     cached = _prepared.get(scene.session_uid)
     if cached is not None and cached.key == key and _algebraic_inputs(cached.tree) == cached.inputs:
         return cached
@@ -117,6 +117,9 @@ def prepare(scene: bpy.types.Scene, dg) -> Prepared:
                        values=choose_variant(tree, interactive=True, cull=settings.culling))
         try:
             full = generate(tree, shadows=settings.shadows, **options)
+            # the schedule: the preview pass may step with its own method
+            if settings.preview_step_method != "SAME":
+                options["step_method"] = settings.preview_step_method
             preview = generate(tree, shadows=False, **options)
             digest = fingerprint([full.key, full.values.tobytes(), repr(light)])
         except DataError as exc:

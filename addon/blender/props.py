@@ -126,6 +126,12 @@ class SDF_PG_scene(bpy.types.PropertyGroup):
         name="Step Method", update=_redraw, items=STEP_METHOD_ITEMS, default=DEFAULT_STEP_METHOD,
         description="How far each tracing step goes. Every method keeps the guarantee that a ray never passes "
                     "the first surface; scenes with algebraic surfaces always use Sphere")
+    preview_step_method: EnumProperty(
+        name="Preview Steps", update=_redraw, default="SAME",
+        items=[("SAME", "Same", "The Step Method of the full-quality passes")] + STEP_METHOD_ITEMS,
+        description="Step method of the viewport's quick first pass after a change (its step budget is capped "
+                    "at 96); the later passes use Step Method. Same by default: on the demo scenes Accelerated "
+                    "left the fewest pixels out of steps in that pass at about the same time")
     hit_threshold: FloatProperty(name="Hit Threshold", update=_redraw, default=0.25, min=1e-4, soft_max=2.0, precision=3,
                                  description="A ray hits when the distance bound falls below this fraction of "
                                              "the pixel's footprint at that depth, so far surfaces cost no more "

@@ -97,6 +97,7 @@ class SCENE_PT_sdf(bpy.types.Panel):
         col = self.layout.column()
         col.use_property_split = True
         col.prop(s, "step_method")
+        col.prop(s, "preview_step_method")
         col.prop(s, "culling")
         col.prop(s, "max_steps")
         col.prop(s, "hit_threshold")
