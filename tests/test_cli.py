@@ -160,6 +160,13 @@ def test_unknown_command():
     assert errors(res) == ["sdf: unknown command 'frobnicate' (bake, demo, test, bench or mutate)"]
 
 
+def test_unknown_benchmark():
+    """The benches live in tools/ (not shipped); the launcher still finds them."""
+    res = sdf("bench", "frobnicate")
+    assert res.returncode == 2
+    assert errors(res) == ["sdf bench: unknown benchmark 'frobnicate' (available: demo, viewport, algebraic, perf)"]
+
+
 def test_bad_polynomial_exits_2_naming_the_object(scene_file, tmp_path):
     text = GOOD_SCENE + textwrap.dedent("""
         a = bpy.data.objects.new("Wavy", None)

@@ -219,10 +219,10 @@ def main(argv: list[str]) -> int:
     if argv and argv[0] == "viewport":
         return bench_viewport(os.path.join(ROOT, "scenes", "csg_showcase.py"))
     if argv and argv[0] == "perf":
-        return _bench_perf().run()
+        return standalone._tool("bench_perf").run()
     if argv and argv[0] == "algebraic":
         standalone.enable_from_source()
-        return importlib.import_module(standalone.MODULE + ".addon.blender.bench_algebraic").run(ROOT, MODULE)
+        return standalone._tool("bench_algebraic").run(ROOT, standalone.MODULE)
     if argv and argv[0] not in ("demo",):
         print(f"sdf bench: unknown benchmark '{argv[0]}' (available: demo, viewport, algebraic, perf)",
               file=sys.stderr)

@@ -11,8 +11,7 @@ import bpy
 import numpy as np
 
 from ..core.bounds import beyond_reach
-from ..core.codegen import choose_variant, generate
-from ..core.tree_data import DataError
+from ..core.codegen import generate_chosen
 from ..core.ir import Problem
 from ..gpu.renderer import RenderResult, ShaderError, get_renderer
 from ..output.image_io import OutputError, check_writable, write_image
@@ -56,12 +55,8 @@ def render_scene(
     # a bake's values are fixed while it renders: constants folded in, or
     # the data-driven evaluator for large scenes (codegen.choose_variant)
     n_samples = samples or scene.sdf.samples
-    variant = choose_variant(tree, interactive=False, rays=w * h * n_samples, cull=scene.sdf.culling)
-    try:
-        program = generate(tree, shadows=scene.sdf.shadows, values=variant, step_method=scene.sdf.step_method,
-                           cull=scene.sdf.culling)
-    except DataError as exc:
-        raise BakeError(str(exc)) from exc
+    program = generate_chosen(tree, interactive=False, rays=w * h * n_samples, shadows=scene.sdf.shadows,
+                              step_method=scene.sdf.step_method, cull=scene.sdf.culling)
     try:
         result = get_renderer().render(
             program,

@@ -17,8 +17,7 @@ import bpy
 import gpu
 import numpy as np
 
-from ..core.codegen import choose_variant, generate
-from ..core.tree_data import DataError
+from ..core.codegen import generate, generate_chosen
 from ..core.codegen import Program
 from ..core.frame import Lighting, TraceSettings, View
 from ..core.ir import SceneTree
@@ -113,16 +112,16 @@ def prepare(scene: bpy.types.Scene, dg) -> Prepared:
     full = preview = None
     error, digest = "", ""
     if settings.show_in_viewport and tree.roots:
-        options = dict(step_method=settings.step_method, cull=settings.culling,
-                       values=choose_variant(tree, interactive=True, cull=settings.culling))
+        options = dict(step_method=settings.step_method, cull=settings.culling)
         try:
-            full = generate(tree, shadows=settings.shadows, **options)
+            full = generate_chosen(tree, interactive=True, shadows=settings.shadows, **options)
             # the schedule: the preview pass may step with its own method
             if settings.preview_step_method != "SAME":
                 options["step_method"] = settings.preview_step_method
-            preview = generate(tree, shadows=False, **options)
+            preview = generate(tree, shadows=False, values=full.variant, **options)
             digest = fingerprint([full.key, full.values.tobytes(), repr(light)])
-        except DataError as exc:
+        except ValueError as exc:  # values the generator refuses: shown in the panel, nothing drawn
+            full = preview = None
             error = f"SDF viewport: {exc}"
     out = Prepared(key, tree, light, full, preview, digest, error, _algebraic_inputs(tree))
     _prepared[scene.session_uid] = out

@@ -392,6 +392,20 @@ def choose_variant(tree: SceneTree, interactive: bool, rays: float = 320 * 240, 
     return min(("constant", "data"), key=lambda v: estimated_seconds(v, leaves, rays))
 
 
+def generate_chosen(tree: SceneTree, interactive: bool, rays: float = 320 * 240, **options) -> Program:
+    """``generate`` with the variant choose_variant picks. A tree the data
+    evaluator cannot hold (its stack or deferral limits) falls back to a
+    generated program: slower to compile, never refused."""
+    variant = choose_variant(tree, interactive, rays, cull=options.get("cull", False))
+    try:
+        return generate(tree, values=variant, **options)
+    except tree_data.DataError:
+        if variant != "data":
+            raise
+        _, slots, _ = _leaf_counts(tree, options.get("cull", False))
+        return generate(tree, values=interactive_variant(slots) if interactive else "constant", **options)
+
+
 def interactive_variant(slots: int) -> str:
     """The value variant for interactive drawing of generated programs: the
     uniform buffer (a value edit never recompiles) while the scene's values

@@ -147,3 +147,14 @@ def test_the_data_program_does_not_change_with_the_scene():
     assert a.uniform_values.shape == (1, 4)
     assert a.data_texels.shape[1:] == (tree_data.DATA_WIDTH, 4)
     assert codegen.generate(_spheres(3), values="data", shadows=True).key != a.key
+
+
+def test_a_tree_too_deep_for_the_interpreter_falls_back_to_a_generated_program():
+    """1,024 leaves in a balanced tree of intersections need 11 stack slots:
+    the data evaluator the size would pick refuses it, and the chosen
+    program is a generated one instead, for bakes and the viewport alike."""
+    tree = ir.SceneTree([_balanced(10)])
+    assert codegen.choose_variant(tree, interactive=False) == "data"
+    assert codegen.generate_chosen(tree, interactive=False).variant == "constant"
+    assert codegen.generate_chosen(tree, interactive=True).variant == "constant"  # 6,000 slots: no uniform
+    assert codegen.generate_chosen(_spheres(300), interactive=False).variant == "data"
