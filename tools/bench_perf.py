@@ -37,8 +37,8 @@ SCENES += [os.path.join(ROOT, "tools", "bench_scenes", n) for n in ("csg5.py", "
 METHODS = ("SPHERE", "RELAXED", "ACCELERATED")
 SCALE_N = (1, 4, 16, 64, 256, 1024, 4096, 10000)
 # (variant, culled, largest N): each stops where it would take minutes to compile or draw
-SCALE_RUNS = (("data", True, 10000), ("data", False, 256), ("constant", True, 256), ("constant", False, 1024),
-              ("uniform", False, 256))
+SCALE_RUNS = (("data", True, 10000), ("data", False, 256), ("constant", True, 64), ("constant", False, 1024),
+              ("uniform", False, 64))
 # whole-process ./sdf bake of tools/bench_scenes/spheres.py at these N, and of deep_tree.py
 BAKE_N = (16, 1024, 4096, 10000)
 SCENE_SIZE = 5.0  # the demo scenes' extent, the unit of the depth error

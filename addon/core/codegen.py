@@ -393,12 +393,15 @@ def choose_variant(tree: SceneTree, interactive: bool, rays: float = 320 * 240, 
 
 
 def generate_chosen(tree: SceneTree, interactive: bool, rays: float = 320 * 240, **options) -> Program:
-    """``generate`` with the variant choose_variant picks. A tree the data
-    evaluator cannot hold (its stack or deferral limits) falls back to a
-    generated program: slower to compile, never refused."""
+    """``generate`` with the variant choose_variant picks; the data
+    evaluator culls whatever ``cull`` says (scene.sdf.culling is for the
+    generated programs). A tree the data evaluator cannot hold (its stack or
+    deferral limits) falls back to a generated program: slower to compile,
+    never refused."""
     variant = choose_variant(tree, interactive, rays, cull=options.get("cull", False))
     try:
-        return generate(tree, values=variant, **options)
+        # the data evaluator always culls: unculled it reads every leaf per evaluation
+        return generate(tree, values=variant, **{**options, "cull": options.get("cull", False) or variant == "data"})
     except tree_data.DataError:
         if variant != "data":
             raise

@@ -211,6 +211,10 @@ class Renderer:
         digest = hashlib.sha1(texels.tobytes()).hexdigest()
         if self._data is None or self._data[0] != digest:
             h, w = texels.shape[:2]
+            limit = gpu.capabilities.max_texture_size_get()
+            if h > limit:
+                raise ShaderError(f"SDF scene too large: its data needs {h} texture rows and this GPU's textures "
+                                  f"hold {limit} (GL_MAX_TEXTURE_SIZE); use fewer SDF objects")
             buf = gpu.types.Buffer("FLOAT", (h * w * 4,), np.ascontiguousarray(texels, dtype=np.float32).ravel())
             self._data = (digest, gpu.types.GPUTexture((w, h), format="RGBA32F", data=buf))
         return self._data[1]

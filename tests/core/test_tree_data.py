@@ -158,3 +158,10 @@ def test_a_tree_too_deep_for_the_interpreter_falls_back_to_a_generated_program()
     assert codegen.generate_chosen(tree, interactive=False).variant == "constant"
     assert codegen.generate_chosen(tree, interactive=True).variant == "constant"  # 6,000 slots: no uniform
     assert codegen.generate_chosen(_spheres(300), interactive=False).variant == "data"
+
+
+def test_the_chosen_data_program_always_culls():
+    """scene.sdf.culling is for generated programs; the data evaluator
+    unculled would read every leaf per evaluation."""
+    p = codegen.generate_chosen(_spheres(300), interactive=False, cull=False)
+    assert p.variant == "data" and tree_data.OP_BRANCH in {op for _, op in tree_data.instructions(p.values)}
