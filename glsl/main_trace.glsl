@@ -19,9 +19,10 @@ vec2 sampleOffset(int index)
 }
 
 // One sample: its colour and coverage added in. Sample 0 (``first``) also
-// refines its depth and writes depth, normal and steps. main() calls it
-// with a literal ``first``, so the compiler keeps the refinement out of the
-// loop over the other samples.
+// refines its depth and writes depth, normal and steps. Where the scene's
+// field is small to compile (SDF_FIRST_APART, a generated constant), main()
+// calls it with a literal ``first``, so the compiler keeps the refinement
+// out of the loop over the other samples.
 void traceSample(vec2 pixel, int index, bool first, bool transparent, inout vec3 color, inout float coverage)
 {
   vec3 ro, rd;
@@ -57,6 +58,7 @@ void main()
   vec3 color = vec3(0.0);
   float coverage = 0.0;
   bool transparent = frame.options.x > 0.5;
+#if SDF_FIRST_APART
   int rest = 0;
   if (base == 0) {
     traceSample(pixel, 0, true, transparent, color, coverage);
@@ -65,6 +67,12 @@ void main()
   for (int s = rest; s < samples; s++) {
     traceSample(pixel, base + s, false, transparent, color, coverage);
   }
+#else
+  // one inlined copy of the tracer: algebraic steps are large to compile twice
+  for (int s = 0; s < samples; s++) {
+    traceSample(pixel, base + s, base + s == 0, transparent, color, coverage);
+  }
+#endif
   float alpha = transparent ? coverage / float(samples) : 1.0;
   out_color = vec4(color / float(samples), alpha);
 }

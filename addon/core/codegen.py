@@ -324,15 +324,15 @@ GENERATED_VARIANTS = VALUE_VARIANTS[:2]  # with a generated map(): the ones alge
 UNIFORM_SLOT_LIMIT = 1024
 # Cost model of a bake, fitted to ./sdf bench perf "Scale" on llvmpipe (N
 # spread-out spheres; README "Speed"): the generated constant program's
-# compile time grows as N^1.8 (0.27 s at 16 leaves, 3.4 s at 256, 40 s at
-# 1,024) and its cost per ray as N^0.72; the data-driven evaluator compiles
-# once in about 0.3 s and its cost per ray grows with log N (a walk of the
-# bounding volume hierarchy), from about 7x the generated program's at 16
-# leaves to 1.5x at 1,024.
-_COMPILE_S = (0.2, 1.6e-4, 1.79)  # constant: a + b N^c seconds
-_RAY_US = (0.45, 0.72)  # constant: a (N / 16)^b microseconds a ray
-_DATA_COMPILE_S = 0.3
-_DATA_RAY_US = (3.5, 1.9)  # data: a + b log2(N / 16) microseconds a ray
+# compile time grows as N^1.77 (0.45 s at 16 leaves, 6.8 s at 256, 40 to 80 s
+# at 1,024) and its cost per ray as N^0.83; the data-driven evaluator
+# compiles once in about 2 s and its cost per ray grows with log N (a walk of
+# the bounding volume hierarchy), from about 18x the generated program's at
+# 16 leaves to 3x at 1,024.
+_COMPILE_S = (0.3, 3.7e-4, 1.77)  # constant: a + b N^c seconds
+_RAY_US = (0.22, 0.83)  # constant: a (N / 16)^b microseconds a ray
+_DATA_COMPILE_S = 2.0
+_DATA_RAY_US = (4.0, 2.6)  # data: a + b log2(N / 16) microseconds a ray
 # Generated source a leaf adds (unculled constant program), and the size
 # from which drivers' compilers give up (renderer.LARGE_SOURCE_BYTES).
 _SOURCE_BYTES_PER_LEAF = 215
@@ -457,11 +457,12 @@ _DATA_FILES = ["op_transform.glsl"] + [f for f, _ in _PRIMITIVE_GLSL.values()] +
                                                                                   "eval_data.glsl"]
 
 
-def _header(shadows: bool, entry: str, alg_n: int, method: str) -> str:
+def _header(shadows: bool, entry: str, alg_n: int, method: str, algebraic: bool = False) -> str:
     return ("// Generated constants.\n"
             f"#define SDF_SHADOWS {int(shadows and entry == 'trace')}\n#define ALG_N {alg_n}\n"
             f"#define SDF_STEP_METHOD {STEP_METHODS.index(method)}  // {method}\n"
-            f"#define SDF_LONG_STEPS {int(method != 'SPHERE')}\n")
+            f"#define SDF_LONG_STEPS {int(method != 'SPHERE')}\n"
+            f"#define SDF_FIRST_APART {int(not algebraic)}\n")
 
 
 def _typedef(slots: int) -> str:
@@ -541,7 +542,7 @@ def generate(tree: SceneTree, entry: str = "trace", shadows: bool = False, value
     parts.append(map_src)
     parts += [f"// ---- {name}\n{read_glsl(name)}" for name in tail]
     method = effective_step_method(bool(em.algebraic), step_method)
-    parts.insert(0, _header(shadows, entry, alg_n_used, method))
+    parts.insert(0, _header(shadows, entry, alg_n_used, method, bool(em.algebraic)))
     fragment = "\n".join(parts)
     if values == "constant":
         fragment = fold_constants(fragment, values_array)

@@ -118,11 +118,16 @@ class _Encoder:
         if not codes:
             return None
         fn = FUNCTIONS.index(op) + (3 if blend > 0.0 else 0)
-        acc = codes[0]
+        acc = _Code(list(codes[0].words), codes[0].need, codes[0].defer)
         for c in codes[1:]:
             swapped = c.need > acc.need
+            if swapped:
+                words = c.words + acc.words
+            else:  # the common case extends in place: a long fold stays linear
+                words = acc.words
+                words.extend(c.words)
+            words.append((OP_OP, fn, blend, 1.0 if swapped else 0.0))
             first, second = (c, acc) if swapped else (acc, c)
-            words = first.words + second.words + [(OP_OP, fn, blend, 1.0 if swapped else 0.0)]
             acc = _Code(words, max(first.need, second.need + 1), max(first.defer, second.defer))
         return acc
 

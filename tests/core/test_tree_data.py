@@ -114,7 +114,7 @@ def test_bakes_take_the_variant_the_cost_model_prefers():
     small, large = 320 * 240, 1920 * 1080 * 16
     assert codegen.choose_variant(_spheres(16), interactive=False, rays=large) == "constant"
     assert codegen.choose_variant(_spheres(16), interactive=False, rays=small) == "constant"
-    # 256 leaves: the generated program's compile (3.4 s measured) outweighs a small frame...
+    # 256 leaves: the generated program's compile (6.8 s measured) outweighs a small frame...
     assert codegen.choose_variant(_spheres(256), interactive=False, rays=small) == "data"
     # ...but not sixteen samples at 1080p, where its cheaper rays win
     assert codegen.choose_variant(_spheres(256), interactive=False, rays=large) == "constant"
