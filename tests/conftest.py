@@ -77,11 +77,10 @@ class SceneBuilder:
             layer.update()
 
     def remove(self):
-        for o in self.objects:
-            data = o.data
-            self.bpy.data.objects.remove(o)
-            if data is not None and data.users == 0:
-                self.bpy.data.batch_remove([data])
+        # one batch: removing 10,000 objects one by one takes half a minute
+        datas = [o.data for o in self.objects if o.data is not None]
+        self.bpy.data.batch_remove(self.objects)
+        self.bpy.data.batch_remove([d for d in datas if d.users == 0])
         self.bpy.data.scenes.remove(self.scene)
 
 

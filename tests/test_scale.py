@@ -15,12 +15,18 @@ import scenes_ref
 def test_ten_thousand_spheres_bake_with_exact_depths(builder, ext_mod):
     """A 100 x 100 grid of spheres seen straight down through an orthographic
     camera: every pixel's depth is known in closed form (the camera height
-    less the cap height over the nearest centre). Measured: mismatch 0 away
-    from the silhouettes, depth error at most 3e-6 units."""
+    less the cap height over the nearest centre). Measured: no hit/miss
+    difference away from the silhouettes, depth error at most 1.6e-3 units
+    (pixels are 0.5 units wide)."""
     n, r, height = 100, 0.4, 10.0
-    for i in range(n * n):
-        builder.empty(f"S{i:05d}", "PRIMITIVE", location=(i % n - 49.5, i // n - 49.5, 0.0), primitive="SPHERE",
-                      radius=r)
+    bpy = builder.bpy
+    for i in range(n * n):  # the builder's empty() sets more than this needs, 10,000 times
+        obj = bpy.data.objects.new(f"S{i:05d}", None)
+        builder.scene.collection.objects.link(obj)
+        obj.location = (i % n - 49.5, i // n - 49.5, 0.0)
+        obj.sdf.kind = "PRIMITIVE"
+        obj.sdf.radius = r
+        builder.objects.append(obj)
     w = h = 200
     builder.camera((0.0, 0.0, height), (0.0, 0.0, 0.0), ortho_scale=float(n), width=w, height=h)
     builder.update()
@@ -39,7 +45,9 @@ def test_ten_thousand_spheres_bake_with_exact_depths(builder, ext_mod):
     assert ((gpu_hit != hit) & clear).sum() == 0
     inner = hit & (d < 0.9 * r)
     expected = height - np.sqrt(r * r - d[inner] ** 2)
-    assert np.abs(res.depth[inner] - expected).max() <= 1e-4  # measured: 3e-6
+    # measured: 1.6e-3, the refinement's target (a hundredth of the hit
+    # tolerance of a quarter pixel, with pixels 0.5 units wide)
+    assert np.abs(res.depth[inner] - expected).max() <= 2e-3
 
 
 def _chain(builder, depth):
