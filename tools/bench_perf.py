@@ -35,6 +35,7 @@ STANDALONE = os.path.join(ROOT, "addon", "blender", "standalone.py")
 SCENES = [os.path.join(ROOT, "scenes", n) for n in ("bracket.py", "csg_showcase.py", "soft_blends.py")]
 SCENES += [os.path.join(ROOT, "tools", "bench_scenes", n) for n in ("csg5.py", "grazing_floor.py")]
 METHODS = ("SPHERE", "RELAXED", "ACCELERATED")
+SPHERES_SCENE = os.path.join(ROOT, "tools", "bench_scenes", "spheres.py")
 SCALE_N = (1, 4, 16, 64, 256, 1024, 4096, 10000)
 # (variant, culled, largest N): each stops where it would take minutes to compile or draw
 SCALE_RUNS = (("data", True, 10000), ("data", False, 256), ("constant", True, 64), ("constant", False, 1024),
@@ -154,28 +155,13 @@ def worker_variants(script: str) -> dict:
 
 
 def worker_scale(n: int, variant: str, cull: bool = True) -> dict:
-    """N spheres on a jittered grid in a 40-unit square, a camera above."""
-    mod = _setup(None)
+    """N spheres on a jittered grid in a 40-unit square, a camera above
+    (tools/bench_scenes/spheres.py, the scene the scale bakes use)."""
+    os.environ["SDF_BENCH_SPHERES"] = str(n)
+    mod = _setup(SPHERES_SCENE)
     import bpy
-    import numpy as np
 
     scene = bpy.context.scene
-    rng = np.random.default_rng(n)
-    side = math.ceil(math.sqrt(n))
-    for i in range(n):
-        obj = bpy.data.objects.new(f"Ball {i:05d}", None)
-        scene.collection.objects.link(obj)
-        obj.location = (40.0 * ((i % side) + 0.5) / side - 20.0 + rng.uniform(-0.2, 0.2),
-                        40.0 * ((i // side) + 0.5) / side - 20.0 + rng.uniform(-0.2, 0.2), 0.0)
-        obj.sdf.kind = "PRIMITIVE"
-        obj.sdf.primitive = "SPHERE"
-        obj.sdf.radius = min(0.4 * 40.0 / side, 2.0)
-    cam = bpy.data.objects.new("Camera", bpy.data.cameras.new("Camera"))
-    scene.collection.objects.link(cam)
-    cam.location = (0.0, -45.0, 40.0)
-    cam.rotation_euler = (math.radians(48.0), 0.0, 0.0)
-    scene.camera = cam
-    scene.sdf.shadows = False
     rs, codegen = mod(".addon.blender.read_scene"), mod(".addon.core.codegen")
     t0 = time.perf_counter()
     tree = rs.read_tree(scene, rs.depsgraph_for(scene), for_render=True)
@@ -349,8 +335,7 @@ def run() -> int:
            "| scene | seconds | ratio to 16 spheres |", "|---|---:|---:|"]
     bake_cmd = [os.path.join(ROOT, "sdf"), "bake", "", "--out", os.path.join(tmp, "scale.exr"), "--samples", "1"]
     base = None
-    runs = [(f"{n} spheres", os.path.join(ROOT, "tools", "bench_scenes", "spheres.py"), {"SDF_BENCH_SPHERES": str(n)})
-            for n in BAKE_N]
+    runs = [(f"{n} spheres", SPHERES_SCENE, {"SDF_BENCH_SPHERES": str(n)}) for n in BAKE_N]
     runs.append(("tree 100 levels deep", os.path.join(ROOT, "tools", "bench_scenes", "deep_tree.py"), {}))
     for label, script, env in runs:
         bake_cmd[2] = script
