@@ -209,4 +209,14 @@ MUTATIONS = [
       ("test_viewport_callback.py", "test_viewport.py")),
     M("stale-never-dropped", "addon/blender/overlay.py", "if now - s.last_draw > STALE_SECONDS and s.work_remaining]",
       "if now - s.last_draw > STALE_SECONDS and s.work_remaining and False]", ("test_viewport_callback.py",)),
+    # the data-driven evaluator (glsl/eval_data.glsl, addon/core/tree_data.py)
+    M("data-box-distance-unsigned", "glsl/eval_data.glsl",
+      "return length(max(q, 0.0)) + min(max(q.x, max(q.y, q.z)), 0.0);", "return length(max(q, 0.0));",
+      ("core/test_culling.py",)),
+    M("data-swap-flag-ignored", "glsl/eval_data.glsl",
+      "top = h.w > 0.5 ? dataOperation(int(h.y), top, s0, h.z) : dataOperation(int(h.y), s0, top, h.z);",
+      "top = dataOperation(int(h.y), s0, top, h.z);", ("core/test_tree_data.py",)),
+    M("data-deferred-group-dropped", "glsl/eval_data.glsl",
+      "        if (defer_near[dp] <= cuts[cp] && defer_near[dp] < top) {\n          pc = defer_at[dp];\n        }",
+      "", ("core/test_culling.py",)),
 ]

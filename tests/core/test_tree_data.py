@@ -31,7 +31,7 @@ def _chain(depth: int, deep_first: bool) -> ir.Node:
                             size=(1.1, 1.1, 1.1), minor_radius=0.3)
         op = ops[i % 3]
         blend = 0.1 if i % 4 == 0 else 0.0
-        kids = [node, prim] if deep_first or op == "DIFFERENCE" else [prim, node]
+        kids = [node, prim] if deep_first else [prim, node]  # a deep subtracted operand is emitted first, swapped
         node = ir.Operation(f"o{i}", op, blend, kids)
     return node
 
