@@ -112,7 +112,7 @@ class Renderer:
         self._batches: dict[str, gpu.types.GPUBatch] = {}
         self._target: Optional[_Target] = None
         self._failed: dict[str, str] = {}
-        self._data: Optional[tuple[str, gpu.types.GPUTexture]] = None  # (content digest, texture)
+        self._data: Optional[tuple] = None  # (content digest, texture, the values array it came from)
         self.compile_count = 0  # every compile attempt, failed ones included
 
     # -- shaders ---------------------------------------------------------
@@ -206,7 +206,11 @@ class Renderer:
             shader.uniform_sampler("scene_data", self._data_texture(program))
 
     def _data_texture(self, program: Program) -> gpu.types.GPUTexture:
-        """The data-driven program's scene texture, uploaded once per content."""
+        """The data-driven program's scene texture, uploaded once per content.
+        The same program's array is recognised without hashing it again: a
+        draw binds it per tile, and at 10,000 objects it is 1.4 MB."""
+        if self._data is not None and self._data[2] is program.values:
+            return self._data[1]
         texels = program.data_texels
         digest = hashlib.sha1(texels.tobytes()).hexdigest()
         if self._data is None or self._data[0] != digest:
@@ -216,7 +220,9 @@ class Renderer:
                 raise ShaderError(f"SDF scene too large: its data needs {h} texture rows and this GPU's textures "
                                   f"hold {limit} (GL_MAX_TEXTURE_SIZE); use fewer SDF objects")
             buf = gpu.types.Buffer("FLOAT", (h * w * 4,), np.ascontiguousarray(texels, dtype=np.float32).ravel())
-            self._data = (digest, gpu.types.GPUTexture((w, h), format="RGBA32F", data=buf))
+            self._data = (digest, gpu.types.GPUTexture((w, h), format="RGBA32F", data=buf), program.values)
+        else:
+            self._data = (self._data[0], self._data[1], program.values)
         return self._data[1]
 
     def _target_for(self, width: int, height: int) -> _Target:
