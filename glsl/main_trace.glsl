@@ -18,16 +18,40 @@ vec2 sampleOffset(int index)
   return vec2(0.5) + ((index & 1) == 1 ? o : -o);
 }
 
-// One sample: its colour and coverage added in. Sample 0 (``first``) also
-// refines its depth and writes depth, normal and steps. Where the scene's
-// field is small to compile (SDF_FIRST_APART, a generated constant), main()
-// calls it with a literal ``first``, so the compiler keeps the refinement
-// out of the loop over the other samples.
-void traceSample(vec2 pixel, int index, bool first, bool transparent, inout vec3 color, inout float coverage)
+// How far any ray through the pixel strays from its centre ray (ro, rd):
+// spread.x + spread.y t at parameter t. The largest offsets of origin and
+// direction over the pixel square are at its corners (the rays through a
+// square in the image plane are an affine family of origins on the near
+// plane and directions within a convex cone).
+vec2 pixelSpread(vec2 pixel, vec3 ro, vec3 rd)
+{
+  vec2 spread = vec2(0.0);
+  for (int k = 0; k < 4; k++) {
+    vec3 o, v;
+    cameraRay(pixel + vec2(float(k % 2), float(k / 2)), o, v);
+    spread = max(spread, vec2(length(o - ro), length(v - rd)));
+  }
+  return spread;
+}
+
+// One sample: its colour and coverage added in; returns the parameter up to
+// which every ray of the pixel is clear of surfaces (sample 0 with
+// SDF_SHARED_START only, else t_start). Sample 0 (``first``) also refines its
+// depth and writes depth, normal and steps. Where the scene's field is
+// isotropic (SDF_FIRST_APART, a generated constant: no algebraic surfaces),
+// main() calls it with literal arguments, so the compiler keeps the
+// refinement out of the loop over the other samples.
+float traceSample(vec2 pixel, int index, bool first, bool long_steps, float t_start, bool transparent,
+                  inout vec3 color, inout float coverage)
 {
   vec3 ro, rd;
   cameraRay(pixel + sampleOffset(index), ro, rd);
-  TraceResult r = sphereTrace(ro, rd, first);
+#if SDF_SHARED_START
+  vec2 spread = first ? pixelSpread(pixel, ro, rd) : vec2(-1.0);
+#else
+  vec2 spread = vec2(-1.0);
+#endif
+  TraceResult r = sphereTraceFrom(ro, rd, first, long_steps, t_start, spread);
   vec3 c;
   vec3 n = vec3(0.0);
   vec3 p = ro + rd * r.t;
@@ -48,6 +72,7 @@ void traceSample(vec2 pixel, int index, bool first, bool transparent, inout vec3
     out_stats = vec4(float(r.steps), r.hit ? r.t : -1.0, r.hit ? windowDepth(p) : 1.0, float(g_inner_steps));
     gl_FragDepth = r.hit ? windowDepth(p) : 1.0;
   }
+  return first ? r.clear_t : t_start;
 }
 
 void main()
@@ -58,19 +83,36 @@ void main()
   vec3 color = vec3(0.0);
   float coverage = 0.0;
   bool transparent = frame.options.x > 0.5;
-#if SDF_FIRST_APART
+#if SDF_SHARED_START
+  // bakes, several samples a draw: every draw traces the pixel centre first
+  // (its colour counts in the draw that holds sample 0), and the other
+  // samples start where its spheres prove every ray of the pixel clear, so
+  // close to the surface that plain steps serve them best
+  vec3 centre_color = vec3(0.0);
+  float centre_coverage = 0.0;
+  float t_start = traceSample(pixel, 0, true, true, 0.0, transparent, centre_color, centre_coverage);
   int rest = 0;
   if (base == 0) {
-    traceSample(pixel, 0, true, transparent, color, coverage);
+    color = centre_color;
+    coverage = centre_coverage;
     rest = 1;
   }
   for (int s = rest; s < samples; s++) {
-    traceSample(pixel, base + s, false, transparent, color, coverage);
+    traceSample(pixel, base + s, false, false, t_start, transparent, color, coverage);
+  }
+#elif SDF_FIRST_APART
+  int rest = 0;
+  if (base == 0) {
+    traceSample(pixel, 0, true, true, 0.0, transparent, color, coverage);
+    rest = 1;
+  }
+  for (int s = rest; s < samples; s++) {
+    traceSample(pixel, base + s, false, true, 0.0, transparent, color, coverage);
   }
 #else
   // one inlined copy of the tracer: algebraic steps are large to compile twice
   for (int s = 0; s < samples; s++) {
-    traceSample(pixel, base + s, base + s == 0, transparent, color, coverage);
+    traceSample(pixel, base + s, base + s == 0, true, 0.0, transparent, color, coverage);
   }
 #endif
   float alpha = transparent ? coverage / float(samples) : 1.0;

@@ -34,6 +34,14 @@
 // is within CANDIDATE_PIXELS hit tolerances, instead of a hole. Only the
 // last stretch where d keeps falling counts: a close pass the ray then moved
 // away from is a silhouette, and taking it would fatten silhouettes.
+// Shared start (Amanatides, "Ray tracing with cones", 1984, applied to the
+// unbounding spheres): every point of a ray within spread.x + spread.y t of
+// this one at parameter t lies inside the union of this ray's empty spheres
+// as long as each accepted step satisfies step <= d + d_next - 2 reach(t_next)
+// (consecutive spheres, shrunk by the reach, still overlap). clear_t is the
+// farthest parameter up to which that held: the pixel's anti-aliasing samples
+// start there instead of at the camera. It needs isotropic bounds (map()), so
+// algebraic programs, whose mapRay() is directional, do not use it.
 const int REFINE_STEPS = 6;
 const int BISECT_STEPS = 6;
 const float RELAX_OMEGA = 1.6;
@@ -45,6 +53,7 @@ struct TraceResult {
   bool hit;
   float t;
   int steps;
+  float clear_t;  // rays within the spread are empty of surfaces up to here
 };
 
 // How much longer than d the next step may be tried (1: no longer); the
@@ -61,7 +70,16 @@ float stepFactor(float d, float d_prev, float last)
   return 1.0;
 }
 
-TraceResult sphereTrace(vec3 ro, vec3 rd, bool refine)
+// How far a ray within ``spread`` of this one may be at parameter t, with a
+// margin for float32 rounding of the positions.
+float spreadReach(vec2 spread, vec3 ro, float t)
+{
+  return 1.001 * (spread.x + spread.y * t) + 1e-6 * (length(ro) + t);
+}
+
+// Trace from parameter t_start; long_steps false takes plain steps whatever
+// the method; spread.x < 0 tracks no shared start.
+TraceResult sphereTraceFrom(vec3 ro, vec3 rd, bool refine, bool long_steps, float t_start, vec2 spread)
 {
   int max_steps = max(int(frame.trace.x), 1);
   float threshold = frame.trace.y;
@@ -70,15 +88,16 @@ TraceResult sphereTrace(vec3 ro, vec3 rd, bool refine)
   // rays on a near plane far behind the view point
   float max_t = frame.trace.z - min(depth0, 0.0);
   float depth_rate = -dot(mat3(frame.world_to_cam) * rd, vec3(0.0, 0.0, 1.0));
-  TraceResult r = TraceResult(false, 0.0, 1);
-  float d = mapRay(ro, rd);
+  TraceResult r = TraceResult(false, t_start, 1, 0.0);
+  float d = mapRay(ro + rd * t_start, rd);
   float d_prev = d;
   float last = 0.0;
-  float best_t = 0.0;
+  float best_t = t_start;
+  bool clear = spread.x >= 0.0 && t_start == 0.0 && d > spreadReach(spread, ro, 0.0);
   float best_err = 1e30;
   bool far = false;
-  bool relax = true;
-  bool keep_relaxing = true;
+  bool relax = long_steps;
+  bool keep_relaxing = long_steps;
   for (int i = 0; i < max_steps; i++) {
     float tol = threshold * pixelFootprint(depth0 + depth_rate * r.t);
     if (d < tol) {
@@ -111,7 +130,7 @@ TraceResult sphereTrace(vec3 ro, vec3 rd, bool refine)
     float d_next = mapRay(ro + rd * (r.t + step), rd);
     r.steps++;
 #if SDF_LONG_STEPS
-    if (step > d && step > d + d_next) {
+    if (long_steps && step > d && step > d + d_next) {
       // RELAXED stays plain after its first refusal (Keinert et al.); the
       // accelerated step adapts to the slope it measures next
       relax = false;
@@ -120,6 +139,10 @@ TraceResult sphereTrace(vec3 ro, vec3 rd, bool refine)
     }
     relax = keep_relaxing;
 #endif
+    clear = clear && step <= d + d_next - 2.0 * spreadReach(spread, ro, r.t + step);
+    if (clear) {
+      r.clear_t = r.t + step;
+    }
     d_prev = d;
     d = d_next;
     last = step;
@@ -202,4 +225,9 @@ TraceResult sphereTrace(vec3 ro, vec3 rd, bool refine)
     }
   }
   return r;
+}
+
+TraceResult sphereTrace(vec3 ro, vec3 rd, bool refine)
+{
+  return sphereTraceFrom(ro, rd, refine, true, 0.0, vec2(-1.0));
 }

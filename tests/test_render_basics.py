@@ -54,13 +54,13 @@ def test_tiles_cover_the_image_once(ext_mod):
     assert np.all(cover == 1)
 
 
-def _render_variant(ext_mod, scene, variant, cull=True, samples=2):
+def _render_variant(ext_mod, scene, variant, cull=True, samples=2, **options):
     rs = ext_mod("addon.blender.read_scene")
     codegen = ext_mod("addon.core.codegen")
     dg = rs.depsgraph_for(scene)
     w, h = rs.render_size(scene, None, None)
     program = codegen.generate(rs.read_tree(scene, dg, for_render=True), values=variant, shadows=scene.sdf.shadows,
-                               step_method=scene.sdf.step_method, cull=cull)
+                               step_method=scene.sdf.step_method, cull=cull, **options)
     return ext_mod("addon.gpu.renderer").get_renderer().render(
         program, rs.camera_view(scene, dg, w, h), rs.trace_settings(scene), rs.lighting(scene, dg), samples=samples)
 
@@ -162,26 +162,50 @@ def test_the_culling_setting_reaches_the_bake(builder, ext_mod):
 
 def test_bakes_fold_the_values_and_render_the_same_image(builder, ext_mod):
     """A bake compiles the constant-folded variant: once per set of values,
-    and its image equals the uniform variant's (float32 values either way;
-    measured: depth, normal and colour identical to 1e-6 or better)."""
+    and its image equals the uniform variant's of the same structure (float32
+    values either way)."""
     _ball_scene(builder)
     renderer = ext_mod("addon.gpu.renderer").get_renderer()
     render_scene = ext_mod("addon.blender.bake").render_scene
     builder.scene.sdf.samples = 2
     baked, _ = render_scene(builder.scene)
-    uniform = _render_variant(ext_mod, builder.scene, "uniform")
+    uniform = _render_variant(ext_mod, builder.scene, "uniform", shared_start=True)
     n = renderer.compile_count
     render_scene(builder.scene)
     assert renderer.compile_count == n, "the same values compiled again"
     hit = baked.depth < 1e9
     assert hit.mean() > 0.3 and np.array_equal(hit, uniform.depth < 1e9)
-    np.testing.assert_allclose(baked.depth[hit], uniform.depth[hit], rtol=3e-6)
-    np.testing.assert_allclose(baked.normal, uniform.normal, atol=3e-5)
-    np.testing.assert_allclose(baked.color, uniform.color, atol=3e-5)
+    # the bake also folds its camera and settings (frame), which the
+    # compiler rounds differently: measured depth 8.8e-5 relative (3 %
+    # of the hit tolerance there), normal 1.2e-4, colour 7.9e-5
+    np.testing.assert_allclose(baked.depth[hit], uniform.depth[hit], rtol=1.5e-4)
+    np.testing.assert_allclose(baked.normal, uniform.normal, atol=2e-4)
+    np.testing.assert_allclose(baked.color, uniform.color, atol=1.5e-4)
     builder.scene.objects["Ball"].location.x = 0.8
     moved, _ = render_scene(builder.scene)
     assert renderer.compile_count == n + 1
     assert (np.abs(moved.depth - baked.depth) > 1e-3).mean() > 0.05
+
+
+def test_a_program_folded_for_one_view_refuses_another(builder, ext_mod):
+    """A bake's program carries its camera and settings as constants: drawn
+    for another view or budget it refuses instead of drawing the wrong
+    picture; the same view in other tiles and sample counts draws."""
+    _ball_scene(builder)
+    rs, codegen = ext_mod("addon.blender.read_scene"), ext_mod("addon.core.codegen")
+    frame = ext_mod("addon.core.frame")
+    renderer = ext_mod("addon.gpu.renderer").get_renderer()
+    scene = builder.scene
+    dg = rs.depsgraph_for(scene)
+    view, trace, light = rs.camera_view(scene, dg, 96, 64), rs.trace_settings(scene), rs.lighting(scene, dg)
+    program = codegen.generate(rs.read_tree(scene, dg, for_render=True), values="constant",
+                               frame=frame.pack_frame(view, trace, light))
+    res = renderer.render(program, view, trace, light, samples=3, tile_size=32)
+    assert (res.depth < 1e9).mean() > 0.3
+    for other in (rs.camera_view(scene, dg, 48, 32), view):
+        bad_trace = frame.TraceSettings(trace.max_steps + 1, trace.hit_threshold, trace.max_distance)
+        with pytest.raises(ValueError, match="another camera"):
+            renderer.render(program, other, trace if other is not view else bad_trace, light)
 
 
 def test_empty_scene_renders_background(builder, ext_mod):

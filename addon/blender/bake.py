@@ -12,6 +12,7 @@ import numpy as np
 
 from ..core.bounds import beyond_reach
 from ..core.codegen import generate_chosen
+from ..core.frame import pack_frame
 from ..core.ir import Problem
 from ..gpu.renderer import RenderResult, ShaderError, get_renderer
 from ..output.image_io import OutputError, check_writable, write_image
@@ -52,17 +53,21 @@ def render_scene(
     fatal = [p for p in tree.problems if p.fatal]
     if fatal:
         raise BakeError(f"object '{fatal[0].name}': {fatal[0].message}")
-    # a bake's values are fixed while it renders: constants folded in, or
-    # the data-driven evaluator for large scenes (codegen.choose_variant)
+    # a bake's values are fixed while it renders: constants folded in (the
+    # scene's and the camera's, budget's and lights'), or the data-driven
+    # evaluator for large scenes (codegen.choose_variant)
     n_samples = samples or scene.sdf.samples
+    view = read_scene.camera_view(scene, dg, w, h)
+    trace, lighting = read_scene.trace_settings(scene), read_scene.lighting(scene, dg)
     program = generate_chosen(tree, interactive=False, rays=w * h * n_samples, shadows=scene.sdf.shadows,
-                              step_method=scene.sdf.step_method, cull=scene.sdf.culling)
+                              step_method=scene.sdf.step_method, cull=scene.sdf.culling,
+                              frame=pack_frame(view, trace, lighting))
     try:
         result = get_renderer().render(
             program,
-            read_scene.camera_view(scene, dg, w, h),
-            read_scene.trace_settings(scene),
-            read_scene.lighting(scene, dg),
+            view,
+            trace,
+            lighting,
             samples=n_samples,
             tile_size=scene.sdf.tile_size,
             progress=progress,

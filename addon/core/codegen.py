@@ -30,6 +30,7 @@ import numpy as np
 from .alg_kernels import kernels
 from .algebraic_codegen import AlgebraicCode
 from .bounds import bound, enclose
+from .frame import FRAME_LAYOUT, PER_DRAW
 from .ir import Algebraic, Node, Operation, Primitive, SceneTree, affine_inverse_and_scale
 from . import tree_data
 
@@ -96,6 +97,7 @@ class Program:
     key: str
     variant: str = "uniform"  # or "constant": the values are literals in the source
     step_method: str = ""  # the method the trace entry steps with
+    frame: np.ndarray | None = None  # the FrameData folded into the source (bakes), or None
 
     @property
     def uniform_values(self) -> np.ndarray:
@@ -399,6 +401,7 @@ def generate_chosen(tree: SceneTree, interactive: bool, rays: float = 320 * 240,
     deferral limits) falls back to a generated program: slower to compile,
     never refused."""
     variant = choose_variant(tree, interactive, rays, cull=options.get("cull", False))
+    options.setdefault("shared_start", not interactive)  # bakes trace several samples a draw
     try:
         # the data evaluator always culls: unculled it reads every leaf per evaluation
         return generate(tree, values=variant, **{**options, "cull": options.get("cull", False) or variant == "data"})
@@ -452,17 +455,51 @@ def fold_constants(source: str, values: np.ndarray) -> str:
     return _SCENE_REF.sub(literal, source)
 
 
+_FRAME_REF = re.compile(r"\bframe\.(\w+)(?:\.([xyzwrgba]{1,4})\b)?")
+
+
+def fold_frame(source: str, frame_values: np.ndarray) -> str:
+    """``source`` with every read of a FrameData member that no draw of a
+    bake changes (frame.FRAME_LAYOUT, PER_DRAW) replaced by its value; the
+    per-draw components stay buffer reads."""
+    offsets, at = {}, 0
+    for name, size in FRAME_LAYOUT:
+        offsets[name] = (at, size)
+        at += size
+    values = np.asarray(frame_values, dtype=np.float32).reshape(-1)
+    if len(values) != at:
+        raise ValueError(f"FrameData has {at} floats, got {len(values)}")
+
+    def literal(m: re.Match) -> str:
+        name, swz = m.group(1), m.group(2)
+        if name not in offsets:
+            raise ValueError(f"unknown FrameData member {name!r}")
+        start, size = offsets[name]
+        if size == 16:  # a matrix: column-major, as packed
+            text = f"mat4({', '.join(float_literal(x) for x in values[start:start + 16])})"
+            return text if swz is None else f"{text}.{swz}"  # (a matrix is never swizzled)
+        swz_or_all = (swz or "xyzw").translate(str.maketrans("rgba", "xyzw"))
+        if any(c in PER_DRAW.get(name, "") for c in swz_or_all):
+            return m.group(0)
+        parts = [float_literal(values[start + "xyzw".index(c)]) for c in swz_or_all]
+        return parts[0] if len(parts) == 1 else f"vec{len(parts)}({', '.join(parts)})"
+
+    return _FRAME_REF.sub(literal, source)
+
+
 # Files of the data-driven evaluator: every kind of primitive and operation.
 _DATA_FILES = ["op_transform.glsl"] + [f for f, _ in _PRIMITIVE_GLSL.values()] + ["op_boolean.glsl", "op_smooth.glsl",
                                                                                   "eval_data.glsl"]
 
 
-def _header(shadows: bool, entry: str, alg_n: int, method: str, algebraic: bool = False) -> str:
+def _header(shadows: bool, entry: str, alg_n: int, method: str, algebraic: bool = False,
+            shared_start: bool = False) -> str:
     return ("// Generated constants.\n"
             f"#define SDF_SHADOWS {int(shadows and entry == 'trace')}\n#define ALG_N {alg_n}\n"
             f"#define SDF_STEP_METHOD {STEP_METHODS.index(method)}  // {method}\n"
             f"#define SDF_LONG_STEPS {int(method != 'SPHERE')}\n"
-            f"#define SDF_FIRST_APART {int(not algebraic)}\n")
+            f"#define SDF_FIRST_APART {int(not algebraic)}\n"
+            f"#define SDF_SHARED_START {int(shared_start and not algebraic and entry == 'trace')}\n")
 
 
 def _typedef(slots: int) -> str:
@@ -471,13 +508,14 @@ def _typedef(slots: int) -> str:
         f"struct SceneData {{\n  vec4 v[{slots}];\n}};\n")
 
 
-def _generate_data(tree: SceneTree, entry: str, shadows: bool, step_method: str, cull: bool) -> Program:
+def _generate_data(tree: SceneTree, entry: str, shadows: bool, step_method: str, cull: bool,
+                   shared_start: bool) -> Program:
     """The data-driven program: a fixed source, the tree in its texels."""
     texels = tree_data.encode(tree, cull=cull)
     method = effective_step_method(False, step_method)
     head, tail = (_TRACE_HEAD, (_SHADOW_FILES if shadows else ()) + _TRACE_TAIL) if entry == "trace" else ((), _PROBE_TAIL)
     includes = tuple(head) + tuple(_DATA_FILES)
-    parts = [_header(shadows, entry, 2, method)]
+    parts = [_header(shadows, entry, 2, method, shared_start=shared_start)]
     parts += [f"// ---- {name}\n{read_glsl(name)}" for name in includes + tuple(tail)]
     fragment = "\n".join(parts)
     typedef, vertex = _typedef(1), read_glsl("fullscreen_vert.glsl")
@@ -487,20 +525,27 @@ def _generate_data(tree: SceneTree, entry: str, shadows: bool, step_method: str,
 
 
 def generate(tree: SceneTree, entry: str = "trace", shadows: bool = False, values: str = "uniform",
-             step_method: str = DEFAULT_STEP_METHOD, cull: bool = False) -> Program:
+             step_method: str = DEFAULT_STEP_METHOD, cull: bool = False, frame: np.ndarray | None = None,
+             shared_start: bool = False) -> Program:
     """Generate the shader for a tree. ``entry`` is ``'trace'`` (the renderer)
     or ``'probe'`` (evaluates map at points, for tests and diagnostics);
     ``shadows`` adds the key light's soft shadow (a structural choice);
     ``values`` picks the uniform-buffer or constant-folded variant;
     ``step_method`` one of STEP_METHODS (see effective_step_method);
     ``cull`` skips far groups of a large union (bounding spheres; off by
-    default: on llvmpipe, which predicates branches, it measured slower)."""
+    default: on llvmpipe, which predicates branches, it measured slower);
+    ``frame`` (a packed FrameData, core.frame.pack_frame) folds the camera,
+    budget and lighting of a bake into a constant program too (the program
+    then draws only that view: Renderer checks); ``shared_start`` makes
+    every draw trace the pixel centre first and start the other samples of
+    the draw where its spheres prove them clear (bakes, several samples a
+    draw; not with algebraic surfaces, whose steps are directional)."""
     if entry not in ("trace", "probe"):
         raise ValueError(f"unknown shader entry {entry!r}")
     if values not in VALUE_VARIANTS:
         raise ValueError(f"unknown value variant {values!r}")
-    if values == "data":
-        return _generate_data(tree, entry, shadows, step_method, cull)
+    if values == "data":  # one fixed source for every view: nothing folded
+        return _generate_data(tree, entry, shadows, step_method, cull, shared_start)
     # grouping by position would make moving an object a structural change:
     # uniform programs group in tree order, so a drag never recompiles
     em = _Emitter(entry, cull=cull, spatial=values == "constant")
@@ -542,11 +587,18 @@ def generate(tree: SceneTree, entry: str = "trace", shadows: bool = False, value
     parts.append(map_src)
     parts += [f"// ---- {name}\n{read_glsl(name)}" for name in tail]
     method = effective_step_method(bool(em.algebraic), step_method)
-    parts.insert(0, _header(shadows, entry, alg_n_used, method, bool(em.algebraic)))
+    parts.insert(0, _header(shadows, entry, alg_n_used, method, bool(em.algebraic), shared_start))
     fragment = "\n".join(parts)
     if values == "constant":
         fragment = fold_constants(fragment, values_array)
+    folded = None
+    # algebraic programs keep the frame in the buffer: folded, the compiler
+    # rounds the camera's arithmetic differently, and the hard-case suite's
+    # far views gained a false hit at a silhouette
+    if frame is not None and values == "constant" and entry == "trace" and not em.algebraic:
+        folded = np.asarray(frame, dtype=np.float32).reshape(-1).copy()
+        fragment = fold_frame(fragment, folded)
     vertex = read_glsl("fullscreen_vert.glsl")
     key = hashlib.sha1("\0".join((entry, typedef, vertex, fragment)).encode()).hexdigest()
     return Program(entry, typedef, fragment, vertex, includes + tuple(tail), values_array, key, values,
-                   method if entry == "trace" else "")
+                   method if entry == "trace" else "", folded)

@@ -49,6 +49,25 @@ class View:
         return (0.0, size) if self.is_perspective() else (size, 0.0)
 
 
+# FrameData's members in buffer order (name, floats), and the components a
+# bake's draws change (tile origin, samples of the draw, sample base): all
+# others are fixed for a whole bake and may be folded into its program.
+FRAME_LAYOUT = (("cam_to_world", 16), ("world_to_cam", 16), ("proj", 16), ("inv_proj", 16),
+                ("viewport", 4), ("trace", 4), ("pixel", 4), ("sun_dir", 4), ("sun_color", 4),
+                ("sky_zenith", 4), ("sky_horizon", 4), ("ground", 4), ("options", 4))
+PER_DRAW = {"viewport": "zw", "trace": "w", "pixel": "z"}
+
+
+def fixed_frame_mask() -> np.ndarray:
+    """True for the FrameData floats no draw of a bake changes."""
+    mask, at = [], 0
+    for name, size in FRAME_LAYOUT:
+        varying = PER_DRAW.get(name, "")
+        mask += [size != 4 or "xyzw"[i] not in varying for i in range(size)]
+        at += size
+    return np.array(mask, dtype=bool)
+
+
 def pack_frame(
     view: View,
     trace: TraceSettings,

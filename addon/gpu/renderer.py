@@ -16,7 +16,7 @@ import numpy as np
 from gpu_extras.batch import batch_for_shader
 
 from ..core.codegen import Program, read_glsl
-from ..core.frame import Lighting, TraceSettings, View, pack_frame
+from ..core.frame import Lighting, TraceSettings, View, fixed_frame_mask, pack_frame
 from .context import ensure_gpu
 from .readback import buffer_to_array
 
@@ -49,7 +49,8 @@ def compile_failure_message(program: Program, exc: Exception) -> str:
 class RenderResult:
     """Float32 images, rows top to bottom: ``color`` RGBA, ``depth`` planar
     camera depth (1e10 on a miss), ``normal`` world-space unit normal (zero on
-    a miss), ``steps`` sphere-tracing iterations of the pixel-centre ray."""
+    a miss), ``steps`` sphere-tracing iterations of the pixel-centre ray.
+    The single-channel images are strided views of the read-back targets."""
 
     color: np.ndarray
     depth: np.ndarray
@@ -83,6 +84,11 @@ def tiles(width: int, height: int, edge: int) -> list[tuple[int, int, int, int]]
         for y in range(0, height, edge)
         for x in range(0, width, edge)
     ]
+
+
+def _tile(readback, height: int, width: int) -> np.ndarray:
+    """The first height x width RGBA pixels of a flat read-back buffer."""
+    return np.asarray(readback)[: height * width * 4].reshape(height, width, 4)
 
 
 class _Target:
@@ -233,6 +239,14 @@ class Renderer:
             t = self._target = _Target(width, height)
         return t
 
+    @staticmethod
+    def _check_frame(program: Program, data: np.ndarray) -> None:
+        """A program with a folded FrameData draws only that view and settings."""
+        if program.frame is not None:
+            mask = fixed_frame_mask()
+            if not np.array_equal(program.frame[mask], data[mask]):
+                raise ValueError("this program was generated for another camera, trace settings or lighting")
+
     # -- drawing ---------------------------------------------------------
     def draw(self, program: Program, frame_ubo, scene_ubo) -> None:
         """Draw the full-screen pass into whatever framebuffer is bound."""
@@ -261,17 +275,21 @@ class Renderer:
         edge = tile_edge(tile_size)
         tw, th = min(edge, w), min(edge, h)
         target = self._target_for(tw, th)
-        out = [np.zeros((h, w, 4), dtype=np.float32) for _ in range(3)]
+        # rows top to bottom: each tile's rows land flipped, with no copy of the whole image afterwards
+        out = [np.empty((h, w, 4), dtype=np.float32) for _ in range(3)]
         scene_ubo = gpu.types.GPUUniformBuf(np.ascontiguousarray(program.uniform_values, dtype=np.float32))
         frame_ubo = None
         samples = max(1, samples)
         todo = tiles(w, h, edge)
+        # one read-back buffer, reused by every tile (Blender allocates a new one per read otherwise)
+        readback = gpu.types.Buffer("FLOAT", tw * th * 4)
         for i, (x, y, cw, ch) in enumerate(todo):
             per_draw = samples_per_draw(cw * ch, samples)
             for sample in range(0, samples, per_draw):
                 count = min(per_draw, samples - sample)
                 data = pack_frame(view, trace, lighting, (x, y), count, sample)
                 if frame_ubo is None:
+                    self._check_frame(program, data)
                     frame_ubo = gpu.types.GPUUniformBuf(data)
                 else:
                     frame_ubo.update(data)
@@ -283,23 +301,23 @@ class Renderer:
                     self.draw(program, frame_ubo, scene_ubo)
                     if sample == 0:
                         for slot in (1, 2):
-                            buf = target.framebuffer.read_color(0, 0, cw, ch, 4, slot, "FLOAT")
-                            out[slot][y : y + ch, x : x + cw] = buffer_to_array(buf, ch, cw, 4)
+                            target.framebuffer.read_color(0, 0, cw, ch, 4, slot, "FLOAT", data=readback)
+                            out[slot][h - y - ch : h - y, x : x + cw] = _tile(readback, ch, cw)[::-1]
                     gpu.state.depth_test_set("NONE")
                     gpu.state.depth_mask_set(False)
                 self.accumulate(target.accum_fb, (cw, ch), target.textures[0], count / samples, clear=sample == 0)
             with target.accum_fb.bind():
-                buf = target.accum_fb.read_color(0, 0, cw, ch, 4, 0, "FLOAT")
-            out[0][y : y + ch, x : x + cw] = buffer_to_array(buf, ch, cw, 4)
+                target.accum_fb.read_color(0, 0, cw, ch, 4, 0, "FLOAT", data=readback)
+            out[0][h - y - ch : h - y, x : x + cw] = _tile(readback, ch, cw)[::-1]
             if progress is not None:
                 progress(i + 1, len(todo))
-        color, geom, stats = (np.ascontiguousarray(a[::-1]) for a in out)
+        color, geom, stats = out
         return RenderResult(
             color=color,
-            depth=np.ascontiguousarray(geom[..., 0]),
-            normal=np.ascontiguousarray(geom[..., 1:4]),
-            steps=np.ascontiguousarray(stats[..., 0]),
-            inner_steps=np.ascontiguousarray(stats[..., 3]),
+            depth=geom[..., 0],
+            normal=geom[..., 1:4],
+            steps=stats[..., 0],
+            inner_steps=stats[..., 3],
             variant=program.variant,
         )
 
@@ -335,7 +353,9 @@ class Renderer:
         ensure_gpu()
         sh = self.shader(program)
         scene_ubo = gpu.types.GPUUniformBuf(np.ascontiguousarray(program.uniform_values, dtype=np.float32))
-        frame_ubo = gpu.types.GPUUniformBuf(pack_frame(view, trace, lighting, (0, 0), samples, sample_base))
+        data = pack_frame(view, trace, lighting, (0, 0), samples, sample_base)
+        self._check_frame(program, data)
+        frame_ubo = gpu.types.GPUUniformBuf(data)
         with framebuffer.bind():
             gpu.state.depth_test_set("ALWAYS")
             gpu.state.depth_mask_set(True)

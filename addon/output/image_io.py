@@ -94,6 +94,11 @@ def _display_pixels(rgba: np.ndarray, display: DisplayTransform) -> np.ndarray:
     return np.clip(res, 0.0, 1.0)
 
 
+# Rows an EXR is interleaved and handed to OpenImageIO in (a multiple of
+# the 16-row blocks of its ZIP compression).
+EXR_STRIP = 64
+
+
 def write_image(
     path: str,
     channels: dict[str, np.ndarray],
@@ -111,7 +116,7 @@ def write_image(
     h, w = next(iter(channels.values())).shape[:2]
     ext = os.path.splitext(path)[1].lower()
     if ext == ".exr":
-        data = np.stack([np.asarray(channels[n], dtype=np.float32) for n in names], axis=-1)
+        data = None  # interleaved strip by strip below
         spec = oiio.ImageSpec(w, h, len(names), oiio.FLOAT)
         spec.channelnames = tuple(names)
         spec.attribute("compression", "zip")
@@ -119,7 +124,6 @@ def write_image(
             spec.alpha_channel = names.index("A")
         if "Z" in names:
             spec.z_channel = names.index("Z")
-        fmt = oiio.FLOAT
     else:
         rgba = np.stack([channels[n] for n in ("R", "G", "B", "A")], axis=-1)
         if display is None:
@@ -128,7 +132,6 @@ def write_image(
         spec = oiio.ImageSpec(w, h, 4, oiio.UINT8)
         spec.channelnames = ("R", "G", "B", "A")
         spec.alpha_channel = 3
-        fmt = oiio.UINT8
     folder = os.path.dirname(os.path.abspath(path))
     fd, tmp = tempfile.mkstemp(dir=folder, prefix=".sdf-", suffix=ext)
     os.close(fd)
@@ -136,7 +139,19 @@ def write_image(
         out = oiio.ImageOutput.create(tmp)
         if out is None or not out.open(tmp, spec):
             raise OutputError(f"cannot write {path}: {oiio.geterror()}")
-        ok = out.write_image(np.ascontiguousarray(data, dtype=np.float32) if fmt == oiio.FLOAT else data.astype(np.float32))
+        if data is None:
+            # interleaving all channels at once costs a copy of the whole
+            # image; strips of EXR_STRIP rows reuse one small buffer
+            ok = True
+            strip = np.empty((min(EXR_STRIP, h), w, len(names)), dtype=np.float32)
+            for y0 in range(0, h, EXR_STRIP):
+                y1 = min(y0 + EXR_STRIP, h)
+                part = strip[: y1 - y0]
+                for i, n in enumerate(names):
+                    part[..., i] = channels[n][y0:y1]
+                ok = ok and out.write_scanlines(y0, y1, 0, part)
+        else:
+            ok = out.write_image(data.astype(np.float32))
         out.close()
         if not ok:
             raise OutputError(f"cannot write {path}: {out.geterror() or oiio.geterror()}")

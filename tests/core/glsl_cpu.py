@@ -715,6 +715,8 @@ class Program:
         args = [self._cx(a) for a in arg_exprs]
         if name == "mat3":
             return lambda env: Mat(args[0](env).m[:3, :3])
+        if name == "mat4" and len(args) == 16:  # 16 scalars, column by column
+            return lambda env: Mat(np.array([float(a(env)) for a in args], dtype=np.float64).reshape(4, 4).T)
         if name == "ivec2":
             return lambda env: tuple(int(a(env)) for a in args)
         if name == "texelFetch":

@@ -418,6 +418,53 @@ def test_packed_frame_gives_the_camera_rays(ortho):
     assert math.isclose(np.linalg.norm(sun), 1.0, rel_tol=1e-6)
 
 
+def test_a_folded_frame_traces_as_the_buffer_does():
+    """A bake's program with its FrameData folded in reads from the buffer
+    only what draws change (tile origin, samples, sample base), and traces
+    the same rays to the same hits as the program that reads it all; values
+    it was not folded for are still the buffer's (here: a different tile)."""
+    w, h = 40, 30
+    c2w = np.eye(4)
+    c2w[:3, 3] = (0.3, -6.0, 0.5)
+    c2w[:3, :3] = np.array([[1.0, 0.0, 0.0], [0.0, 0.0, -1.0], [0.0, 1.0, 0.0]])  # columns: right, up, back
+    f = 1.0 / math.tan(0.4)
+    proj = np.array([[f * h / w, 0, 0, 0], [0, f, 0, 0], [0, 0, -100.1 / 99.9, -2 * 0.1 * 100 / 99.9], [0, 0, -1, 0]])
+    view = frame.View(c2w, proj, w, h)
+    trace, light = frame.TraceSettings(max_steps=90, hit_threshold=0.3), frame.Lighting(sun_color=(1.0, 0.5, 0.25))
+    tree = ir.SceneTree([ir.Primitive("s", "SPHERE", np.eye(4)), ir.Primitive("b", "BOX", _moved(1.2, 0.0, 0.3))])
+    plain = codegen.generate(tree, values="constant")
+    folded = codegen.generate(tree, values="constant", frame=frame.pack_frame(view, trace, light))
+    assert folded.key != plain.key and plain.frame is None and folded.frame is not None
+    reads = set(re.findall(r"\bframe\.(\w+)(?:\.([xyzw]+))?", folded.fragment_source.split("void main()")[1]))
+    assert reads == {("viewport", "zw"), ("trace", "w"), ("pixel", "z")}, reads
+    assert "frame.cam_to_world" in plain.fragment_source and "frame.cam_to_world" not in folded.fragment_source
+    data = frame.pack_frame(view, trace, light, (8, 4), 3, 0)  # another tile: per-draw values differ
+    fs = _frame_struct(data, plain.typedef_source)
+    a, b = _cpu(plain, frame=fs), _cpu(folded, frame=fs)
+    hits = 0
+    for px in ((20.5, 15.5), (3.25, 27.5), (31.0, 9.75)):
+        _, ro, rd = a.call("cameraRay", np.array(px), np.zeros(3), np.zeros(3))
+        _, ro2, rd2 = b.call("cameraRay", np.array(px), np.zeros(3), np.zeros(3))
+        np.testing.assert_array_equal(ro, ro2)
+        np.testing.assert_array_equal(rd, rd2)
+        ra, rb = a.call("sphereTrace", ro, rd, True), b.call("sphereTrace", ro, rd, True)
+        assert (ra.hit, ra.t, ra.steps) == (rb.hit, rb.t, rb.steps)
+        hits += ra.hit
+        np.testing.assert_array_equal(a.call("shadeSky", rd), b.call("shadeSky", rd))
+    assert hits >= 1
+    # the shared start reads the same constants
+    assert codegen.fold_frame("frame.viewport.zw + frame.viewport.xy", data) == \
+        f"frame.viewport.zw + vec2({float(w)!r}, {float(h)!r})"
+    with pytest.raises(ValueError, match="FrameData has"):
+        codegen.fold_frame("frame.trace.x", data[:-4])
+
+
+def _moved(x, y, z):
+    m = np.eye(4)
+    m[:3, 3] = (x, y, z)
+    return m
+
+
 # ------------------------------------------------------------ point estimators
 def _ball_chord(o_local, v_local, R):
     """Entry and exit of the local ray o + t v through |q| <= R (t: world distance)."""

@@ -145,7 +145,7 @@ def test_out_of_steps_ends_on_the_best_candidate():
         # budgets that run out just after the closest pass (at t = 0.5), far from max distance
         budget = {"SPHERE": 40.0, "RELAXED": 40.0, "ACCELERATED": 32.0}[method]
         r = _tracer(ir.SceneTree([ball]), method, trace=np.array([budget, 0.25, 1e9, 1.0])).call(
-            "sphereTrace", np.array([0.0, 0.0, 0.0]), np.array([1.0, 0.0, 0.0]))
+            "sphereTrace", np.array([0.0, 0.0, 0.0]), np.array([1.0, 0.0, 0.0]), False)
         assert not r.hit and 0.5 < r.t < 1e3, (method, r.t)
 
 
@@ -176,3 +176,83 @@ def test_only_depth_rays_pay_for_the_refinement(method):
     assert fine.hit and rough.hit and rough.steps < fine.steps
     assert 0.0 <= o[2] + rough.t * v[2] <= TOL and rough.t <= fine.t
     assert o[2] + fine.t * v[2] <= 0.01 * TOL + 1e-9
+
+
+def _shared_tracer(tree: ir.SceneTree, method: str, variant: str = "uniform") -> glsl_cpu.Program:
+    p = codegen.generate(tree, entry="trace", step_method=method, values=variant, shared_start=True)
+    assert "#define SDF_SHARED_START 1" in p.fragment_source
+    return glsl_cpu.Program(p.typedef_source + p.fragment_source, uniforms={**_uniforms(p), "frame": _FRAME})
+
+
+def _near_rays(rng, o, v, spread, n):
+    """Rays that stray from (o, v) by the most the spread allows: origins
+    spread[0] away, directions turned so that |v' - v| = spread[1]."""
+    u = rng.normal(size=(n, 3))
+    origins = o + spread[0] * u / np.linalg.norm(u, axis=1)[:, None]
+    w = rng.normal(size=(n, 3))
+    w -= (w @ v)[:, None] * v
+    w /= np.linalg.norm(w, axis=1)[:, None]
+    theta = 2.0 * np.arcsin(min(spread[1], 2.0) / 2.0)
+    return origins, np.cos(theta) * v + np.sin(theta) * w
+
+
+@pytest.mark.parametrize("method,variant", [(m, "uniform") for m in codegen.STEP_METHODS]
+                         + [(codegen.DEFAULT_STEP_METHOD, "data")])
+@settings(max_examples=5 if QUICK else 12, deadline=None, derandomize=True)
+@given(roots=st.lists(_node(), min_size=1, max_size=3), seed=st.integers(0, 2**31),
+       spread=st.tuples(st.sampled_from((0.0, 0.01, 0.05)), st.sampled_from((0.0, 0.004, 0.03))))
+def test_the_shared_start_is_clear_for_every_ray_of_the_spread(method, variant, roots, seed, spread):
+    """The pixel-centre ray's clear_t: every ray within the spread (origin
+    spread.x away, direction spread.y) has no root of the float64 reference
+    before it, and a sample started there with plain steps hits where it
+    would from the camera, in front of its own first root."""
+    tree = ir.SceneTree(roots)
+    cpu = _shared_tracer(tree, method, variant)
+    node = ref.Op("UNION", [_to_ref(r) for r in roots])
+    rng = np.random.default_rng(seed)
+    for _ in range(3 if QUICK else 5):
+        d = rng.normal(size=3)
+        o = -6.0 * d / np.linalg.norm(d) + rng.uniform(-1, 1, size=3)
+        v = -o + rng.uniform(-1.5, 1.5, size=3)
+        v /= np.linalg.norm(v)
+        centre = cpu.call("sphereTraceFrom", o, v, True, True, 0.0, np.array(spread))
+        if ref.scene_eval(node, o[None])[0][0] <= spreadReach(spread, o, 0.0):
+            assert centre.clear_t == 0.0  # no ball around the start holds the others
+            continue
+        origins, dirs = _near_rays(rng, o, v, spread, 6)
+        hit, t_ref, _, _ = ref.trace(node, origins, dirs, 100.0, scale=6.0)
+        for o2, v2, h, t in zip(origins, dirs, hit, t_ref):
+            assert not h or t >= centre.clear_t - 1e-9 * (1 + t), (centre.clear_t, t)
+            r = cpu.call("sphereTraceFrom", o2, v2, False, False, centre.clear_t, np.array([-1.0, -1.0]))
+            if r.hit:
+                assert centre.clear_t <= r.t <= t + 1e-6 * (1 + t), (r.t, t, centre.clear_t)
+                # a ray that grazes a surface hits within the tolerances (up
+                # to CANDIDATE_PIXELS of them where it runs out of steps)
+                assert h or ref.scene_eval(node, (o2 + r.t * v2)[None])[0][0] < 8 * TOL
+
+
+def spreadReach(spread, o, t):
+    """glsl/sphere_trace.glsl's reach, for the start test above."""
+    return 1.001 * (spread[0] + spread[1] * t) + 1e-6 * (np.linalg.norm(o) + t)
+
+
+def test_the_shared_start_lands_next_to_a_surface_seen_head_on():
+    """Towards a floor 1 unit below at a steep angle the clear part ends
+    within a few reaches of the hit (reach: the spread at the hit), and with
+    no spread it ends at the hit's last step: samples start near the surface,
+    not at the camera. Off (spread.x < 0) it stays at 0."""
+    v = np.array([0.6, 0.0, -0.8])
+    o = np.array([0.0, 0.0, 1.0])
+    cpu = _shared_tracer(_floor(), "SPHERE")
+    t_hit = 1.0 / 0.8
+    for spread in ((0.0, 0.0), (0.002, 0.004)):
+        r = cpu.call("sphereTraceFrom", o, v, True, True, 0.0, np.array(spread))
+        reach = spread[0] + spread[1] * t_hit
+        assert r.hit and t_hit - (8.0 * reach + 4 * TOL) / 0.8 <= r.clear_t <= t_hit, (spread, r.clear_t)
+    assert cpu.call("sphereTraceFrom", o, v, True, True, 0.0, np.array([-1.0, 0.0])).clear_t == 0.0
+    p = codegen.generate(_floor(), shared_start=True)
+    assert "#define SDF_SHARED_START 1" in p.fragment_source
+    from addon.core.polynomial import parse
+    alg = ir.Algebraic("a", np.eye(4), parse("x^2 + y^2 + z^2 - 1"))  # directional steps: no shared start
+    assert "#define SDF_SHARED_START 0" in codegen.generate(ir.SceneTree([alg]), shared_start=True).fragment_source
+    assert "#define SDF_SHARED_START 0" in codegen.generate(_floor()).fragment_source
