@@ -138,7 +138,7 @@ class _Emitter:
         self.blending = 0  # depth of soft operations around the node being emitted
         self.negated = 0  # depth of subtracted operands (their bounds must not be raised)
         self.cull = cull
-        self.spatial = spatial  # group by position (constant programs) or in tree order (uniform ones)
+        self.spatial = spatial  # constant programs: group by position, specialise transforms; uniform ones: tree order
 
     def slot(self, v: tuple[float, float, float, float]) -> int:
         self.values.append(tuple(float(x) for x in v))
@@ -189,10 +189,21 @@ class _Emitter:
         self.slot((sigma, 0.0, 0.0, 0.0))
         fname, call = _PRIMITIVE_GLSL[prim.shape]
         self.files.add(fname)
-        self.files.add("op_transform.glsl")
         q = f"opTransform(p, scene.v[{base}], scene.v[{base + 1}], scene.v[{base + 2}])"
+        scale = f" * scene.v[{base + 4}].x"
+        if self.spatial:
+            # constant programs: an unrotated, unscaled object is only moved
+            # (the same float32 sums; the compiler cannot drop x * 0.0 itself)
+            rows = np.asarray(inv[:3], dtype=np.float32)
+            if np.array_equal(rows[:, :3], np.eye(3, dtype=np.float32)):
+                q = "p" if not rows[:, 3].any() else \
+                    f"(p + vec3(scene.v[{base}].w, scene.v[{base + 1}].w, scene.v[{base + 2}].w))"
+            if np.float32(sigma) == 1.0:
+                scale = ""
+        if q.startswith("opTransform"):
+            self.files.add("op_transform.glsl")
         expr = call.format(q=q, v=f"scene.v[{base + 3}]")
-        return self.var(f"{expr} * scene.v[{base + 4}].x")
+        return self.var(f"{expr}{scale}")
 
     def union(self, nodes: list[Node]) -> str | None:
         """The hard union of ``nodes``, culled by bounding spheres where that

@@ -136,3 +136,33 @@ def test_the_uniform_key_is_structural_and_the_constant_key_is_not():
     assert "vec4 v[1];" not in a.typedef_source
     with pytest.raises(ValueError, match="unknown value variant 'bogus'"):
         codegen.generate(tree(1.0), values="bogus")
+
+
+def test_constant_programs_only_move_unrotated_objects():
+    """In a constant program an object that is only moved reads no matrix
+    (its point is p plus the offset, no opTransform, no scale factor), one
+    that is only placed at the origin reads p itself, and a rotated one keeps
+    the full transform; the field equals the uniform program's exactly."""
+    import glsl_cpu
+    moved = np.eye(4)
+    moved[:3, 3] = (0.5, -1.25, 2.0)
+    turned = np.eye(4)
+    turned[:3, :3] = [[0.0, -1.0, 0.0], [1.0, 0.0, 0.0], [0.0, 0.0, 1.0]]
+    scaled = np.diag([2.0, 2.0, 2.0, 1.0])
+    prims = [Primitive("a", "BOX", moved, size=(0.5, 0.6, 0.7)), Primitive("b", "SPHERE", np.eye(4), radius=0.8),
+             Primitive("c", "TORUS", turned), Primitive("d", "SPHERE", scaled, radius=0.3)]
+    tree = SceneTree(prims)
+    const, uniform = codegen.generate(tree, values="constant"), codegen.generate(tree)
+    body = const.fragment_source[const.fragment_source.index("float map(vec3 p)"):]
+    body = body[: body.index("\n}\n")]
+    assert body.count("opTransform(") == 2  # the turned and the scaled ones
+    assert "sdBox((p + vec3((-0.5), 1.25, (-2.0)))" in body and "sdSphere(p, 0.800000011920929)" in body
+    assert body.count(" * ") == 1  # only the scaled one multiplies by its sigma
+    assert "op_transform.glsl" in const.includes
+    assert "op_transform.glsl" not in codegen.generate(SceneTree(prims[:2]), values="constant").includes
+    pts = np.random.default_rng(3).uniform(-3, 3, size=(40, 3))
+    a = glsl_cpu.Program(const.typedef_source + const.fragment_source, uniforms={})
+    b = glsl_cpu.Program(uniform.typedef_source + uniform.fragment_source,
+                         uniforms={"scene": {"v": [np.array(r, dtype=np.float64) for r in uniform.values]}})
+    for p in pts:
+        assert a.call("map", p) == b.call("map", p)
