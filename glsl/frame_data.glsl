@@ -15,5 +15,5 @@ struct FrameData {
   vec4 sky_zenith;     // rgb
   vec4 sky_horizon;    // rgb
   vec4 ground;         // rgb
-  vec4 options;        // x: transparent background (1) or sky (0)
+  vec4 options;        // x: transparent background (1) or sky (0); y: block edge (pixels, 0: none); z: block pass (1)
 };

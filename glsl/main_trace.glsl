@@ -18,36 +18,38 @@ vec2 sampleOffset(int index)
   return vec2(0.5) + ((index & 1) == 1 ? o : -o);
 }
 
-// How far any ray through the pixel strays from its centre ray (ro, rd):
-// spread.x + spread.y t at parameter t. The largest offsets of origin and
-// direction over the pixel square are at its corners (the rays through a
-// square in the image plane are an affine family of origins on the near
-// plane and directions within a convex cone).
-vec2 pixelSpread(vec2 pixel, vec3 ro, vec3 rd)
+// How far any ray through the square [corner, corner + size] (pixels)
+// strays from the ray (ro, rd) through its centre: spread.x + spread.y t at
+// parameter t. The largest offsets of origin and direction over the square
+// are at its corners (the rays through a square in the image plane are an
+// affine family of origins on the near plane and directions within a
+// convex cone).
+vec2 squareSpread(vec2 corner, float size, vec3 ro, vec3 rd)
 {
   vec2 spread = vec2(0.0);
   for (int k = 0; k < 4; k++) {
     vec3 o, v;
-    cameraRay(pixel + vec2(float(k % 2), float(k / 2)), o, v);
+    cameraRay(corner + size * vec2(float(k % 2), float(k / 2)), o, v);
     spread = max(spread, vec2(length(o - ro), length(v - rd)));
   }
   return spread;
 }
 
-// One sample: its colour and coverage added in; returns the parameter up to
-// which every ray of the pixel is clear of surfaces (sample 0 with
+// One sample of the square [pixel, pixel + size] (a pixel, or a block in the
+// block pass): its colour and coverage added in; returns the parameter up
+// to which every ray of the square is clear of surfaces (sample 0 with
 // SDF_SHARED_START only, else t_start). Sample 0 (``first``) also refines its
 // depth and writes depth, normal and steps. Where the scene's field is
 // isotropic (SDF_FIRST_APART, a generated constant: no algebraic surfaces),
 // main() calls it with literal arguments, so the compiler keeps the
 // refinement out of the loop over the other samples.
-float traceSample(vec2 pixel, int index, bool first, bool long_steps, float t_start, bool transparent,
+float traceSample(vec2 pixel, float size, int index, bool first, bool long_steps, float t_start, bool transparent,
                   inout vec3 color, inout float coverage)
 {
   vec3 ro, rd;
-  cameraRay(pixel + sampleOffset(index), ro, rd);
+  cameraRay(pixel + size * sampleOffset(index), ro, rd);
 #if SDF_SHARED_START
-  vec2 spread = first ? pixelSpread(pixel, ro, rd) : vec2(-1.0);
+  vec2 spread = first ? squareSpread(pixel, size, ro, rd) : vec2(-1.0);
 #else
   vec2 spread = vec2(-1.0);
 #endif
@@ -69,7 +71,7 @@ float traceSample(vec2 pixel, int index, bool first, bool long_steps, float t_st
   color += c;
   if (first) {
     out_geometry = r.hit ? vec4(cameraDepth(p), n) : vec4(1e10, 0.0, 0.0, 0.0);
-    out_stats = vec4(float(r.steps), r.hit ? r.t : -1.0, r.hit ? windowDepth(p) : 1.0, float(g_inner_steps));
+    out_stats = vec4(float(r.steps), 0.0, r.hit ? windowDepth(p) : 1.0, float(g_inner_steps));
     gl_FragDepth = r.hit ? windowDepth(p) : 1.0;
   }
   return first ? r.clear_t : t_start;
@@ -84,13 +86,40 @@ void main()
   float coverage = 0.0;
   bool transparent = frame.options.x > 0.5;
 #if SDF_SHARED_START
-  // bakes, several samples a draw: every draw traces the pixel centre first
+  // bakes, several samples a draw. Every draw traces the pixel centre first
   // (its colour counts in the draw that holds sample 0), and the other
   // samples start where its spheres prove every ray of the pixel clear, so
-  // close to the surface that plain steps serve them best
+  // close to the surface that plain steps serve them best. With blocks
+  // (frame.options.y, their edge in pixels) a block pass first traces one
+  // ray per block from the camera the same way, and the pixel-centre rays
+  // start where it proved the whole block clear; out_stats.y is each
+  // pixel's share of its block ray's steps.
+  float block = frame.options.y;
+  bool block_pass = frame.options.z > 0.5;
+  vec2 corner = pixel;
+  float size = 1.0;
+  float t0 = 0.0;
+  float block_steps = 0.0;
+  // blocks lie on the whole image's grid, so a tiled render equals an
+  // untiled one; a tile's block pass covers the blocks its pixels touch
+  vec2 first_block = floor(frame.viewport.zw / max(block, 1.0));
+  if (block_pass) {
+    corner = (first_block + gl_FragCoord.xy - 0.5) * block;
+    size = block;
+  }
+  else if (block > 0.0) {
+    vec2 b = texelFetch(block_start, ivec2(floor(pixel / block) - first_block), 0).xy;
+    t0 = b.x;
+    block_steps = b.y / (block * block);
+  }
   vec3 centre_color = vec3(0.0);
   float centre_coverage = 0.0;
-  float t_start = traceSample(pixel, 0, true, true, 0.0, transparent, centre_color, centre_coverage);
+  float t_start = traceSample(corner, size, 0, true, true, t0, transparent, centre_color, centre_coverage);
+  if (block_pass) {
+    out_color = vec4(t_start, out_stats.x, 0.0, 1.0);
+    return;
+  }
+  out_stats.y = block_steps;
   int rest = 0;
   if (base == 0) {
     color = centre_color;
@@ -98,21 +127,21 @@ void main()
     rest = 1;
   }
   for (int s = rest; s < samples; s++) {
-    traceSample(pixel, base + s, false, false, t_start, transparent, color, coverage);
+    traceSample(pixel, 1.0, base + s, false, false, t_start, transparent, color, coverage);
   }
 #elif SDF_FIRST_APART
   int rest = 0;
   if (base == 0) {
-    traceSample(pixel, 0, true, true, 0.0, transparent, color, coverage);
+    traceSample(pixel, 1.0, 0, true, true, 0.0, transparent, color, coverage);
     rest = 1;
   }
   for (int s = rest; s < samples; s++) {
-    traceSample(pixel, base + s, false, true, 0.0, transparent, color, coverage);
+    traceSample(pixel, 1.0, base + s, false, true, 0.0, transparent, color, coverage);
   }
 #else
   // one inlined copy of the tracer: algebraic steps are large to compile twice
   for (int s = 0; s < samples; s++) {
-    traceSample(pixel, base + s, base + s == 0, true, 0.0, transparent, color, coverage);
+    traceSample(pixel, 1.0, base + s, base + s == 0, true, 0.0, transparent, color, coverage);
   }
 #endif
   float alpha = transparent ? coverage / float(samples) : 1.0;

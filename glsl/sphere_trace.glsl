@@ -53,7 +53,7 @@ struct TraceResult {
   bool hit;
   float t;
   int steps;
-  float clear_t;  // rays within the spread are empty of surfaces up to here
+  float clear_t;  // rays within the spread are empty of surfaces up to here (from t_start)
 };
 
 // How much longer than d the next step may be tried (1: no longer); the
@@ -88,12 +88,14 @@ TraceResult sphereTraceFrom(vec3 ro, vec3 rd, bool refine, bool long_steps, floa
   // rays on a near plane far behind the view point
   float max_t = frame.trace.z - min(depth0, 0.0);
   float depth_rate = -dot(mat3(frame.world_to_cam) * rd, vec3(0.0, 0.0, 1.0));
-  TraceResult r = TraceResult(false, t_start, 1, 0.0);
+  TraceResult r = TraceResult(false, t_start, 1, t_start);
   float d = mapRay(ro + rd * t_start, rd);
   float d_prev = d;
   float last = 0.0;
   float best_t = t_start;
-  bool clear = spread.x >= 0.0 && t_start == 0.0 && d > spreadReach(spread, ro, 0.0);
+  // the caller knows the rays within the spread clear up to t_start (the
+  // camera, or a block ray's clear_t); the chain continues from there
+  bool clear = spread.x >= 0.0 && d > spreadReach(spread, ro, t_start);
   float best_err = 1e30;
   bool far = false;
   bool relax = long_steps;

@@ -187,6 +187,36 @@ def test_bakes_fold_the_values_and_render_the_same_image(builder, ext_mod):
     assert (np.abs(moved.depth - baked.depth) > 1e-3).mean() > 0.05
 
 
+def test_block_and_shared_starts_keep_the_image_and_save_steps(builder, ext_mod):
+    """The bakes' tracer (a ray per 4x4 block first; pixel rays start where
+    their block is proven clear, samples where their pixel is) keeps the
+    oracle's accuracy bars and never lands inside a solid or past the first
+    root, silhouettes included, in fewer evaluations than rays that all start
+    at the camera; colour is unbiased away from silhouettes."""
+    from test_accuracy import compare
+
+    tree, size = scenes_ref.build_csg(builder)
+    scene = builder.scene
+    scene.sdf.samples = 4
+    plain = _render_variant(ext_mod, scene, "constant", samples=4)
+    shared, problems = ext_mod("addon.blender.bake").render_scene(scene)
+    assert problems == []
+    m = compare(scene, tree, size, shared)
+    # measured (llvmpipe): mismatch 0, depth p99 2.7e-5 of the scene size,
+    # normal p99 0.17 degrees, deepest inside 4.6e-5 px, past 2.0e-4 px;
+    # steps 7.6 against 11.4 (0.66x)
+    assert m["mismatch"] <= 5e-4 and m["depth_p99"] <= 7.5e-5 and m["normal_p99"] <= 0.55
+    assert m["inside_px"] <= 1.1e-4 and m["past_px"] <= 5e-4
+    assert shared.mean_steps() <= 0.7 * plain.mean_steps()
+    away = ~scenes_ref.silhouette_band(m["ref_hit"]) & ~scenes_ref.depth_edges(m["ref_depth"], m["ref_hit"], 0.05 * size)
+    diff = (shared.color - plain.color)[away]
+    # the jittered samples stop within the (unrefined) hit tolerance at other
+    # points, which moves the normal stencil across creases: measured p99
+    # 0.0026, mean 1.4e-4, signed mean 3.9e-5 (no bias), worst 0.14 at a crease
+    assert away.mean() > 0.8 and np.percentile(np.abs(diff), 99) <= 0.004
+    assert np.abs(diff).mean() <= 3e-4 and abs(diff.mean()) <= 1e-4
+
+
 def test_a_program_folded_for_one_view_refuses_another(builder, ext_mod):
     """A bake's program carries its camera and settings as constants: drawn
     for another view or budget it refuses instead of drawing the wrong

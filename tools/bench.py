@@ -47,7 +47,7 @@ def bench_one(script: str, width: int, height: int, repeats: int) -> int:
         "scene": os.path.splitext(os.path.basename(script))[0],
         "width": width, "height": height,
         "frame_ms": 1000 * statistics.median(times),
-        "mean_steps": float(steps.mean()), "p99_steps": float(np.percentile(steps, 99)),
+        "mean_steps": result.mean_steps(), "p99_steps": float(np.percentile(steps, 99)),
         "hit_fraction": float((result.depth < 1e9).mean()),
         "renderer": gpu.platform.renderer_get(),
     }))

@@ -35,6 +35,11 @@ STANDALONE = os.path.join(ROOT, "addon", "blender", "standalone.py")
 SCENES = [os.path.join(ROOT, "scenes", n) for n in ("bracket.py", "csg_showcase.py", "soft_blends.py")]
 SCENES += [os.path.join(ROOT, "tools", "bench_scenes", n) for n in ("csg5.py", "grazing_floor.py")]
 METHODS = ("SPHERE", "RELAXED", "ACCELERATED")
+# (label, step method, block start): each method's rays alone, then the
+# bakes' tracer, whose pixel rays start where a ray per 4x4 block proved
+# them clear (steps per pixel include the block rays' share)
+CONFIGS = tuple((m, m, False) for m in METHODS) + (("SPHERE, blocks", "SPHERE", True),
+                                                    ("ACCELERATED, blocks (bakes)", "ACCELERATED", True))
 SPHERES_SCENE = os.path.join(ROOT, "tools", "bench_scenes", "spheres.py")
 SCALE_N = (1, 4, 16, 64, 256, 1024, 4096, 10000)
 # (variant, culled, largest N): each stops where it would take minutes to compile or draw
@@ -113,8 +118,9 @@ def worker_methods(script: str) -> dict:
     band = scenes_ref.silhouette_band(hit)
     edges = scenes_ref.depth_edges(depth, hit, 0.05 * SCENE_SIZE)
     rows = []
-    for method in METHODS:
-        program = codegen.generate(tree, shadows=scene.sdf.shadows, values="constant", step_method=method)
+    for label, method, blocks in CONFIGS:
+        program = codegen.generate(tree, shadows=scene.sdf.shadows, values="constant", step_method=method,
+                                   shared_start=blocks)
         res, frame, compile_s = _timed_render(mod, program, scene, FRAME_W, FRAME_H)
         small, _, _ = _timed_render(mod, program, scene, ERR_W, ERR_H, repeats=1)
         gpu_hit = small.depth < 1e9
@@ -123,9 +129,9 @@ def worker_methods(script: str) -> dict:
         nerr = ref.angle_deg(small.normal[both], normal.reshape(ERR_H, ERR_W, 3)[both])
         past = (small.depth - depth)[gpu_hit & hit] / SCENE_SIZE
         rows.append({
-            "scene": os.path.splitext(os.path.basename(script))[0], "method": method,
+            "scene": os.path.splitext(os.path.basename(script))[0], "method": label,
             "frame_ms": 1000 * frame, "compile_s": compile_s,
-            "mean_steps": float(res.steps.mean()), "p99_steps": float(np.percentile(res.steps, 99)),
+            "mean_steps": res.mean_steps(), "p99_steps": float(np.percentile(res.steps, 99)),
             "budget_px": int((res.steps >= scene.sdf.max_steps).sum()),
             "mismatch": float(((gpu_hit != hit) & ~band).mean()),
             "lost_px": int((hit & ~gpu_hit & ~band).sum()),
@@ -288,7 +294,7 @@ def run() -> int:
     if method_rows:
         md += ["", "Mean steps per pixel relative to SPHERE, averaged over the scenes:", ""]
         sphere = {r["scene"]: r for r in method_rows if r["method"] == "SPHERE"}
-        for method in METHODS:
+        for method, _, _ in CONFIGS:
             pairs = [(m, sphere[m["scene"]]) for m in method_rows if m["method"] == method]
             ratios = [m["mean_steps"] / s["mean_steps"] for m, s in pairs]
             times = [m["frame_ms"] / s["frame_ms"] for m, s in pairs]
@@ -371,12 +377,12 @@ def _plots(out_dir: str, method_rows: list[dict], scale_rows: list[dict], render
     if method_rows:
         fig, ax = plt.subplots(figsize=(7, 4))
         scenes = sorted({r["scene"] for r in method_rows})
-        width = 0.8 / len(METHODS)
-        for i, method in enumerate(METHODS):
-            vals = [next(r["mean_steps"] for r in method_rows if r["scene"] == s and r["method"] == method)
+        width = 0.8 / len(CONFIGS)
+        for i, (label, _, _) in enumerate(CONFIGS):
+            vals = [next(r["mean_steps"] for r in method_rows if r["scene"] == s and r["method"] == label)
                     for s in scenes]
-            ax.bar([j + i * width for j in range(len(scenes))], vals, width, label=method)
-        ax.set_xticks([j + width for j in range(len(scenes))], scenes, rotation=20)
+            ax.bar([j + i * width for j in range(len(scenes))], vals, width, label=label)
+        ax.set_xticks([j + 0.4 - width / 2 for j in range(len(scenes))], scenes, rotation=20)
         ax.set_ylabel("mean steps per pixel")
         ax.set_title(f"Step methods ({renderer})", fontsize=9)
         ax.legend()

@@ -131,4 +131,4 @@ def bake(
     except OutputError as exc:
         raise BakeError(str(exc)) from exc
     h, w = result.depth.shape
-    return BakeResult(paths, w, h, seconds, float(result.steps.mean()), problems)
+    return BakeResult(paths, w, h, seconds, result.mean_steps(), problems)

@@ -98,6 +98,7 @@ class Program:
     variant: str = "uniform"  # or "constant": the values are literals in the source
     step_method: str = ""  # the method the trace entry steps with
     frame: np.ndarray | None = None  # the FrameData folded into the source (bakes), or None
+    shared_start: bool = False  # SDF_SHARED_START: reads the block_start sampler (see Renderer.render)
 
     @property
     def uniform_values(self) -> np.ndarray:
@@ -532,7 +533,7 @@ def _generate_data(tree: SceneTree, entry: str, shadows: bool, step_method: str,
     typedef, vertex = _typedef(1), read_glsl("fullscreen_vert.glsl")
     key = hashlib.sha1("\0".join(("data", entry, typedef, vertex, fragment)).encode()).hexdigest()
     return Program(entry, typedef, fragment, vertex, includes + tuple(tail), texels, key, "data",
-                   method if entry == "trace" else "")
+                   method if entry == "trace" else "", None, shared_start and entry == "trace")
 
 
 def generate(tree: SceneTree, entry: str = "trace", shadows: bool = False, values: str = "uniform",
@@ -612,4 +613,5 @@ def generate(tree: SceneTree, entry: str = "trace", shadows: bool = False, value
     vertex = read_glsl("fullscreen_vert.glsl")
     key = hashlib.sha1("\0".join((entry, typedef, vertex, fragment)).encode()).hexdigest()
     return Program(entry, typedef, fragment, vertex, includes + tuple(tail), values_array, key, values,
-                   method if entry == "trace" else "", folded)
+                   method if entry == "trace" else "", folded,
+                   shared_start and entry == "trace" and not em.algebraic)

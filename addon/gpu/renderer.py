@@ -58,6 +58,12 @@ class RenderResult:
     steps: np.ndarray
     inner_steps: Optional[np.ndarray] = None  # estimator iterations (algebraic surfaces)
     variant: str = ""  # the program's value variant (codegen.choose_variant)
+    block_steps: Optional[np.ndarray] = None  # each pixel's share of its block ray's steps (bakes)
+
+    def mean_steps(self) -> float:
+        """Field evaluations per pixel of the pixel-centre rays, block rays included."""
+        total = self.steps.mean()
+        return float(total + (self.block_steps.mean() if self.block_steps is not None else 0.0))
 
 
 def tile_edge(tile_size: int) -> int:
@@ -70,6 +76,10 @@ def tile_edge(tile_size: int) -> int:
 # 1080p, 16 samples, llvmpipe); the cap keeps each draw short enough for
 # drivers' watchdogs.
 RAYS_PER_DRAW = 512 * 512 * 16
+# Edge in pixels of the blocks whose rays a bake traces first, so that each
+# pixel's rays start where its block is proven clear (SDF_SHARED_START
+# programs; README "Speed").
+BLOCK = 4
 
 
 def samples_per_draw(pixels: int, samples: int) -> int:
@@ -119,6 +129,8 @@ class Renderer:
         self._target: Optional[_Target] = None
         self._failed: dict[str, str] = {}
         self._data: Optional[tuple] = None  # (content digest, texture, the values array it came from)
+        self._blocks: Optional[_Target] = None  # the block pass's target (bakes)
+        self._no_blocks = None
         self.compile_count = 0  # every compile attempt, failed ones included
 
     # -- shaders ---------------------------------------------------------
@@ -137,6 +149,8 @@ class Renderer:
         info.vertex_in(0, "VEC2", "pos")
         if program.variant == "data":
             info.sampler(1, "FLOAT_2D", "scene_data")
+        if program.shared_start:
+            info.sampler(2, "FLOAT_2D", "block_start")
         if program.entry == "probe":
             info.sampler(0, "FLOAT_2D", "points")
             info.fragment_out(0, "VEC4", "out_color")
@@ -200,7 +214,7 @@ class Renderer:
                 sh.uniform_float(k, v)
         self._batches[f"utility:{name}"].draw(sh)
 
-    def _bind_blocks(self, shader, program: Program, frame_ubo, scene_ubo) -> None:
+    def _bind_blocks(self, shader, program: Program, frame_ubo, scene_ubo, block_start=None) -> None:
         for name, ubo in (("frame", frame_ubo), ("scene", scene_ubo)):
             if ubo is None:
                 continue
@@ -210,6 +224,9 @@ class Renderer:
                 pass  # optimised away: the program does not read it
         if program.variant == "data":
             shader.uniform_sampler("scene_data", self._data_texture(program))
+        if program.shared_start:
+            # a draw with no block pass (FrameData block 0) reads none
+            shader.uniform_sampler("block_start", block_start if block_start is not None else self._no_blocks_texture())
 
     def _data_texture(self, program: Program) -> gpu.types.GPUTexture:
         """The data-driven program's scene texture, uploaded once per content.
@@ -231,6 +248,11 @@ class Renderer:
             self._data = (self._data[0], self._data[1], program.values)
         return self._data[1]
 
+    def _no_blocks_texture(self) -> gpu.types.GPUTexture:
+        if self._no_blocks is None:
+            self._no_blocks = gpu.types.GPUTexture((1, 1), format="RGBA32F")
+        return self._no_blocks
+
     def _target_for(self, width: int, height: int) -> _Target:
         t = self._target
         if t is None or t.width < width or t.height < height:
@@ -248,11 +270,11 @@ class Renderer:
                 raise ValueError("this program was generated for another camera, trace settings or lighting")
 
     # -- drawing ---------------------------------------------------------
-    def draw(self, program: Program, frame_ubo, scene_ubo) -> None:
+    def draw(self, program: Program, frame_ubo, scene_ubo, block_start=None) -> None:
         """Draw the full-screen pass into whatever framebuffer is bound."""
         sh = self.shader(program)
         sh.bind()
-        self._bind_blocks(sh, program, frame_ubo, scene_ubo)
+        self._bind_blocks(sh, program, frame_ubo, scene_ubo, block_start)
         self._batches[program.key].draw(sh)
 
     def render(
@@ -283,11 +305,34 @@ class Renderer:
         todo = tiles(w, h, edge)
         # one read-back buffer, reused by every tile (Blender allocates a new one per read otherwise)
         readback = gpu.types.Buffer("FLOAT", tw * th * 4)
+        block = BLOCK if program.shared_start else 0
         for i, (x, y, cw, ch) in enumerate(todo):
             per_draw = samples_per_draw(cw * ch, samples)
+            starts = None
+            if block:
+                # the block pass: one ray per block, where its rays are clear
+                bw, bh = (x + cw - 1) // block - x // block + 1, (y + ch - 1) // block - y // block + 1
+                data = pack_frame(view, trace, lighting, (x, y), 1, 0, block, True)
+                if frame_ubo is None:
+                    self._check_frame(program, data)
+                    frame_ubo = gpu.types.GPUUniformBuf(data)
+                else:
+                    frame_ubo.update(data)
+                blocks = self._blocks
+                if blocks is None or blocks.width < bw or blocks.height < bh:
+                    blocks = self._blocks = _Target(max(bw, tw // block + 2), max(bh, th // block + 2))
+                with blocks.framebuffer.bind():
+                    gpu.state.viewport_set(0, 0, bw, bh)
+                    gpu.state.depth_test_set("ALWAYS")
+                    gpu.state.depth_mask_set(True)
+                    gpu.state.blend_set("NONE")
+                    self.draw(program, frame_ubo, scene_ubo, self._no_blocks_texture())
+                    gpu.state.depth_test_set("NONE")
+                    gpu.state.depth_mask_set(False)
+                starts = blocks.textures[0]
             for sample in range(0, samples, per_draw):
                 count = min(per_draw, samples - sample)
-                data = pack_frame(view, trace, lighting, (x, y), count, sample)
+                data = pack_frame(view, trace, lighting, (x, y), count, sample, block)
                 if frame_ubo is None:
                     self._check_frame(program, data)
                     frame_ubo = gpu.types.GPUUniformBuf(data)
@@ -298,7 +343,7 @@ class Renderer:
                     gpu.state.depth_test_set("ALWAYS")
                     gpu.state.depth_mask_set(True)
                     gpu.state.blend_set("NONE")
-                    self.draw(program, frame_ubo, scene_ubo)
+                    self.draw(program, frame_ubo, scene_ubo, starts)
                     if sample == 0:
                         for slot in (1, 2):
                             target.framebuffer.read_color(0, 0, cw, ch, 4, slot, "FLOAT", data=readback)
@@ -319,6 +364,7 @@ class Renderer:
             steps=stats[..., 0],
             inner_steps=stats[..., 3],
             variant=program.variant,
+            block_steps=stats[..., 1],
         )
 
     def accumulate(self, framebuffer, size: tuple[int, int], source: gpu.types.GPUTexture, scale: float,
@@ -393,9 +439,10 @@ class Renderer:
 
     def free(self) -> None:
         """Release every GPU object (on unregister and at exit)."""
-        if self._target is not None:
-            self._target.free()
-        self._target = None
+        for t in (self._target, self._blocks):
+            if t is not None:
+                t.free()
+        self._target = self._blocks = self._no_blocks = None
         self._shaders.clear()
         self._batches.clear()
         self._failed.clear()

@@ -256,3 +256,34 @@ def test_the_shared_start_lands_next_to_a_surface_seen_head_on():
     alg = ir.Algebraic("a", np.eye(4), parse("x^2 + y^2 + z^2 - 1"))  # directional steps: no shared start
     assert "#define SDF_SHARED_START 0" in codegen.generate(ir.SceneTree([alg]), shared_start=True).fragment_source
     assert "#define SDF_SHARED_START 0" in codegen.generate(_floor()).fragment_source
+
+
+@pytest.mark.parametrize("method", ["SPHERE", codegen.DEFAULT_STEP_METHOD])
+@settings(max_examples=5 if QUICK else 10, deadline=None, derandomize=True)
+@given(roots=st.lists(_node(), min_size=1, max_size=3), seed=st.integers(0, 2**31))
+def test_a_pixel_ray_continues_the_blocks_clear_part(method, roots, seed):
+    """The block start: a block ray (spread of a block) proves its rays clear
+    to clear_t; a pixel ray among them, started there with its own smaller
+    spread, proves its pixel's rays clear to its own clear_t, and no ray of
+    that pixel has a root of the float64 reference before it."""
+    tree = ir.SceneTree(roots)
+    cpu = _shared_tracer(tree, method)
+    node = ref.Op("UNION", [_to_ref(r) for r in roots])
+    rng = np.random.default_rng(seed)
+    block, pixel = np.array([0.02, 0.04]), np.array([0.005, 0.01])
+    for _ in range(3 if QUICK else 4):
+        d = rng.normal(size=3)
+        o = -6.0 * d / np.linalg.norm(d) + rng.uniform(-1, 1, size=3)
+        v = -o + rng.uniform(-1.5, 1.5, size=3)
+        v /= np.linalg.norm(v)
+        if ref.scene_eval(node, o[None])[0][0] <= 0.1:
+            continue  # the block's start inside a solid: covered by the test above
+        b = cpu.call("sphereTraceFrom", o, v, False, True, 0.0, block)
+        # a pixel ray within the block: offsets that leave room for the pixel's own spread
+        (po,), (pv,) = _near_rays(rng, o, v, block - pixel, 1)
+        p = cpu.call("sphereTraceFrom", po, pv, True, True, b.clear_t, pixel)
+        assert p.clear_t >= b.clear_t
+        origins, dirs = _near_rays(rng, po, pv, pixel, 6)
+        hit, t_ref, _, _ = ref.trace(node, origins, dirs, 100.0, scale=6.0)
+        for h, t in zip(hit, t_ref):
+            assert not h or t >= p.clear_t - 1e-9 * (1 + t), (b.clear_t, p.clear_t, t)
