@@ -61,14 +61,15 @@ def test_csg_scene_matches_oracle(builder, ext_mod, method):
     result, problems = ext_mod("addon.blender.bake").render_scene(builder.scene)
     assert problems == []
     m = compare(builder.scene, tree, size, result)
-    print(method, {k: v for k, v in m.items() if not k.startswith("ref_")}, "mean steps", result.steps.mean())
-    # measured (llvmpipe, LLVM 15.0.6), the same for SPHERE and RELAXED (whose
-    # first relaxed step is refused on every ray here, after which it is
-    # plain) and ACCELERATED in brackets: mismatch 0, depth p99 2.5e-5
+    print(method, {k: v for k, v in m.items() if not k.startswith("ref_")}, "mean steps", result.mean_steps())
+    # measured (llvmpipe, LLVM 15.0.6; the bakes' tracer: pixel rays start
+    # where their 4x4 block is proven clear), the same for SPHERE and RELAXED
+    # (whose first relaxed step is refused on every ray here, after which it
+    # is plain) and ACCELERATED in brackets: mismatch 0, depth p99 2.5e-5
     # (2.7e-5) of the scene size, normal p99 0.18 degrees (0.17), 45.7 % of
-    # the pixels hit; no hit inside a solid (deepest 3.6e-5 px (3.5e-5):
-    # rounding) or past the first root (at most 1.6e-4 px (1.5e-4)),
-    # silhouettes included. Mean steps 16.3, 17.3, 11.6.
+    # the pixels hit; no hit inside a solid (deepest 5.3e-5 px (4.6e-5):
+    # rounding) or past the first root (at most 1.7e-4 px (2.0e-4)),
+    # silhouettes included. Mean steps, block rays included, 8.1, 8.5, 7.6.
     assert 0.4 < m["hit_fraction"] < 0.5
     assert m["mismatch"] <= 5e-4
     assert m["depth_p99"] <= 7.5e-5

@@ -152,8 +152,9 @@ class SDF_PG_scene(bpy.types.PropertyGroup):
                                   description="Samples a still viewport accumulates before it stops refining; "
                                               "0 uses the extension preference")
     tile_size: IntProperty(name="Tile Size", update=_redraw, default=512, min=16, soft_max=4096,
-                           description="Edge in pixels of the tiles a bake is drawn in, one sample per draw; "
-                                       "smaller tiles keep each GPU draw short")
+                           description="Edge in pixels of the tiles a bake is drawn in; a draw traces up to 4 million "
+                                       "ray samples of a tile (16 samples of 512 x 512). Smaller tiles keep each "
+                                       "GPU draw short")
 
 
 _classes = (SDF_PG_object, SDF_PG_scene)
