@@ -219,4 +219,16 @@ MUTATIONS = [
     M("data-deferred-group-dropped", "glsl/eval_data.glsl",
       "        if (defer_near[dp] <= cuts[cp] && defer_near[dp] < top) {\n          pc = defer_at[dp];\n        }",
       "", ("core/test_culling.py",)),
+    # late starts of bakes: the shared start and the block pass
+    M("shared-start-no-reach", "glsl/sphere_trace.glsl",
+      "clear = clear && step <= d + d_next - 2.0 * spreadReach(spread, ro, r.t + step);",
+      "clear = clear && step <= d + d_next;", ("core/test_step_methods.py",)),
+    M("block-index-tile-local", "glsl/main_trace.glsl",
+      "ivec2(floor(pixel / block) - first_block)", "ivec2((gl_FragCoord.xy - 0.5) / block)",
+      ("test_render_basics.py",)),
+    M("block-spread-one-pixel", "glsl/main_trace.glsl", "    size = block;
+", "",
+      ("test_render_basics.py", "test_accuracy.py")),
+    M("frame-fold-tile-origin", "addon/core/frame.py", 'PER_DRAW = {"viewport": "zw", "trace": "w", "pixel": "z", "options": "yz"}',
+      'PER_DRAW = {"trace": "w", "pixel": "z", "options": "yz"}', ("test_render_basics.py",)),
 ]
