@@ -226,8 +226,7 @@ MUTATIONS = [
     M("block-index-tile-local", "glsl/main_trace.glsl",
       "ivec2(floor(pixel / block) - first_block)", "ivec2((gl_FragCoord.xy - 0.5) / block)",
       ("test_render_basics.py",)),
-    M("block-spread-one-pixel", "glsl/main_trace.glsl", "    size = block;
-", "",
+    M("block-spread-one-pixel", "glsl/main_trace.glsl", "    size = block;\n", "",
       ("test_render_basics.py", "test_accuracy.py")),
     M("frame-fold-tile-origin", "addon/core/frame.py", 'PER_DRAW = {"viewport": "zw", "trace": "w", "pixel": "z", "options": "yz"}',
       'PER_DRAW = {"trace": "w", "pixel": "z", "options": "yz"}', ("test_render_basics.py",)),
