@@ -60,11 +60,10 @@ PER_DRAW = {"viewport": "zw", "trace": "w", "pixel": "z", "options": "yz"}
 
 def fixed_frame_mask() -> np.ndarray:
     """True for the FrameData floats no draw of a bake changes."""
-    mask, at = [], 0
+    mask = []
     for name, size in FRAME_LAYOUT:
         varying = PER_DRAW.get(name, "")
         mask += [size != 4 or "xyzw"[i] not in varying for i in range(size)]
-        at += size
     return np.array(mask, dtype=bool)
 
 

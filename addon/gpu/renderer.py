@@ -269,6 +269,15 @@ class Renderer:
             if not np.array_equal(program.frame[mask], data[mask]):
                 raise ValueError("this program was generated for another camera, trace settings or lighting")
 
+    def _frame_buffer(self, ubo, program: Program, data: np.ndarray):
+        """The FrameData buffer holding ``data``: made (and checked against
+        the program) for a render's first draw, updated for the others."""
+        if ubo is None:
+            self._check_frame(program, data)
+            return gpu.types.GPUUniformBuf(data)
+        ubo.update(data)
+        return ubo
+
     # -- drawing ---------------------------------------------------------
     def draw(self, program: Program, frame_ubo, scene_ubo, block_start=None) -> None:
         """Draw the full-screen pass into whatever framebuffer is bound."""
@@ -312,12 +321,8 @@ class Renderer:
             if block:
                 # the block pass: one ray per block, where its rays are clear
                 bw, bh = (x + cw - 1) // block - x // block + 1, (y + ch - 1) // block - y // block + 1
-                data = pack_frame(view, trace, lighting, (x, y), 1, 0, block, True)
-                if frame_ubo is None:
-                    self._check_frame(program, data)
-                    frame_ubo = gpu.types.GPUUniformBuf(data)
-                else:
-                    frame_ubo.update(data)
+                frame_ubo = self._frame_buffer(frame_ubo, program, pack_frame(view, trace, lighting, (x, y), 1, 0,
+                                                                              block, True))
                 blocks = self._blocks
                 if blocks is None or blocks.width < bw or blocks.height < bh:
                     blocks = self._blocks = _Target(max(bw, tw // block + 2), max(bh, th // block + 2))
@@ -332,12 +337,8 @@ class Renderer:
                 starts = blocks.textures[0]
             for sample in range(0, samples, per_draw):
                 count = min(per_draw, samples - sample)
-                data = pack_frame(view, trace, lighting, (x, y), count, sample, block)
-                if frame_ubo is None:
-                    self._check_frame(program, data)
-                    frame_ubo = gpu.types.GPUUniformBuf(data)
-                else:
-                    frame_ubo.update(data)
+                frame_ubo = self._frame_buffer(frame_ubo, program,
+                                               pack_frame(view, trace, lighting, (x, y), count, sample, block))
                 with target.framebuffer.bind():
                     gpu.state.viewport_set(0, 0, cw, ch)
                     gpu.state.depth_test_set("ALWAYS")
