@@ -182,9 +182,42 @@ def worker_scale(n: int, variant: str, cull: bool = True) -> dict:
                       "source_kb": len(program.fragment_source) / 1024, "mean_steps": float(res.steps.mean())}]}
 
 
+def worker_anchor_frame(width: int, height: int, samples: int) -> dict:
+    """The anchor's frame alone, in one process: the hand-written shader's
+    draw and read-back against the bake's render() of the program a bake of
+    csg5 chooses (compiles excluded, best of 3)."""
+    mod = _setup(os.path.join(ROOT, "tools", "bench_scenes", "csg5.py"))
+    import bpy
+    import gpu
+
+    sys.path.insert(0, os.path.join(ROOT, "tools"))
+    import handwritten_tracer as hand
+
+    scene = bpy.context.scene
+    rs, codegen = mod(".addon.blender.read_scene"), mod(".addon.core.codegen")
+    frame, renderer = mod(".addon.core.frame"), mod(".addon.gpu.renderer").get_renderer()
+    dg = rs.depsgraph_for(scene)
+    view, trace, light = rs.camera_view(scene, dg, width, height), rs.trace_settings(scene), rs.lighting(scene, dg)
+    program = codegen.generate_chosen(rs.read_tree(scene, dg, for_render=True), interactive=False,
+                                      rays=width * height * samples, shadows=scene.sdf.shadows,
+                                      step_method=scene.sdf.step_method, frame=frame.pack_frame(view, trace, light))
+    parts = hand.build(width, height, samples)
+    times = {"hand": [], "ours": []}
+    for _ in range(4):  # the first of each compiles
+        t0 = time.perf_counter()
+        hand.draw(*parts, width, height)
+        times["hand"].append(time.perf_counter() - t0)
+        t0 = time.perf_counter()
+        renderer.render(program, view, trace, light, samples=samples, tile_size=scene.sdf.tile_size)
+        times["ours"].append(time.perf_counter() - t0)
+    return {"hand_s": min(times["hand"][1:]), "ours_s": min(times["ours"][1:]), "renderer": gpu.platform.renderer_get()}
+
+
 def worker(argv: list[str]) -> int:
     kind = argv[0]
-    if kind == "methods":
+    if kind == "anchor-frame":
+        out = worker_anchor_frame(*(int(a) for a in argv[1:4]))
+    elif kind == "methods":
         out = worker_methods(argv[1])
     elif kind == "variants":
         out = worker_variants(argv[1])
@@ -278,6 +311,18 @@ def run() -> int:
            f"| hand-written plain sphere tracer (tools/handwritten_tracer.py) | {hand:.2f} | 1.00 |",
            f"| `./sdf bake` | {ours:.2f} | {ours / hand:.2f} |", ""]
     print(f"anchor: hand-written {hand:.2f} s, sdf bake {ours:.2f} s ({ours / hand:.2f}x)", flush=True)
+    md += ["The frame alone, in one process (compiles excluded, best of 3): the hand-written shader's draw "
+           "and read-back against the renderer's render() of the program the bake chooses.", "",
+           "| size | hand-written s | ours s | ratio |", "|---|---:|---:|---:|"]
+    for fw, fh in ((960, 540), (1920, 1080)):
+        r = _run_worker("anchor-frame", str(fw), str(fh), "16")
+        if isinstance(r, str):
+            md.append(f"| {fw}x{fh}, 16 samples | {r} | | |")
+            continue
+        rows.append({"section": "anchor frame", "what": f"{fw}x{fh}", "hand_s": r["hand_s"], "ours_s": r["ours_s"]})
+        md.append(f"| {fw}x{fh}, 16 samples | {r['hand_s']:.3f} | {r['ours_s']:.3f} | {r['ours_s'] / r['hand_s']:.2f} |")
+        print(f"anchor frame {fw}x{fh}: hand {r['hand_s']:.3f} s, ours {r['ours_s']:.3f} s", flush=True)
+    md.append("")
 
     # step methods
     md += ["## Step methods", "",

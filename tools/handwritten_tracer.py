@@ -61,7 +61,9 @@ void main()
 """
 
 
-def main(out: str, width: int = 1920, height: int = 1080, samples: int = 16) -> None:
+def build(width: int, height: int, samples: int):
+    """The shader, its full-screen batch, and a float target of the frame
+    with its texture (both must be kept alive)."""
     theta = 1.1659  # the camera of csg5.py: at (0, -7, 3), rotated about x
     forward = (0.0, math.sin(theta), -math.cos(theta))
     up = (0.0, math.cos(theta), math.sin(theta))
@@ -81,14 +83,22 @@ def main(out: str, width: int = 1920, height: int = 1080, samples: int = 16) -> 
     shader = gpu.shader.create_from_info(info)
     batch = batch_for_shader(shader, "TRIS", {"pos": ((-1, -1), (3, -1), (-1, 3))})
     tex = gpu.types.GPUTexture((width, height), format="RGBA32F")
-    fb = gpu.types.GPUFrameBuffer(color_slots=(tex,))
+    return shader, batch, gpu.types.GPUFrameBuffer(color_slots=(tex,)), tex  # the framebuffer does not keep tex
+
+
+def draw(shader, batch, fb, tex, width: int, height: int) -> np.ndarray:
+    """One draw of every sample and one read-back: RGBA rows top to bottom."""
     with fb.bind():
         gpu.state.viewport_set(0, 0, width, height)
         shader.bind()
         batch.draw(shader)
         buf = fb.read_color(0, 0, width, height, 4, 0, "FLOAT")
     a = np.asarray(buf)  # C-ordered rows behind a Fortran-strided view (see addon/gpu/readback.py)
-    pixels = np.ascontiguousarray(a.T.reshape(height, width, 4)[::-1], dtype=np.float32)
+    return np.ascontiguousarray(a.T.reshape(height, width, 4)[::-1], dtype=np.float32)
+
+
+def main(out: str, width: int = 1920, height: int = 1080, samples: int = 16) -> None:
+    pixels = draw(*build(width, height, samples), width, height)
     import OpenImageIO as oiio
     spec = oiio.ImageSpec(width, height, 4, oiio.FLOAT)
     image = oiio.ImageOutput.create(out)
