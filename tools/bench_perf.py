@@ -50,6 +50,7 @@ BAKE_N = (16, 1024, 4096, 10000)
 SCENE_SIZE = 5.0  # the demo scenes' extent, the unit of the depth error
 FRAME_W, FRAME_H, ERR_W, ERR_H = 640, 480, 160, 120
 WORKER_TIMEOUT = 240
+ANCHOR_ROUNDS = 5
 
 
 # ---------------------------------------------------------------- workers
@@ -299,17 +300,23 @@ def run() -> int:
     # anchor
     tmp = os.path.join(out_dir, ".anchor")
     os.makedirs(tmp, exist_ok=True)
-    hand = _wall([sys.executable, os.path.join(ROOT, "tools", "handwritten_tracer.py"), os.path.join(tmp, "hand.exr")])
-    ours = _wall([os.path.join(ROOT, "sdf"), "bake", os.path.join(ROOT, "tools", "bench_scenes", "csg5.py"),
-                  "--out", os.path.join(tmp, "ours.exr"), "--samples", "16"])
+    # whole processes vary by tenths of a second here: five rounds, the two alternating, medians compared
+    hands, ourses = [], []
+    for _ in range(ANCHOR_ROUNDS):
+        hands.append(_wall([sys.executable, os.path.join(ROOT, "tools", "handwritten_tracer.py"),
+                            os.path.join(tmp, "hand.exr")], repeats=1))
+        ourses.append(_wall([os.path.join(ROOT, "sdf"), "bake", os.path.join(ROOT, "tools", "bench_scenes", "csg5.py"),
+                             "--out", os.path.join(tmp, "ours.exr"), "--samples", "16"], repeats=1))
+    hand, ours = statistics.median(hands), statistics.median(ourses)
     rows += [{"section": "anchor", "what": "hand-written tracer", "seconds": hand},
              {"section": "anchor", "what": "sdf bake", "seconds": ours}]
     md += ["## Against a hand-written tracer", "",
            "csg5 (five primitives: a difference, an intersection, a union), 1920x1080, 16 samples, shadows off; "
-           "whole-process wall time, best of 2.", "",
+           f"whole-process wall time, median of {ANCHOR_ROUNDS} alternating runs (fastest in brackets).", "",
            "| renderer | seconds | ratio |", "|---|---:|---:|",
-           f"| hand-written plain sphere tracer (tools/handwritten_tracer.py) | {hand:.2f} | 1.00 |",
-           f"| `./sdf bake` | {ours:.2f} | {ours / hand:.2f} |", ""]
+           f"| hand-written plain sphere tracer (tools/handwritten_tracer.py) | {hand:.2f} ({min(hands):.2f}) | 1.00 |",
+           f"| `./sdf bake` | {ours:.2f} ({min(ourses):.2f}) | {ours / hand:.2f} ({min(ourses) / min(hands):.2f}) |",
+           ""]
     print(f"anchor: hand-written {hand:.2f} s, sdf bake {ours:.2f} s ({ours / hand:.2f}x)", flush=True)
     md += ["The frame alone, in one process (compiles excluded, best of 3): the hand-written shader's draw "
            "and read-back against the renderer's render() of the program the bake chooses.", "",
