@@ -46,6 +46,24 @@ def test_tiled_equals_untiled(builder, ext_mod):
     assert (whole.depth < 1e9).mean() > 0.3
 
 
+def test_samples_split_over_draws_equal_one_draw(builder, ext_mod, monkeypatch):
+    """A bake whose samples take several draws per tile (each draw traces
+    the pixel centre again for its late starts, counting its colour only in
+    the draw of sample 0) renders what one draw of all samples renders, to
+    the rounding of the sums."""
+    _ball_scene(builder)
+    builder.scene.sdf.samples = 5
+    renderer = ext_mod("addon.gpu.renderer")
+    render_scene = ext_mod("addon.blender.bake").render_scene
+    whole, _ = render_scene(builder.scene)
+    monkeypatch.setattr(renderer, "RAYS_PER_DRAW", 96 * 64 * 2)  # draws of 2, 2 and 1 samples
+    assert renderer.samples_per_draw(96 * 64, 5) == 2
+    split, _ = render_scene(builder.scene)
+    assert (whole.depth < 1e9).mean() > 0.3
+    np.testing.assert_array_equal(whole.depth, split.depth)
+    np.testing.assert_allclose(split.color, whole.color, atol=2e-6)
+
+
 def test_tiles_cover_the_image_once(ext_mod):
     tiles = ext_mod("addon.gpu.renderer").tiles
     cover = np.zeros((37, 53), int)

@@ -228,6 +228,8 @@ MUTATIONS = [
       ("test_render_basics.py",)),
     M("block-spread-one-pixel", "glsl/main_trace.glsl", "    size = block;\n", "",
       ("test_render_basics.py", "test_accuracy.py")),
+    M("centre-colour-every-draw", "glsl/main_trace.glsl", "  if (base == 0) {\n    color = centre_color;",
+      "  if (true) {\n    color = centre_color;", ("test_render_basics.py",)),
     M("frame-fold-tile-origin", "addon/core/frame.py", 'PER_DRAW = {"viewport": "zw", "trace": "w", "pixel": "z", "options": "yz"}',
       'PER_DRAW = {"trace": "w", "pixel": "z", "options": "yz"}', ("test_render_basics.py",)),
 ]
