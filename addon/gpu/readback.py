@@ -5,10 +5,9 @@ from __future__ import annotations
 import numpy as np
 
 
-def buffer_view(buf, height: int, width: int, channels: int) -> np.ndarray:
-    """Pixels of a framebuffer read-back as a (height, width, channels) view
-    of the Buffer's memory (valid while ``buf`` lives), bottom row first
-    (OpenGL order).
+def buffer_to_array(buf, height: int, width: int, channels: int) -> np.ndarray:
+    """Pixels of a framebuffer read-back as a (height, width, channels) float32
+    array, bottom row first (OpenGL order).
 
     The Buffer's buffer protocol reports shape (h, w, c) with Fortran-order
     strides although its memory is C-ordered rows; transposing that view
@@ -16,10 +15,7 @@ def buffer_view(buf, height: int, width: int, channels: int) -> np.ndarray:
     """
     a = np.asarray(buf)
     if a.shape == (height, width, channels) and not a.flags.c_contiguous:
-        return a.T.reshape(height, width, channels)
-    return a.reshape(height, width, channels)
-
-
-def buffer_to_array(buf, height: int, width: int, channels: int) -> np.ndarray:
-    """:func:`buffer_view` copied into a float32 array of its own."""
-    return np.array(buffer_view(buf, height, width, channels), dtype=np.float32, copy=True)
+        a = a.T.reshape(height, width, channels)
+    else:
+        a = a.reshape(height, width, channels)
+    return np.array(a, dtype=np.float32, copy=True)

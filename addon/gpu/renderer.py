@@ -331,7 +331,7 @@ class Renderer:
                     gpu.state.depth_test_set("ALWAYS")
                     gpu.state.depth_mask_set(True)
                     gpu.state.blend_set("NONE")
-                    self.draw(program, frame_ubo, scene_ubo, self._no_blocks_texture())
+                    self.draw(program, frame_ubo, scene_ubo)  # reads no block starts itself
                     gpu.state.depth_test_set("NONE")
                     gpu.state.depth_mask_set(False)
                 starts = blocks.textures[0]
