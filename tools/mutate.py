@@ -65,6 +65,7 @@ def run_core(args) -> tuple[int, int]:
         t0 = time.perf_counter()
         env = dict(os.environ)
         env.pop("PYTHONDONTWRITEBYTECODE", None)  # pytest's rewritten test modules are cached across mutants
+        env.pop("PYTHONPYCACHEPREFIX", None)  # ... beside them, in the copy
         subprocess.run([PY, "-m", "mutmut", "run", "--max-children", str(args.jobs)], cwd=tmp, env=env,
                        stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
         res = subprocess.run([PY, "-m", "mutmut", "results", "--all", "true"], cwd=tmp, capture_output=True,
@@ -121,6 +122,8 @@ def run_planted(args) -> tuple[int, int]:
             t0 = time.perf_counter()
             env = dict(os.environ)
             env.pop("PYTHONDONTWRITEBYTECODE", None)  # a temporary copy: caching rewritten tests saves seconds
+            env.pop("PYTHONPYCACHEPREFIX", None)
+            env["XDG_CACHE_HOME"] = os.path.join(tmp, ".cache")  # the copy's development repository goes with it
             res = subprocess.run([PY, "-m", "pytest", "-x", "-q", "-p", "no:cacheprovider", *order],
                                  cwd=tmp, capture_output=True, text=True, env=env, timeout=1800)
             failed = re.findall(r"^(?:FAILED|ERROR) (\S+)", res.stdout, re.M)

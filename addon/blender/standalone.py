@@ -10,6 +10,7 @@ Exit codes: 0 done, 1 the scene script raised, 2 bad input.
 from __future__ import annotations
 
 import atexit
+import hashlib
 import importlib
 import importlib.util
 import os
@@ -25,22 +26,45 @@ DEV_REPO = "sdf_dev"
 MODULE = f"bl_ext.{DEV_REPO}.{EXTENSION_ID}"
 
 
+def _dev_repo() -> str:
+    """The extension repository this tree is enabled from: a folder holding
+    only a link to the tree. Its path stays the same from run to run (the
+    user's cache folder), so the bytecode cache the launcher keeps
+    (PYTHONPYCACHEPREFIX) serves the extension's modules instead of
+    compiling them every run."""
+    cache = os.environ.get("XDG_CACHE_HOME") or os.path.join(os.path.expanduser("~"), ".cache")
+    tag = hashlib.sha1(ROOT.encode()).hexdigest()[:12]
+    repo = os.path.join(cache, "sdf_render", f"dev-repo-{tag}")
+    link = os.path.join(repo, EXTENSION_ID)
+    if os.path.realpath(link) != os.path.realpath(ROOT):
+        try:
+            os.makedirs(repo, exist_ok=True)
+            tmp = f"{link}.{os.getpid()}"
+            os.symlink(ROOT, tmp)
+            os.replace(tmp, link)  # atomic: a bake starting beside this one sees the old link or the new
+        except OSError:  # a read-only home: a throw-away repository, compiled afresh
+            repo = tempfile.mkdtemp(prefix="sdf-ext-")
+            atexit.register(shutil.rmtree, repo, True)
+            os.symlink(ROOT, os.path.join(repo, EXTENSION_ID))
+    return repo
+
+
 def enable_from_source(reset: bool = True):
-    """Start from factory settings (no objects), register this tree as an
-    extension of a throw-away repository, enable it and make the GPU module
-    usable. Returns the extension's package."""
+    """Start from the factory startup file with no objects, register this
+    tree as an extension of a development repository, enable it and make the
+    GPU module usable. Returns the extension's package. (The bpy module
+    starts with factory preferences and never reads the user's, so reloading
+    the factory startup file is enough; read_factory_settings would also
+    re-register every add-on, 0.08 s of each bake.)"""
     import bpy
 
     if reset:
-        bpy.ops.wm.read_factory_settings(use_empty=True)
-    repo_dir = tempfile.mkdtemp(prefix="sdf-ext-")
-    atexit.register(shutil.rmtree, repo_dir, True)
-    os.symlink(ROOT, os.path.join(repo_dir, EXTENSION_ID))
+        bpy.ops.wm.read_homefile(use_empty=True, use_factory_startup=True)
     repos = bpy.context.preferences.extensions.repos
     old = repos.get(DEV_REPO)
     if old is not None:
         repos.remove(old)
-    repos.new(name=DEV_REPO, module=DEV_REPO, custom_directory=repo_dir, source="USER")
+    repos.new(name=DEV_REPO, module=DEV_REPO, custom_directory=_dev_repo(), source="USER")
     bpy.ops.preferences.addon_enable(module=MODULE)
     mod = importlib.import_module(MODULE)
     importlib.import_module(MODULE + ".addon.gpu.context").ensure_gpu()
