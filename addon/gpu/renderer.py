@@ -299,8 +299,9 @@ class Renderer:
         """Render a full image in tiles and read it back. A draw traces
         several samples per pixel (samples_per_draw): the pixel centre first,
         which also gives depth, normal and steps, then the jittered ones.
-        Each draw's mean is summed on the GPU by :meth:`accumulate`, the
-        viewport's path, and each tile is read back once."""
+        Where a tile takes several draws, each draw's mean is summed on the
+        GPU by :meth:`accumulate`, the viewport's path; each tile is read
+        back once."""
         ensure_gpu()
         w, h = view.width, view.height
         edge = tile_edge(tile_size)
@@ -351,9 +352,14 @@ class Renderer:
                             out[slot][h - y - ch : h - y, x : x + cw] = _tile(readback, ch, cw)[::-1]
                     gpu.state.depth_test_set("NONE")
                     gpu.state.depth_mask_set(False)
-                self.accumulate(target.accum_fb, (cw, ch), target.textures[0], count / samples, clear=sample == 0)
-            with target.accum_fb.bind():
-                target.accum_fb.read_color(0, 0, cw, ch, 4, 0, "FLOAT", data=readback)
+                if count < samples:
+                    self.accumulate(target.accum_fb, (cw, ch), target.textures[0], count / samples,
+                                    clear=sample == 0)
+            # a tile whose samples fit in one draw is its own mean: summing it
+            # once into a cleared target would copy it texel for texel
+            done = target.framebuffer if per_draw >= samples else target.accum_fb
+            with done.bind():
+                done.read_color(0, 0, cw, ch, 4, 0, "FLOAT", data=readback)
             out[0][h - y - ch : h - y, x : x + cw] = _tile(readback, ch, cw)[::-1]
             if progress is not None:
                 progress(i + 1, len(todo))
