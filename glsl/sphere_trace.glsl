@@ -40,8 +40,15 @@
 // as long as each accepted step satisfies step <= d + d_next - 2 reach(t_next)
 // (consecutive spheres, shrunk by the reach, still overlap). clear_t is the
 // farthest parameter up to which that held: the pixel's anti-aliasing samples
-// start there instead of at the camera. It needs isotropic bounds (map()), so
-// algebraic programs, whose mapRay() is directional, do not use it.
+// start there instead of at the camera. While it holds, the accelerated step
+// aims for that overlap (the plane model's 2 d / (1 + s) less twice the
+// reach), and a long step that would end it is refused like one whose
+// spheres do not overlap, so the shared start lasts until the surface is
+// near, where plain steps end it. Against ending it at the first long step
+// that missed the reach: 25-45 % fewer field evaluations and 12-33 % less
+// frame time in 16-sample bakes of the demo scenes (README "Speed"). It needs
+// isotropic bounds (map()), so algebraic programs, whose mapRay() is
+// directional, do not use it.
 const int REFINE_STEPS = 6;
 const int BISECT_STEPS = 6;
 const float RELAX_OMEGA = 1.6;
@@ -57,15 +64,18 @@ struct TraceResult {
 };
 
 // How much longer than d the next step may be tried (1: no longer); the
-// method is a compile-time constant, so the compiler drops the others.
-float stepFactor(float d, float d_prev, float last)
+// method is a compile-time constant, so the compiler drops the others. The
+// accelerated step aims for spheres that overlap by ``margin`` (0 but where
+// a shared start is tracked: below).
+float stepFactor(float d, float d_prev, float last, float margin)
 {
   if (SDF_STEP_METHOD == 1) {
     return RELAX_OMEGA;
   }
   if (SDF_STEP_METHOD == 2 && last > 0.0) {
     float s = clamp((d_prev - d) / last, -0.8, 0.99);
-    return min(1.0 + ACCEL_BETA * (1.0 - s) / (1.0 + s), MAX_STEP_FACTOR);
+    float reach = (2.0 * d - margin) / (1.0 + s);
+    return clamp(1.0 + ACCEL_BETA * (reach / max(d, 1e-30) - 1.0), 1.0, MAX_STEP_FACTOR);
   }
   return 1.0;
 }
@@ -123,7 +133,9 @@ TraceResult sphereTraceFrom(vec3 ro, vec3 rd, bool refine, bool long_steps, floa
     float step = d;
 #if SDF_LONG_STEPS
     if (relax) {
-      step = d * stepFactor(d, d_prev, last);
+      // while the rays of the spread are clear, the step leaves room for them
+      // (their reach is taken where a step of 2 d would end, no nearer)
+      step = d * stepFactor(d, d_prev, last, clear ? 2.0 * spreadReach(spread, ro, r.t + 2.0 * d) : 0.0);
     }
 #endif
     // one evaluation an iteration, accepted or not: a refused long step is
@@ -131,17 +143,22 @@ TraceResult sphereTraceFrom(vec3 ro, vec3 rd, bool refine, bool long_steps, floa
     // refuse never make the others wait for a second evaluation
     float d_next = mapRay(ro + rd * (r.t + step), rd);
     r.steps++;
+    // how far the step's two unbounding spheres overlap, and how far they
+    // must while the rays of the spread are clear
+    float overlap = d + d_next - step;
+    float chain = clear ? 2.0 * spreadReach(spread, ro, r.t + step) : 0.0;
 #if SDF_LONG_STEPS
-    if (long_steps && step > d && step > d + d_next) {
+    if (long_steps && step > d && overlap < chain) {
       // RELAXED stays plain after its first refusal (Keinert et al.); the
-      // accelerated step adapts to the slope it measures next
+      // accelerated step adapts to the slope it measures next. A long step
+      // that would end the shared start is retried plain as well
       relax = false;
-      keep_relaxing = keep_relaxing && SDF_STEP_METHOD != 1;
+      keep_relaxing = keep_relaxing && (SDF_STEP_METHOD != 1 || overlap >= 0.0);
       continue;
     }
     relax = keep_relaxing;
 #endif
-    clear = clear && step <= d + d_next - 2.0 * spreadReach(spread, ro, r.t + step);
+    clear = clear && overlap >= chain;
     if (clear) {
       r.clear_t = r.t + step;
     }
@@ -175,7 +192,7 @@ TraceResult sphereTraceFrom(vec3 ro, vec3 rd, bool refine, bool long_steps, floa
         converged = true;
         break;
       }
-      float step = relax ? d * stepFactor(d, d_prev, last) : d;
+      float step = relax ? d * stepFactor(d, d_prev, last, 0.0) : d;
       float d_next = mapRay(ro + rd * (r.t + step), rd);
       r.steps++;
 #if SDF_LONG_STEPS

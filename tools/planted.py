@@ -221,8 +221,11 @@ MUTATIONS = [
       "", ("core/test_culling.py",)),
     # late starts of bakes: the shared start and the block pass
     M("shared-start-no-reach", "glsl/sphere_trace.glsl",
-      "clear = clear && step <= d + d_next - 2.0 * spreadReach(spread, ro, r.t + step);",
-      "clear = clear && step <= d + d_next;", ("core/test_step_methods.py",)),
+      "float chain = clear ? 2.0 * spreadReach(spread, ro, r.t + step) : 0.0;",
+      "float chain = 0.0;", ("core/test_step_methods.py",)),
+    M("shared-start-ended-by-long-steps", "glsl/sphere_trace.glsl",
+      "if (long_steps && step > d && overlap < chain) {",
+      "if (long_steps && step > d && overlap < 0.0) {", ("core/test_step_methods.py",)),
     M("block-index-tile-local", "glsl/main_trace.glsl",
       "ivec2(floor(pixel / block) - first_block)", "ivec2((gl_FragCoord.xy - 0.5) / block)",
       ("test_render_basics.py",)),

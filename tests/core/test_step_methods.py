@@ -7,7 +7,7 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-from hypothesis import given, settings
+from hypothesis import assume, given, settings
 from hypothesis import strategies as st
 
 import glsl_cpu
@@ -256,6 +256,38 @@ def test_the_shared_start_lands_next_to_a_surface_seen_head_on():
     alg = ir.Algebraic("a", np.eye(4), parse("x^2 + y^2 + z^2 - 1"))  # directional steps: no shared start
     assert "#define SDF_SHARED_START 0" in codegen.generate(ir.SceneTree([alg]), shared_start=True).fragment_source
     assert "#define SDF_SHARED_START 0" in codegen.generate(_floor()).fragment_source
+
+
+@pytest.mark.parametrize("method", codegen.STEP_METHODS)
+@settings(max_examples=5 if QUICK else 12, deadline=None, derandomize=True)
+@given(roots=st.lists(_node(), min_size=1, max_size=3), seed=st.integers(0, 2**31),
+       spread=st.sampled_from(((0.01, 0.004), (0.05, 0.03), (0.002, 0.01))))
+def test_the_shared_start_ends_only_where_the_field_is_within_the_reach(method, roots, seed, spread):
+    """Long steps never end the shared start: where a ray's clear part ends
+    before its trace does, the plain step from clear_t lands where the
+    float64 reference field is below twice the spread's reach (the overlap
+    the shrunk spheres need), so the samples that start there are near a
+    surface (or a loose bound of one), not wherever a long step fell short."""
+    tree = ir.SceneTree(roots)
+    cpu = _shared_tracer(tree, method)
+    node = ref.Op("UNION", [_to_ref(r) for r in roots])
+    rng = np.random.default_rng(seed)
+    checked = 0
+    for _ in range(4 if QUICK else 8):
+        d = rng.normal(size=3)
+        o = -6.0 * d / np.linalg.norm(d) + rng.uniform(-1, 1, size=3)
+        v = -o + rng.uniform(-1.5, 1.5, size=3)
+        v /= np.linalg.norm(v)
+        if ref.scene_eval(node, o[None])[0][0] <= 2.0 * spreadReach(spread, o, 0.0):
+            continue  # no clear part at all
+        r = cpu.call("sphereTraceFrom", o, v, False, True, 0.0, np.array(spread))
+        if r.clear_t >= r.t or r.steps >= 255:
+            continue  # clear to where the trace ended (its hit, max distance or the step budget)
+        t_end = r.clear_t + ref.scene_eval(node, (o + r.clear_t * v)[None])[0][0]
+        f_end = ref.scene_eval(node, (o + t_end * v)[None])[0][0]
+        assert f_end < 2.0 * spreadReach(spread, o, t_end) + 1e-9 * (1 + t_end), (method, r.clear_t, r.t, f_end)
+        checked += 1
+    assume(checked > 0)  # an example whose rays all end clear checks nothing; hypothesis fails if most do
 
 
 @pytest.mark.parametrize("method", ["SPHERE", codegen.DEFAULT_STEP_METHOD])
