@@ -87,6 +87,14 @@ float spreadReach(vec2 spread, vec3 ro, float t)
   return 1.001 * (spread.x + spread.y * t) + 1e-6 * (length(ro) + t);
 }
 
+// Where the rays of the spread leave the empty sphere of radius d at
+// parameter t, shrunk by their reach: the clear part one sphere proves on its
+// own (never before t).
+float shrunkEnd(vec2 spread, vec3 ro, float t, float d)
+{
+  return t + max(d - spreadReach(spread, ro, t + d), 0.0);
+}
+
 // Trace from parameter t_start; long_steps false takes plain steps whatever
 // the method; spread.x < 0 tracks no shared start.
 TraceResult sphereTraceFrom(vec3 ro, vec3 rd, bool refine, bool long_steps, float t_start, vec2 spread)
@@ -99,6 +107,10 @@ TraceResult sphereTraceFrom(vec3 ro, vec3 rd, bool refine, bool long_steps, floa
   float max_t = frame.trace.z - min(depth0, 0.0);
   float depth_rate = -dot(mat3(frame.world_to_cam) * rd, vec3(0.0, 0.0, 1.0));
   TraceResult r = TraceResult(false, t_start, 1, t_start);
+  if (t_start > max_t) {
+    r.steps = 0;
+    return r;  // a shared start already past max distance: nothing left to trace
+  }
   float d = mapRay(ro + rd * t_start, rd);
   float d_prev = d;
   float last = 0.0;
@@ -158,8 +170,11 @@ TraceResult sphereTraceFrom(vec3 ro, vec3 rd, bool refine, bool long_steps, floa
     }
     relax = keep_relaxing;
 #endif
-    clear = clear && overlap >= chain;
-    if (clear) {
+    if (clear && overlap < chain) {
+      clear = false;
+      r.clear_t = shrunkEnd(spread, ro, r.t, d);
+    }
+    else if (clear) {
       r.clear_t = r.t + step;
     }
     d_prev = d;
@@ -170,6 +185,9 @@ TraceResult sphereTraceFrom(vec3 ro, vec3 rd, bool refine, bool long_steps, floa
       far = true;
       break;
     }
+  }
+  if (clear) {
+    r.clear_t = shrunkEnd(spread, ro, r.t, d);  // max distance, the budget or a hit ended it
   }
   if (!r.hit && !far && best_err < CANDIDATE_PIXELS) {
     r.hit = true;

@@ -264,9 +264,10 @@ def test_the_shared_start_lands_next_to_a_surface_seen_head_on():
        spread=st.sampled_from(((0.01, 0.004), (0.05, 0.03), (0.002, 0.01))))
 def test_the_shared_start_ends_only_where_the_field_is_within_the_reach(method, roots, seed, spread):
     """Long steps never end the shared start: where a ray's clear part ends
-    before its trace does, the plain step from clear_t lands where the
-    float64 reference field is below twice the spread's reach (the overlap
-    the shrunk spheres need), so the samples that start there are near a
+    before its trace does, it ends where the float64 reference field is
+    below three times the spread's reach (a plain step that left the shrunk
+    spheres less than the overlap they need, twice the reach, plus the reach
+    the last sphere gives up), so the samples that start there are near a
     surface (or a loose bound of one), not wherever a long step fell short."""
     tree = ir.SceneTree(roots)
     cpu = _shared_tracer(tree, method)
@@ -283,9 +284,9 @@ def test_the_shared_start_ends_only_where_the_field_is_within_the_reach(method, 
         r = cpu.call("sphereTraceFrom", o, v, False, True, 0.0, np.array(spread))
         if r.clear_t >= r.t or r.steps >= 255:
             continue  # clear to where the trace ended (its hit, max distance or the step budget)
-        t_end = r.clear_t + ref.scene_eval(node, (o + r.clear_t * v)[None])[0][0]
-        f_end = ref.scene_eval(node, (o + t_end * v)[None])[0][0]
-        assert f_end < 2.0 * spreadReach(spread, o, t_end) + 1e-9 * (1 + t_end), (method, r.clear_t, r.t, f_end)
+        f_end = ref.scene_eval(node, (o + r.clear_t * v)[None])[0][0]
+        limit = 3.0 * spreadReach(spread, o, r.clear_t + f_end)
+        assert f_end < limit + 1e-9 * (1 + r.clear_t), (method, r.clear_t, r.t, f_end, limit)
         checked += 1
     assume(checked > 0)  # an example whose rays all end clear checks nothing; hypothesis fails if most do
 
