@@ -49,9 +49,9 @@ float traceSample(vec2 pixel, float size, int index, bool first, bool long_steps
   vec3 ro, rd;
   cameraRay(pixel + size * sampleOffset(index), ro, rd);
 #if SDF_SHARED_START
-  // tracked only where other rays start from it: a block's pixels, or the
-  // samples of this draw after the centre
-  bool track = first && (size > 1.0 || frame.trace.w > 1.5 || frame.pixel.z > 0.5);
+  // tracked only where other rays start from it: a block's pixels, the
+  // samples of this draw after the centre, or later viewport passes
+  bool track = first && (size > 1.0 || frame.trace.w > 1.5 || frame.pixel.z > 0.5 || frame.options.w > 0.5);
   vec2 spread = track ? squareSpread(pixel, size, ro, rd) : vec2(-1.0);
 #else
   vec2 spread = vec2(-1.0);
@@ -89,45 +89,59 @@ void main()
   float coverage = 0.0;
   bool transparent = frame.options.x > 0.5;
 #if SDF_SHARED_START
-  // bakes, several samples a draw. Every draw traces the pixel centre first
-  // (its colour counts in the draw that holds sample 0), and the other
+  // Bakes trace several samples a draw. Every draw traces the pixel centre
+  // first (its colour counts in the draw that holds sample 0), and the other
   // samples start where its spheres prove every ray of the pixel clear, so
   // close to the surface that plain steps serve them best. With blocks
   // (frame.options.y, their edge in pixels) a block pass first traces one
   // ray per block from the camera the same way, and the pixel-centre rays
   // start where it proved the whole block clear; out_stats.y is each
-  // pixel's share of its block ray's steps.
-  float block = frame.options.y;
-  bool block_pass = frame.options.z > 0.5;
-  vec2 corner = pixel;
-  float size = 1.0;
-  float t0 = 0.0;
-  float block_steps = 0.0;
-  // blocks lie on the whole image's grid, so a tiled render equals an
-  // untiled one; a tile's block pass covers the blocks its pixels touch
-  vec2 first_block = floor(frame.viewport.zw / max(block, 1.0));
-  if (block_pass) {
-    corner = (first_block + gl_FragCoord.xy - 0.5) * block;
-    size = block;
-  }
-  else if (block > 0.0) {
-    vec2 b = texelFetch(block_start, ivec2(floor(pixel / block) - first_block), 0).xy;
-    t0 = b.x;
-    block_steps = b.y / (block * block);
-  }
-  vec3 centre_color = vec3(0.0);
-  float centre_coverage = 0.0;
-  float t_start = traceSample(corner, size, 0, true, true, t0, transparent, centre_color, centre_coverage);
-  if (block_pass) {
-    out_color = vec4(t_start, out_stats.x, 0.0, 1.0);
-    return;
-  }
-  out_stats.y = block_steps;
+  // pixel's share of its block ray's steps, out_stats.w its clear_t.
+  // The viewport draws one sample a draw: its first full pass keeps each
+  // pixel's clear_t (frame.options.w 1), and its later passes (options.w 2)
+  // start their samples there, read from that pass's stats (block_start,
+  // by pixel), without tracing the centre again.
+  float t_start = 0.0;
   int rest = 0;
-  if (base == 0) {
-    color = centre_color;
-    coverage = centre_coverage;
-    rest = 1;
+  if (frame.options.w > 1.5) {
+    t_start = texelFetch(block_start, ivec2(pixel), 0).w;
+    out_geometry = vec4(1e10, 0.0, 0.0, 0.0);
+    out_stats = vec4(0.0, 0.0, 1.0, t_start);
+    gl_FragDepth = 1.0;
+  }
+  else {
+    float block = frame.options.y;
+    bool block_pass = frame.options.z > 0.5;
+    vec2 corner = pixel;
+    float size = 1.0;
+    float t0 = 0.0;
+    float block_steps = 0.0;
+    // blocks lie on the whole image's grid, so a tiled render equals an
+    // untiled one; a tile's block pass covers the blocks its pixels touch
+    vec2 first_block = floor(frame.viewport.zw / max(block, 1.0));
+    if (block_pass) {
+      corner = (first_block + gl_FragCoord.xy - 0.5) * block;
+      size = block;
+    }
+    else if (block > 0.0) {
+      vec2 b = texelFetch(block_start, ivec2(floor(pixel / block) - first_block), 0).xy;
+      t0 = b.x;
+      block_steps = b.y / (block * block);
+    }
+    vec3 centre_color = vec3(0.0);
+    float centre_coverage = 0.0;
+    t_start = traceSample(corner, size, 0, true, true, t0, transparent, centre_color, centre_coverage);
+    if (block_pass) {
+      out_color = vec4(t_start, out_stats.x, 0.0, 1.0);
+      return;
+    }
+    out_stats.y = block_steps;
+    out_stats.w = t_start;
+    if (base == 0) {
+      color = centre_color;
+      coverage = centre_coverage;
+      rest = 1;
+    }
   }
   for (int s = rest; s < samples; s++) {
     traceSample(pixel, 1.0, base + s, false, false, t_start, transparent, color, coverage);

@@ -159,6 +159,56 @@ def test_accumulation_converges_and_first_pass_is_cheap(builder, ext_mod, overla
     assert steps.max() <= ext_mod("addon.blender.overlay").PREVIEW_MAX_STEPS + 8  # 96 steps + refinement
 
 
+def _texture(tex, size):
+    w, h = size
+    return np.array(tex.read().to_list(), dtype=np.float64).reshape(h, w, 4)[::-1]
+
+
+def test_later_samples_start_where_the_centre_pass_proved_them_clear(builder, ext_mod, overlay, monkeypatch):
+    """The viewport's shared start: the centre pass starts from its block's
+    ray and keeps each pixel's clear start, and every later pass starts its
+    samples at those starts (its stats echo the start it read). Converged,
+    the image equals that of the same passes traced from the camera, and the
+    centre pass takes fewer steps."""
+    _, size = scenes_ref.build_csg(builder)
+    scene = builder.scene
+    scene.render.film_transparent = True
+    w, h = 160, 120
+    vm, pm = camera_matrices(scene, w, h)
+    scene.sdf.viewport_samples = 7
+    chosen = overlay.generate_chosen
+    out = {}
+    for shared in (True, False):
+        monkeypatch.setattr(overlay, "generate_chosen", lambda *a, **k: chosen(*a, **{**k, "shared_start": shared}))
+        overlay._prepared.clear()
+        state = overlay.ViewState()
+        for _ in range(6):  # preview, the centre, three pairs
+            overlay_frame(overlay, scene, vm, pm, w, h, state, passes=1)
+        assert state.schedule.converged and state.schedule.samples_done == 7
+        t = state.target
+        out[shared] = (_read_accum(state), _texture(t.first.stats, t.size), _texture(t.first.textures[1], t.size),
+                       _texture(t.scratch.stats, t.size))
+    (c1, s1, g1, later1), (c0, s0, g0, _) = out[True], out[False]
+    hit = g1[..., 0] < 1e9
+    assert hit.mean() > 0.3 and (~hit).mean() > 0.1
+    starts = s1[..., 3]
+    assert np.all(starts[hit] > 0.0) and np.array_equal(later1[..., 3], starts)
+    steps1, steps0 = (s1[..., 0] + s1[..., 1]).mean(), s0[..., 0].mean()
+    hit0 = g0[..., 0] < 1e9
+    away = ~scenes_ref.silhouette_band(hit0) & ~scenes_ref.depth_edges(g0[..., 0], hit0, 0.05 * size)
+    diff = (c1 - c0)[..., :3][away]
+    print(f"viewport shared start: centre steps {steps1:.2f} against {steps0:.2f}; away from silhouettes "
+          f"({away.mean():.2f} of the pixels) colour p99 {np.percentile(np.abs(diff), 99):.4f}, "
+          f"mean {np.abs(diff).mean():.2e}, signed {diff.mean():.1e}")
+    # measured (llvmpipe): centre steps 6.52 against 11.06 (0.59x); away from
+    # silhouettes (0.88 of the pixels) colour p99 0.0054, mean 2.9e-4, signed
+    # 7.3e-5: samples stop within the unrefined hit tolerance at other points
+    # (as in the bake, test_block_and_shared_starts_keep_the_image_and_save_steps)
+    assert steps1 < 0.7 * steps0
+    assert away.mean() > 0.8 and np.percentile(np.abs(diff), 99) <= 0.007
+    assert np.abs(diff).mean() <= 4e-4 and abs(diff.mean()) <= 1.5e-4
+
+
 def test_preview_is_capped_in_steps(builder, overlay):
     """Rays along a floor need hundreds of steps at full quality; the preview
     stops at its budget (96, plus the refinement's few)."""

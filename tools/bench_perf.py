@@ -39,7 +39,7 @@ METHODS = ("SPHERE", "RELAXED", "ACCELERATED")
 # bakes' tracer, whose pixel rays start where a ray per 4x4 block proved
 # them clear (steps per pixel include the block rays' share)
 CONFIGS = tuple((m, m, False) for m in METHODS) + (("SPHERE, blocks", "SPHERE", True),
-                                                    ("ACCELERATED, blocks (bakes)", "ACCELERATED", True))
+                                                    ("ACCELERATED, blocks (default)", "ACCELERATED", True))
 SPHERES_SCENE = os.path.join(ROOT, "tools", "bench_scenes", "spheres.py")
 SCALE_N = (1, 4, 16, 64, 256, 1024, 4096, 10000)
 # (variant, culled, largest N): each stops where it would take minutes to compile or draw

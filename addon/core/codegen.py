@@ -413,7 +413,9 @@ def generate_chosen(tree: SceneTree, interactive: bool, rays: float = 320 * 240,
     deferral limits) falls back to a generated program: slower to compile,
     never refused."""
     variant = choose_variant(tree, interactive, rays, cull=options.get("cull", False))
-    options.setdefault("shared_start", not interactive)  # bakes trace several samples a draw
+    # samples start where the pixel centre proved them clear: in bakes within
+    # a draw, in the viewport from the first full pass's kept starts
+    options.setdefault("shared_start", True)
     try:
         # the data evaluator always culls: unculled it reads every leaf per evaluation
         return generate(tree, values=variant, **{**options, "cull": options.get("cull", False) or variant == "data"})

@@ -55,7 +55,7 @@ class View:
 FRAME_LAYOUT = (("cam_to_world", 16), ("world_to_cam", 16), ("proj", 16), ("inv_proj", 16),
                 ("viewport", 4), ("trace", 4), ("pixel", 4), ("sun_dir", 4), ("sun_color", 4),
                 ("sky_zenith", 4), ("sky_horizon", 4), ("ground", 4), ("options", 4))
-PER_DRAW = {"viewport": "zw", "trace": "w", "pixel": "z", "options": "yz"}
+PER_DRAW = {"viewport": "zw", "trace": "w", "pixel": "z", "options": "yzw"}
 
 
 def fixed_frame_mask() -> np.ndarray:
@@ -76,11 +76,14 @@ def pack_frame(
     sample_base: int = 0,
     block: int = 0,
     block_pass: bool = False,
+    pixel_starts: int = 0,
 ) -> np.ndarray:
     """The FrameData buffer as float32 (std140 of vec4/mat4 members only).
     ``block``: the edge in pixels of the blocks whose start depths the draw
     reads (0: rays start at the camera); ``block_pass``: the draw traces
-    those blocks instead of pixels."""
+    those blocks instead of pixels; ``pixel_starts``: 1 keeps each pixel's
+    clear start in its stats, 2 starts the samples at the kept ones instead
+    of tracing the pixel centre (viewport passes, glsl/main_trace.glsl)."""
     c2w = np.asarray(view.cam_to_world, dtype=np.float64)
     proj = np.asarray(view.projection, dtype=np.float64)
     sun = np.asarray(lighting.sun_direction, dtype=np.float64)
@@ -96,7 +99,7 @@ def pack_frame(
         (*lighting.sky_zenith, 0.0),
         (*lighting.sky_horizon, 0.0),
         (*lighting.ground, 0.0),
-        (1.0 if lighting.transparent else 0.0, float(block), 1.0 if block_pass else 0.0, 0.0),
+        (1.0 if lighting.transparent else 0.0, float(block), 1.0 if block_pass else 0.0, float(pixel_starts)),
     ]
     # GLSL matrices are column-major: upload the transpose's rows.
     parts = [m.T.reshape(-1) for m in mats] + [np.asarray(v, dtype=np.float64) for v in vecs]

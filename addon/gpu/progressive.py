@@ -44,8 +44,10 @@ class ProgressiveTarget:
     """Float targets of one viewport.
 
     ``preview`` holds the cheap first pass; ``first`` the pixel-centre sample
-    (its stats carry the window depth used for compositing); ``scratch`` each
-    later sample; ``accum`` the running sum of all samples' colour.
+    (its stats carry the window depth used for compositing, and where the
+    later samples may start); ``scratch`` each later sample; ``accum`` the
+    running sum of all samples' colour; ``blocks`` the centre sample's block
+    starts.
     """
 
     def __init__(self) -> None:
@@ -55,6 +57,7 @@ class ProgressiveTarget:
         self.first: Optional[_Buffers] = None
         self.scratch: Optional[_Buffers] = None
         self.accum: Optional[gpu.types.GPUTexture] = None
+        self.blocks: Optional[gpu.types.GPUTexture] = None  # the first pass's block starts (shared-start programs)
         self.accum_fb = None
         self._pending: Optional[tuple[Pass, list, float]] = None  # pass, tiles left, seconds so far
         self._tile_seconds = 0.0  # running estimate of one tile's cost, to size draws to the budget
@@ -64,6 +67,7 @@ class ProgressiveTarget:
             self.first = _Buffers(*size)
             self.scratch = None
             self.accum = gpu.types.GPUTexture(size, format="RGBA32F")
+            self.blocks = gpu.types.GPUTexture(Renderer.block_target_size(*size), format="RGBA32F")
             self.accum_fb = gpu.types.GPUFrameBuffer(color_slots=(self.accum,))
             self.size = size
         if preview_size != self.preview_size:
@@ -111,8 +115,12 @@ class ProgressiveTarget:
             x, y = first[0], first[1]
             rect = (x, y, run[-1][0] + run[-1][2] - x, first[3])
             t1 = time.perf_counter()
+            # the centre sample starts from its block's ray and keeps each
+            # pixel's clear start; the later samples start there
             renderer.trace_into(program, view, trace, lighting, buffers.framebuffer, samples=1,
-                                sample_base=sample, only=[rect])
+                                sample_base=sample, only=[rect],
+                                starts=self.blocks if sample == 0 else self.first.stats,
+                                pixel_starts=1 if sample == 0 else 2)
             _sync(buffers.framebuffer)
             if not left or left[0][0] != sample:
                 self._accumulate(renderer, buffers, first_sample=sample == 0)

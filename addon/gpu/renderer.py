@@ -369,7 +369,7 @@ class Renderer:
             depth=geom[..., 0],
             normal=geom[..., 1:4],
             steps=stats[..., 0],
-            inner_steps=stats[..., 3],
+            inner_steps=None if program.shared_start else stats[..., 3],  # its clear start there
             variant=program.variant,
             block_steps=stats[..., 1],
         )
@@ -399,28 +399,60 @@ class Renderer:
         sample_base: int = 0,
         tile_size: int = 512,
         only: Optional[list[tuple[int, int, int, int]]] = None,
+        starts: Optional[gpu.types.GPUTexture] = None,
+        pixel_starts: int = 0,
     ) -> None:
         """Trace an image into a framebuffer of the view's size, in tiles
         (each its own draw), without reading it back; ``only`` restricts the
-        work to some of those tiles (progressive passes spread over redraws)."""
+        work to some of those tiles (progressive passes spread over redraws).
+        For programs with a shared start, ``pixel_starts`` 1 runs the block
+        pass of those tiles first (into ``starts``, a texture of
+        :meth:`block_target_size`) and keeps each pixel's clear start in the
+        stats; 2 starts the samples at the starts kept in ``starts`` (that
+        pass's stats texture)."""
         ensure_gpu()
         sh = self.shader(program)
         scene_ubo = gpu.types.GPUUniformBuf(np.ascontiguousarray(program.uniform_values, dtype=np.float32))
-        data = pack_frame(view, trace, lighting, (0, 0), samples, sample_base)
+        if not program.shared_start:
+            pixel_starts = 0
+        block = BLOCK if pixel_starts == 1 else 0
+        data = pack_frame(view, trace, lighting, (0, 0), samples, sample_base, block, False, pixel_starts)
         self._check_frame(program, data)
         frame_ubo = gpu.types.GPUUniformBuf(data)
+        todo = only if only is not None else tiles(view.width, view.height, tile_edge(tile_size))
+        if block:
+            self._block_pass_into(program, view, trace, lighting, starts, todo, scene_ubo)
         with framebuffer.bind():
             gpu.state.depth_test_set("ALWAYS")
             gpu.state.depth_mask_set(True)
             gpu.state.blend_set("NONE")
-            for x, y, cw, ch in only if only is not None else tiles(view.width, view.height, tile_edge(tile_size)):
+            for x, y, cw, ch in todo:
                 gpu.state.viewport_set(x, y, cw, ch)
                 sh.bind()
-                self._bind_blocks(sh, program, frame_ubo, scene_ubo)
+                self._bind_blocks(sh, program, frame_ubo, scene_ubo, starts if pixel_starts else None)
                 self._batches[program.key].draw(sh)
             gpu.state.viewport_set(0, 0, view.width, view.height)
             gpu.state.depth_test_set("NONE")
             gpu.state.depth_mask_set(False)
+
+    @staticmethod
+    def block_target_size(width: int, height: int) -> tuple[int, int]:
+        """The block-start texture a view of this size needs (one texel per block)."""
+        return (width + BLOCK - 1) // BLOCK, (height + BLOCK - 1) // BLOCK
+
+    def _block_pass_into(self, program: Program, view: View, trace: TraceSettings, lighting: Lighting,
+                         starts: gpu.types.GPUTexture, rects, scene_ubo) -> None:
+        """The block pass of the blocks these pixel rectangles touch, into
+        ``starts`` at the blocks' own texels (the whole view's grid)."""
+        frame_ubo = gpu.types.GPUUniformBuf(pack_frame(view, trace, lighting, (0, 0), 1, 0, BLOCK, True))
+        fb = gpu.types.GPUFrameBuffer(color_slots=(starts,))
+        with fb.bind():
+            gpu.state.depth_test_set("NONE")
+            gpu.state.blend_set("NONE")
+            for x, y, cw, ch in rects:
+                bx, by = x // BLOCK, y // BLOCK
+                gpu.state.viewport_set(bx, by, (x + cw - 1) // BLOCK - bx + 1, (y + ch - 1) // BLOCK - by + 1)
+                self.draw(program, frame_ubo, scene_ubo)
 
     def probe(self, program: Program, points: np.ndarray) -> np.ndarray:
         """Evaluate the program's map() at world points (N, 3); returns (N,)."""

@@ -436,7 +436,8 @@ def test_a_folded_frame_traces_as_the_buffer_does():
     folded = codegen.generate(tree, values="constant", frame=frame.pack_frame(view, trace, light))
     assert folded.key != plain.key and plain.frame is None and folded.frame is not None
     reads = set(re.findall(r"\bframe\.(\w+)(?:\.([xyzw]+))?", folded.fragment_source.split("void main()")[1]))
-    assert reads == {("viewport", "zw"), ("trace", "w"), ("pixel", "z"), ("options", "y"), ("options", "z")}, reads
+    assert reads == {("viewport", "zw"), ("trace", "w"), ("pixel", "z"), ("options", "y"), ("options", "z"),
+                     ("options", "w")}, reads
     assert "frame.cam_to_world" in plain.fragment_source and "frame.cam_to_world" not in folded.fragment_source
     data = frame.pack_frame(view, trace, light, (8, 4), 3, 0)  # another tile: per-draw values differ
     fs = _frame_struct(data, plain.typedef_source)
