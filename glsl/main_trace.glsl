@@ -49,10 +49,9 @@ float traceSample(vec2 pixel, float size, int index, bool first, bool long_steps
   vec3 ro, rd;
   cameraRay(pixel + size * sampleOffset(index), ro, rd);
 #if SDF_SHARED_START
-  // tracked only where other rays start from it: a block's pixels, the
-  // samples of this draw after the centre, or later viewport passes
-  bool track = first && (size > 1.0 || frame.trace.w > 1.5 || frame.pixel.z > 0.5 || frame.options.w > 0.5);
-  vec2 spread = track ? squareSpread(pixel, size, ro, rd) : vec2(-1.0);
+  // always tracked, so the centre's steps (and its depth, normal and
+  // steps outputs) do not depend on how many samples follow it
+  vec2 spread = first ? squareSpread(pixel, size, ro, rd) : vec2(-1.0);
 #else
   vec2 spread = vec2(-1.0);
 #endif
