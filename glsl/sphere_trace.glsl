@@ -107,10 +107,6 @@ TraceResult sphereTraceFrom(vec3 ro, vec3 rd, bool refine, bool long_steps, floa
   float max_t = frame.trace.z - min(depth0, 0.0);
   float depth_rate = -dot(mat3(frame.world_to_cam) * rd, vec3(0.0, 0.0, 1.0));
   TraceResult r = TraceResult(false, t_start, 1, t_start);
-  if (t_start > max_t) {
-    r.steps = 0;
-    return r;  // a shared start already past max distance: nothing left to trace
-  }
   float d = mapRay(ro + rd * t_start, rd);
   float d_prev = d;
   float last = 0.0;

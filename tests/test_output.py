@@ -80,7 +80,7 @@ def test_orientation_and_channels(builder, ext_mod, tmp_path, name):
     # measured p99: 0.058 to 0.083 degrees
     assert np.percentile(ref.angle_deg(n[inner], normal.reshape(h, w, 3)[inner]), 99) < 0.25
     steps = px[..., 8]
-    assert np.all(steps >= 0) and np.all(steps == np.round(steps))  # 0: its block's ray cleared it to max distance
+    assert np.all(steps >= 1) and np.all(steps == np.round(steps))
 
 
 

@@ -260,7 +260,6 @@ def test_empty_scene_renders_background(builder, ext_mod):
     builder.camera((0, -6, 0), (math.radians(90), 0, 0), width=32, height=24)
     res, problems = ext_mod("addon.blender.bake").render_scene(builder.scene)
     assert problems == []
-    # one evaluation per 4x4 block: its ray proves the block empty to max
-    # distance, so the pixels' own rays evaluate nothing
-    assert np.all(res.depth == 1e10) and np.all(res.steps == 0) and res.mean_steps() == 1 / 16
+    # one evaluation per pixel and a sixteenth of its block's
+    assert np.all(res.depth == 1e10) and np.all(res.steps == 1) and res.mean_steps() == 1 + 1 / 16
     assert np.all(res.color[..., 3] == 1.0) and res.color[..., :3].min() > 0.0  # sky
