@@ -369,7 +369,7 @@ class Renderer:
             depth=geom[..., 0],
             normal=geom[..., 1:4],
             steps=stats[..., 0],
-            inner_steps=None if program.shared_start else stats[..., 3],  # its clear start there
+            inner_steps=None if program.shared_start else stats[..., 3],  # shared-start programs keep the clear start in stats.w
             variant=program.variant,
             block_steps=stats[..., 1],
         )
