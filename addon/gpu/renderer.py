@@ -369,7 +369,8 @@ class Renderer:
             depth=geom[..., 0],
             normal=geom[..., 1:4],
             steps=stats[..., 0],
-            inner_steps=None if program.shared_start else stats[..., 3],  # shared-start programs keep the clear start in stats.w
+            # shared-start programs keep each pixel's clear start in stats.w
+            inner_steps=None if program.shared_start else stats[..., 3],
             variant=program.variant,
             block_steps=stats[..., 1],
         )
