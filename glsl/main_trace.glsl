@@ -61,8 +61,10 @@ float traceSample(vec2 pixel, float size, int index, bool first, bool long_steps
   vec3 p = ro + rd * r.t;
   if (r.hit) {
     float footprint = pixelFootprint(cameraDepth(p));
-    float e = 0.05 * frame.trace.y * footprint + 1e-5 * length(p);
-    n = normalTetrahedron(p, e);
+    // the stencil radius: scene.sdf.normal_epsilon footprints, and never
+    // below what float32 resolves at p
+    float e = frame.pixel.w * footprint + 1e-5 * length(p);
+    n = sdfNormal(p, e);
     n = dot(n, rd) > 0.0 ? -n : n;  // two-sided surfaces face the viewer
     c = shadeSurface(p, n, rd, footprint);
     coverage += 1.0;

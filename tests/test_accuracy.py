@@ -47,7 +47,7 @@ def compare(scene, tree, size, result):
     inside[gpu_hit] = -np.minimum(ref.scene_eval(tree, p[gpu_hit])[0], 0.0) / pixel[gpu_hit]
     past = np.where(gpu_hit & hit, (result.depth - depth) / pixel, 0.0)
     return dict(mismatch=mismatch, depth_p99=scenes_ref.p99(derr, "depth") / size,
-                normal_p99=scenes_ref.p99(nerr, "normals"), hit_fraction=hit.mean(), compared=int(both.sum()),
+                normal_p99=scenes_ref.p99(nerr, "normals"), normal_mean=float(np.mean(nerr)), hit_fraction=hit.mean(), compared=int(both.sum()),
                 inside_px=float(inside.max()), past_px=float(past.max()), ref_depth=depth, ref_hit=hit)
 
 
@@ -66,7 +66,7 @@ def test_csg_scene_matches_oracle(builder, ext_mod, method):
     # where their 4x4 block is proven clear), the same for SPHERE and RELAXED
     # (whose first relaxed step is refused on every ray here, after which it
     # is plain) and ACCELERATED in brackets: mismatch 0, depth p99 2.5e-5
-    # (2.7e-5) of the scene size, normal p99 0.18 degrees (0.17), 45.7 % of
+    # (2.7e-5) of the scene size, normal p99 0.155 degrees (0.155), 45.7 % of
     # the pixels hit; no hit inside a solid (deepest 5.3e-5 px (4.6e-5):
     # rounding) or past the first root (at most 1.7e-4 px (2.0e-4)),
     # silhouettes included. Mean steps, block rays included, 8.1, 8.5, 7.6.
@@ -75,3 +75,41 @@ def test_csg_scene_matches_oracle(builder, ext_mod, method):
     assert m["depth_p99"] <= 7.5e-5
     assert m["normal_p99"] <= 0.55
     assert m["inside_px"] <= 1.1e-4 and m["past_px"] <= 5e-4
+
+
+
+def test_every_normal_stencil_against_the_oracle(builder, ext_mod):
+    """scene.sdf.normal_method: each stencil's normals (the shader's, at the
+    default radius) against the oracle's analytic ones. The error falls with
+    the stencil's order (core/normals.py): the one-sided FORWARD and
+    TETRAHEDRON first, the centrally symmetric ones second or better."""
+    tree, size = scenes_ref.build_csg(builder)
+    scene = builder.scene
+    scene.sdf.samples = 1
+    bake = ext_mod("addon.blender.bake")
+    p99 = {}
+    for method in ext_mod("addon.core.normals").NORMAL_METHODS:
+        scene.sdf.normal_method = method
+        result, problems = bake.render_scene(scene)
+        assert problems == []
+        m = compare(scene, tree, size, result)
+        assert m["compared"] > 30000
+        p99[method] = m["normal_p99"]
+    print({k: round(v, 4) for k, v in p99.items()})
+    # measured (llvmpipe), p99 in degrees: FORWARD 0.272, TETRAHEDRON 0.155,
+    # CENTRAL and OCTAHEDRON 0.0243, CUBE 0.0249, ICOSAHEDRON 0.0245,
+    # DODECAHEDRON 0.0239 (the symmetric ones share one floor at this
+    # radius; ./sdf bench normals sweeps it)
+    assert 0.2 < p99["FORWARD"] <= 0.35
+    assert 0.1 < p99["TETRAHEDRON"] <= 0.2
+    for method in ("CENTRAL", "OCTAHEDRON", "CUBE", "ICOSAHEDRON", "DODECAHEDRON"):
+        assert p99[method] <= 0.035, method
+    assert p99["CENTRAL"] == p99["OCTAHEDRON"]  # the same six samples
+    # scene.sdf.normal_epsilon scales the stencil: a first-order one's
+    # error grows with it (measured mean angle 0.085 and 1.29 degrees: 15x)
+    means = {}
+    for eps in (0.02, 1.0):
+        scene.sdf.normal_method, scene.sdf.normal_epsilon = "FORWARD", eps
+        means[eps] = compare(scene, tree, size, bake.render_scene(scene)[0])["normal_mean"]
+    print("FORWARD means", means)
+    assert means[1.0] > 10.0 * means[0.02]

@@ -61,6 +61,7 @@ def render_scene(
     trace, lighting = read_scene.trace_settings(scene), read_scene.lighting(scene, dg)
     program = generate_chosen(tree, interactive=False, rays=w * h * n_samples, shadows=scene.sdf.shadows,
                               step_method=scene.sdf.step_method, cull=scene.sdf.culling,
+                              normal_method=scene.sdf.normal_method,
                               frame=pack_frame(view, trace, lighting))
     try:
         result = get_renderer().render(

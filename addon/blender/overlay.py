@@ -8,6 +8,7 @@ exactly the code the viewport runs.
 """
 from __future__ import annotations
 
+import dataclasses
 import time
 import traceback
 from dataclasses import dataclass, field
@@ -19,7 +20,7 @@ import numpy as np
 
 from ..core.codegen import generate, generate_chosen
 from ..core.codegen import Program
-from ..core.frame import Lighting, TraceSettings, View
+from ..core.frame import Lighting, View
 from ..core.ir import SceneTree
 from ..core.progressive import PREVIEW, MAX_INTERNAL_PIXELS, MAX_PREVIEW_PIXELS, Schedule, fingerprint, scaled_size
 from ..gpu.progressive import ProgressiveTarget
@@ -101,7 +102,7 @@ def prepare(scene: bpy.types.Scene, dg) -> Prepared:
     global reads
     settings = scene.sdf
     key = (_generation, dg.as_pointer(), settings.show_in_viewport, settings.shadows, settings.step_method,
-           settings.preview_step_method, settings.culling)
+           settings.preview_step_method, settings.culling, settings.normal_method)
     cached = _prepared.get(scene.session_uid)
     if cached is not None and cached.key == key and _algebraic_inputs(cached.tree) == cached.inputs:
         return cached
@@ -112,7 +113,7 @@ def prepare(scene: bpy.types.Scene, dg) -> Prepared:
     full = preview = None
     error, digest = "", ""
     if settings.show_in_viewport and tree.roots:
-        options = dict(step_method=settings.step_method, cull=settings.culling)
+        options = dict(step_method=settings.step_method, cull=settings.culling, normal_method=settings.normal_method)
         try:
             full = generate_chosen(tree, interactive=True, shadows=settings.shadows, **options)
             # the schedule: the preview pass may step with its own method
@@ -179,7 +180,7 @@ def draw_view(scene: bpy.types.Scene, view_matrix, projection_matrix, width: int
         p = state.schedule.next_pass()
         if p is not None:
             if p.kind == PREVIEW:
-                ptrace = TraceSettings(min(trace.max_steps, PREVIEW_MAX_STEPS), trace.hit_threshold, trace.max_distance)
+                ptrace = dataclasses.replace(trace, max_steps=min(trace.max_steps, PREVIEW_MAX_STEPS))
                 seconds = state.target.run(renderer, p, preview, View(np.linalg.inv(vm), pm, *psize), ptrace, light)
             else:
                 seconds = state.target.run(renderer, p, full, View(np.linalg.inv(vm), pm, *size), trace, light,

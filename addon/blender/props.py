@@ -8,6 +8,7 @@ from bpy.props import (BoolProperty, EnumProperty, FloatProperty, FloatVectorPro
                        PointerProperty, StringProperty)
 
 from ..core.codegen import DEFAULT_STEP_METHOD
+from ..core.normals import DEFAULT_NORMAL_EPSILON, DEFAULT_NORMAL_METHOD
 
 
 def _redraw(self, context) -> None:
@@ -111,6 +112,19 @@ STEP_METHOD_ITEMS = [
 ]
 
 
+NORMAL_METHOD_ITEMS = [
+    ("FORWARD", "Forward", "One-sided differences along the axes: 4 samples, error of first order in the radius"),
+    ("CENTRAL", "Central", "Symmetric differences along the axes: 6 samples, error of second order"),
+    ("TETRAHEDRON", "Tetrahedron", "Alternate corners of a cube (Balint and Valasek 2018): 4 samples, as cheap as "
+                                   "Forward and more even; the default"),
+    ("OCTAHEDRON", "Octahedron", "The paper's octahedron stencil: the same six samples as Central"),
+    ("CUBE", "Cube", "The corners of a cube: 8 samples, second order"),
+    ("ICOSAHEDRON", "Icosahedron", "The corners of an icosahedron: 12 samples, fourth order (the most accurate "
+                                   "on curved surfaces for its cost)"),
+    ("DODECAHEDRON", "Dodecahedron", "The corners of a dodecahedron: 20 samples, fourth order"),
+]
+
+
 class SDF_PG_scene(bpy.types.PropertyGroup):
     """How the scene's SDF objects are traced and baked."""
 
@@ -145,6 +159,15 @@ class SDF_PG_scene(bpy.types.PropertyGroup):
     shadows: BoolProperty(name="Shadows", update=_redraw, default=True,
                           description="The key light (first Sun lamp) casts soft shadows; costs a second "
                                       "trace per shaded sample")
+    normal_method: EnumProperty(
+        name="Normal Stencil", update=_redraw, items=NORMAL_METHOD_ITEMS, default=DEFAULT_NORMAL_METHOD,
+        description="Where the distance is sampled around a hit to estimate the surface normal (the paper's "
+                    "section 5; ./sdf bench normals measures each). More samples cost more time per shaded pixel")
+    normal_epsilon: FloatProperty(
+        name="Normal Radius", update=_redraw, default=DEFAULT_NORMAL_EPSILON, min=1e-4, soft_max=1.0, precision=3,
+        description="Radius of the normal stencil as a fraction of the pixel's footprint at the hit. Smaller "
+                    "follows fine detail and sharp edges more closely, until float precision makes normals noisy; "
+                    "larger smooths them")
     show_in_viewport: BoolProperty(name="Show in Viewport", default=True, update=_redraw,
                                    description="Draw the SDF scene in every 3D viewport, depth-composited "
                                                "with Blender's own geometry")

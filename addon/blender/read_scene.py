@@ -156,7 +156,8 @@ def camera_view(scene: bpy.types.Scene, depsgraph, width: int, height: int) -> V
 
 def trace_settings(scene: bpy.types.Scene) -> TraceSettings:
     s = scene.sdf
-    return TraceSettings(max_steps=s.max_steps, hit_threshold=s.hit_threshold, max_distance=s.max_distance)
+    return TraceSettings(max_steps=s.max_steps, hit_threshold=s.hit_threshold, max_distance=s.max_distance,
+                         normal_epsilon=s.normal_epsilon)
 
 
 def lighting(scene: bpy.types.Scene, depsgraph, for_render: bool = True) -> Lighting:

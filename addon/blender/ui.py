@@ -103,6 +103,8 @@ class SCENE_PT_sdf(bpy.types.Panel):
         col.prop(s, "hit_threshold")
         col.prop(s, "max_distance")
         col.prop(s, "shadows")
+        col.prop(s, "normal_method")
+        col.prop(s, "normal_epsilon")
         col.separator()
         col.prop(s, "samples", text="Bake Samples")
         col.prop(s, "tile_size")

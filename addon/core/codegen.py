@@ -32,7 +32,7 @@ from .algebraic_codegen import AlgebraicCode
 from .bounds import bound, enclose
 from .frame import FRAME_LAYOUT, PER_DRAW
 from .ir import Algebraic, Node, Operation, Primitive, SceneTree, affine_inverse_and_scale
-from . import tree_data
+from . import normals, tree_data
 
 GLSL_DIR = os.path.join(os.path.dirname(os.path.dirname(os.path.dirname(os.path.abspath(__file__)))), "glsl")
 
@@ -55,7 +55,7 @@ _SMOOTH_OPS = {"UNION": "opSmoothUnion", "INTERSECTION": "opSmoothIntersection",
 
 # Files every traced image needs, in include order, around the generated map.
 _TRACE_HEAD = ("trace_stats.glsl", "camera_ray.glsl")
-_TRACE_TAIL = ("sphere_trace.glsl", "normal_tetrahedron.glsl", "shading_default.glsl", "main_trace.glsl")
+_TRACE_TAIL = ("sphere_trace.glsl", "normal_stencil.glsl", "shading_default.glsl", "main_trace.glsl")
 _SHADOW_FILES = ("shadow_soft.glsl",)
 _PROBE_TAIL = ("main_probe.glsl",)
 
@@ -507,13 +507,14 @@ _DATA_FILES = ["op_transform.glsl"] + [f for f, _ in _PRIMITIVE_GLSL.values()] +
 
 
 def _header(shadows: bool, entry: str, alg_n: int, method: str, algebraic: bool = False,
-            shared_start: bool = False) -> str:
+            shared_start: bool = False, normal_method: str = normals.DEFAULT_NORMAL_METHOD) -> str:
+    stencil = normals.glsl_define(normal_method, float_literal) if entry == "trace" else ""
     return ("// Generated constants.\n"
             f"#define SDF_SHADOWS {int(shadows and entry == 'trace')}\n#define ALG_N {alg_n}\n"
             f"#define SDF_STEP_METHOD {STEP_METHODS.index(method)}  // {method}\n"
             f"#define SDF_LONG_STEPS {int(method != 'SPHERE')}\n"
             f"#define SDF_FIRST_APART {int(not algebraic)}\n"
-            f"#define SDF_SHARED_START {int(shared_start and not algebraic and entry == 'trace')}\n")
+            f"#define SDF_SHARED_START {int(shared_start and not algebraic and entry == 'trace')}\n" + stencil)
 
 
 def _typedef(slots: int) -> str:
@@ -523,13 +524,13 @@ def _typedef(slots: int) -> str:
 
 
 def _generate_data(tree: SceneTree, entry: str, shadows: bool, step_method: str, cull: bool,
-                   shared_start: bool) -> Program:
+                   shared_start: bool, normal_method: str) -> Program:
     """The data-driven program: a fixed source, the tree in its texels."""
     texels = tree_data.encode(tree, cull=cull)
     method = effective_step_method(False, step_method)
     head, tail = (_TRACE_HEAD, (_SHADOW_FILES if shadows else ()) + _TRACE_TAIL) if entry == "trace" else ((), _PROBE_TAIL)
     includes = tuple(head) + tuple(_DATA_FILES)
-    parts = [_header(shadows, entry, 2, method, shared_start=shared_start)]
+    parts = [_header(shadows, entry, 2, method, shared_start=shared_start, normal_method=normal_method)]
     parts += [f"// ---- {name}\n{read_glsl(name)}" for name in includes + tuple(tail)]
     fragment = "\n".join(parts)
     typedef, vertex = _typedef(1), read_glsl("fullscreen_vert.glsl")
@@ -540,7 +541,7 @@ def _generate_data(tree: SceneTree, entry: str, shadows: bool, step_method: str,
 
 def generate(tree: SceneTree, entry: str = "trace", shadows: bool = False, values: str = "uniform",
              step_method: str = DEFAULT_STEP_METHOD, cull: bool = False, frame: np.ndarray | None = None,
-             shared_start: bool = False) -> Program:
+             shared_start: bool = False, normal_method: str = normals.DEFAULT_NORMAL_METHOD) -> Program:
     """Generate the shader for a tree. ``entry`` is ``'trace'`` (the renderer)
     or ``'probe'`` (evaluates map at points, for tests and diagnostics);
     ``shadows`` adds the key light's soft shadow (a structural choice);
@@ -553,13 +554,16 @@ def generate(tree: SceneTree, entry: str = "trace", shadows: bool = False, value
     then draws only that view: Renderer checks); ``shared_start`` makes
     every draw trace the pixel centre first and start the other samples of
     the draw where its spheres prove them clear (bakes, several samples a
-    draw; not with algebraic surfaces, whose steps are directional)."""
+    draw; not with algebraic surfaces, whose steps are directional);
+    ``normal_method`` the normal stencil (core/normals.py NORMAL_METHODS)."""
     if entry not in ("trace", "probe"):
         raise ValueError(f"unknown shader entry {entry!r}")
     if values not in VALUE_VARIANTS:
         raise ValueError(f"unknown value variant {values!r}")
+    if normal_method not in normals.NORMAL_METHODS:
+        raise ValueError(f"unknown normal method {normal_method!r}")
     if values == "data":  # one fixed source for every view: nothing folded
-        return _generate_data(tree, entry, shadows, step_method, cull, shared_start)
+        return _generate_data(tree, entry, shadows, step_method, cull, shared_start, normal_method)
     # grouping by position would make moving an object a structural change:
     # uniform programs group in tree order, so a drag never recompiles
     em = _Emitter(entry, cull=cull, spatial=values == "constant")
@@ -601,7 +605,7 @@ def generate(tree: SceneTree, entry: str = "trace", shadows: bool = False, value
     parts.append(map_src)
     parts += [f"// ---- {name}\n{read_glsl(name)}" for name in tail]
     method = effective_step_method(bool(em.algebraic), step_method)
-    parts.insert(0, _header(shadows, entry, alg_n_used, method, bool(em.algebraic), shared_start))
+    parts.insert(0, _header(shadows, entry, alg_n_used, method, bool(em.algebraic), shared_start, normal_method))
     fragment = "\n".join(parts)
     if values == "constant":
         fragment = fold_constants(fragment, values_array)

@@ -15,6 +15,7 @@ class TraceSettings:
     max_steps: int = 256
     hit_threshold: float = 0.25  # in pixels of footprint at the hit depth
     max_distance: float = 1000.0
+    normal_epsilon: float = 0.02  # normal stencil radius, in pixels of footprint at the hit (core/normals.py)
 
 
 @dataclass
@@ -93,7 +94,7 @@ def pack_frame(
     vecs = [
         (view.width, view.height, tile_origin[0], tile_origin[1]),
         (trace.max_steps, trace.hit_threshold, trace.max_distance, samples),
-        (a, b, sample_base, 0.0),
+        (a, b, sample_base, trace.normal_epsilon),
         (*sun, 0.0),
         (*lighting.sun_color, 0.0),
         (*lighting.sky_zenith, 0.0),
