@@ -233,7 +233,8 @@ class Prim:
 
 @dataclass
 class Op:
-    """CSG node: op in UNION / INTERSECTION / DIFFERENCE, blend radius k."""
+    """CSG node: op in UNION / INTERSECTION / DIFFERENCE / META, blend (or
+    field) radius k."""
     op: str
     children: list = field(default_factory=list)
     blend: float = 0.0
@@ -280,6 +281,23 @@ def _node(n):
     return n
 
 
+def meta(values, grads, r):
+    """Meta-surface of fields (n, ...) with gradients (n, ..., 3): Blinn's
+    blobby sum, each operand's field exp(-d / r), with the surface where the
+    sum is 1, written in distance units: F = -r ln sum_i exp(-d_i / r), the
+    n-ary sum in one go (scaled by the smallest term so nothing underflows).
+    Its gradient is the kernel-weighted mean of the operands' gradients.
+    r <= 0: the hard union."""
+    values = np.asarray(values, np.float64)
+    if r <= 0.0:
+        i = np.argmin(values, axis=0)
+        return np.take_along_axis(values, i[None], 0)[0], np.take_along_axis(grads, i[None, ..., None], 0)[0]
+    m = values.min(axis=0)
+    w = np.exp(-(values - m) / r)
+    total = w.sum(axis=0)
+    return m - r * np.log(total), np.sum((w / total)[..., None] * grads, axis=0)
+
+
 def _eval(node, p):
     node = _node(node)
     if isinstance(node, Prim):
@@ -288,6 +306,9 @@ def _eval(node, p):
         return node.eval(p)
     if not node.children:
         raise ValueError('Op without children')
+    if node.op.upper() == 'META':
+        parts = [_eval(c, p) for c in node.children]
+        return meta(np.stack([d for d, _ in parts]), np.stack([g for _, g in parts]), float(node.blend))
     combine = _OPS[node.op.upper()]
     d, g = _eval(node.children[0], p)
     for child in node.children[1:]:  # fold left

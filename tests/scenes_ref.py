@@ -120,3 +120,23 @@ def depth_edges(depth: np.ndarray, hit: np.ndarray, jump: float) -> np.ndarray:
         for dx in (0, 1, 2):
             edge |= np.abs(pad[dy:dy + h, dx:dx + w] - d) > jump
     return edge
+
+
+def build_meta(b, radius: float = 0.35):
+    """The paper's Figure 2b content: a meta-surface of two spheres, a box,
+    a torus and a ground plane, field radius ``radius``. Returns the
+    reference tree and the scene size."""
+    e = b.empty
+    meta = e("Meta", "OPERATION", operation="META", blend=radius)
+    parts = [
+        e("Meta.1 Sphere", "PRIMITIVE", parent=meta, location=(-0.9, 0.0, 0.1), primitive="SPHERE", radius=0.7),
+        e("Meta.2 Sphere", "PRIMITIVE", parent=meta, location=(0.35, 0.3, 0.25), primitive="SPHERE", radius=0.5),
+        e("Meta.3 Box", "PRIMITIVE", parent=meta, location=(1.2, -0.5, -0.1), rotation=(0.2, 0.1, 0.5),
+          primitive="BOX", size=(0.45, 0.4, 0.5), rounding=0.05),
+        e("Meta.4 Torus", "PRIMITIVE", parent=meta, location=(0.1, -1.1, -0.35), rotation=(1.1, 0.0, 0.3),
+          primitive="TORUS", radius=0.55, minor_radius=0.16),
+        e("Meta.5 Ground", "PRIMITIVE", parent=meta, location=(0.0, 0.0, -0.8), primitive="PLANE"),
+    ]
+    b.camera((3.6, -4.6, 2.6), _look((3.6, -4.6, 2.6), (0.1, -0.3, -0.2)), lens=45, width=240, height=180)
+    b.update()
+    return ref.Op("META", [prim(o) for o in parts], blend=radius), 3.0

@@ -113,3 +113,44 @@ def test_every_normal_stencil_against_the_oracle(builder, ext_mod):
         means[eps] = compare(scene, tree, size, bake.render_scene(scene)[0])["normal_mean"]
     print("FORWARD means", means)
     assert means[1.0] > 10.0 * means[0.02]
+
+
+def test_meta_surface_matches_oracle(builder, ext_mod):
+    """obj.sdf.operation = 'META' (two spheres, a box, a torus and a plane,
+    as in the paper's Figure 2b) against the oracle tracing the reference's
+    n-ary blobby sum: the same bars as the CSG scene, no hit inside the
+    solid or past the first root; and the data-driven evaluator draws the
+    same image."""
+    tree, size = scenes_ref.build_meta(builder)
+    scene = builder.scene
+    scene.sdf.samples = 1
+    result, problems = ext_mod("addon.blender.bake").render_scene(scene)
+    assert problems == []
+    assert result.variant == "constant"
+    m = compare(scene, tree, size, result)
+    print({k: v for k, v in m.items() if not k.startswith("ref_")}, "mean steps", result.mean_steps())
+    # measured (llvmpipe): mismatch 0, depth p99 4.0e-5 of the scene size,
+    # normal p99 0.046 degrees, deepest hit inside 3.3e-5 px, furthest past
+    # the root 1.2e-4 px; the data evaluator the same; 49 % of the hit
+    # points lie 0.05 or more outside the hard union
+    assert m["compared"] > 20000
+    assert m["mismatch"] <= 5e-4
+    assert m["depth_p99"] <= 7.5e-5
+    assert m["normal_p99"] <= 0.15
+    assert m["inside_px"] <= 1.1e-4 and m["past_px"] <= 5e-4
+    # the blend shows: at many hit points the hard union's surface is
+    # still well away
+    cam = scenes_ref.matrix(scene.camera)
+    _, dirs = scenes_ref.camera_rays(scene, *result.depth.shape[::-1])
+    forward = -cam[:3, 2] / np.linalg.norm(cam[:3, 2])
+    hit = result.depth < 1e9
+    p = cam[:3, 3] + dirs * (result.depth / (dirs @ forward))[..., None]
+    union = ref.scene_eval(ref.Op("UNION", tree.children), p[hit])[0]
+    print("hit points 0.05 or more outside the hard union:", (union > 0.05).mean())
+    assert (union > 0.05).mean() > 0.3
+    # the data-driven evaluator (large scenes) meets the same bars
+    from test_render_basics import _render_variant
+    data = _render_variant(ext_mod, scene, "data", samples=1)
+    md = compare(scene, tree, size, data)
+    assert md["mismatch"] <= 5e-4 and md["depth_p99"] <= 7.5e-5 and md["normal_p99"] <= 0.15
+    assert md["inside_px"] <= 1.1e-4 and md["past_px"] <= 5e-4

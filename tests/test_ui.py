@@ -219,3 +219,22 @@ def test_wrapping_keeps_world_placement_under_a_moved_parent(builder):
             for o in group:
                 assert o.parent == bpy.context.view_layer.objects.active
                 np.testing.assert_allclose(np.array(o.matrix_world), before[o.name], atol=1e-5)
+
+
+def test_the_add_menu_gives_a_new_meta_surface_a_field_radius(ext_mod):
+    """Shift+A > SDF > Meta: at radius 0 a meta-surface is a plain union, so
+    the menu starts it at NEW_META_RADIUS; the other operations start sharp."""
+    ui = ext_mod("addon.blender.ui")
+    made = []
+
+    class Recorder(StubLayout):
+        def operator(self, idname, text="", **kw):
+            ns = types.SimpleNamespace()
+            made.append((idname, text, ns))
+            return ns
+
+    ui.VIEW3D_MT_sdf_add.draw(types.SimpleNamespace(layout=Recorder()), None)
+    ops = {text: ns for idname, text, ns in made if idname == "sdf.add_operation"}
+    assert set(ops) == {"Union", "Intersection", "Difference", "Meta"}
+    assert ops["Meta"].operation == "META" and ops["Meta"].blend == ui.NEW_META_RADIUS > 0.0
+    assert all(not hasattr(ns, "blend") for text, ns in ops.items() if text != "Meta")

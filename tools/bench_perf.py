@@ -32,7 +32,7 @@ import time
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 STANDALONE = os.path.join(ROOT, "addon", "blender", "standalone.py")
 # the demo scenes made of primitives (algebraic ones trace with SPHERE whatever the setting)
-SCENES = [os.path.join(ROOT, "scenes", n) for n in ("bracket.py", "csg_showcase.py", "soft_blends.py")]
+SCENES = [os.path.join(ROOT, "scenes", n) for n in ("bracket.py", "csg_showcase.py", "figure2a_soft_csg.py")]
 SCENES += [os.path.join(ROOT, "tools", "bench_scenes", n) for n in ("csg5.py", "grazing_floor.py")]
 METHODS = ("SPHERE", "RELAXED", "ACCELERATED")
 # (label, step method, block start): each method's rays alone, then the

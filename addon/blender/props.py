@@ -54,6 +54,8 @@ OPERATION_ITEMS = (
     ("UNION", "Union", "Everything inside any operand"),
     ("INTERSECTION", "Intersection", "Only what is inside every operand"),
     ("DIFFERENCE", "Difference", "The first operand (by name) minus all the others"),
+    ("META", "Meta", "A meta-surface: the operands summed as fields, metaball style, so that nearby ones "
+                     "flow together; Blend is the field radius"),
 )
 
 
@@ -68,7 +70,9 @@ class SDF_PG_object(bpy.types.PropertyGroup):
                             description="How this object combines its SDF children")
     blend: FloatProperty(name="Blend", update=_redraw, default=0.0, min=0.0, soft_max=2.0, unit="LENGTH",
                          description="Blend radius in world units: 0 gives a sharp crease, larger values a "
-                                     "smooth fillet of about this width where the operands meet")
+                                     "smooth fillet of about this width where the operands meet. For a Meta "
+                                     "operation, the field radius: how far each operand's field reaches "
+                                     "(0 is a plain union)")
     radius: FloatProperty(name="Radius", update=_redraw, default=1.0, min=0.0, soft_max=10.0, unit="LENGTH",
                           description="Sphere radius; ring radius of a torus; radius of a cylinder or capsule "
                                       "(local units, scaled by the object's transform)")

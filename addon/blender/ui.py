@@ -11,7 +11,10 @@ from .props import OPERATION_ITEMS, PRIMITIVE_ITEMS
 
 _PRIMITIVE_ICONS = {"SPHERE": "MESH_UVSPHERE", "BOX": "MESH_CUBE", "TORUS": "MESH_TORUS",
                     "CYLINDER": "MESH_CYLINDER", "CAPSULE": "MESH_CAPSULE", "PLANE": "MESH_PLANE"}
-_OPERATION_ICONS = {"UNION": "SELECT_EXTEND", "INTERSECTION": "SELECT_INTERSECT", "DIFFERENCE": "SELECT_SUBTRACT"}
+_OPERATION_ICONS = {"UNION": "SELECT_EXTEND", "INTERSECTION": "SELECT_INTERSECT", "DIFFERENCE": "SELECT_SUBTRACT",
+                    "META": "META_BALL"}
+# the field radius the menu gives a new meta-surface (at 0 it would be a plain union)
+NEW_META_RADIUS = 0.5
 
 
 class VIEW3D_MT_sdf_add(bpy.types.Menu):
@@ -26,7 +29,10 @@ class VIEW3D_MT_sdf_add(bpy.types.Menu):
         layout.operator("sdf.add_algebraic", text="Algebraic Surface", icon="FORCE_HARMONIC")
         layout.separator()
         for key, name, _ in OPERATION_ITEMS:
-            layout.operator("sdf.add_operation", text=name, icon=_OPERATION_ICONS[key]).operation = key
+            op = layout.operator("sdf.add_operation", text=name, icon=_OPERATION_ICONS[key])
+            op.operation = key
+            if key == "META":
+                op.blend = NEW_META_RADIUS
 
 
 def _add_menu(self, context):
@@ -66,7 +72,7 @@ def draw_object_settings(layout, obj) -> None:
                   icon="PROPERTIES")
     elif s.kind == "OPERATION":
         col.prop(s, "operation")
-        col.prop(s, "blend")
+        col.prop(s, "blend", text="Field Radius" if s.operation == "META" else "Blend")
         n = sum(1 for c in obj.children if c.sdf.kind != "NONE")
         col.label(text=f"{n} SDF operand{'s' if n != 1 else ''} (children, ordered by name)",
                   icon="INFO" if n else "ERROR")

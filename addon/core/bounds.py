@@ -77,6 +77,18 @@ def bound(node: Node) -> Optional[Sphere]:
     kids = [bound(c) for c in node.children]
     if not kids:
         return None
+    if node.op == "META":
+        if any(k is None for k in kids):
+            return None
+        centre, radius = enclose(kids)
+        if node.blend > 0.0:
+            # opMeta folds to -r log(sum exp(-d_i / r)) >= min d_i - r log n,
+            # over fields at least 1/ratio of the true distances
+            ratio = _anisotropy(node)
+            if ratio is None:
+                return None
+            radius += node.blend * float(np.log(len(node.children))) * ratio
+        return centre, radius
     if node.op == "UNION":
         if any(k is None for k in kids):
             return None

@@ -51,7 +51,8 @@ _PRIMITIVE_GLSL = {
 }
 
 _HARD_OPS = {"UNION": "opUnion", "INTERSECTION": "opIntersection", "DIFFERENCE": "opDifference"}
-_SMOOTH_OPS = {"UNION": "opSmoothUnion", "INTERSECTION": "opSmoothIntersection", "DIFFERENCE": "opSmoothDifference"}
+_SMOOTH_OPS = {"UNION": "opSmoothUnion", "INTERSECTION": "opSmoothIntersection", "DIFFERENCE": "opSmoothDifference",
+               "META": "opMeta"}
 
 # Files every traced image needs, in include order, around the generated map.
 _TRACE_HEAD = ("trace_stats.glsl", "camera_ray.glsl")
@@ -276,7 +277,7 @@ class _Emitter:
                 out.append("  }")
 
     def operation(self, op: Operation) -> str | None:
-        if op.op == "UNION" and op.blend == 0.0:
+        if op.op in ("UNION", "META") and op.blend == 0.0:
             return self.union(op.children)
         self.blending += op.blend > 0.0
         operands = []
@@ -290,7 +291,7 @@ class _Emitter:
         if not operands:
             return None
         if op.blend > 0.0:
-            self.files.add("op_smooth.glsl")
+            self.files.add("op_meta.glsl" if op.op == "META" else "op_smooth.glsl")
             k = self.slot((op.blend, 0.0, 0.0, 0.0))
             fn, extra = _SMOOTH_OPS[op.op], f", scene.v[{k}].x"
         else:
@@ -320,14 +321,14 @@ def _has_surface(node: Node) -> bool:
         return affine_inverse_and_scale(node.matrix)[1] > 0.0
     if isinstance(node, Algebraic):
         return False
-    return node.op == "UNION" and any(_has_surface(c) for c in node.children)
+    return node.op in ("UNION", "META") and any(_has_surface(c) for c in node.children)
 
 
 def _file_order(used: set[str]) -> list[str]:
     """Deterministic include order: transforms, primitives, operations, then
     the algebraic estimators."""
-    order = (["op_transform.glsl"] + [f for f, _ in _PRIMITIVE_GLSL.values()] + ["op_boolean.glsl", "op_smooth.glsl"]
-             + list(_ALGEBRAIC_FILES))
+    order = (["op_transform.glsl"] + [f for f, _ in _PRIMITIVE_GLSL.values()]
+             + ["op_boolean.glsl", "op_smooth.glsl", "op_meta.glsl"] + list(_ALGEBRAIC_FILES))
     return [f for f in order if f in used]
 
 
@@ -502,8 +503,8 @@ def fold_frame(source: str, frame_values: np.ndarray) -> str:
 
 
 # Files of the data-driven evaluator: every kind of primitive and operation.
-_DATA_FILES = ["op_transform.glsl"] + [f for f, _ in _PRIMITIVE_GLSL.values()] + ["op_boolean.glsl", "op_smooth.glsl",
-                                                                                  "eval_data.glsl"]
+_DATA_FILES = (["op_transform.glsl"] + [f for f, _ in _PRIMITIVE_GLSL.values()]
+               + ["op_boolean.glsl", "op_smooth.glsl", "op_meta.glsl", "eval_data.glsl"])
 
 
 def _header(shadows: bool, entry: str, alg_n: int, method: str, algebraic: bool = False,

@@ -16,7 +16,7 @@ import numpy as np
 from .polynomial import Polynomial
 
 PRIMITIVE_SHAPES = ("SPHERE", "BOX", "TORUS", "CYLINDER", "CAPSULE", "PLANE")
-OPERATIONS = ("UNION", "INTERSECTION", "DIFFERENCE")
+OPERATIONS = ("UNION", "INTERSECTION", "DIFFERENCE", "META")
 
 
 @dataclass
@@ -69,7 +69,9 @@ class Algebraic:
 
 @dataclass
 class Operation:
-    """An inner node: a set operation over its ordered operands."""
+    """An inner node: a set operation over its ordered operands. ``blend``
+    is the soft operations' blend radius, and META's field radius (META at 0
+    is the hard union)."""
 
     name: str
     op: str

@@ -48,7 +48,7 @@ from .ir import Algebraic, Node, Operation, Primitive, SceneTree, affine_inverse
 
 OP_END, OP_PRIM, OP_OP, OP_BEGIN, OP_BRANCH, OP_RET, OP_FINISH = range(7)
 # the interpreter's function codes: hard, then soft operations
-FUNCTIONS = ("UNION", "INTERSECTION", "DIFFERENCE")
+FUNCTIONS = ("UNION", "INTERSECTION", "DIFFERENCE")  # hard; + 3: soft; 6: META (always soft)
 SHAPES = ("SPHERE", "BOX", "TORUS", "CYLINDER", "CAPSULE", "PLANE")
 # limits of glsl/eval_data.glsl: its value registers (the top and eight
 # below), culled unions open at once, deferred groups, texels a row
@@ -117,7 +117,7 @@ class _Encoder:
         codes = [c for c in codes if c is not None]
         if not codes:
             return None
-        fn = FUNCTIONS.index(op) + (3 if blend > 0.0 else 0)
+        fn = 6 if op == "META" else FUNCTIONS.index(op) + (3 if blend > 0.0 else 0)
         acc = _Code(list(codes[0].words), codes[0].need, codes[0].defer)
         for c in codes[1:]:
             swapped = c.need > acc.need
@@ -132,7 +132,7 @@ class _Encoder:
         return acc
 
     def operation(self, op: Operation) -> Optional[_Code]:
-        if op.op == "UNION" and op.blend == 0.0:
+        if op.op in ("UNION", "META") and op.blend == 0.0:
             return self.union(op.children)
         self.blending += op.blend > 0.0
         codes = []

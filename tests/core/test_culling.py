@@ -65,7 +65,7 @@ def test_planes_and_their_unions_are_unbounded():
     assert bounds.bound(ir.Operation("d", "DIFFERENCE", 0.0, [plane, ball])) is None
 
 
-@pytest.mark.parametrize("op", ["UNION", "INTERSECTION", "DIFFERENCE"])
+@pytest.mark.parametrize("op", ["UNION", "INTERSECTION", "DIFFERENCE", "META"])
 @_settings
 @given(kids=st.lists(_solid(matrix=_matrix()), min_size=1, max_size=4), blend=st.sampled_from((0.0, 0.3, 1.2)),
        seed=st.integers(0, 2**31))

@@ -85,7 +85,7 @@ def _node(draw, depth=0):
     if depth >= 2 or draw(st.booleans()):
         shape = draw(st.sampled_from(sorted(_SHAPES)))
         return ir.Primitive(f"p{draw(st.integers(0, 10**6))}", shape, draw(_matrix()), **_SHAPES[shape](draw))
-    op = draw(st.sampled_from(("UNION", "INTERSECTION", "DIFFERENCE")))
+    op = draw(st.sampled_from(("UNION", "INTERSECTION", "DIFFERENCE", "META")))
     blend = draw(st.sampled_from((0.0, 0.0, 0.15, 0.6)))
     return ir.Operation("op", op, blend, draw(st.lists(_node(depth + 1), min_size=1, max_size=3)))
 
@@ -620,7 +620,7 @@ def test_leaves_in_depth_first_order():
 def _program_matrix():
     m = np.eye(4)
     prims = [ir.Primitive(f"p{s}", s, m) for s in codegen._PRIMITIVE_GLSL]
-    for op in ("UNION", "INTERSECTION", "DIFFERENCE"):
+    for op in ir.OPERATIONS:
         for blend in (0.0, 0.3):
             yield f"{op.lower()}-{blend}", ir.SceneTree([ir.Operation(op, op, blend, prims[:3])])
     yield "every-primitive", ir.SceneTree(prims)
@@ -787,7 +787,7 @@ def test_soft_operations_in_their_blend_zone():
     k = 0.5
     rng = np.random.default_rng(4)
     pts = np.stack([rng.uniform(-0.3, 0.3, 60), rng.uniform(-1.2, 1.2, 60), rng.uniform(-0.3, 0.3, 60)], 1)
-    for op in ("UNION", "INTERSECTION", "DIFFERENCE"):
+    for op in ir.OPERATIONS:
         tree = ir.SceneTree([ir.Operation("o", op, k, [ir.Primitive("a", "SPHERE", a, radius=0.8),
                                                        ir.Primitive("b", "SPHERE", b, radius=0.8)])])
         cpu = _cpu(codegen.generate(tree, entry="probe"))

@@ -1,8 +1,8 @@
 # SPDX-License-Identifier: GPL-3.0-or-later
-"""Soft set operations in the spirit of the paper's Figure 2a: tori,
-cylinders, spheres, a cube and a plane joined by polynomial soft min/max.
+"""The paper's Figure 2a: soft set operations over 3 tori, 3 cylinders, 2
+spheres, 1 cube and 1 plane, joined by polynomial soft min/max.
 
-Bake it: ./sdf bake scenes/soft_blends.py --out out/soft_blends.exr
+Bake it: ./sdf bake scenes/figure2a_soft_csg.py --out out/figure2a_soft_csg.exr
 """
 import math
 
