@@ -53,7 +53,10 @@ float dataOperation(int fn, float a, float b, float k)
   if (fn == 4) {
     return opSmoothIntersection(a, b, k);
   }
-  return opSmoothDifference(a, b, k);
+  if (fn == 5) {
+    return opSmoothDifference(a, b, k);
+  }
+  return opMeta(a, b, k);
 }
 
 // signed distance from p to an axis-aligned box (centre c, half extents e):
