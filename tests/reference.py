@@ -546,3 +546,28 @@ def srgb_oetf(linear):
     x = np.clip(_pts(linear), 0.0, 1.0)
     return np.where(x <= 0.0031308, 12.92 * x,
                     1.055 * np.power(x, 1.0 / 2.4) - 0.055)
+
+
+# ------------------------------------------------------------- fractals
+def mandelbulb_estimate(c: np.ndarray, power: float = 8.0, iterations: int = 12, bailout: float = 2.0) -> np.ndarray:
+    """The bulb's distance estimate at local points c (N, 3), from its
+    definition: z <- z^n + c in spherical form (polar angle from the z axis,
+    azimuth in the xy plane, both times n; radius to the n-th power), the
+    derivative |z|' <- n |z|^(n-1) |z|' + 1, stopping once |z| > bailout;
+    then 0.5 ln|z| |z| / |z|'."""
+    c = np.atleast_2d(np.asarray(c, dtype=np.float64))
+    z, dz = c.copy(), np.ones(len(c))
+    for _ in range(iterations):
+        r = np.linalg.norm(z, axis=1)
+        going = r <= bailout
+        if not going.any():
+            break
+        polar = np.arctan2(np.hypot(z[:, 0], z[:, 1]), z[:, 2]) * power
+        azimuth = np.arctan2(z[:, 1], z[:, 0]) * power
+        rn = r ** power
+        nxt = rn[:, None] * np.stack([np.sin(polar) * np.cos(azimuth), np.sin(polar) * np.sin(azimuth),
+                                       np.cos(polar)], 1) + c
+        dz = np.where(going, power * r ** (power - 1.0) * dz + 1.0, dz)
+        z = np.where(going[:, None], nxt, z)
+    r = np.maximum(np.linalg.norm(z, axis=1), 1e-30)
+    return 0.5 * np.log(r) * r / dz

@@ -154,3 +154,51 @@ def test_meta_surface_matches_oracle(builder, ext_mod):
     md = compare(scene, tree, size, data)
     assert md["mismatch"] <= 5e-4 and md["depth_p99"] <= 7.5e-5 and md["normal_p99"] <= 0.15
     assert md["inside_px"] <= 1.1e-4 and md["past_px"] <= 5e-4
+
+
+def test_mandelbulb_hits_its_surface_and_rarely_passes_through(builder, ext_mod):
+    """obj.sdf.kind = 'FRACTAL' (the power-8 bulb, the paper's Figure 6)
+    against the float64 estimate (reference.mandelbulb_estimate): every hit
+    lies on the surface (the estimate there within the hit tolerance), few
+    rays pass an inside point before their hit (the 3D estimate is no proven
+    bound), and few rays miss a solid that dense sampling finds."""
+    bulb = builder.empty("Bulb", "FRACTAL", rotation=(1.2, 0.3, 0.0))
+    location = (2.2, -2.7, 1.3)
+    builder.camera(location, scenes_ref._look(location, (0, 0, 0)), lens=50, width=96, height=72)
+    scene = builder.scene
+    scene.sdf.samples, scene.sdf.shadows = 1, False
+    result, problems = ext_mod("addon.blender.bake").render_scene(scene)
+    assert problems == [] and result.variant == "constant"
+    cam = scenes_ref.matrix(scene.camera)
+    _, dirs = scenes_ref.camera_rays(scene, 96, 72)
+    forward = -cam[:3, 2] / np.linalg.norm(cam[:3, 2])
+    eye = cam[:3, 3]
+    hit = result.depth < 1e9
+    t_hit = np.where(hit, result.depth / (dirs @ forward), 0.0)
+    inv = np.linalg.inv(scenes_ref.matrix(bulb))
+
+    def local(p):
+        return p @ inv[:3, :3].T + inv[:3, 3]
+
+    footprint = 2.0 * np.tan(0.5 * scene.camera.data.angle) / 96 * result.depth
+    at_hit = ref.mandelbulb_estimate(local(eye + dirs[hit] * t_hit[hit, None]))
+    tol = scene.sdf.hit_threshold * footprint[hit]
+    ratio = np.abs(at_hit) / tol
+    print("estimate at the hit / tolerance: p50 p99 max", np.percentile(ratio, [50, 99, 100]))
+    # measured (llvmpipe): p50 0.028, p99 1.39, max 5.1 (float32 orbits part
+    # from float64 ones within a few iterations of z^8: the estimate itself is
+    # that ill-conditioned near the set)
+    assert np.percentile(ratio, 50) <= 0.05 and np.percentile(ratio, 99) <= 2.0 and ratio.max() <= 8.0
+    # rays that met an inside point before their hit, or missed one
+    ts = np.linspace(0.0, 1.0, 201)[1:]
+    d_eye = np.linalg.norm(eye)
+    span = np.where(hit, t_hit - 2.0 * np.where(hit, scene.sdf.hit_threshold * footprint, 0.0), d_eye + 2.0)
+    near = np.maximum(d_eye - 2.0, 0.0)
+    pts = eye + dirs[..., None, :] * (near + (span - near)[..., None] * ts)[..., None]
+    inside = (ref.mandelbulb_estimate(local(pts.reshape(-1, 3))) <= 0.0).reshape(72, 96, -1).any(axis=-1)
+    passed, missed = (inside & hit).mean(), (inside & ~hit).mean()
+    print("hit fraction", hit.mean(), "passed an inside point", passed, "missed a solid", missed)
+    # measured (llvmpipe): hit fraction 0.66; 0.19 % of the rays (13 of
+    # 6,912) passed an inside point before their hit, none missed one
+    assert 0.6 < hit.mean() < 0.72
+    assert passed <= 0.003 and missed <= 0.001

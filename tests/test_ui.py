@@ -46,7 +46,7 @@ def _context(scene, obj=None):
 
 
 def test_operators_are_undoable_and_documented(ext):
-    for name in ("add_primitive", "add_operation", "bake", "select"):
+    for name in ("add_primitive", "add_operation", "add_fractal", "bake", "select"):
         op = getattr(bpy.ops.sdf, name)
         rna = op.get_rna_type()
         assert rna.description, name
@@ -96,6 +96,7 @@ def test_object_panel_shows_only_fields_that_apply(builder, ext_mod):
         ("PRIMITIVE", "CAPSULE"): {"kind", "primitive", "radius", "height"},
         ("PRIMITIVE", "PLANE"): {"kind", "primitive"},
         ("OPERATION", "SPHERE"): {"kind", "operation", "blend"},
+        ("FRACTAL", "SPHERE"): {"kind", "fractal", "power", "iterations", "bailout"},
         ("NONE", "SPHERE"): {"kind"},
     }
     obj = builder.empty("Panel test", "NONE")

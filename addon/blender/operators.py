@@ -69,6 +69,25 @@ class SDF_OT_add_algebraic(bpy.types.Operator):
         return {"FINISHED"}
 
 
+class SDF_OT_add_fractal(bpy.types.Operator):
+    """Add an empty that draws the Mandelbulb fractal at the 3D cursor"""
+
+    bl_idname = "sdf.add_fractal"
+    bl_label = "Add SDF Mandelbulb"
+    bl_options = {"REGISTER", "UNDO"}
+
+    @classmethod
+    def poll(cls, context):
+        return context.mode == "OBJECT"
+
+    def execute(self, context):
+        obj = _new_empty(context, "SDF Mandelbulb", "SPHERE")
+        obj.sdf.kind = "FRACTAL"
+        obj.sdf.fractal = "MANDELBULB"
+        obj.empty_display_size = min(obj.sdf.bailout, 2.0)
+        return {"FINISHED"}
+
+
 class SDF_OT_add_operation(bpy.types.Operator):
     """Add an SDF set operation at the 3D cursor; selected SDF objects can become its operands"""
 
@@ -191,7 +210,8 @@ def _render_menu(self, context):
     self.layout.operator(SDF_OT_bake.bl_idname, icon="RENDER_STILL")
 
 
-_classes = (SDF_OT_bake, SDF_OT_add_primitive, SDF_OT_add_algebraic, SDF_OT_add_operation, SDF_OT_select)
+_classes = (SDF_OT_bake, SDF_OT_add_primitive, SDF_OT_add_algebraic, SDF_OT_add_fractal, SDF_OT_add_operation,
+            SDF_OT_select)
 
 
 def register() -> None:

@@ -23,6 +23,11 @@ KIND_ITEMS = (
     ("PRIMITIVE", "Primitive", "An exact distance function placed by this object's transform"),
     ("OPERATION", "Operation", "A set operation over this object's SDF children, ordered by name"),
     ("ALGEBRAIC", "Algebraic", "The zero set of a polynomial in local x, y, z, inside a bound sphere"),
+    ("FRACTAL", "Fractal", "A fractal solid (the Mandelbulb) in this object's local coordinates"),
+)
+
+FRACTAL_ITEMS = (
+    ("MANDELBULB", "Mandelbulb", "The power-n Mandelbulb: z -> z^n + c with the triplex power, c the local point"),
 )
 
 MODE_ITEMS = (
@@ -102,6 +107,16 @@ class SDF_PG_object(bpy.types.PropertyGroup):
                                          "estimate |f| / |grad f|")
     taylor_iterations: IntProperty(name="Iterations", update=_redraw, default=4, min=1, soft_max=32,
                                    description="Fixed-point iterations per step (Taylor and Lipschitz estimators)")
+    fractal: EnumProperty(name="Fractal", update=_redraw, items=FRACTAL_ITEMS, default="MANDELBULB",
+                          description="Which fractal this object draws")
+    power: FloatProperty(name="Power", update=_redraw, default=8.0, min=2.0, soft_max=16.0,
+                         description="The exponent n of z -> z^n + c; 8 gives the classic bulb")
+    iterations: IntProperty(name="Iterations", update=_redraw, default=12, min=1, max=256, soft_max=32,
+                            description="Iterations of z -> z^n + c per distance evaluation: more show finer "
+                                        "detail and cost proportionally more time")
+    bailout: FloatProperty(name="Bailout", update=_redraw, default=2.0, min=1.0, soft_max=8.0,
+                           description="An orbit that passes this radius has escaped; the solid lies within "
+                                       "min(Bailout, 2) of the object's origin (local units)")
     height: FloatProperty(name="Height", update=_redraw, default=2.0, min=0.0, soft_max=20.0, unit="LENGTH",
                           description="Full height along local Z (for a capsule, tip to tip including the caps)")
 

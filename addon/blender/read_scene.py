@@ -11,7 +11,7 @@ import numpy as np
 
 from ..core.bounds import blend_problems, value_range_problem
 from ..core.frame import Lighting, TraceSettings, View
-from ..core.ir import Algebraic, Node, Operation, Primitive, Problem, SceneTree
+from ..core.ir import Algebraic, Fractal, Node, Operation, Primitive, Problem, SceneTree
 from ..core.polynomial import PolynomialError, parse
 from ..output.image_io import DisplayTransform
 
@@ -81,6 +81,16 @@ def _algebraic(obj, matrix: np.ndarray, problems: list[Problem]) -> Optional[Alg
                      taylor_lambda=s.taylor_lambda, taylor_r0=s.taylor_r0, taylor_iterations=s.taylor_iterations)
 
 
+def _fractal(obj, matrix: np.ndarray, problems: list[Problem]) -> Optional[Fractal]:
+    s = obj.sdf
+    try:
+        return Fractal(obj.name, matrix, s.fractal, power=float(s.power), iterations=int(s.iterations),
+                       bailout=float(s.bailout))
+    except ValueError as exc:  # values set from Python past the properties' limits
+        problems.append(Problem(obj.name, str(exc).split(": ", 1)[-1], fatal=True))
+        return None
+
+
 def _hidden(obj, depsgraph, for_render: bool) -> bool:
     """Hidden for render, or (viewport) not visible in the depsgraph's view layer."""
     if for_render:
@@ -112,9 +122,9 @@ def read_tree(scene: bpy.types.Scene, depsgraph, for_render: bool = True) -> Sce
         if hidden(o):
             return None
         kids = [n for n in (build(c) for c in sorted(children.get(o.name, []), key=lambda c: c.name)) if n is not None]
-        if o.sdf.kind in ("PRIMITIVE", "ALGEBRAIC"):
+        if o.sdf.kind in ("PRIMITIVE", "ALGEBRAIC", "FRACTAL"):
             matrix = _matrix(o.evaluated_get(depsgraph).matrix_world)
-            leaf = (_primitive if o.sdf.kind == "PRIMITIVE" else _algebraic)(o, matrix, problems)
+            leaf = {"PRIMITIVE": _primitive, "ALGEBRAIC": _algebraic, "FRACTAL": _fractal}[o.sdf.kind](o, matrix, problems)
             if leaf is None:  # bad input: reported, the rest of the scene still draws
                 return Operation(o.name, "UNION", 0.0, kids) if kids else None
             return Operation(o.name, "UNION", 0.0, [leaf, *kids]) if kids else leaf

@@ -5,7 +5,7 @@ from __future__ import annotations
 
 import bpy
 
-from ..core.ir import Algebraic, Operation, Primitive
+from ..core.ir import Algebraic, Fractal, Operation, Primitive
 from . import overlay
 from .props import OPERATION_ITEMS, PRIMITIVE_ITEMS
 
@@ -27,6 +27,7 @@ class VIEW3D_MT_sdf_add(bpy.types.Menu):
         for key, name, _ in PRIMITIVE_ITEMS:
             layout.operator("sdf.add_primitive", text=name, icon=_PRIMITIVE_ICONS[key]).primitive = key
         layout.operator("sdf.add_algebraic", text="Algebraic Surface", icon="FORCE_HARMONIC")
+        layout.operator("sdf.add_fractal", text="Mandelbulb", icon="OUTLINER_OB_POINTCLOUD")
         layout.separator()
         for key, name, _ in OPERATION_ITEMS:
             op = layout.operator("sdf.add_operation", text=name, icon=_OPERATION_ICONS[key])
@@ -70,6 +71,11 @@ def draw_object_settings(layout, obj) -> None:
         names = sorted(k for k in obj.keys() if isinstance(obj[k], (int, float)) and not isinstance(obj[k], bool))
         col.label(text="Names: " + (", ".join(names) if names else "none (add custom properties to use names)"),
                   icon="PROPERTIES")
+    elif s.kind == "FRACTAL":
+        col.prop(s, "fractal")
+        col.prop(s, "power")
+        col.prop(s, "iterations")
+        col.prop(s, "bailout")
     elif s.kind == "OPERATION":
         col.prop(s, "operation")
         col.prop(s, "blend", text="Field Radius" if s.operation == "META" else "Blend")
@@ -162,9 +168,9 @@ class VIEW3D_PT_sdf_tree(bpy.types.Panel):
 
         def row(node, depth: int) -> None:
             kids: list = []
-            if isinstance(node, Operation) and node.children and isinstance(node.children[0], Primitive) \
+            if isinstance(node, Operation) and node.children and not isinstance(node.children[0], Operation) \
                     and node.children[0].name == node.name:
-                node, kids = node.children[0], node.children[1:]  # a primitive with SDF children
+                node, kids = node.children[0], node.children[1:]  # a leaf with SDF children
             elif isinstance(node, Operation):
                 kids = node.children
             line = col.row(align=True)
@@ -173,6 +179,8 @@ class VIEW3D_PT_sdf_tree(bpy.types.Panel):
                 icon, label = _PRIMITIVE_ICONS[node.shape], node.name
             elif isinstance(node, Algebraic):
                 icon, label = "FORCE_HARMONIC", f"{node.name}  (degree {node.polynomial.degree}, {node.estimator.lower()})"
+            elif isinstance(node, Fractal):
+                icon, label = "OUTLINER_OB_POINTCLOUD", f"{node.name}  (Mandelbulb, power {node.power:g})"
             else:
                 icon = _OPERATION_ICONS[node.op]
                 label = f"{node.name}  ({node.op.lower()}{', blended' if node.blend > 0 else ''})"

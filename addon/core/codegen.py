@@ -31,7 +31,7 @@ from .alg_kernels import kernels
 from .algebraic_codegen import AlgebraicCode
 from .bounds import bound, enclose
 from .frame import FRAME_LAYOUT, PER_DRAW
-from .ir import Algebraic, Node, Operation, Primitive, SceneTree, affine_inverse_and_scale
+from .ir import Algebraic, Fractal, Node, Operation, Primitive, SceneTree, affine_inverse_and_scale
 from . import normals, tree_data
 
 GLSL_DIR = os.path.join(os.path.dirname(os.path.dirname(os.path.dirname(os.path.abspath(__file__)))), "glsl")
@@ -207,6 +207,20 @@ class _Emitter:
         expr = call.format(q=q, v=f"scene.v[{base + 3}]")
         return self.var(f"{expr}{scale}")
 
+    def fractal(self, node: Fractal) -> str | None:
+        inv, sigma = affine_inverse_and_scale(node.matrix)
+        if sigma == 0.0:
+            return None
+        base = len(self.values)
+        for row in inv[:3]:
+            self.slot(tuple(row))
+        self.slot((node.power, float(node.iterations), node.bailout, 0.0))
+        self.slot((sigma, 0.0, 0.0, 0.0))
+        self.files |= {"op_transform.glsl", "sd_mandelbulb.glsl"}
+        q = f"opTransform(p, scene.v[{base}], scene.v[{base + 1}], scene.v[{base + 2}])"
+        v = f"scene.v[{base + 3}]"
+        return self.var(f"sdMandelbulb({q}, {v}.x, {v}.y, {v}.z) * scene.v[{base + 4}].x")
+
     def union(self, nodes: list[Node]) -> str | None:
         """The hard union of ``nodes``, culled by bounding spheres where that
         is safe and pays (exact float min is order-free, so regrouping
@@ -307,6 +321,8 @@ class _Emitter:
             return self.primitive(node)
         if isinstance(node, Algebraic):
             return self.algebraic_node(node)
+        if isinstance(node, Fractal):
+            return self.fractal(node)
         return self.operation(node)
 
 
@@ -319,7 +335,7 @@ def _has_surface(node: Node) -> bool:
     differences and algebraic zero sets may be empty."""
     if isinstance(node, Primitive):
         return affine_inverse_and_scale(node.matrix)[1] > 0.0
-    if isinstance(node, Algebraic):
+    if isinstance(node, (Algebraic, Fractal)):
         return False
     return node.op in ("UNION", "META") and any(_has_surface(c) for c in node.children)
 
@@ -327,7 +343,7 @@ def _has_surface(node: Node) -> bool:
 def _file_order(used: set[str]) -> list[str]:
     """Deterministic include order: transforms, primitives, operations, then
     the algebraic estimators."""
-    order = (["op_transform.glsl"] + [f for f, _ in _PRIMITIVE_GLSL.values()]
+    order = (["op_transform.glsl"] + [f for f, _ in _PRIMITIVE_GLSL.values()] + ["sd_mandelbulb.glsl"]
              + ["op_boolean.glsl", "op_smooth.glsl", "op_meta.glsl"] + list(_ALGEBRAIC_FILES))
     return [f for f in order if f in used]
 

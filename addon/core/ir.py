@@ -67,6 +67,40 @@ class Algebraic:
         self.matrix = np.asarray(self.matrix, dtype=np.float64).reshape(4, 4)
 
 
+FRACTALS = ("MANDELBULB",)
+
+
+@dataclass
+class Fractal:
+    """A leaf: the power-``power`` Mandelbulb in object-local coordinates
+    (glsl/sd_mandelbulb.glsl): ``iterations`` of z -> z^power + c from z = c,
+    escaping past ``bailout``."""
+
+    name: str
+    matrix: np.ndarray
+    fractal: str = "MANDELBULB"
+    power: float = 8.0
+    iterations: int = 12
+    bailout: float = 2.0
+
+    def __post_init__(self) -> None:
+        if self.fractal not in FRACTALS:
+            raise ValueError(f"{self.name}: unknown fractal {self.fractal!r}")
+        if not self.power >= 2.0:
+            raise ValueError(f"{self.name}: the Mandelbulb's power must be at least 2 (got {self.power:g})")
+        if not 1 <= self.iterations <= 256:
+            raise ValueError(f"{self.name}: the Mandelbulb's iterations must be 1 to 256 (got {self.iterations})")
+        if not self.bailout >= 1.0:
+            raise ValueError(f"{self.name}: the Mandelbulb's bailout must be at least 1 (got {self.bailout:g})")
+        self.matrix = np.asarray(self.matrix, dtype=np.float64).reshape(4, 4)
+
+    @property
+    def reach(self) -> float:
+        """Local radius holding the whole solid: past min(bailout, 2) every
+        orbit escapes or stays longer than 1 (see glsl/sd_mandelbulb.glsl)."""
+        return min(self.bailout, 2.0)
+
+
 @dataclass
 class Operation:
     """An inner node: a set operation over its ordered operands. ``blend``
@@ -83,7 +117,7 @@ class Operation:
             raise ValueError(f"{self.name}: unknown operation {self.op!r}")
 
 
-Node = Union[Primitive, Algebraic, Operation]
+Node = Union[Primitive, Algebraic, Fractal, Operation]
 
 
 @dataclass(frozen=True)
@@ -106,7 +140,7 @@ class SceneTree:
     problems: list[Problem] = field(default_factory=list)
 
     def primitives(self) -> list[Node]:
-        """All leaves (primitives and algebraic surfaces) in depth-first order."""
+        """All leaves (primitives, algebraic surfaces, fractals) in depth-first order."""
         out: list[Node] = []
 
         def walk(node: Node) -> None:

@@ -44,7 +44,7 @@ from typing import Optional
 import numpy as np
 
 from .bounds import bound
-from .ir import Algebraic, Node, Operation, Primitive, SceneTree, affine_inverse_and_scale
+from .ir import Algebraic, Fractal, Node, Operation, Primitive, SceneTree, affine_inverse_and_scale
 
 OP_END, OP_PRIM, OP_OP, OP_BEGIN, OP_BRANCH, OP_RET, OP_FINISH = range(7)
 # the interpreter's function codes: hard, then soft operations
@@ -109,6 +109,9 @@ class _Encoder:
         if isinstance(node, Algebraic):
             raise DataError(f"{node.name}: the data-driven evaluator holds primitives and operations, "
                             "not algebraic surfaces")
+        if isinstance(node, Fractal):
+            raise DataError(f"{node.name}: the data-driven evaluator holds primitives and operations, "
+                            "not fractals")
         return self.operation(node)
 
     def fold(self, codes: list[Optional[_Code]], op: str, blend: float) -> Optional[_Code]:

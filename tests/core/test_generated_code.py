@@ -624,6 +624,7 @@ def _program_matrix():
         for blend in (0.0, 0.3):
             yield f"{op.lower()}-{blend}", ir.SceneTree([ir.Operation(op, op, blend, prims[:3])])
     yield "every-primitive", ir.SceneTree(prims)
+    yield "mandelbulb", ir.SceneTree([ir.Operation("m", "META", 0.3, [ir.Fractal("bulb", m), prims[0]])])
     yield "empty", ir.SceneTree([])
     for est in ir.ESTIMATORS:
         for mode in ir.ALGEBRAIC_MODES:
@@ -638,10 +639,10 @@ def test_generated_programs_would_compile(name, tree):
     """Every function is defined above its first call and every name is
     declared (what a GLSL compiler checks, without one); the constants say
     what the program holds."""
-    algebraic = any(isinstance(n, ir.Algebraic) for n in tree.primitives())
+    generated_only = any(isinstance(n, (ir.Algebraic, ir.Fractal)) for n in tree.primitives())
     for entry, shadows, variant in itertools.product(("trace", "probe"), (False, True), codegen.VALUE_VARIANTS):
-        if variant == "data" and algebraic:
-            with pytest.raises(tree_data.DataError, match="not algebraic surfaces"):
+        if variant == "data" and generated_only:
+            with pytest.raises(tree_data.DataError, match="not algebraic surfaces|not fractals"):
                 codegen.generate(tree, entry=entry, shadows=shadows, values=variant)
             continue
         p = codegen.generate(tree, entry=entry, shadows=shadows, values=variant)
