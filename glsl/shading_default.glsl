@@ -1,5 +1,6 @@
 // SPDX-License-Identifier: GPL-3.0-or-later
-// The default look until materials exist: a clay albedo lit by one key light
+// The default look until materials exist: each object's albedo (obj.sdf.color,
+// the clay DEFAULT_ALBEDO of addon/core/ir.py where none is set) lit by one key light
 // (the first Sun lamp, or a fixed one), a sky/ground hemisphere ambient term
 // and a soft highlight; with SDF_SHADOWS the key light casts soft shadows
 // (over its diffuse light and its highlight alike). sun_color is irradiance
@@ -15,7 +16,7 @@ vec3 shadeSky(vec3 rd)
 
 vec3 shadeSurface(vec3 p, vec3 n, vec3 rd, float footprint)
 {
-  const vec3 albedo = vec3(0.72, 0.70, 0.66);
+  vec3 albedo = sceneAlbedo(p);
   vec3 l = frame.sun_dir.xyz;
   float diffuse = max(dot(n, l), 0.0);
   float lit = 1.0;  // the key light's visibility: both its diffuse and its highlight

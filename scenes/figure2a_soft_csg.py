@@ -24,12 +24,14 @@ def sdf_empty(name, kind, location=(0, 0, 0), rotation=(0, 0, 0), scale=(1, 1, 1
     return obj
 
 
-# The floor melts into everything standing on it.
-world = sdf_empty("World", "OPERATION", operation="UNION", blend=0.35)
+# The floor melts into everything standing on it; each group has a colour,
+# and the soft unions blend colours as they blend shapes.
+world = sdf_empty("World", "OPERATION", operation="UNION", blend=0.35, color=(0.62, 0.6, 0.56))
 sdf_empty("World.0 Floor", "PRIMITIVE", parent=world, primitive="PLANE")
 
 # Three tori stacked around a post, softly unioned.
-tower = sdf_empty("World.1 Tower", "OPERATION", parent=world, location=(-2.0, 0.0, 0.0), operation="UNION", blend=0.25)
+tower = sdf_empty("World.1 Tower", "OPERATION", parent=world, location=(-2.0, 0.0, 0.0), operation="UNION", blend=0.25,
+                  color=(0.75, 0.32, 0.12))
 sdf_empty("Tower.post", "PRIMITIVE", parent=tower, location=(0, 0, 1.2), primitive="CYLINDER", radius=0.28, height=2.4)
 for i, z in enumerate((0.35, 1.05, 1.75)):
     sdf_empty(f"Tower.ring{i}", "PRIMITIVE", parent=tower, location=(0, 0, z), primitive="TORUS",
@@ -37,14 +39,14 @@ for i, z in enumerate((0.35, 1.05, 1.75)):
 
 # A cube with its corners softly cut away by a sphere (soft intersection).
 gem = sdf_empty("World.2 Gem", "OPERATION", parent=world, location=(0.4, 1.2, 0.95), rotation=(0, 0, 0.5),
-                operation="INTERSECTION", blend=0.12)
+                operation="INTERSECTION", blend=0.12, color=(0.2, 0.45, 0.8))
 sdf_empty("Gem.a cube", "PRIMITIVE", parent=gem, primitive="BOX", size=(0.8, 0.8, 0.8))
 sdf_empty("Gem.b sphere", "PRIMITIVE", parent=gem, primitive="SPHERE", radius=1.05)
 
 # A sphere with two crossing cylinders softly drilled through it (soft difference).
 drilled = sdf_empty("World.3 Drilled", "OPERATION", parent=world, location=(2.0, -0.9, 1.0), operation="DIFFERENCE",
                     blend=0.15)
-sdf_empty("Drilled.a ball", "PRIMITIVE", parent=drilled, primitive="SPHERE", radius=0.95)
+sdf_empty("Drilled.a ball", "PRIMITIVE", parent=drilled, primitive="SPHERE", radius=0.95, color=(0.85, 0.7, 0.2))
 sdf_empty("Drilled.b bore x", "PRIMITIVE", parent=drilled, rotation=(0, math.radians(90), 0),
           primitive="CYLINDER", radius=0.38, height=3.0)
 sdf_empty("Drilled.c bore y", "PRIMITIVE", parent=drilled, rotation=(math.radians(90), 0, 0),

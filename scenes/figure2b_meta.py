@@ -25,15 +25,16 @@ def sdf_empty(name, kind, location=(0, 0, 0), rotation=(0, 0, 0), scale=(1, 1, 1
     return obj
 
 
-# Blend is the field radius: how far each operand's field reaches.
+# Blend is the field radius: how far each operand's field reaches. Colours
+# blend with the fields' weights where the pieces flow together.
 meta = sdf_empty("Meta", "OPERATION", operation="META", blend=0.25)
-sdf_empty("Meta.1 Big sphere", "PRIMITIVE", parent=meta, location=(-1.0, 0.2, 0.75), primitive="SPHERE", radius=0.8)
-sdf_empty("Meta.2 Small sphere", "PRIMITIVE", parent=meta, location=(0.35, 0.55, 1.05), primitive="SPHERE", radius=0.5)
+sdf_empty("Meta.1 Big sphere", "PRIMITIVE", parent=meta, location=(-1.0, 0.2, 0.75), primitive="SPHERE", radius=0.8, color=(0.85, 0.25, 0.2))
+sdf_empty("Meta.2 Small sphere", "PRIMITIVE", parent=meta, location=(0.35, 0.55, 1.05), primitive="SPHERE", radius=0.5, color=(0.95, 0.7, 0.15))
 sdf_empty("Meta.3 Cube", "PRIMITIVE", parent=meta, location=(1.45, -0.5, 0.55), rotation=(0.0, 0.0, 0.6),
-          primitive="BOX", size=(0.5, 0.5, 0.5), rounding=0.04)
+          primitive="BOX", size=(0.5, 0.5, 0.5), rounding=0.04, color=(0.2, 0.5, 0.85))
 sdf_empty("Meta.4 Torus", "PRIMITIVE", parent=meta, location=(-0.25, -1.45, 0.5), rotation=(math.radians(70), 0.0, 0.3),
-          primitive="TORUS", radius=0.6, minor_radius=0.17)
-sdf_empty("Meta.5 Ground", "PRIMITIVE", parent=meta, primitive="PLANE")
+          primitive="TORUS", radius=0.6, minor_radius=0.17, color=(0.3, 0.7, 0.35))
+sdf_empty("Meta.5 Ground", "PRIMITIVE", parent=meta, primitive="PLANE", color=(0.7, 0.68, 0.64))
 
 cam = bpy.data.objects.new("Camera", bpy.data.cameras.new("Camera"))
 scene.collection.objects.link(cam)

@@ -16,6 +16,7 @@ bulb.rotation_euler = (math.radians(90), 0.0, 0.0)  # the bulb's axis of symmetr
 bulb.sdf.kind = "FRACTAL"
 bulb.sdf.fractal = "MANDELBULB"
 bulb.sdf.power, bulb.sdf.iterations, bulb.sdf.bailout = 8.0, 12, 2.0
+bulb.sdf.color = (0.85, 0.62, 0.42)
 
 cam = bpy.data.objects.new("Camera", bpy.data.cameras.new("Camera"))
 scene.collection.objects.link(cam)

@@ -225,10 +225,12 @@ def sdiff(a, ga, b, gb, k=0.0):
 
 @dataclass
 class Prim:
-    """Primitive leaf: kind in PRIMITIVES, params dict, 4x4 world matrix."""
+    """Primitive leaf: kind in PRIMITIVES, params dict, 4x4 world matrix,
+    colour (None: inherited)."""
     kind: str
     params: dict = field(default_factory=dict)
     matrix: np.ndarray = field(default_factory=lambda: np.eye(4))
+    color: tuple | None = None
 
 
 @dataclass
@@ -238,6 +240,7 @@ class Op:
     op: str
     children: list = field(default_factory=list)
     blend: float = 0.0
+    color: tuple | None = None
 
 
 @dataclass
@@ -571,3 +574,50 @@ def mandelbulb_estimate(c: np.ndarray, power: float = 8.0, iterations: int = 12,
         z = np.where(going[:, None], nxt, z)
     r = np.maximum(np.linalg.norm(z, axis=1), 1e-30)
     return 0.5 * np.log(r) * r / dz
+
+
+# ---------------------------------------------------------------- colour
+CLAY = (0.72, 0.70, 0.66)
+
+
+def _soft_weight(a, b, k):
+    """d/db of the quadratic soft minimum of (a, b), as smin derives it: in
+    the band |a - b| < k, 1/2 + (a - b) / (2k); outside, 1 where b is the
+    smaller (a on ties)."""
+    if k <= 0.0:
+        return (b < a).astype(np.float64)
+    band = np.abs(a - b) < k
+    return np.where(band, 0.5 + (a - b) / (2.0 * k), (b < a).astype(np.float64))
+
+
+def scene_color(node, p, inherited=CLAY):
+    """The albedo at points (N, 3): a leaf's own colour or the nearest
+    coloured ancestor's (else the clay), carried through every operation with
+    the weights of its value's dependence on each operand: selection for the
+    hard ones, the soft minimum's partial derivatives for the soft ones (an
+    intersection is -smin(-a, -b), a difference -smin(-a, b)), and the kernel
+    weights of the n-ary blobby sum for META. Returns (field, colour)."""
+    node = _node(node)
+    own = np.asarray(node.color if getattr(node, "color", None) is not None else inherited, np.float64)
+    if not isinstance(node, Op):
+        d = _eval(node, p)[0]
+        return d, np.broadcast_to(own, d.shape + (3,))
+    parts = [scene_color(c, p, tuple(own)) for c in node.children]
+    if node.op.upper() == "META" and node.blend > 0.0:
+        values = np.stack([d for d, _ in parts])
+        w = np.exp(-(values - values.min(axis=0)) / node.blend)
+        w /= w.sum(axis=0)
+        return _eval(node, p)[0], np.sum(w[..., None] * np.stack([c for _, c in parts]), axis=0)
+    d, col = parts[0]
+    k = float(node.blend)
+    for db, cb in parts[1:]:
+        op = node.op.upper()
+        if op in ("UNION", "META"):
+            wb = _soft_weight(d, db, k)
+        elif op == "INTERSECTION":
+            wb = _soft_weight(-d, -db, k) if k > 0 else (db > d).astype(np.float64)
+        else:
+            wb = _soft_weight(-d, db, k) if k > 0 else (-db > d).astype(np.float64)
+        col = (1.0 - wb)[..., None] * col + wb[..., None] * cb
+        d = _OPS[op if op != "META" else "UNION"](d, np.zeros(d.shape + (3,)), db, np.zeros(d.shape + (3,)), k)[0]
+    return d, col

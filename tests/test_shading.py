@@ -8,7 +8,7 @@ import math
 
 import numpy as np
 import pytest
-import bpy  # noqa: F401  (makes mathutils importable)
+import bpy
 from mathutils import Vector
 
 import scenes_ref
@@ -145,3 +145,55 @@ def test_ambient_is_a_sky_ground_hemisphere(builder, ext_mod):
     np.testing.assert_allclose(up / (albedo * zenith), (up / (albedo * zenith))[0], rtol=1e-3)
     np.testing.assert_allclose(down / (albedo * ground), (down / (albedo * ground))[0], rtol=1e-3)
     assert np.ptp(nz) > 1.5  # normals facing up and down were both seen
+
+
+def test_object_colours_are_the_albedo_and_inherit(builder, ext_mod):
+    """obj.sdf.color is the albedo of the Lambertian key light (the sun's
+    added light on matte pixels is albedo * E * cos / pi, channel by
+    channel); an operand without its own colour takes its operation's, and
+    sdf.inherit_color gives it back."""
+    sun = _ball_on_floor(builder, 200, 150)
+    scene = builder.scene
+    scene.sdf.shadows = False
+    ball, floor = (next(o for o in builder.objects if o.name == n) for n in ("Ball", "Floor"))
+    group = builder.empty("Group", "OPERATION", operation="UNION")
+    ball.parent = floor.parent = group
+    group.sdf.color = (0.1, 0.8, 0.3)
+    ball.sdf.color = (0.9, 0.25, 0.05)
+    builder.update()
+    render = ext_mod("addon.blender.bake").render_scene
+
+    def added_light():
+        sun.data.energy = 0.0
+        dark = render(scene, samples=1)[0]
+        sun.data.energy = 2.0
+        lit = render(scene, samples=1)[0]
+        return lit.color[..., :3] - dark.color[..., :3], dark
+
+    light, dark = added_light()
+    p = _points(scene, dark)
+    ndotl = dark.normal @ _light(sun)
+    view = -(p - scenes_ref.matrix(scene.camera)[:3, 3])
+    view /= np.linalg.norm(view, axis=-1, keepdims=True)
+    half = _light(sun) + view
+    half /= np.linalg.norm(half, axis=-1, keepdims=True)
+    matte = (dark.depth < 1e9) & (ndotl > 0.2) & (np.sum(dark.normal * half, axis=-1) < 0.9)
+    on_ball = matte & (np.linalg.norm(np.nan_to_num(p) - (0.0, 0.0, 1.0), axis=-1) < 1.01)
+    on_floor = matte & (np.abs(np.nan_to_num(p, nan=9.0)[..., 2]) < 1e-2)
+    assert on_ball.sum() > 300 and on_floor.sum() > 1000
+
+    def check(mask, albedo):
+        # the highlight adds the same to every channel (it is white): the
+        # differences between channels are the albedo's alone
+        k = light[mask] / ndotl[mask][:, None]
+        albedo = np.array(albedo) * 2.0 / math.pi
+        np.testing.assert_allclose(np.median(k - k[:, 1:2], axis=0), albedo - albedo[1], atol=2e-4)
+        np.testing.assert_allclose(np.median(k, axis=0).max(), albedo.max(), rtol=2e-3)
+
+    check(on_ball, (0.9, 0.25, 0.05))
+    check(on_floor, (0.1, 0.8, 0.3))
+    with bpy.context.temp_override(object=ball):
+        assert bpy.ops.sdf.inherit_color() == {"FINISHED"}
+    assert not ball.sdf.is_property_set("color")
+    light, _ = added_light()
+    check(on_ball, (0.1, 0.8, 0.3))

@@ -90,13 +90,13 @@ def test_add_primitive_and_wrap_in_operation(builder):
 def test_object_panel_shows_only_fields_that_apply(builder, ext_mod):
     ui = ext_mod("addon.blender.ui")
     expect = {
-        ("PRIMITIVE", "SPHERE"): {"kind", "primitive", "radius"},
-        ("PRIMITIVE", "BOX"): {"kind", "primitive", "size", "rounding"},
-        ("PRIMITIVE", "TORUS"): {"kind", "primitive", "radius", "minor_radius"},
-        ("PRIMITIVE", "CAPSULE"): {"kind", "primitive", "radius", "height"},
-        ("PRIMITIVE", "PLANE"): {"kind", "primitive"},
-        ("OPERATION", "SPHERE"): {"kind", "operation", "blend"},
-        ("FRACTAL", "SPHERE"): {"kind", "fractal", "power", "iterations", "bailout"},
+        ("PRIMITIVE", "SPHERE"): {"kind", "color", "primitive", "radius"},
+        ("PRIMITIVE", "BOX"): {"kind", "color", "primitive", "size", "rounding"},
+        ("PRIMITIVE", "TORUS"): {"kind", "color", "primitive", "radius", "minor_radius"},
+        ("PRIMITIVE", "CAPSULE"): {"kind", "color", "primitive", "radius", "height"},
+        ("PRIMITIVE", "PLANE"): {"kind", "color", "primitive"},
+        ("OPERATION", "SPHERE"): {"kind", "color", "operation", "blend"},
+        ("FRACTAL", "SPHERE"): {"kind", "color", "fractal", "power", "iterations", "bailout"},
         ("NONE", "SPHERE"): {"kind"},
     }
     obj = builder.empty("Panel test", "NONE")

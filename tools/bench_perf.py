@@ -32,8 +32,8 @@ import time
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 STANDALONE = os.path.join(ROOT, "addon", "blender", "standalone.py")
 # the demo scenes made of primitives (algebraic ones trace with SPHERE whatever the setting)
-SCENES = [os.path.join(ROOT, "scenes", n) for n in ("bracket.py", "csg_showcase.py", "figure2a_soft_csg.py")]
-SCENES += [os.path.join(ROOT, "tools", "bench_scenes", n) for n in ("csg5.py", "grazing_floor.py")]
+SCENES = [os.path.join(ROOT, "scenes", n) for n in ("bracket.py", "csg_showcase.py")]
+SCENES += [os.path.join(ROOT, "tools", "bench_scenes", n) for n in ("soft_blends.py", "csg5.py", "grazing_floor.py")]
 METHODS = ("SPHERE", "RELAXED", "ACCELERATED")
 # (label, step method, block start): each method's rays alone, then the
 # bakes' tracer, whose pixel rays start where a ray per 4x4 block proved

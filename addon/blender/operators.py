@@ -88,6 +88,26 @@ class SDF_OT_add_fractal(bpy.types.Operator):
         return {"FINISHED"}
 
 
+class SDF_OT_inherit_color(bpy.types.Operator):
+    """Forget this object's own colour: it takes its SDF parent operation's again (or the clay default)"""
+
+    bl_idname = "sdf.inherit_color"
+    bl_label = "Inherit Colour"
+    bl_options = {"REGISTER", "UNDO"}
+
+    @classmethod
+    def poll(cls, context):
+        return context.object is not None
+
+    def execute(self, context):
+        context.object.sdf.property_unset("color")
+        context.object.update_tag()  # a change the viewport's per-change cache sees
+        from .overlay import tag_redraw
+
+        tag_redraw()
+        return {"FINISHED"}
+
+
 class SDF_OT_add_operation(bpy.types.Operator):
     """Add an SDF set operation at the 3D cursor; selected SDF objects can become its operands"""
 
@@ -211,7 +231,7 @@ def _render_menu(self, context):
 
 
 _classes = (SDF_OT_bake, SDF_OT_add_primitive, SDF_OT_add_algebraic, SDF_OT_add_fractal, SDF_OT_add_operation,
-            SDF_OT_select)
+            SDF_OT_inherit_color, SDF_OT_select)
 
 
 def register() -> None:

@@ -8,6 +8,7 @@ from bpy.props import (BoolProperty, EnumProperty, FloatProperty, FloatVectorPro
                        PointerProperty, StringProperty)
 
 from ..core.codegen import DEFAULT_STEP_METHOD
+from ..core.ir import DEFAULT_ALBEDO
 from ..core.normals import DEFAULT_NORMAL_EPSILON, DEFAULT_NORMAL_METHOD
 
 
@@ -107,6 +108,11 @@ class SDF_PG_object(bpy.types.PropertyGroup):
                                          "estimate |f| / |grad f|")
     taylor_iterations: IntProperty(name="Iterations", update=_redraw, default=4, min=1, soft_max=32,
                                    description="Fixed-point iterations per step (Taylor and Lipschitz estimators)")
+    color: FloatVectorProperty(name="Colour", update=_redraw, size=3, subtype="COLOR", default=DEFAULT_ALBEDO,
+                               min=0.0, max=1.0,
+                               description="Surface colour (albedo). Until you set it, the object takes its SDF "
+                                           "parent operation's colour, or the clay default; soft operations and "
+                                           "meta-surfaces blend colours as they blend shapes")
     fractal: EnumProperty(name="Fractal", update=_redraw, items=FRACTAL_ITEMS, default="MANDELBULB",
                           description="Which fractal this object draws")
     power: FloatProperty(name="Power", update=_redraw, default=8.0, min=2.0, soft_max=16.0,

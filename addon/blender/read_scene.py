@@ -29,10 +29,18 @@ def _sdf_parent(obj) -> Optional[bpy.types.Object]:
     return p
 
 
+def own_color(obj) -> Optional[tuple[float, float, float]]:
+    """The object's colour if it set one (obj.sdf.color was assigned), else
+    None: it inherits its SDF parent operation's."""
+    if not obj.sdf.is_property_set("color"):
+        return None
+    return tuple(min(max(float(c), 0.0), 1.0) for c in obj.sdf.color)
+
+
 def _primitive(obj, matrix: np.ndarray, problems: list[Problem]) -> Optional[Primitive]:
     s = obj.sdf
     prim = Primitive(obj.name, s.primitive, matrix, radius=s.radius, size=tuple(s.size),
-                     rounding=s.rounding, minor_radius=s.minor_radius, height=s.height)
+                     rounding=s.rounding, minor_radius=s.minor_radius, height=s.height, color=own_color(obj))
     problem = value_range_problem(prim)
     if problem is not None:
         problems.append(problem)
@@ -78,14 +86,15 @@ def _algebraic(obj, matrix: np.ndarray, problems: list[Problem]) -> Optional[Alg
         problems.append(Problem(obj.name, f"polynomial: {exc}", fatal=True))
         return None
     return Algebraic(obj.name, matrix, poly, bound_radius=s.bound_radius, mode=s.mode, estimator=s.estimator,
-                     taylor_lambda=s.taylor_lambda, taylor_r0=s.taylor_r0, taylor_iterations=s.taylor_iterations)
+                     taylor_lambda=s.taylor_lambda, taylor_r0=s.taylor_r0, taylor_iterations=s.taylor_iterations,
+                     color=own_color(obj))
 
 
 def _fractal(obj, matrix: np.ndarray, problems: list[Problem]) -> Optional[Fractal]:
     s = obj.sdf
     try:
         return Fractal(obj.name, matrix, s.fractal, power=float(s.power), iterations=int(s.iterations),
-                       bailout=float(s.bailout))
+                       bailout=float(s.bailout), color=own_color(obj))
     except ValueError as exc:  # values set from Python past the properties' limits
         problems.append(Problem(obj.name, str(exc).split(": ", 1)[-1], fatal=True))
         return None
@@ -127,10 +136,11 @@ def read_tree(scene: bpy.types.Scene, depsgraph, for_render: bool = True) -> Sce
             leaf = {"PRIMITIVE": _primitive, "ALGEBRAIC": _algebraic, "FRACTAL": _fractal}[o.sdf.kind](o, matrix, problems)
             if leaf is None:  # bad input: reported, the rest of the scene still draws
                 return Operation(o.name, "UNION", 0.0, kids) if kids else None
-            return Operation(o.name, "UNION", 0.0, [leaf, *kids]) if kids else leaf
+            # children of a leaf inherit its colour, as operands an operation's
+            return Operation(o.name, "UNION", 0.0, [leaf, *kids], color=leaf.color) if kids else leaf
         if not kids:
             problems.append(Problem(o.name, f"{o.sdf.operation.lower()} has no SDF operands (parent SDF objects to it)"))
-        op = Operation(o.name, o.sdf.operation, max(float(o.sdf.blend), 0.0), kids)
+        op = Operation(o.name, o.sdf.operation, max(float(o.sdf.blend), 0.0), kids, color=own_color(o))
         problems.extend(blend_problems(op))
         return op
 

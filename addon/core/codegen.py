@@ -31,7 +31,8 @@ from .alg_kernels import kernels
 from .algebraic_codegen import AlgebraicCode
 from .bounds import bound, enclose
 from .frame import FRAME_LAYOUT, PER_DRAW
-from .ir import Algebraic, Fractal, Node, Operation, Primitive, SceneTree, affine_inverse_and_scale
+from .ir import (DEFAULT_ALBEDO, Algebraic, Fractal, Node, Operation, Primitive, SceneTree, affine_inverse_and_scale,
+                 resolved_colors)
 from . import normals, tree_data
 
 GLSL_DIR = os.path.join(os.path.dirname(os.path.dirname(os.path.dirname(os.path.abspath(__file__)))), "glsl")
@@ -125,12 +126,21 @@ CULL_MIN_OPERANDS = 16
 CULL_LEAF = 2
 
 
+# Marks the lines of map()'s walk that only sceneAlbedo() keeps: the colour
+# of every value, combined as the operations combine distances.
+_ALBEDO_MARK = "/*albedo*/"
+
+
 class _Emitter:
     """State of one tree walk: code lines of map() and mapRay(), values,
-    files used and the algebraic nodes' functions."""
+    files used and the algebraic nodes' functions; with ``colors``, the
+    albedo lines of sceneAlbedo() among map()'s (marked)."""
 
-    def __init__(self, entry: str, cull: bool = True, spatial: bool = True) -> None:
+    def __init__(self, entry: str, cull: bool = True, spatial: bool = True, colors: bool = False) -> None:
         self.entry = entry
+        self.colors = colors
+        self.color_of: dict[str, str] = {}  # distance variable -> its albedo variable
+        self.inherited = [DEFAULT_ALBEDO]
         self.lines: list[str] = []
         self.ray_lines: list[str] = []
         self.values: list[tuple[float, float, float, float]] = []
@@ -145,6 +155,27 @@ class _Emitter:
     def slot(self, v: tuple[float, float, float, float]) -> int:
         self.values.append(tuple(float(x) for x in v))
         return len(self.values) - 1
+
+    def albedo_line(self, text: str) -> None:
+        self.lines.append(f"  {_ALBEDO_MARK}{text}")
+
+    def leaf_color(self, node: Node, d: str | None) -> str | None:
+        """Give the leaf's distance variable ``d`` its albedo (own or inherited)."""
+        if self.colors and d is not None:
+            k = self.slot((*(node.color if node.color is not None else self.inherited[-1]), 0.0))
+            self.albedo_line(f"vec3 c{d[1:]} = scene.v[{k}].xyz;")
+            self.color_of[d] = f"c{d[1:]}"
+        return d
+
+    def combined(self, fn: str, a: str, b: str, extra: str = "") -> str:
+        """``fn(a, b extra)`` as a new variable, its albedo combined alike."""
+        d = self.var(f"{fn}({a}, {b}{extra})")
+        if self.colors:
+            self.files.add("color_blend.glsl")
+            self.albedo_line(f"vec3 c{d[1:]} = {fn.replace('op', 'color', 1)}({a}, {b}{extra}, "
+                             f"{self.color_of[a]}, {self.color_of[b]});")
+            self.color_of[d] = f"c{d[1:]}"
+        return d
 
     def var(self, expr: str, ray_expr: str | None = None) -> str:
         """A new SSA variable in both map() and mapRay(); ``ray_expr`` is
@@ -177,8 +208,8 @@ class _Emitter:
         if self.blending:
             # a soft operation blends field values: a distance along the ray
             # would move the blended surface away from the one map() describes
-            return self.var(f"alg{code.n}Field(p)")
-        return self.var(f"alg{code.n}Field(p)", f"alg{code.n}Step(p, v)")
+            return self.leaf_color(node, self.var(f"alg{code.n}Field(p)"))
+        return self.leaf_color(node, self.var(f"alg{code.n}Field(p)", f"alg{code.n}Step(p, v)"))
 
     def primitive(self, prim: Primitive) -> str | None:
         inv, sigma = affine_inverse_and_scale(prim.matrix)
@@ -205,7 +236,7 @@ class _Emitter:
         if q.startswith("opTransform"):
             self.files.add("op_transform.glsl")
         expr = call.format(q=q, v=f"scene.v[{base + 3}]")
-        return self.var(f"{expr}{scale}")
+        return self.leaf_color(prim, self.var(f"{expr}{scale}"))
 
     def fractal(self, node: Fractal) -> str | None:
         inv, sigma = affine_inverse_and_scale(node.matrix)
@@ -219,7 +250,7 @@ class _Emitter:
         self.files |= {"op_transform.glsl", "sd_mandelbulb.glsl"}
         q = f"opTransform(p, scene.v[{base}], scene.v[{base + 1}], scene.v[{base + 2}])"
         v = f"scene.v[{base + 3}]"
-        return self.var(f"sdMandelbulb({q}, {v}.x, {v}.y, {v}.z) * scene.v[{base + 4}].x")
+        return self.leaf_color(node, self.var(f"sdMandelbulb({q}, {v}.x, {v}.y, {v}.z) * scene.v[{base + 4}].x"))
 
     def union(self, nodes: list[Node]) -> str | None:
         """The hard union of ``nodes``, culled by bounding spheres where that
@@ -233,6 +264,9 @@ class _Emitter:
         self.counter += 2
         for out in (self.lines, self.ray_lines):
             out += [f"  float {acc} = {EMPTY_DISTANCE:.1e};", f"  float {cut} = {EMPTY_DISTANCE:.1e};"]
+        if self.colors:
+            self.albedo_line(f"vec3 c{acc[1:]} = vec3(0.0);")
+            self.color_of[acc] = f"c{acc[1:]}"
         self.group([(n, b) for n, b in placed if b is not None], acc, cut)
         return self.fold(free + [acc], "opUnion")
 
@@ -244,7 +278,7 @@ class _Emitter:
             self.files.add("op_boolean.glsl" if not extra else "op_smooth.glsl")
         acc = operands[0]
         for d in operands[1:]:
-            acc = self.var(f"{fn}({acc}, {d}{extra})")
+            acc = self.combined(fn, acc, d, extra)
         return acc
 
     def group(self, items: list, acc: str, cut: str) -> None:
@@ -257,6 +291,8 @@ class _Emitter:
             for n, _ in items:
                 d = self.node(n)
                 if d is not None:
+                    if self.colors:
+                        self.albedo_line(f"{self.color_of[acc]} = {d} < {acc} ? {self.color_of[d]} : {self.color_of[acc]};")
                     for out in (self.lines, self.ray_lines):
                         out.append(f"  {acc} = min({acc}, {d});")
             return
@@ -291,6 +327,13 @@ class _Emitter:
                 out.append("  }")
 
     def operation(self, op: Operation) -> str | None:
+        self.inherited.append(op.color if op.color is not None else self.inherited[-1])
+        try:
+            return self.operation_body(op)
+        finally:
+            self.inherited.pop()
+
+    def operation_body(self, op: Operation) -> str | None:
         if op.op in ("UNION", "META") and op.blend == 0.0:
             return self.union(op.children)
         self.blending += op.blend > 0.0
@@ -313,7 +356,7 @@ class _Emitter:
             fn, extra = _HARD_OPS[op.op], ""
         acc = operands[0]
         for d in operands[1:]:
-            acc = self.var(f"{fn}({acc}, {d}{extra})")
+            acc = self.combined(fn, acc, d, extra)
         return acc
 
     def node(self, node: Node) -> str | None:
@@ -344,7 +387,7 @@ def _file_order(used: set[str]) -> list[str]:
     """Deterministic include order: transforms, primitives, operations, then
     the algebraic estimators."""
     order = (["op_transform.glsl"] + [f for f, _ in _PRIMITIVE_GLSL.values()] + ["sd_mandelbulb.glsl"]
-             + ["op_boolean.glsl", "op_smooth.glsl", "op_meta.glsl"] + list(_ALGEBRAIC_FILES))
+             + ["op_boolean.glsl", "op_smooth.glsl", "op_meta.glsl", "color_blend.glsl"] + list(_ALGEBRAIC_FILES))
     return [f for f in order if f in used]
 
 
@@ -544,11 +587,19 @@ def _generate_data(tree: SceneTree, entry: str, shadows: bool, step_method: str,
                    shared_start: bool, normal_method: str) -> Program:
     """The data-driven program: a fixed source, the tree in its texels."""
     texels = tree_data.encode(tree, cull=cull)
+    colors = set(resolved_colors(tree))
+    if colors - {DEFAULT_ALBEDO}:
+        raise tree_data.DataError("the data-driven evaluator draws every surface in the default clay; "
+                                  "the scene sets colours")
     method = effective_step_method(False, step_method)
     head, tail = (_TRACE_HEAD, (_SHADOW_FILES if shadows else ()) + _TRACE_TAIL) if entry == "trace" else ((), _PROBE_TAIL)
     includes = tuple(head) + tuple(_DATA_FILES)
     parts = [_header(shadows, entry, 2, method, shared_start=shared_start, normal_method=normal_method)]
-    parts += [f"// ---- {name}\n{read_glsl(name)}" for name in includes + tuple(tail)]
+    parts += [f"// ---- {name}\n{read_glsl(name)}" for name in includes]
+    if entry == "trace":
+        parts.append("// Generated albedo (see addon/core/codegen.py).\nvec3 sceneAlbedo(vec3 p)\n{\n"
+                     f"  return vec3({', '.join(float_literal(c) for c in DEFAULT_ALBEDO)});\n}}\n")
+    parts += [f"// ---- {name}\n{read_glsl(name)}" for name in tail]
     fragment = "\n".join(parts)
     typedef, vertex = _typedef(1), read_glsl("fullscreen_vert.glsl")
     key = hashlib.sha1("\0".join(("data", entry, typedef, vertex, fragment)).encode()).hexdigest()
@@ -583,9 +634,13 @@ def generate(tree: SceneTree, entry: str = "trace", shadows: bool = False, value
         return _generate_data(tree, entry, shadows, step_method, cull, shared_start, normal_method)
     # grouping by position would make moving an object a structural change:
     # uniform programs group in tree order, so a drag never recompiles
-    em = _Emitter(entry, cull=cull, spatial=values == "constant")
+    colors = sorted(set(resolved_colors(tree)))
+    em = _Emitter(entry, cull=cull, spatial=values == "constant", colors=entry == "trace" and len(colors) > 1)
     effective_step_method(False, step_method)  # refuses an unknown method before any work
     ret = em.union(tree.roots) or f"{EMPTY_DISTANCE:.1e}"
+    single = None  # one albedo for the whole scene: no colour code at all, and the clay is a literal
+    if not em.colors and colors and colors[0] != DEFAULT_ALBEDO:
+        single = em.slot((*colors[0], 0.0))
     slots = max(len(em.values), 1)
     values_array = np.zeros((slots, 4), dtype=np.float32)
     if em.values:
@@ -595,10 +650,19 @@ def generate(tree: SceneTree, entry: str = "trace", shadows: bool = False, value
     map_src = "\n".join(
         ["// Generated scene distance bound (see addon/core/codegen.py).",
          "float map(vec3 p)", "{"]
-        + em.lines
+        + [line for line in em.lines if _ALBEDO_MARK not in line]
         + [f"  return {ret};", "}", ""]
     )
     if entry == "trace":
+        if em.colors:
+            albedo_body = ([line.replace(_ALBEDO_MARK, "") for line in em.lines]
+                           + [f"  return {em.color_of.get(ret, 'vec3(0.0)')};"])
+        else:
+            albedo_body = [f"  return scene.v[{single}].xyz;" if single is not None else
+                           f"  return vec3({', '.join(float_literal(c) for c in DEFAULT_ALBEDO)});"]
+        map_src += "\n".join([
+            "// Generated albedo at a surface point, blended as the distances are (see addon/core/codegen.py).",
+            "vec3 sceneAlbedo(vec3 p)", "{", *albedo_body, "}", ""])
         # mapRay(p, v): the step along direction v; equal to map(p) unless
         # algebraic surfaces step with their directional estimators
         if em.algebraic:

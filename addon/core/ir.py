@@ -9,13 +9,16 @@ column vectors, as Blender's ``matrix_world``).
 from __future__ import annotations
 
 from dataclasses import dataclass, field
-from typing import Union
+from typing import Optional, Union
 
 import numpy as np
 
 from .polynomial import Polynomial
 
 PRIMITIVE_SHAPES = ("SPHERE", "BOX", "TORUS", "CYLINDER", "CAPSULE", "PLANE")
+# The clay albedo of objects that set no colour (nor does any SDF ancestor).
+DEFAULT_ALBEDO = (0.72, 0.70, 0.66)
+Color = Optional[tuple[float, float, float]]  # linear RGB albedo; None inherits the operation's
 OPERATIONS = ("UNION", "INTERSECTION", "DIFFERENCE", "META")
 
 
@@ -31,6 +34,7 @@ class Primitive:
     rounding: float = 0.0
     minor_radius: float = 0.25
     height: float = 2.0
+    color: Color = None
 
     def __post_init__(self) -> None:
         if self.shape not in PRIMITIVE_SHAPES:
@@ -58,6 +62,7 @@ class Algebraic:
     taylor_lambda: float = 0.5
     taylor_r0: float = 0.0
     taylor_iterations: int = 4
+    color: Color = None
 
     def __post_init__(self) -> None:
         if self.mode not in ALGEBRAIC_MODES:
@@ -82,6 +87,7 @@ class Fractal:
     power: float = 8.0
     iterations: int = 12
     bailout: float = 2.0
+    color: Color = None
 
     def __post_init__(self) -> None:
         if self.fractal not in FRACTALS:
@@ -111,6 +117,7 @@ class Operation:
     op: str
     blend: float = 0.0
     children: list["Node"] = field(default_factory=list)
+    color: Color = None
 
     def __post_init__(self) -> None:
         if self.op not in OPERATIONS:
@@ -153,6 +160,24 @@ class SceneTree:
         for r in self.roots:
             walk(r)
         return out
+
+
+def resolved_colors(tree: "SceneTree") -> list[tuple[float, float, float]]:
+    """Each leaf's albedo in depth-first order: its own colour, else its
+    nearest coloured ancestor's, else DEFAULT_ALBEDO."""
+    out: list[tuple[float, float, float]] = []
+
+    def walk(node: Node, inherited: tuple[float, float, float]) -> None:
+        own = tuple(float(c) for c in node.color) if node.color is not None else inherited
+        if isinstance(node, Operation):
+            for c in node.children:
+                walk(c, own)
+        else:
+            out.append(own)
+
+    for r in tree.roots:
+        walk(r, DEFAULT_ALBEDO)
+    return out
 
 
 def affine_inverse_and_scale(matrix: np.ndarray) -> tuple[np.ndarray, float]:
