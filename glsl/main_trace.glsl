@@ -76,6 +76,10 @@ float traceSample(vec2 pixel, float size, int index, bool first, bool long_steps
   if (first) {
     out_geometry = r.hit ? vec4(cameraDepth(p), n) : vec4(1e10, 0.0, 0.0, 0.0);
     out_stats = vec4(float(r.steps), 0.0, r.hit ? windowDepth(p) : 1.0, float(g_inner_steps));
+#if SDF_ALBEDO_OUT
+    // the bake's albedo layer: the pixel centre's, as depth and normal
+    out_albedo = r.hit ? vec4(sceneAlbedo(p), 1.0) : vec4(0.0);
+#endif
     gl_FragDepth = r.hit ? windowDepth(p) : 1.0;
   }
   return first ? r.clear_t : t_start;
@@ -83,6 +87,9 @@ float traceSample(vec2 pixel, float size, int index, bool first, bool long_steps
 
 void main()
 {
+#if SDF_ALBEDO_OUT
+  out_albedo = vec4(0.0);
+#endif
   vec2 pixel = gl_FragCoord.xy - 0.5 + frame.viewport.zw;
   int samples = max(int(frame.trace.w), 1);
   int base = int(frame.pixel.z);

@@ -12,7 +12,7 @@ import pytest
 import reference as ref
 import scenes_ref
 
-CHANNELS = ["R", "G", "B", "A", "Z", "N.X", "N.Y", "N.Z", "steps"]
+CHANNELS = ["R", "G", "B", "A", "Z", "N.X", "N.Y", "N.Z", "steps", "albedo.R", "albedo.G", "albedo.B"]
 
 
 def read(path: str) -> tuple[list[str], np.ndarray]:
@@ -59,7 +59,7 @@ def test_orientation_and_channels(builder, ext_mod, tmp_path, name):
     ext_mod("addon.blender.bake").bake(builder.scene, str(out), samples=2)
     names, px = read(str(out))
     assert sorted(names) == sorted(CHANNELS)
-    assert px.shape == (h, w, 9)
+    assert px.shape == (h, w, 12)
     origins, dirs = scenes_ref.camera_rays(builder.scene, w, h)
     hit, t, point, normal = ref.trace(tree, origins.reshape(-1, 3), dirs.reshape(-1, 3), 1000.0, scale=2.0)
     hit = hit.reshape(h, w)
@@ -208,3 +208,30 @@ def test_png_look(builder, ext_mod, tmp_path):
     _, grey = read(str(tmp_path / "grey.png"))
     assert np.abs(agx[..., 0] - agx[..., 2]).max() > 0.1  # the tint shows without the look
     assert np.abs(grey[..., 0] - grey[..., 1]).max() <= 1.0 / 255 and np.abs(grey[..., 1] - grey[..., 2]).max() <= 1.0 / 255
+
+
+def test_the_albedo_layer_is_each_pixels_object_colour(builder, ext_mod, tmp_path):
+    """EXR albedo.R/G/B: the colour of the object the pixel-centre ray hits
+    (its own, or the clay where none is set), zero on a miss."""
+    w, h = 160, 120
+    tree = asymmetric(builder, w, h)
+    big = next(o for o in builder.objects if o.name == "Big")
+    big.sdf.color = (0.9, 0.25, 0.05)
+    out = tmp_path / "frame.exr"
+    ext_mod("addon.blender.bake").bake(builder.scene, str(out), samples=1)
+    names, px = read(str(out))
+    albedo = px[..., 9:12]
+    gpu_hit = px[..., 4] < 1e9
+    assert np.all(albedo[~gpu_hit] == 0.0)
+    # which object each hit belongs to, from the reference distances at the hit points
+    _, dirs = scenes_ref.camera_rays(builder.scene, w, h)
+    cam = scenes_ref.matrix(builder.scene.camera)
+    forward = -cam[:3, 2] / np.linalg.norm(cam[:3, 2])
+    p = cam[:3, 3] + dirs * (px[..., 4] / (dirs @ forward))[..., None]
+    dists = np.stack([np.abs(ref.scene_eval(c, p[gpu_hit])[0]) for c in tree.children])
+    on_big = np.zeros((h, w), bool)
+    on_big[gpu_hit] = np.argmin(dists, axis=0) == 0
+    assert on_big.sum() > 1000 and (gpu_hit & ~on_big).sum() > 300
+    np.testing.assert_array_equal(albedo[on_big], np.float32([0.9, 0.25, 0.05])[None].repeat(on_big.sum(), 0))
+    np.testing.assert_array_equal(albedo[gpu_hit & ~on_big],
+                                  np.float32([0.72, 0.70, 0.66])[None].repeat((gpu_hit & ~on_big).sum(), 0))

@@ -61,7 +61,7 @@ def render_scene(
     trace, lighting = read_scene.trace_settings(scene), read_scene.lighting(scene, dg)
     program = generate_chosen(tree, interactive=False, rays=w * h * n_samples, shadows=scene.sdf.shadows,
                               step_method=scene.sdf.step_method, cull=scene.sdf.culling,
-                              normal_method=scene.sdf.normal_method,
+                              normal_method=scene.sdf.normal_method, albedo_out=True,
                               frame=pack_frame(view, trace, lighting))
     try:
         result = get_renderer().render(
@@ -103,6 +103,7 @@ def exr_channels(result: RenderResult) -> dict[str, np.ndarray]:
         "Z": result.depth,
         "N.X": n[..., 0], "N.Y": n[..., 1], "N.Z": n[..., 2],
         "steps": result.steps,
+        **({f"albedo.{c}": result.albedo[..., i] for i, c in enumerate("RGB")} if result.albedo is not None else {}),
     }
 
 

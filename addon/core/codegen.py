@@ -101,6 +101,7 @@ class Program:
     step_method: str = ""  # the method the trace entry steps with
     frame: np.ndarray | None = None  # the FrameData folded into the source (bakes), or None
     shared_start: bool = False  # SDF_SHARED_START: reads the block_start sampler (see Renderer.render)
+    albedo_out: bool = False  # SDF_ALBEDO_OUT: a fourth output, the pixel centre's albedo (bakes' EXR layer)
 
     @property
     def uniform_values(self) -> np.ndarray:
@@ -567,14 +568,16 @@ _DATA_FILES = (["op_transform.glsl"] + [f for f, _ in _PRIMITIVE_GLSL.values()]
 
 
 def _header(shadows: bool, entry: str, alg_n: int, method: str, algebraic: bool = False,
-            shared_start: bool = False, normal_method: str = normals.DEFAULT_NORMAL_METHOD) -> str:
+            shared_start: bool = False, normal_method: str = normals.DEFAULT_NORMAL_METHOD,
+            albedo_out: bool = False) -> str:
     stencil = normals.glsl_define(normal_method, float_literal) if entry == "trace" else ""
     return ("// Generated constants.\n"
             f"#define SDF_SHADOWS {int(shadows and entry == 'trace')}\n#define ALG_N {alg_n}\n"
             f"#define SDF_STEP_METHOD {STEP_METHODS.index(method)}  // {method}\n"
             f"#define SDF_LONG_STEPS {int(method != 'SPHERE')}\n"
             f"#define SDF_FIRST_APART {int(not algebraic)}\n"
-            f"#define SDF_SHARED_START {int(shared_start and not algebraic and entry == 'trace')}\n" + stencil)
+            f"#define SDF_SHARED_START {int(shared_start and not algebraic and entry == 'trace')}\n"
+            f"#define SDF_ALBEDO_OUT {int(albedo_out and entry == 'trace')}\n" + stencil)
 
 
 def _typedef(slots: int) -> str:
@@ -584,7 +587,7 @@ def _typedef(slots: int) -> str:
 
 
 def _generate_data(tree: SceneTree, entry: str, shadows: bool, step_method: str, cull: bool,
-                   shared_start: bool, normal_method: str) -> Program:
+                   shared_start: bool, normal_method: str, albedo_out: bool) -> Program:
     """The data-driven program: a fixed source, the tree in its texels."""
     texels = tree_data.encode(tree, cull=cull)
     colors = set(resolved_colors(tree))
@@ -594,7 +597,8 @@ def _generate_data(tree: SceneTree, entry: str, shadows: bool, step_method: str,
     method = effective_step_method(False, step_method)
     head, tail = (_TRACE_HEAD, (_SHADOW_FILES if shadows else ()) + _TRACE_TAIL) if entry == "trace" else ((), _PROBE_TAIL)
     includes = tuple(head) + tuple(_DATA_FILES)
-    parts = [_header(shadows, entry, 2, method, shared_start=shared_start, normal_method=normal_method)]
+    parts = [_header(shadows, entry, 2, method, shared_start=shared_start, normal_method=normal_method,
+                     albedo_out=albedo_out)]
     parts += [f"// ---- {name}\n{read_glsl(name)}" for name in includes]
     if entry == "trace":
         parts.append("// Generated albedo (see addon/core/codegen.py).\nvec3 sceneAlbedo(vec3 p)\n{\n"
@@ -604,12 +608,14 @@ def _generate_data(tree: SceneTree, entry: str, shadows: bool, step_method: str,
     typedef, vertex = _typedef(1), read_glsl("fullscreen_vert.glsl")
     key = hashlib.sha1("\0".join(("data", entry, typedef, vertex, fragment)).encode()).hexdigest()
     return Program(entry, typedef, fragment, vertex, includes + tuple(tail), texels, key, "data",
-                   method if entry == "trace" else "", None, shared_start and entry == "trace")
+                   method if entry == "trace" else "", None, shared_start and entry == "trace",
+                   albedo_out and entry == "trace")
 
 
 def generate(tree: SceneTree, entry: str = "trace", shadows: bool = False, values: str = "uniform",
              step_method: str = DEFAULT_STEP_METHOD, cull: bool = False, frame: np.ndarray | None = None,
-             shared_start: bool = False, normal_method: str = normals.DEFAULT_NORMAL_METHOD) -> Program:
+             shared_start: bool = False, normal_method: str = normals.DEFAULT_NORMAL_METHOD,
+             albedo_out: bool = False) -> Program:
     """Generate the shader for a tree. ``entry`` is ``'trace'`` (the renderer)
     or ``'probe'`` (evaluates map at points, for tests and diagnostics);
     ``shadows`` adds the key light's soft shadow (a structural choice);
@@ -623,7 +629,8 @@ def generate(tree: SceneTree, entry: str = "trace", shadows: bool = False, value
     every draw trace the pixel centre first and start the other samples of
     the draw where its spheres prove them clear (bakes, several samples a
     draw; not with algebraic surfaces, whose steps are directional);
-    ``normal_method`` the normal stencil (core/normals.py NORMAL_METHODS)."""
+    ``normal_method`` the normal stencil (core/normals.py NORMAL_METHODS);
+    ``albedo_out`` adds the albedo output (bakes, for the EXR's albedo layer)."""
     if entry not in ("trace", "probe"):
         raise ValueError(f"unknown shader entry {entry!r}")
     if values not in VALUE_VARIANTS:
@@ -631,7 +638,7 @@ def generate(tree: SceneTree, entry: str = "trace", shadows: bool = False, value
     if normal_method not in normals.NORMAL_METHODS:
         raise ValueError(f"unknown normal method {normal_method!r}")
     if values == "data":  # one fixed source for every view: nothing folded
-        return _generate_data(tree, entry, shadows, step_method, cull, shared_start, normal_method)
+        return _generate_data(tree, entry, shadows, step_method, cull, shared_start, normal_method, albedo_out)
     # grouping by position would make moving an object a structural change:
     # uniform programs group in tree order, so a drag never recompiles
     colors = sorted(set(resolved_colors(tree)))
@@ -686,7 +693,8 @@ def generate(tree: SceneTree, entry: str = "trace", shadows: bool = False, value
     parts.append(map_src)
     parts += [f"// ---- {name}\n{read_glsl(name)}" for name in tail]
     method = effective_step_method(bool(em.algebraic), step_method)
-    parts.insert(0, _header(shadows, entry, alg_n_used, method, bool(em.algebraic), shared_start, normal_method))
+    parts.insert(0, _header(shadows, entry, alg_n_used, method, bool(em.algebraic), shared_start, normal_method,
+                            albedo_out))
     fragment = "\n".join(parts)
     if values == "constant":
         fragment = fold_constants(fragment, values_array)
@@ -701,4 +709,4 @@ def generate(tree: SceneTree, entry: str = "trace", shadows: bool = False, value
     key = hashlib.sha1("\0".join((entry, typedef, vertex, fragment)).encode()).hexdigest()
     return Program(entry, typedef, fragment, vertex, includes + tuple(tail), values_array, key, values,
                    method if entry == "trace" else "", folded,
-                   shared_start and entry == "trace" and not em.algebraic)
+                   shared_start and entry == "trace" and not em.algebraic, albedo_out and entry == "trace")

@@ -59,6 +59,7 @@ class RenderResult:
     inner_steps: Optional[np.ndarray] = None  # estimator iterations (algebraic surfaces)
     variant: str = ""  # the program's value variant (codegen.choose_variant)
     block_steps: Optional[np.ndarray] = None  # each pixel's share of its block ray's steps (bakes)
+    albedo: Optional[np.ndarray] = None  # the pixel centre's albedo, (H, W, 3), zero on a miss (bakes)
 
     def mean_steps(self) -> float:
         """Field evaluations per pixel of the pixel-centre rays, block rays included."""
@@ -102,12 +103,13 @@ def _tile(readback, height: int, width: int) -> np.ndarray:
 
 
 class _Target:
-    """Three float colour attachments plus depth, and the float sum of the
-    samples' colour, reused while the size fits."""
+    """Four float colour attachments (colour, geometry, stats, albedo) plus
+    depth, and the float sum of the samples' colour, reused while the size
+    fits."""
 
     def __init__(self, width: int, height: int) -> None:
         self.width, self.height = width, height
-        self.textures = [gpu.types.GPUTexture((width, height), format="RGBA32F") for _ in range(3)]
+        self.textures = [gpu.types.GPUTexture((width, height), format="RGBA32F") for _ in range(4)]
         self.depth = gpu.types.GPUTexture((width, height), format="DEPTH32F_STENCIL8")
         self.framebuffer = gpu.types.GPUFrameBuffer(color_slots=self.textures, depth_slot=self.depth)
         self.accum = gpu.types.GPUTexture((width, height), format="RGBA32F")
@@ -158,6 +160,8 @@ class Renderer:
             info.fragment_out(0, "VEC4", "out_color")
             info.fragment_out(1, "VEC4", "out_geometry")
             info.fragment_out(2, "VEC4", "out_stats")
+            if program.albedo_out:
+                info.fragment_out(3, "VEC4", "out_albedo")
             info.depth_write("ANY")
         info.vertex_source(program.vertex_source)
         info.fragment_source(program.fragment_source)
@@ -308,7 +312,7 @@ class Renderer:
         tw, th = min(edge, w), min(edge, h)
         target = self._target_for(tw, th)
         # rows top to bottom: each tile's rows land flipped, with no copy of the whole image afterwards
-        out = [np.empty((h, w, 4), dtype=np.float32) for _ in range(3)]
+        out = [np.empty((h, w, 4), dtype=np.float32) for _ in range(4 if program.albedo_out else 3)]
         scene_ubo = gpu.types.GPUUniformBuf(np.ascontiguousarray(program.uniform_values, dtype=np.float32))
         frame_ubo = None
         samples = max(1, samples)
@@ -347,7 +351,7 @@ class Renderer:
                     gpu.state.blend_set("NONE")
                     self.draw(program, frame_ubo, scene_ubo, starts)
                     if sample == 0:
-                        for slot in (1, 2):
+                        for slot in range(1, len(out)):
                             target.framebuffer.read_color(0, 0, cw, ch, 4, slot, "FLOAT", data=readback)
                             out[slot][h - y - ch : h - y, x : x + cw] = _tile(readback, ch, cw)[::-1]
                     gpu.state.depth_test_set("NONE")
@@ -363,7 +367,7 @@ class Renderer:
             out[0][h - y - ch : h - y, x : x + cw] = _tile(readback, ch, cw)[::-1]
             if progress is not None:
                 progress(i + 1, len(todo))
-        color, geom, stats = out
+        color, geom, stats = out[:3]
         return RenderResult(
             color=color,
             depth=geom[..., 0],
@@ -373,6 +377,7 @@ class Renderer:
             inner_steps=None if program.shared_start else stats[..., 3],
             variant=program.variant,
             block_steps=stats[..., 1],
+            albedo=out[3][..., :3] if program.albedo_out else None,
         )
 
     def accumulate(self, framebuffer, size: tuple[int, int], source: gpu.types.GPUTexture, scale: float,

@@ -418,7 +418,7 @@ _BUILTINS = {
 # and variables, and the create-info's interface (see addon/gpu/renderer.py)
 GLSL_BUILTINS = set(_BUILTINS) | {"texelFetch", "texture", "textureSize", "ivec2", "mat3", "mat4", "discard"}
 INTERFACE = {"gl_FragCoord", "gl_FragDepth", "gl_Position", "pos", "frame", "scene", "points", "out_color",
-             "out_geometry", "out_stats", "color_tex", "depth_tex", "source_tex", "target_size", "weight",
+             "out_geometry", "out_stats", "out_albedo", "color_tex", "depth_tex", "source_tex", "target_size", "weight",
              "srgb_target", "scale", "scene_data"}
 
 
