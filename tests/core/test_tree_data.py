@@ -165,3 +165,33 @@ def test_the_chosen_data_program_always_culls():
     unculled would read every leaf per evaluation."""
     p = codegen.generate_chosen(_spheres(300), interactive=False, cull=False)
     assert p.variant == "data" and tree_data.OP_BRANCH in {op for _, op in tree_data.instructions(p.values)}
+
+
+def _branches(node: ir.Node) -> int:
+    """Culled groups (BRANCH instructions) in the data evaluator's code."""
+    return sum(op == tree_data.OP_BRANCH for _, op in tree_data.instructions(tree_data.encode(ir.SceneTree([node]))))
+
+
+def test_the_data_evaluator_culls_only_where_culling_is_exact():
+    """Hard unions of many operands are culled wherever their value is used
+    as it is (at the top, inside hard unions and intersections, as an
+    intersection's later operand); never inside a soft operation, even one
+    level further down, or as a subtracted operand, where skipping a far
+    group could raise the blended or negated value."""
+    def many(tag):
+        return ir.Operation(f"many {tag}", "UNION", 0.0,
+                            [ir.Primitive(f"b{tag}{i}", "SPHERE", _at(2.0 * i), radius=0.5) for i in range(20)])
+
+    box = ir.Primitive("box", "BOX", _at(20.0), size=(30.0, 2.0, 2.0))
+    exact = [many("top"), ir.Operation("u", "UNION", 0.0, [box, many("u")]),
+             ir.Operation("i", "INTERSECTION", 0.0, [box, many("i")]),
+             ir.Operation("d", "DIFFERENCE", 0.0, [many("d"), box])]
+    for node in exact:
+        assert _branches(node) > 0, node.name
+    blended = [ir.Operation("soft", "UNION", 0.3, [many("s"), box]),
+               ir.Operation("soft", "INTERSECTION", 0.3, [ir.Operation("hard", "INTERSECTION", 0.0, [box, many("h")]),
+                                                          box]),
+               ir.Operation("cut", "DIFFERENCE", 0.0, [box, many("c")]),
+               ir.Operation("cut", "DIFFERENCE", 0.0, [box, ir.Operation("hard", "UNION", 0.0, [box, many("n")])])]
+    for node in blended:
+        assert _branches(node) == 0, node.name
