@@ -88,7 +88,10 @@ def run_core(args) -> tuple[int, int]:
             for n in survivors:
                 print("   ", n, status[n])
         total = len(status)
-        print(f"sdf mutate core: {killed} of {total} mutants killed ({100 * killed / max(total, 1):.1f} %)")
+        unchecked = sum(1 for s in status.values() if s == "not checked")  # a run stopped before reaching them
+        print(f"sdf mutate core: {killed} of {total} mutants killed ({100 * killed / max(total, 1):.1f} %)"
+              + (f"; {unchecked} not reached, so {killed} of the {total - unchecked} checked "
+                 f"({100 * killed / max(total - unchecked, 1):.1f} %)" if unchecked else ""))
         return killed, total
 
 
