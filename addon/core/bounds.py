@@ -79,30 +79,21 @@ def bound(node: Node) -> Optional[Sphere]:
     kids = [bound(c) for c in node.children]
     if not kids:
         return None
-    if node.op == "META":
+    if node.op in ("UNION", "META"):
         if any(k is None for k in kids):
             return None
         centre, radius = enclose(kids)
         if node.blend > 0.0:
-            # opMeta folds to -r log(sum exp(-d_i / r)) >= min d_i - r log n,
-            # over fields at least 1/ratio of the true distances
+            # a soft union lies at most k/4 below min(a, b) of its operands'
+            # fields, and opMeta's fold -r log(sum exp(-d_i / r)) at most
+            # r log n below min d_i; the fields are at least 1/ratio of the
+            # true distances, so the surface reaches that much times ratio
+            # beyond the operands'
             ratio = _anisotropy(node)
             if ratio is None:
                 return None
-            radius += node.blend * float(np.log(len(node.children))) * ratio
-        return centre, radius
-    if node.op == "UNION":
-        if any(k is None for k in kids):
-            return None
-        centre, radius = enclose(kids)
-        if node.blend > 0.0:
-            # the soft union lies at most k/4 below min(a, b) of the operands'
-            # fields, which are at least 1/ratio of the true distance: its
-            # surface reaches at most k/4 * ratio beyond the operands'
-            ratio = _anisotropy(node)
-            if ratio is None:
-                return None
-            radius += 0.25 * node.blend * ratio
+            below = float(np.log(len(node.children))) if node.op == "META" else 0.25
+            radius += below * node.blend * ratio
         return centre, radius
     # intersections lie inside every operand, differences inside the first;
     # their soft forms only ever lie inside the hard ones (smax >= max)

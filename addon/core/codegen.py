@@ -187,13 +187,23 @@ class _Emitter:
         self.ray_lines.append(f"  float {name} = {ray_expr or expr};")
         return name
 
-    def algebraic_node(self, node: Algebraic) -> str | None:
-        inv, sigma = affine_inverse_and_scale(node.matrix)
+    def placement(self, matrix: np.ndarray) -> tuple[int, np.ndarray, float] | None:
+        """A leaf's first slots, the rows of its inverse world matrix: (the
+        first slot, the inverse, sigma_min); None for a flattened matrix,
+        whose leaf draws nothing."""
+        inv, sigma = affine_inverse_and_scale(matrix)
         if sigma == 0.0:
             return None
         base = len(self.values)
         for row in inv[:3]:
             self.slot(tuple(row))
+        return base, inv, sigma
+
+    def algebraic_node(self, node: Algebraic) -> str | None:
+        placed = self.placement(node.matrix)
+        if placed is None:
+            return None
+        base, inv, sigma = placed
         self.slot((node.bound_radius, sigma, 0.0, 0.0))
         self.slot((node.taylor_lambda, node.taylor_r0, float(node.taylor_iterations), 0.0))
         bases = []
@@ -213,12 +223,10 @@ class _Emitter:
         return self.leaf_color(node, self.var(f"alg{code.n}Field(p)", f"alg{code.n}Step(p, v)"))
 
     def primitive(self, prim: Primitive) -> str | None:
-        inv, sigma = affine_inverse_and_scale(prim.matrix)
-        if sigma == 0.0:
+        placed = self.placement(prim.matrix)
+        if placed is None:
             return None
-        base = len(self.values)
-        for row in inv[:3]:
-            self.slot(tuple(row))
+        base, inv, sigma = placed
         self.slot(primitive_parameters(prim))
         self.slot((sigma, 0.0, 0.0, 0.0))
         fname, call = _PRIMITIVE_GLSL[prim.shape]
@@ -240,12 +248,10 @@ class _Emitter:
         return self.leaf_color(prim, self.var(f"{expr}{scale}"))
 
     def fractal(self, node: Fractal) -> str | None:
-        inv, sigma = affine_inverse_and_scale(node.matrix)
-        if sigma == 0.0:
+        placed = self.placement(node.matrix)
+        if placed is None:
             return None
-        base = len(self.values)
-        for row in inv[:3]:
-            self.slot(tuple(row))
+        base, inv, sigma = placed
         self.slot((node.power, float(node.iterations), node.bailout, 0.0))
         self.slot((sigma, 0.0, 0.0, 0.0))
         self.files |= {"op_transform.glsl", "sd_mandelbulb.glsl"}
