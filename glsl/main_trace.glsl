@@ -57,6 +57,7 @@ float traceSample(vec2 pixel, float size, int index, bool first, bool long_steps
 #endif
   TraceResult r = sphereTraceFrom(ro, rd, first, long_steps, t_start, spread);
   vec3 c;
+  vec3 albedo = vec3(0.0);
   vec3 n = vec3(0.0);
   vec3 p = ro + rd * r.t;
   if (r.hit) {
@@ -66,7 +67,8 @@ float traceSample(vec2 pixel, float size, int index, bool first, bool long_steps
     float e = frame.pixel.w * footprint + 1e-5 * length(p);
     n = sdfNormal(p, e);
     n = dot(n, rd) > 0.0 ? -n : n;  // two-sided surfaces face the viewer
-    c = shadeSurface(p, n, rd, footprint);
+    albedo = sceneAlbedo(p);  // walked once, for the shading and the albedo layer
+    c = shadeSurface(p, n, rd, footprint, albedo);
     coverage += 1.0;
   }
   else {
@@ -78,7 +80,7 @@ float traceSample(vec2 pixel, float size, int index, bool first, bool long_steps
     out_stats = vec4(float(r.steps), 0.0, r.hit ? windowDepth(p) : 1.0, float(g_inner_steps));
 #if SDF_ALBEDO_OUT
     // the bake's albedo layer: the pixel centre's, as depth and normal
-    out_albedo = r.hit ? vec4(sceneAlbedo(p), 1.0) : vec4(0.0);
+    out_albedo = r.hit ? vec4(albedo, 1.0) : vec4(0.0);
 #endif
     gl_FragDepth = r.hit ? windowDepth(p) : 1.0;
   }

@@ -14,9 +14,8 @@ vec3 shadeSky(vec3 rd)
   return up >= 0.0 ? sky : mix(frame.sky_horizon.rgb, frame.ground.rgb, clamp(-4.0 * up, 0.0, 1.0));
 }
 
-vec3 shadeSurface(vec3 p, vec3 n, vec3 rd, float footprint)
+vec3 shadeSurface(vec3 p, vec3 n, vec3 rd, float footprint, vec3 albedo)
 {
-  vec3 albedo = sceneAlbedo(p);
   vec3 l = frame.sun_dir.xyz;
   float diffuse = max(dot(n, l), 0.0);
   float lit = 1.0;  // the key light's visibility: both its diffuse and its highlight
