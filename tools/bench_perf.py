@@ -50,7 +50,7 @@ BAKE_N = (16, 1024, 4096, 10000)
 SCENE_SIZE = 5.0  # the demo scenes' extent, the unit of the depth error
 FRAME_W, FRAME_H, ERR_W, ERR_H = 640, 480, 160, 120
 WORKER_TIMEOUT = 240
-ANCHOR_ROUNDS = 5
+ANCHOR_ROUNDS = 9
 
 
 # ---------------------------------------------------------------- workers
