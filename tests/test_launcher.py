@@ -48,3 +48,27 @@ def test_missing_gl_libraries(tmp_path):
     lines = res.stderr.strip().splitlines()
     assert len(lines) == 1, res.stderr
     assert "libEGL.so.1" in lines[0] and "apt-get install" in lines[0] and "libegl1" in lines[0]
+
+
+def _env_echo_venv(tmp_path):
+    """A venv whose python prints the two variables the launcher sets."""
+    venv_bin = tmp_path / ".venv" / "bin"
+    venv_bin.mkdir(parents=True)
+    fake = venv_bin / "python"
+    fake.write_text('#!/bin/sh\necho "blas=$OPENBLAS_NUM_THREADS hugepage=$NUMPY_MADVISE_HUGEPAGE"\n')
+    fake.chmod(stat.S_IRWXU)
+    for marker in (".sdf-reqs", ".sdf-gl-ok"):
+        (tmp_path / ".venv" / marker).write_text(REQS_LINE + "\n")
+
+
+def test_the_launcher_keeps_blas_threads_and_huge_pages_off_unless_set(tmp_path):
+    """numpy's spinning BLAS threads and failed huge-page requests cost a
+    1080p bake 0.6 s here (README "Speed"); a user's own values are kept."""
+    launcher = _copy_launcher(tmp_path)
+    _env_echo_venv(tmp_path)
+    res = _run(launcher, os.environ["PATH"], "bake", "x.py", "--out", "x.exr")
+    assert res.returncode == 0 and res.stdout.strip() == "blas=1 hugepage=0", res.stdout + res.stderr
+    env = {"PATH": os.environ["PATH"], "HOME": os.environ.get("HOME", "/root"), "OPENBLAS_NUM_THREADS": "4",
+           "NUMPY_MADVISE_HUGEPAGE": "1"}
+    res = subprocess.run(["/bin/sh", launcher, "bake", "x.py"], capture_output=True, text=True, env=env, timeout=60)
+    assert res.stdout.strip() == "blas=4 hugepage=1", res.stdout + res.stderr

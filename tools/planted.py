@@ -283,4 +283,9 @@ MUTATIONS = [
       "    if (true) {\n      color = centre_color;", ("test_render_basics.py",)),
     M("frame-fold-tile-origin", "addon/core/frame.py", 'PER_DRAW = {"viewport": "zw", "trace": "w", "pixel": "z", "options": "yzw"}',
       'PER_DRAW = {"trace": "w", "pixel": "z", "options": "yzw"}', ("test_render_basics.py",)),
+    # the launcher's environment (README "Speed")
+    M("launcher-blas-threads-default", "sdf", 'export OPENBLAS_NUM_THREADS="${OPENBLAS_NUM_THREADS:-1}"',
+      'export OPENBLAS_NUM_THREADS="${OPENBLAS_NUM_THREADS:-}"', ("test_launcher.py",)),
+    M("launcher-huge-pages-forced", "sdf", 'export NUMPY_MADVISE_HUGEPAGE="${NUMPY_MADVISE_HUGEPAGE:-0}"',
+      'export NUMPY_MADVISE_HUGEPAGE=0', ("test_launcher.py",)),
 ]
