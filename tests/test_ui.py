@@ -32,6 +32,9 @@ class StubLayout:
         self.log.append(("operator", idname, text))
         return types.SimpleNamespace()
 
+    def template_ID(self, data, name, **kw):
+        self.log.append(("prop", name))
+
     def separator(self, **kw):
         pass
 
@@ -46,7 +49,7 @@ def _context(scene, obj=None):
 
 
 def test_operators_are_undoable_and_documented(ext):
-    for name in ("add_primitive", "add_operation", "add_fractal", "bake", "select"):
+    for name in ("add_primitive", "add_operation", "add_fractal", "add_custom", "bake", "select"):
         op = getattr(bpy.ops.sdf, name)
         rna = op.get_rna_type()
         assert rna.description, name
@@ -97,6 +100,7 @@ def test_object_panel_shows_only_fields_that_apply(builder, ext_mod):
         ("PRIMITIVE", "PLANE"): {"kind", "color", "primitive"},
         ("OPERATION", "SPHERE"): {"kind", "color", "operation", "blend"},
         ("FRACTAL", "SPHERE"): {"kind", "color", "fractal", "power", "iterations", "bailout"},
+        ("CUSTOM", "SPHERE"): {"kind", "color", "text", "lipschitz"},
         ("NONE", "SPHERE"): {"kind"},
     }
     obj = builder.empty("Panel test", "NONE")
@@ -105,6 +109,22 @@ def test_object_panel_shows_only_fields_that_apply(builder, ext_mod):
         stub = StubLayout()
         ui.draw_object_settings(stub, obj)
         assert {e[1] for e in stub.log if e[0] == "prop"} == props, (kind, prim)
+
+
+def test_add_custom_glsl_starts_from_a_template_that_draws(builder, ext_mod):
+    scene = builder.scene
+    read_scene = ext_mod("addon.blender.read_scene")
+    with bpy.context.temp_override(scene=scene, view_layer=scene.view_layers[0], collection=scene.collection):
+        assert bpy.ops.sdf.add_custom() == {"FINISHED"}
+        obj = bpy.context.view_layer.objects.active
+    builder.objects.append(obj)
+    text = obj.sdf.text
+    try:
+        assert obj.sdf.kind == "CUSTOM" and text.name == f"{obj.name}.glsl" and "float sdf(vec3 p)" in text.as_string()
+        tree = read_scene.read_tree(scene, read_scene.depsgraph_for(scene))
+        assert tree.problems == [] and [n.name for n in tree.primitives()] == [obj.name]
+    finally:
+        bpy.data.texts.remove(text)
 
 
 def test_tree_panel_lists_objects_and_problems(builder, ext_mod):

@@ -288,4 +288,23 @@ MUTATIONS = [
       'export OPENBLAS_NUM_THREADS="${OPENBLAS_NUM_THREADS:-}"', ("test_launcher.py",)),
     M("launcher-huge-pages-forced", "sdf", 'export NUMPY_MADVISE_HUGEPAGE="${NUMPY_MADVISE_HUGEPAGE:-0}"',
       'export NUMPY_MADVISE_HUGEPAGE=0', ("test_launcher.py",)),
+    # user GLSL (README "User GLSL")
+    M("user-lipschitz-ignored", "addon/core/codegen.py", "k = self.slot((sigma / node.lipschitz, 0.0, 0.0, 0.0))",
+      "k = self.slot((sigma, 0.0, 0.0, 0.0))", ("core/test_user_glsl.py", "test_custom_glsl.py")),
+    M("user-members-renamed", "addon/core/user_glsl.py", 'if i > 0 and toks[i - 1].text == ".":', "if False:",
+      ("core/test_user_glsl.py", "test_custom_glsl.py")),
+    M("user-names-unprefixed", "addon/core/user_glsl.py", "pieces += [text[at:t.start], prefix + t.text]",
+      "pieces += [text[at:t.start], t.text if t.text != 'sdf' else prefix + t.text]",
+      ("core/test_user_glsl.py", "test_custom_glsl.py")),
+    M("user-lines-unmapped", "addon/core/user_glsl.py", 'return (f"#line 1\\n{code.source}', 'return (f"{code.source}',
+      ("test_custom_glsl.py",)),
+    M("user-directives-allowed", "addon/core/user_glsl.py", "    line = _directive_line(text)\n", "    line = None\n",
+      ("core/test_user_glsl.py", "test_custom_glsl.py")),
+    M("user-values-folded", "addon/core/codegen.py", "    parts += list(user_blocks)\n",
+      "    parts += list(user_blocks.values())\n", ("core/test_user_glsl.py",)),
+    M("user-text-edit-unseen", "addon/blender/overlay.py",
+      "            and read_scene.custom_texts(cached.custom) == cached.texts):", "            ):",
+      ("test_custom_glsl.py",)),
+    M("user-check-every-read", "addon/gpu/renderer.py", "        if known is not None:\n            return known\n"
+      "        code = user_glsl.prepare", "        code = user_glsl.prepare", ("test_custom_glsl.py",)),
 ]

@@ -88,6 +88,43 @@ class SDF_OT_add_fractal(bpy.types.Operator):
         return {"FINISHED"}
 
 
+# The Text a new Custom GLSL object starts with.
+CUSTOM_TEMPLATE = """\
+// The distance from p (this object's local coordinates) to your surface.
+// Return a bound: never more than the true distance, or set the object's
+// Lipschitz value to how much faster than a distance your function grows.
+// Helpers and constants may have any name; #define is not supported.
+
+float sdf(vec3 p)
+{
+    vec3 q = abs(p) - vec3(0.6);
+    float box = length(max(q, 0.0)) + min(max(q.x, max(q.y, q.z)), 0.0);
+    return max(box, -(length(p) - 0.8));
+}
+"""
+
+
+class SDF_OT_add_custom(bpy.types.Operator):
+    """Add an empty that draws your own GLSL distance function, with a new Text to write it in"""
+
+    bl_idname = "sdf.add_custom"
+    bl_label = "Add SDF Custom GLSL"
+    bl_options = {"REGISTER", "UNDO"}
+
+    @classmethod
+    def poll(cls, context):
+        return context.mode == "OBJECT"
+
+    def execute(self, context):
+        obj = _new_empty(context, "SDF Custom", "CUBE")
+        text = bpy.data.texts.new(f"{obj.name}.glsl")
+        text.from_string(CUSTOM_TEMPLATE)
+        obj.sdf.kind = "CUSTOM"
+        obj.sdf.text = text
+        self.report({"INFO"}, f"Edit Text '{text.name}' in a Text Editor; the viewport follows each edit")
+        return {"FINISHED"}
+
+
 class SDF_OT_inherit_color(bpy.types.Operator):
     """Forget this object's own colour: it takes its SDF parent operation's again (or the clay default)"""
 
@@ -230,8 +267,8 @@ def _render_menu(self, context):
     self.layout.operator(SDF_OT_bake.bl_idname, icon="RENDER_STILL")
 
 
-_classes = (SDF_OT_bake, SDF_OT_add_primitive, SDF_OT_add_algebraic, SDF_OT_add_fractal, SDF_OT_add_operation,
-            SDF_OT_inherit_color, SDF_OT_select)
+_classes = (SDF_OT_bake, SDF_OT_add_primitive, SDF_OT_add_algebraic, SDF_OT_add_fractal, SDF_OT_add_custom,
+            SDF_OT_add_operation, SDF_OT_inherit_color, SDF_OT_select)
 
 
 def register() -> None:

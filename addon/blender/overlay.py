@@ -32,6 +32,8 @@ PREVIEW_MAX_STEPS = 96
 # A viewport not drawn for this long no longer keeps the timer alive.
 STALE_SECONDS = 2.0
 TIMER_INTERVAL = 0.02
+# How often a still viewport looks for edits of the user-GLSL Texts it draws.
+TEXT_POLL_INTERVAL = 0.25
 
 
 @dataclass
@@ -70,6 +72,8 @@ class Prepared:
     digest: str
     error: str = ""
     inputs: tuple = ()  # the algebraic objects' custom numbers when read
+    custom: tuple = ()  # the user-GLSL objects' names
+    texts: tuple = ()  # and their Texts when read (read_scene.custom_texts)
 
 
 # Bumped by every depsgraph update, frame change, undo, redo and file load:
@@ -104,9 +108,12 @@ def prepare(scene: bpy.types.Scene, dg) -> Prepared:
     key = (_generation, dg.as_pointer(), settings.show_in_viewport, settings.shadows, settings.step_method,
            settings.preview_step_method, settings.culling, settings.normal_method)
     cached = _prepared.get(scene.session_uid)
-    if cached is not None and cached.key == key and _algebraic_inputs(cached.tree) == cached.inputs:
+    if (cached is not None and cached.key == key and _algebraic_inputs(cached.tree) == cached.inputs
+            and read_scene.custom_texts(cached.custom) == cached.texts):
         return cached
     reads += 1
+    custom = tuple(o.name for o in scene.objects if o.sdf.kind == "CUSTOM")
+    texts = read_scene.custom_texts(custom)
     tree = read_scene.read_tree(scene, dg, for_render=False)
     light = read_scene.lighting(scene, dg, for_render=False)
     light.transparent = True
@@ -124,9 +131,14 @@ def prepare(scene: bpy.types.Scene, dg) -> Prepared:
         except ValueError as exc:  # values the generator refuses: shown in the panel, nothing drawn
             full = preview = None
             error = f"SDF viewport: {exc}"
-    out = Prepared(key, tree, light, full, preview, digest, error, _algebraic_inputs(tree))
+    out = Prepared(key, tree, light, full, preview, digest, error, _algebraic_inputs(tree), custom, texts)
     _prepared[scene.session_uid] = out
     return out
+
+
+def problems_of(name: str) -> list[str]:
+    """What the last viewport read found wrong with one object (no new read)."""
+    return [p.message for prep in _prepared.values() for p in prep.tree.problems if p.name == name]
 
 
 def state_for(key: int) -> ViewState:
@@ -211,7 +223,7 @@ def _draw_callback() -> None:
         if not state.error:
             traceback.print_exc()
         state.error = f"SDF viewport: {exc}"
-    if state.work_remaining:
+    if state.work_remaining or any(p.custom for p in _prepared.values()):
         ensure_timer()
 
 
@@ -222,12 +234,23 @@ def _active_states() -> list[ViewState]:
     return list(_states.values())
 
 
+def texts_edited() -> bool:
+    """Whether a Text some viewport draws from changed since it was read."""
+    return any(p.custom and read_scene.custom_texts(p.custom) != p.texts for p in _prepared.values())
+
+
 def _timer() -> Optional[float]:
-    """Ask for redraws while some shown viewport has work; stop otherwise."""
-    if not any(s.work_remaining for s in _active_states()):
-        return None
-    tag_redraw()
-    return TIMER_INTERVAL
+    """Ask for redraws while some shown viewport has work; stop otherwise.
+    While a scene draws user GLSL it keeps watching the Texts (slowly):
+    editing one redraws, which compiles the new text once."""
+    if any(s.work_remaining for s in _active_states()):
+        tag_redraw()
+        return TIMER_INTERVAL
+    if any(p.custom for p in _prepared.values()):
+        if texts_edited():
+            tag_redraw()
+        return TEXT_POLL_INTERVAL
+    return None
 
 
 def ensure_timer() -> None:

@@ -25,6 +25,8 @@ KIND_ITEMS = (
     ("OPERATION", "Operation", "A set operation over this object's SDF children, ordered by name"),
     ("ALGEBRAIC", "Algebraic", "The zero set of a polynomial in local x, y, z, inside a bound sphere"),
     ("FRACTAL", "Fractal", "A fractal solid (the Mandelbulb) in this object's local coordinates"),
+    ("CUSTOM", "Custom GLSL", "Your own distance function: a Text that defines float sdf(vec3 p) in this "
+                              "object's local coordinates"),
 )
 
 FRACTAL_ITEMS = (
@@ -123,6 +125,16 @@ class SDF_PG_object(bpy.types.PropertyGroup):
     bailout: FloatProperty(name="Bailout", update=_redraw, default=2.0, min=1.0, soft_max=8.0,
                            description="An orbit that passes this radius has escaped; the solid lies within "
                                        "min(Bailout, 2) of the object's origin (local units)")
+    text: PointerProperty(name="Text", type=bpy.types.Text, update=_redraw,
+                          description="The Text (Text Editor) holding your GLSL: it must define float sdf(vec3 p), "
+                                      "the distance from p, in this object's local coordinates, to your surface. "
+                                      "It may define helper functions and constants of any name; preprocessor "
+                                      "lines (#define) are not supported. Errors show here with the Text's line")
+    lipschitz: FloatProperty(name="Lipschitz", update=_redraw, default=1.0, min=1e-3, soft_max=100.0,
+                             description="A bound you assert on how fast sdf() changes: its gradient's length "
+                                         "never exceeds this. Its value is divided by it, so a function that is "
+                                         "not a true distance still traces without stepping through the surface. "
+                                         "1 for a true distance; too large only makes tracing slower")
     height: FloatProperty(name="Height", update=_redraw, default=2.0, min=0.0, soft_max=20.0, unit="LENGTH",
                           description="Full height along local Z (for a capsule, tip to tip including the caps)")
 

@@ -11,8 +11,10 @@ import numpy as np
 
 from ..core.bounds import blend_problems, value_range_problem
 from ..core.frame import Lighting, TraceSettings, View
-from ..core.ir import Algebraic, Fractal, Node, Operation, Primitive, Problem, SceneTree
+from ..core import user_glsl
+from ..core.ir import Algebraic, Custom, Fractal, Node, Operation, Primitive, Problem, SceneTree
 from ..core.polynomial import PolynomialError, parse
+from ..gpu.renderer import get_renderer
 from ..output.image_io import DisplayTransform
 
 
@@ -100,11 +102,52 @@ def _fractal(obj, matrix: np.ndarray, problems: list[Problem]) -> Optional[Fract
         return None
 
 
+def _custom(obj, matrix: np.ndarray, problems: list[Problem]) -> Optional[Custom]:
+    """User GLSL: its Text, checked on its own by Blender's shader compiler
+    (once per content); a Text that fails is reported with its line and the
+    object draws nothing."""
+    s = obj.sdf
+    text = s.text
+    if text is None:
+        problems.append(Problem(obj.name, "no Text: choose the Text that defines float sdf(vec3 p) (the one "
+                                          "it had was deleted, or none was set)", fatal=True))
+        return None
+    source = text.as_string()
+    try:
+        errors = get_renderer().check_user_code(source)
+    except user_glsl.UserCodeError as exc:
+        where = f"Text '{text.name}' line {exc.line}" if exc.line else f"Text '{text.name}'"
+        problems.append(Problem(obj.name, f"{where}: {exc.message}", fatal=True))
+        return None
+    if errors:
+        problems.append(Problem(obj.name, user_glsl.error_text(text.name, errors), fatal=True))
+        return None
+    try:
+        return Custom(obj.name, matrix, source, text.name, lipschitz=float(s.lipschitz), color=own_color(obj))
+    except ValueError as exc:
+        problems.append(Problem(obj.name, str(exc).split(": ", 1)[-1], fatal=True))
+        return None
+
+
+def custom_texts(names) -> tuple:
+    """The Text and a hash of its content of each named user-GLSL object:
+    editing a Text fires no depsgraph update, so the viewport compares these."""
+    out = []
+    for name in names:
+        o = bpy.data.objects.get(name)
+        t = o.sdf.text if o is not None else None
+        out.append((name, t.name if t is not None else None, hash(t.as_string()) if t is not None else None))
+    return tuple(out)
+
+
 def _hidden(obj, depsgraph, for_render: bool) -> bool:
     """Hidden for render, or (viewport) not visible in the depsgraph's view layer."""
     if for_render:
         return obj.hide_render
     return not obj.visible_get(view_layer=depsgraph.view_layer)
+
+
+_LEAVES = {"PRIMITIVE": _primitive, "ALGEBRAIC": _algebraic, "FRACTAL": _fractal, "CUSTOM": _custom}
 
 
 def read_tree(scene: bpy.types.Scene, depsgraph, for_render: bool = True) -> SceneTree:
@@ -131,9 +174,9 @@ def read_tree(scene: bpy.types.Scene, depsgraph, for_render: bool = True) -> Sce
         if hidden(o):
             return None
         kids = [n for n in (build(c) for c in sorted(children.get(o.name, []), key=lambda c: c.name)) if n is not None]
-        if o.sdf.kind in ("PRIMITIVE", "ALGEBRAIC", "FRACTAL"):
+        if o.sdf.kind in _LEAVES:
             matrix = _matrix(o.evaluated_get(depsgraph).matrix_world)
-            leaf = {"PRIMITIVE": _primitive, "ALGEBRAIC": _algebraic, "FRACTAL": _fractal}[o.sdf.kind](o, matrix, problems)
+            leaf = _LEAVES[o.sdf.kind](o, matrix, problems)
             if leaf is None:  # bad input: reported, the rest of the scene still draws
                 return Operation(o.name, "UNION", 0.0, kids) if kids else None
             # children of a leaf inherit its colour, as operands an operation's

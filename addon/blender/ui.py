@@ -5,7 +5,7 @@ from __future__ import annotations
 
 import bpy
 
-from ..core.ir import Algebraic, Fractal, Operation, Primitive
+from ..core.ir import Algebraic, Custom, Fractal, Operation, Primitive
 from . import overlay
 from .props import OPERATION_ITEMS, PRIMITIVE_ITEMS
 
@@ -28,6 +28,7 @@ class VIEW3D_MT_sdf_add(bpy.types.Menu):
             layout.operator("sdf.add_primitive", text=name, icon=_PRIMITIVE_ICONS[key]).primitive = key
         layout.operator("sdf.add_algebraic", text="Algebraic Surface", icon="FORCE_HARMONIC")
         layout.operator("sdf.add_fractal", text="Mandelbulb", icon="OUTLINER_OB_POINTCLOUD")
+        layout.operator("sdf.add_custom", text="Custom GLSL", icon="TEXT")
         layout.separator()
         for key, name, _ in OPERATION_ITEMS:
             op = layout.operator("sdf.add_operation", text=name, icon=_OPERATION_ICONS[key])
@@ -83,6 +84,14 @@ def draw_object_settings(layout, obj) -> None:
         col.prop(s, "power")
         col.prop(s, "iterations")
         col.prop(s, "bailout")
+    elif s.kind == "CUSTOM":
+        col.template_ID(s, "text", new="text.new", open="text.open")
+        col.prop(s, "lipschitz")
+        problems = overlay.problems_of(obj.name)
+        for msg in problems:
+            col.label(text=msg, icon="ERROR")
+        if not problems:
+            col.label(text="Defines float sdf(vec3 p), in local coordinates", icon="INFO")
     elif s.kind == "OPERATION":
         col.prop(s, "operation")
         col.prop(s, "blend", text="Field Radius" if s.operation == "META" else "Blend")
@@ -188,6 +197,8 @@ class VIEW3D_PT_sdf_tree(bpy.types.Panel):
                 icon, label = "FORCE_HARMONIC", f"{node.name}  (degree {node.polynomial.degree}, {node.estimator.lower()})"
             elif isinstance(node, Fractal):
                 icon, label = "OUTLINER_OB_POINTCLOUD", f"{node.name}  (Mandelbulb, power {node.power:g})"
+            elif isinstance(node, Custom):
+                icon, label = "TEXT", f"{node.name}  (GLSL in Text '{node.text}')"
             else:
                 icon = _OPERATION_ICONS[node.op]
                 label = f"{node.name}  ({node.op.lower()}{', blended' if node.blend > 0 else ''})"

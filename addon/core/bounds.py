@@ -14,7 +14,7 @@ from typing import Optional
 
 import numpy as np
 
-from .ir import Algebraic, Fractal, Node, Operation, Primitive, Problem
+from .ir import Algebraic, Custom, Fractal, Node, Operation, Primitive, Problem
 
 Sphere = tuple[np.ndarray, float]
 
@@ -61,7 +61,7 @@ def _anisotropy(node: Node) -> Optional[float]:
     field is not a distance bound at all."""
     if isinstance(node, Algebraic):
         return None
-    if isinstance(node, (Primitive, Fractal)):
+    if isinstance(node, (Primitive, Fractal, Custom)):
         sv = np.linalg.svd(np.asarray(node.matrix, dtype=np.float64)[:3, :3], compute_uv=False)
         return float(sv[0] / sv[-1]) if sv[-1] > 0.0 else None
     ratios = [_anisotropy(c) for c in node.children]
@@ -76,6 +76,8 @@ def bound(node: Node) -> Optional[Sphere]:
         return _placed(node.matrix, abs(node.bound_radius))
     if isinstance(node, Fractal):
         return _placed(node.matrix, node.reach)
+    if isinstance(node, Custom):
+        return None  # user GLSL: its extent is unknown
     kids = [bound(c) for c in node.children]
     if not kids:
         return None

@@ -31,9 +31,9 @@ from .alg_kernels import kernels
 from .algebraic_codegen import AlgebraicCode
 from .bounds import bound, enclose
 from .frame import FRAME_LAYOUT, PER_DRAW
-from .ir import (DEFAULT_ALBEDO, Algebraic, Fractal, Node, Operation, Primitive, SceneTree, affine_inverse_and_scale,
-                 resolved_colors)
-from . import normals, tree_data
+from .ir import (DEFAULT_ALBEDO, Algebraic, Custom, Fractal, Node, Operation, Primitive, SceneTree,
+                 affine_inverse_and_scale, resolved_colors)
+from . import normals, tree_data, user_glsl
 
 GLSL_DIR = os.path.join(os.path.dirname(os.path.dirname(os.path.dirname(os.path.abspath(__file__)))), "glsl")
 
@@ -152,6 +152,7 @@ class _Emitter:
         self.negated = 0  # depth of subtracted operands (their bounds must not be raised)
         self.cull = cull
         self.spatial = spatial  # constant programs: group by position, specialise transforms; uniform ones: tree order
+        self.user: dict[str, user_glsl.UserCode] = {}  # a Text's source -> its prefixed code, one per distinct Text
 
     def slot(self, v: tuple[float, float, float, float]) -> int:
         self.values.append(tuple(float(x) for x in v))
@@ -258,6 +259,24 @@ class _Emitter:
         q = f"opTransform(p, scene.v[{base}], scene.v[{base + 1}], scene.v[{base + 2}])"
         v = f"scene.v[{base + 3}]"
         return self.leaf_color(node, self.var(f"sdMandelbulb({q}, {v}.x, {v}.y, {v}.z) * scene.v[{base + 4}].x"))
+
+    def custom(self, node: Custom) -> str | None:
+        placed = self.placement(node.matrix)
+        if placed is None:
+            return None
+        base, inv, sigma = placed
+        code = self.user.get(node.source)
+        if code is None:
+            try:
+                code = self.user[node.source] = user_glsl.prepare(node.source, f"u{len(self.user)}_")
+            except user_glsl.UserCodeError as exc:
+                raise ValueError(f"{node.name}: Text '{node.text}' {exc}") from None
+        # the local bound times sigma_min bounds the world distance (as for
+        # every leaf), and 1 / lipschitz makes the user's field a bound
+        k = self.slot((sigma / node.lipschitz, 0.0, 0.0, 0.0))
+        self.files.add("op_transform.glsl")
+        q = f"opTransform(p, scene.v[{base}], scene.v[{base + 1}], scene.v[{base + 2}])"
+        return self.leaf_color(node, self.var(f"{code.entry}({q}) * scene.v[{k}].x"))
 
     def union(self, nodes: list[Node]) -> str | None:
         """The hard union of ``nodes``, culled by bounding spheres where that
@@ -373,6 +392,8 @@ class _Emitter:
             return self.algebraic_node(node)
         if isinstance(node, Fractal):
             return self.fractal(node)
+        if isinstance(node, Custom):
+            return self.custom(node)
         return self.operation(node)
 
 
@@ -385,7 +406,7 @@ def _has_surface(node: Node) -> bool:
     differences and algebraic zero sets may be empty."""
     if isinstance(node, Primitive):
         return affine_inverse_and_scale(node.matrix)[1] > 0.0
-    if isinstance(node, (Algebraic, Fractal)):
+    if isinstance(node, (Algebraic, Fractal, Custom)):
         return False
     return node.op in ("UNION", "META") and any(_has_surface(c) for c in node.children)
 
@@ -692,6 +713,11 @@ def generate(tree: SceneTree, entry: str = "trace", shadows: bool = False, value
     alg_n_used = max(max((a.poly.working_degree for a in em.algebraic), default=0) + 1, 2)
     parts = [f"// ---- {name}\n{read_glsl(name)}" for name in includes]
     parts += [f"// ---- generated: algebraic surface {a.n}\n{a.source(entry)}" for a in em.algebraic]
+    # each user Text once, its global names prefixed (core/user_glsl.py);
+    # placeholders while values are folded, which must not touch user code
+    user_blocks = {f"\0user{i}\0": f"// ---- user GLSL {code.prefix[:-1]} (a Text's float sdf(vec3 p))\n{code.source}\n"
+                   for i, code in enumerate(em.user.values())}
+    parts += list(user_blocks)
     if em.algebraic and entry == "trace":
         # the unrolled array kernels go first: the estimator files call them
         parts.insert(0, "// ---- generated: polynomial kernels for ALG_N (see addon/core/alg_kernels.py)\n"
@@ -711,6 +737,8 @@ def generate(tree: SceneTree, entry: str = "trace", shadows: bool = False, value
     if frame is not None and values == "constant" and entry == "trace" and not em.algebraic:
         folded = np.asarray(frame, dtype=np.float32).reshape(-1).copy()
         fragment = fold_frame(fragment, folded)
+    for mark, block in user_blocks.items():
+        fragment = fragment.replace(mark, block)
     vertex = read_glsl("fullscreen_vert.glsl")
     key = hashlib.sha1("\0".join((entry, typedef, vertex, fragment)).encode()).hexdigest()
     return Program(entry, typedef, fragment, vertex, includes + tuple(tail), values_array, key, values,

@@ -108,6 +108,26 @@ class Fractal:
 
 
 @dataclass
+class Custom:
+    """A leaf: user GLSL (core/user_glsl.py), the ``float sdf(vec3 p)`` a
+    Text defines, evaluated in object-local coordinates and divided by
+    ``lipschitz``, the bound the user asserts on its gradient, so that a
+    function steeper than a distance still traces safely."""
+
+    name: str
+    matrix: np.ndarray
+    source: str
+    text: str = ""  # the Text's name, for messages
+    lipschitz: float = 1.0
+    color: Color = None
+
+    def __post_init__(self) -> None:
+        if not (np.isfinite(self.lipschitz) and self.lipschitz > 0.0):
+            raise ValueError(f"{self.name}: the Lipschitz constant must be a positive number (got {self.lipschitz:g})")
+        self.matrix = np.asarray(self.matrix, dtype=np.float64).reshape(4, 4)
+
+
+@dataclass
 class Operation:
     """An inner node: a set operation over its ordered operands. ``blend``
     is the soft operations' blend radius, and META's field radius (META at 0
@@ -124,7 +144,7 @@ class Operation:
             raise ValueError(f"{self.name}: unknown operation {self.op!r}")
 
 
-Node = Union[Primitive, Algebraic, Fractal, Operation]
+Node = Union[Primitive, Algebraic, Fractal, Custom, Operation]
 
 
 @dataclass(frozen=True)
@@ -147,7 +167,7 @@ class SceneTree:
     problems: list[Problem] = field(default_factory=list)
 
     def primitives(self) -> list[Node]:
-        """All leaves (primitives, algebraic surfaces, fractals) in depth-first order."""
+        """All leaves (primitives, algebraic surfaces, fractals, user GLSL) in depth-first order."""
         out: list[Node] = []
 
         def walk(node: Node) -> None:

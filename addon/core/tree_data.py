@@ -44,7 +44,7 @@ from typing import Optional
 import numpy as np
 
 from .bounds import bound
-from .ir import Algebraic, Fractal, Node, Operation, Primitive, SceneTree, affine_inverse_and_scale
+from .ir import Algebraic, Custom, Fractal, Node, Operation, Primitive, SceneTree, affine_inverse_and_scale
 
 OP_END, OP_PRIM, OP_OP, OP_BEGIN, OP_BRANCH, OP_RET, OP_FINISH = range(7)
 # the interpreter's function codes: hard, then soft operations
@@ -112,6 +112,9 @@ class _Encoder:
         if isinstance(node, Fractal):
             raise DataError(f"{node.name}: the data-driven evaluator holds primitives and operations, "
                             "not fractals")
+        if isinstance(node, Custom):
+            raise DataError(f"{node.name}: the data-driven evaluator holds primitives and operations, "
+                            "not user GLSL")
         return self.operation(node)
 
     def fold(self, codes: list[Optional[_Code]], op: str, blend: float) -> Optional[_Code]:

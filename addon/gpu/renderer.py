@@ -15,8 +15,10 @@ import gpu
 import numpy as np
 from gpu_extras.batch import batch_for_shader
 
+from ..core import user_glsl
 from ..core.codegen import Program, read_glsl
 from ..core.frame import Lighting, TraceSettings, View, fixed_frame_mask, pack_frame
+from .compile_log import captured_output
 from .context import ensure_gpu
 from .readback import buffer_to_array
 
@@ -133,6 +135,7 @@ class Renderer:
         self._data: Optional[tuple] = None  # (content digest, texture, the values array it came from)
         self._blocks: Optional[_Target] = None  # the block pass's target (bakes)
         self._no_blocks = None
+        self._user_checks: dict[str, list[tuple[Optional[int], str]]] = {}  # a Text's digest -> its errors
         self.compile_count = 0  # every compile attempt, failed ones included
 
     # -- shaders ---------------------------------------------------------
@@ -174,6 +177,36 @@ class Renderer:
         self._shaders[program.key] = sh
         self._batches[program.key] = batch_for_shader(sh, "TRIS", {"pos": _FULLSCREEN})
         return sh
+
+    def check_user_code(self, source: str) -> list[tuple[Optional[int], str]]:
+        """Compile one user Text on its own (core/user_glsl.check_source),
+        once per content: [] when it compiles, else the compiler's errors as
+        (line in the Text, message; see user_glsl.error_text). Raises UserCodeError for a Text that is
+        no SDF at all (empty, no sdf(), preprocessor lines)."""
+        digest = hashlib.sha1(source.encode("utf-8", errors="replace")).hexdigest()
+        known = self._user_checks.get(digest)
+        if known is not None:
+            return known
+        code = user_glsl.prepare(source, "u0_")
+        ensure_gpu()
+        info = gpu.types.GPUShaderCreateInfo()
+        info.vertex_in(0, "VEC2", "pos")
+        info.fragment_out(0, "VEC4", "out_color")
+        info.vertex_source(read_glsl("fullscreen_vert.glsl"))
+        info.fragment_source(user_glsl.check_source(code))
+        self.compile_count += 1
+        failure = None
+        with captured_output() as log:
+            try:
+                gpu.shader.create_from_info(info)
+            except Exception as exc:  # Blender raises a bare Exception on compile errors
+                failure = exc
+        errors = []
+        if failure is not None:
+            errors = (user_glsl.compile_errors(log.text, code.prefix)
+                      or [(None, "the compiler rejected it and gave no message")])
+        self._user_checks[digest] = errors
+        return errors
 
     def utility_shader(self, name: str) -> gpu.types.GPUShader:
         """Fixed helper shaders of the progressive viewport ('composite' or
