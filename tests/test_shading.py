@@ -117,13 +117,19 @@ def test_shadows_land_where_the_sphere_blocks_the_sun(shadow_scene):
     np.testing.assert_allclose(shadowed.color[ball][:, :3], unshadowed.color[ball][:, :3], atol=2e-3)
 
 
-def test_no_shadow_code_without_shadows(ext_mod):
+def test_no_shadow_or_occlusion_code_when_they_are_off(ext_mod):
     codegen, ir = ext_mod("addon.core.codegen"), ext_mod("addon.core.ir")
     tree = ir.SceneTree([ir.Primitive("s", "SPHERE", np.eye(4))])
     off, on = codegen.generate(tree, shadows=False), codegen.generate(tree, shadows=True)
-    assert "shadow_soft.glsl" not in off.includes and "float softShadow(" not in off.fragment_source
+    assert "shadow_sun.glsl" not in off.includes and "float sunShadow(" not in off.fragment_source
     assert "#define SDF_SHADOWS 0" in off.fragment_source
-    assert "shadow_soft.glsl" in on.includes and "#define SDF_SHADOWS 1" in on.fragment_source
+    assert "shadow_sun.glsl" in on.includes and "#define SDF_SHADOWS 1" in on.fragment_source
+    # nor ambient-occlusion code without ambient occlusion, in either evaluator
+    for values in ("constant", "data"):
+        off, on = codegen.generate(tree, values=values), codegen.generate(tree, values=values, ao=True)
+        assert "ambient_occlusion.glsl" not in off.includes and "float ambientOcclusion(" not in off.fragment_source
+        assert "#define SDF_AO 0" in off.fragment_source and "#define SDF_AO 1" in on.fragment_source
+        assert "ambient_occlusion.glsl" in on.includes and "float ambientOcclusion(" in on.fragment_source
 
 
 def test_ambient_is_a_sky_ground_hemisphere(builder, ext_mod):
@@ -197,3 +203,244 @@ def test_object_colours_are_the_albedo_and_inherit(builder, ext_mod):
     assert not ball.sdf.is_property_set("color")
     light, _ = added_light()
     check(on_ball, (0.1, 0.8, 0.3))
+
+
+def _cap_overlap(a, b, d):
+    """Solid angle shared by two caps of the unit sphere of directions with
+    angular radii a and b whose centres are d apart (spherical geometry,
+    Tovchigrechko and Vakser 2001)."""
+    a, b, d = np.broadcast_arrays(np.asarray(a, float), np.asarray(b, float), np.asarray(d, float))
+    out = np.zeros(a.shape)
+    small = np.minimum(a, b)
+    inner = d <= np.abs(a - b)
+    out[inner] = 2.0 * np.pi * (1.0 - np.cos(small[inner]))
+    part = (d < a + b) & ~inner
+    a, b, d = a[part], b[part], d[part]
+    t0 = np.arccos(np.clip((np.cos(d) - np.cos(a) * np.cos(b)) / (np.sin(a) * np.sin(b)), -1, 1))
+    t1 = np.arccos(np.clip((np.cos(b) - np.cos(d) * np.cos(a)) / (np.sin(d) * np.sin(a)), -1, 1))
+    t2 = np.arccos(np.clip((np.cos(a) - np.cos(d) * np.cos(b)) / (np.sin(d) * np.sin(b)), -1, 1))
+    out[part] = 2.0 * (np.pi - t0 - t1 * np.cos(a) - t2 * np.cos(b))
+    return out
+
+
+def _visible_share(points, light, angle, centre=(0.0, 0.0, 1.0), radius=1.0):
+    """Exact share of a lamp's disc (angular diameter ``angle`` around
+    ``light``) that a ball hides from each point, from the caps' overlap."""
+    to_ball = np.asarray(centre) - points
+    dist = np.linalg.norm(to_ball, axis=-1)
+    if angle == 0.0:  # a point lamp: the ray meets the ball or not
+        along = np.sum(to_ball * light, axis=-1)
+        miss = np.linalg.norm(points + along[..., None] * light - np.asarray(centre), axis=-1)
+        return ((miss > radius) | (along < 0.0)).astype(float)
+    ball = np.arcsin(np.clip(radius / dist, 0.0, 1.0))
+    apart = np.arccos(np.clip(np.sum(to_ball * light, axis=-1) / dist, -1.0, 1.0))
+    disc = 0.5 * angle
+    return 1.0 - _cap_overlap(disc, ball, apart) / (2.0 * np.pi * (1.0 - np.cos(disc)))
+
+
+def _floor_lit_share(builder, render, sun, angle):
+    """The lamp's visibility on the floor as rendered: what the shadow leaves
+    of the sun's light, (shadowed - ambient) / (unshadowed - ambient); with
+    the floor points and the exact share there."""
+    sun.data.angle = angle
+    scene = builder.scene
+    scene.sdf.shadows = True
+    shadowed, _ = render(scene, samples=1)
+    scene.sdf.shadows = False
+    unshadowed, _ = render(scene, samples=1)
+    energy, sun.data.energy = sun.data.energy, 0.0
+    ambient, _ = render(scene, samples=1)
+    sun.data.energy = energy
+    p = _points(scene, shadowed)
+    added = unshadowed.color[..., 1] - ambient.color[..., 1]
+    floor = (shadowed.depth < 1e9) & (np.abs(np.nan_to_num(p, nan=9.0)[..., 2]) < 1e-3) & (added > 1e-2)
+    got = (shadowed.color[..., 1] - ambient.color[..., 1])[floor] / added[floor]
+    return got, _visible_share(p[floor], _light(sun), angle), p[floor]
+
+
+def _edge_distance(points, light, centre=(0.0, 0.0, 1.0), radius=1.0):
+    """How far the ray from each point towards the lamp passes from the ball's surface."""
+    c = np.asarray(centre)
+    s = np.sum((c - points) * light, axis=-1)
+    return np.abs(np.linalg.norm(points + s[..., None] * light - c, axis=-1) - radius)
+
+
+def test_hard_shadows_are_where_the_ray_to_the_lamp_meets_the_ball(builder, ext_mod):
+    """Sun Angle 0: every floor pixel is fully lit or fully shadowed, as the
+    exact ray-ball test says, but for a band at the shadow's edge."""
+    sun = _ball_on_floor(builder, 160, 120)
+    sun.data.energy = 3.0
+    got, exact, p = _floor_lit_share(builder, ext_mod("addon.blender.bake").render_scene, sun, 0.0)
+    assert np.all((exact == 0.0) | (exact == 1.0))  # a point lamp: the ray meets the ball or not
+    wrong = (np.abs(got - exact) > 1e-3) & (_edge_distance(p, _light(sun)) > 0.01)
+    print("pixels", got.size, "shadowed", (exact == 0).sum(), "off by more than 1e-3", (np.abs(got - exact) > 1e-3).sum(),
+          "of them away from the edge", wrong.sum())
+    # measured (llvmpipe): 8 of 18,128 floor pixels are off, all within
+    # 0.008 of the edge (a sixth of a pixel: the shadow ray starts a quarter
+    # footprint off the surface); 834 in shadow
+    assert wrong.sum() == 0 and (exact == 0.0).sum() > 300 and (exact == 1.0).sum() > 3000
+
+
+def test_soft_shadows_are_the_visible_share_of_the_lamps_disc(builder, ext_mod):
+    """Sun Angle 10 degrees: the penumbra against the exact share of the
+    lamp's disc the ball leaves visible (the caps' overlap on the sphere of
+    directions), umbra and full light included."""
+    sun = _ball_on_floor(builder, 160, 120)
+    sun.data.energy = 3.0
+    got, exact, _ = _floor_lit_share(builder, ext_mod("addon.blender.bake").render_scene, sun, math.radians(10.0))
+    err = np.abs(got - exact)
+    penumbra = (exact > 0.02) & (exact < 0.98)
+    print("penumbra pixels", penumbra.sum(), "error mean", err[penumbra].mean(), "p95", np.percentile(err[penumbra], 95),
+          "max", err.max(), "outside the penumbra max", err[~penumbra].max())
+    assert penumbra.sum() > 300 and (exact <= 0.02).sum() > 100
+    # measured (llvmpipe): 449 penumbra pixels, error mean 0.0099, p95
+    # 0.029, max 0.080 (0.015 outside the penumbra); the unsigned estimate
+    # with a smoothstep (the penumbra outside the hard edge) gave mean 0.28
+    assert err[penumbra].mean() <= 0.02 and np.percentile(err[penumbra], 95) <= 0.05 and err.max() <= 0.15
+
+
+def test_every_visible_sun_lights_and_casts_its_own_shadow(builder, ext_mod):
+    """Two Sun lamps of different colours: the image is the ambient plus
+    each lamp's own light, each shadowed where its own ray meets the ball;
+    a lamp hidden for render adds nothing; past eight lamps the rest are
+    reported by name."""
+    first = _ball_on_floor(builder, 120, 90)
+    first.data.color, first.data.energy, first.data.angle = (1.0, 0.3, 0.2), 2.0, 0.0
+    second = builder.bpy.data.objects.new("Rim", builder.bpy.data.lights.new("Rim", "SUN"))
+    builder.scene.collection.objects.link(second)
+    builder.objects.append(second)
+    second.rotation_euler = Vector((-0.5, 0.2, 0.8)).to_track_quat("Z", "Y").to_euler()
+    second.data.color, second.data.energy, second.data.angle = (0.2, 0.4, 1.0), 3.0, 0.0
+    builder.update()
+    scene = builder.scene
+    scene.sdf.shadows = True
+    render = ext_mod("addon.blender.bake").render_scene
+
+    def with_lamps(*shown):
+        for lamp in (first, second):
+            lamp.hide_render = lamp not in shown
+        return render(scene, samples=1)
+
+    (both, problems), (one, _), (two, _) = with_lamps(first, second), with_lamps(first), with_lamps(second)
+    assert problems == []
+    first.data.energy = second.data.energy = 0.0
+    none, _ = with_lamps(first, second)
+    first.data.energy, second.data.energy = 2.0, 3.0
+    rgb = lambda r: r.color[..., :3]  # noqa: E731
+    np.testing.assert_allclose(rgb(both) - rgb(none), (rgb(one) - rgb(none)) + (rgb(two) - rgb(none)), atol=2e-5)
+    p = _points(scene, both)
+    floor = (both.depth < 1e9) & (np.abs(np.nan_to_num(p, nan=9.0)[..., 2]) < 1e-3)
+    for lamp, alone in ((first, one), (second, two)):
+        light = _light(lamp)
+        share = _visible_share(p[floor], light, 0.0)
+        away = _edge_distance(p[floor], light) > 0.02  # (a third of a pixel)
+        added = (rgb(alone) - rgb(none))[floor]
+        assert (share[away] == 0.0).sum() > 100 and (share[away] == 1.0).sum() > 1000
+        assert np.abs(added[away & (share == 0.0)]).max() < 1e-5, f"{lamp.name} lights its own shadow"
+        colour = np.array(lamp.data.color) * (0.72, 0.70, 0.66)  # times the clay albedo
+        view = scenes_ref.matrix(scene.camera)[:3, 3] - p[floor]
+        half = light + view / np.linalg.norm(view, axis=-1, keepdims=True)
+        matte = half[:, 2] / np.linalg.norm(half, axis=-1) < 0.9  # clear of the (white) highlight
+        lit = added[away & (share == 1.0) & matte]
+        np.testing.assert_allclose(lit / lit[:, 1:2], np.broadcast_to(colour / colour[1], lit.shape), rtol=1e-3)
+    # nine lamps: the ninth by name is left out, and said so
+    extra = []
+    for i in range(7):
+        lamp = builder.bpy.data.objects.new(f"Z{i}", builder.bpy.data.lights.new(f"Z{i}", "SUN"))
+        scene.collection.objects.link(lamp)
+        builder.objects.append(lamp)
+        extra.append(lamp)
+    first.hide_render = second.hide_render = False
+    _, problems = render(scene, samples=1)
+    assert [(p.name, p.message) for p in problems] == [
+        ("Z6", "not lit by: an SDF scene takes the first 8 Sun lamps by name")]
+
+
+def _ambient_share(builder, render, samples, **settings):
+    """What the ambient light keeps with ambient occlusion on: (AO on) /
+    (AO off), with the sun off, per pixel; and the floor points."""
+    scene = builder.scene
+    scene.sdf.shadows = False
+    for k, v in settings.items():
+        setattr(scene.sdf, k, v)
+    scene.sdf.ambient_occlusion = True
+    on, _ = render(scene, samples=samples)
+    scene.sdf.ambient_occlusion = False
+    off, _ = render(scene, samples=samples)
+    p = _points(scene, off)
+    floor = (off.depth < 1e9) & (np.abs(np.nan_to_num(p, nan=9.0)[..., 2]) < 1e-3)
+    # pixels whose neighbours are floor too: no silhouette inside the pixel
+    inner = floor.copy()
+    inner[1:-1, 1:-1] &= floor[:-2, 1:-1] & floor[2:, 1:-1] & floor[1:-1, :-2] & floor[1:-1, 2:]
+    inner[[0, -1], :] = inner[:, [0, -1]] = False
+    return on.color[..., 1][inner] / off.color[..., 1][inner], p[inner]
+
+
+def test_ambient_occlusion_is_the_open_share_of_the_hemisphere(builder, ext_mod):
+    """Beside a unit ball resting on the floor, the cosine-weighted share of
+    the sky the ball leaves open is 1 - (R/d)^2 cos(theta) = 1 - 1/d^3 (d
+    from the point to the ball's centre; the ball lies wholly above every
+    floor point's horizon). The bake's AO converges to it; past AO Distance
+    the ball darkens nothing."""
+    sun = _ball_on_floor(builder, 120, 90)
+    sun.data.energy = 0.0
+    render = ext_mod("addon.blender.bake").render_scene
+    share, p = _ambient_share(builder, render, 32, ao_distance=8.0, ao_samples=8)
+    d = np.linalg.norm(p - (0.0, 0.0, 1.0), axis=-1)
+    exact = 1.0 - 1.0 / d ** 3
+    err = share - exact
+    near = d < 2.0
+    print("floor pixels", share.size, "near", near.sum(), "mean signed error", err.mean(), "mean abs", np.abs(err).mean(),
+          "near mean signed", err[near].mean(), "p99 abs", np.percentile(np.abs(err), 99))
+    # measured (llvmpipe, 32 samples of 8 rays): mean signed error -0.0035,
+    # mean abs 0.0046, within d < 2 mean signed -0.0100 (rays that pass
+    # within a tenth of a pixel of the ball count as met); p99 abs 0.020
+    assert near.sum() > 300 and share.size > 5000
+    assert abs(err.mean()) <= 0.007 and np.abs(err).mean() <= 0.008 and abs(err[near].mean()) <= 0.015
+    assert np.percentile(np.abs(err), 99) <= 0.035
+    # a short AO distance: points farther than it from the ball keep all the sky
+    share, p = _ambient_share(builder, render, 4, ao_distance=0.5, ao_samples=4)
+    gap = np.linalg.norm(p - (0.0, 0.0, 1.0), axis=-1) - 1.0
+    far, close = gap > 0.55, gap < 0.3
+    assert far.sum() > 3000 and close.sum() > 30
+    np.testing.assert_array_equal(share[far], 1.0)
+    assert share[close].mean() < 0.9
+
+
+def test_the_viewport_accumulates_ambient_occlusion_as_the_bake_does(builder, ext_mod):
+    """The viewport's progressive passes refine AO as they refine edges:
+    after one full pass the floor's AO is noisy, after 15 samples it is
+    within the bake's error of the exact share, and it got there steadily."""
+    from test_viewport import _read_accum, camera_matrices
+    from viewport_util import overlay_frame
+
+    overlay = ext_mod("addon.blender.overlay")
+    sun = _ball_on_floor(builder, 96, 72)
+    sun.data.energy = 0.0
+    scene = builder.scene
+    scene.sdf.shadows, scene.sdf.ao_distance, scene.sdf.ao_samples = False, 8.0, 4
+    scene.render.film_transparent = True
+    scene.sdf.viewport_samples = 15
+    vm, pm = camera_matrices(scene, 96, 72)
+    accum = {}
+    for ao in (False, True):
+        scene.sdf.ambient_occlusion = ao
+        state = overlay.ViewState()
+        seen = {}
+        for _ in range(10):
+            overlay_frame(overlay, scene, vm, pm, 96, 72, state, passes=1)
+            if state.schedule.samples_done and state.schedule.samples_done not in seen:
+                seen[state.schedule.samples_done] = _read_accum(state)[..., 1]
+        assert state.schedule.converged
+        accum[ao] = seen
+    off = accum[False][15]
+    bake_off, _ = ext_mod("addon.blender.bake").render_scene(scene, samples=1)
+    p = _points(scene, bake_off)
+    floor = (bake_off.depth < 1e9) & (np.abs(np.nan_to_num(p, nan=9.0)[..., 2]) < 1e-3)
+    floor[1:-1, 1:-1] &= floor[:-2, 1:-1] & floor[2:, 1:-1] & floor[1:-1, :-2] & floor[1:-1, 2:]
+    exact = 1.0 - 1.0 / np.linalg.norm(p[floor] - (0.0, 0.0, 1.0), axis=-1) ** 3
+    errs = {n: np.abs(accum[True][n][floor] / off[floor] - exact).mean() for n in (1, 3, 7, 15)}
+    print("mean abs AO error after n samples", errs)
+    # measured (llvmpipe, 4 rays a sample): 0.046 after 1 sample, 0.026
+    # after 3, 0.016 after 7, 0.0097 after 15
+    assert errs[1] > errs[3] > errs[7] > errs[15] and errs[15] <= 0.5 * errs[1] and errs[15] <= 0.012

@@ -12,7 +12,7 @@ import numpy as np
 
 from ..core.bounds import beyond_reach
 from ..core.codegen import generate_chosen
-from ..core.frame import pack_frame
+from ..core.frame import MAX_SUNS, pack_frame
 from ..core.ir import Problem
 from ..gpu.renderer import RenderResult, ShaderError, get_renderer
 from ..output.image_io import OutputError, check_writable, write_image
@@ -60,6 +60,7 @@ def render_scene(
     view = read_scene.camera_view(scene, dg, w, h)
     trace, lighting = read_scene.trace_settings(scene), read_scene.lighting(scene, dg)
     program = generate_chosen(tree, interactive=False, rays=w * h * n_samples, shadows=scene.sdf.shadows,
+                              ao=scene.sdf.ambient_occlusion,
                               step_method=scene.sdf.step_method, cull=scene.sdf.culling,
                               normal_method=scene.sdf.normal_method, albedo_out=True,
                               frame=pack_frame(view, trace, lighting))
@@ -75,7 +76,13 @@ def render_scene(
         )
     except ShaderError as exc:
         raise BakeError(str(exc).splitlines()[0]) from exc
-    return result, tree.problems + _render_problems(scene, tree, result, dg)
+    return result, tree.problems + light_problems(lighting) + _render_problems(scene, tree, result, dg)
+
+
+def light_problems(lighting) -> list[Problem]:
+    """Sun lamps past the number a scene is lit by."""
+    return [Problem(name, f"not lit by: an SDF scene takes the first {MAX_SUNS} Sun lamps by name")
+            for name in lighting.ignored]
 
 
 # Share of pixels that may use the whole step budget before a bake warns.

@@ -26,6 +26,7 @@ from ..core.progressive import PREVIEW, MAX_INTERNAL_PIXELS, MAX_PREVIEW_PIXELS,
 from ..gpu.progressive import ProgressiveTarget
 from ..gpu.renderer import ShaderError, get_renderer
 from . import prefs, read_scene
+from .bake import light_problems
 
 # Step budget of the cheap first pass after a change.
 PREVIEW_MAX_STEPS = 96
@@ -105,7 +106,8 @@ def prepare(scene: bpy.types.Scene, dg) -> Prepared:
     change (depsgraph update, frame, undo, load) and per structural setting."""
     global reads
     settings = scene.sdf
-    key = (_generation, dg.as_pointer(), settings.show_in_viewport, settings.shadows, settings.step_method,
+    key = (_generation, dg.as_pointer(), settings.show_in_viewport, settings.shadows, settings.ambient_occlusion,
+           settings.step_method,
            settings.preview_step_method, settings.culling, settings.normal_method)
     cached = _prepared.get(scene.session_uid)
     if (cached is not None and cached.key == key and _algebraic_inputs(cached.tree) == cached.inputs
@@ -122,7 +124,8 @@ def prepare(scene: bpy.types.Scene, dg) -> Prepared:
     if settings.show_in_viewport and tree.roots:
         options = dict(step_method=settings.step_method, cull=settings.culling, normal_method=settings.normal_method)
         try:
-            full = generate_chosen(tree, interactive=True, shadows=settings.shadows, **options)
+            full = generate_chosen(tree, interactive=True, shadows=settings.shadows, ao=settings.ambient_occlusion,
+                                   **options)
             # the schedule: the preview pass may step with its own method
             if settings.preview_step_method != "SAME":
                 options["step_method"] = settings.preview_step_method
@@ -166,7 +169,7 @@ def draw_view(scene: bpy.types.Scene, view_matrix, projection_matrix, width: int
     state.last_draw = time.monotonic()
     dg = read_scene.depsgraph_for(scene)
     prep = prepare(scene, dg)
-    state.problems = prep.tree.problems
+    state.problems = prep.tree.problems + light_problems(prep.light)
     if prep.error:
         state.error = prep.error
         return state

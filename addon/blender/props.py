@@ -194,8 +194,22 @@ class SDF_PG_scene(bpy.types.PropertyGroup):
                                      "pairs mirrored about it (depth, normal and step passes always use the "
                                      "pixel-centre ray)")
     shadows: BoolProperty(name="Shadows", update=_redraw, default=True,
-                          description="The key light (first Sun lamp) casts soft shadows; costs a second "
-                                      "trace per shaded sample")
+                          description="Every visible Sun lamp casts shadows: hard at Angle 0, and soft with a "
+                                      "penumbra as wide as the lamp's Angle otherwise. Costs a second trace per "
+                                      "lamp per shaded sample")
+    ambient_occlusion: BoolProperty(
+        name="Ambient Occlusion", update=_redraw, default=False,
+        description="Darken the sky and ground light where nearby surfaces hide the sky: each shaded sample "
+                    "traces AO Samples rays over the hemisphere, up to AO Distance; the result refines as "
+                    "samples accumulate, in the viewport and in bakes. Off, the shader carries none of it")
+    ao_distance: FloatProperty(
+        name="AO Distance", update=_redraw, default=1.0, min=1e-3, soft_max=20.0, unit="LENGTH",
+        description="How far ambient-occlusion rays look for surfaces (world units): nearer ones darken, "
+                    "farther ones do not")
+    ao_samples: IntProperty(
+        name="AO Samples", update=_redraw, default=4, min=1, max=64,
+        description="Ambient-occlusion rays per shaded sample; more converge with fewer anti-aliasing "
+                    "samples and cost proportionally more time")
     normal_method: EnumProperty(
         name="Normal Stencil", update=_redraw, items=NORMAL_METHOD_ITEMS, default=DEFAULT_NORMAL_METHOD,
         description="Where the distance is sampled around a hit to estimate the surface normal (the paper's "

@@ -10,7 +10,7 @@ import bpy
 import numpy as np
 
 from ..core.bounds import blend_problems, value_range_problem
-from ..core.frame import Lighting, TraceSettings, View
+from ..core.frame import MAX_SUNS, Lighting, Sun, TraceSettings, View
 from ..core import user_glsl
 from ..core.ir import Algebraic, Custom, Fractal, Node, Operation, Primitive, Problem, SceneTree
 from ..core.polynomial import PolynomialError, parse
@@ -220,20 +220,26 @@ def camera_view(scene: bpy.types.Scene, depsgraph, width: int, height: int) -> V
 def trace_settings(scene: bpy.types.Scene) -> TraceSettings:
     s = scene.sdf
     return TraceSettings(max_steps=s.max_steps, hit_threshold=s.hit_threshold, max_distance=s.max_distance,
-                         normal_epsilon=s.normal_epsilon)
+                         normal_epsilon=s.normal_epsilon, ao_distance=s.ao_distance, ao_samples=s.ao_samples)
 
 
 def lighting(scene: bpy.types.Scene, depsgraph, for_render: bool = True) -> Lighting:
-    """Key light from the first visible Sun lamp (by name), else the default."""
+    """Every visible Sun lamp (by name, at most MAX_SUNS; Lighting.ignored
+    names the rest) with its direction, colour times strength and angle;
+    without one, the default key light."""
     look = Lighting(transparent=bool(scene.render.film_transparent))
-    suns = sorted((o for o in scene.objects if o.type == "LIGHT" and o.data.type == "SUN"
-                   and not _hidden(o, depsgraph, for_render)), key=lambda o: o.name)
-    if suns:
-        sun = suns[0].evaluated_get(depsgraph)
+    lamps = sorted((o for o in scene.objects if o.type == "LIGHT" and o.data.type == "SUN"
+                    and not _hidden(o, depsgraph, for_render)), key=lambda o: o.name)
+    suns = []
+    for lamp in lamps[:MAX_SUNS]:
+        sun = lamp.evaluated_get(depsgraph)
         z = np.array(sun.matrix_world.to_3x3().col[2], dtype=np.float64)
-        if np.linalg.norm(z) > 0:
-            look.sun_direction = tuple(z / np.linalg.norm(z))
-        look.sun_color = tuple(float(c) * float(sun.data.energy) for c in sun.data.color)
+        z = z / np.linalg.norm(z) if np.linalg.norm(z) > 0 else np.array([0.0, 0.0, 1.0])
+        suns.append(Sun(tuple(z), tuple(float(c) * float(sun.data.energy) for c in sun.data.color),
+                        float(sun.data.angle)))
+    if suns:
+        look.suns = tuple(suns)
+    look.ignored = tuple(o.name for o in lamps[MAX_SUNS:])
     return look
 
 

@@ -131,6 +131,11 @@ class SCENE_PT_sdf(bpy.types.Panel):
         col.prop(s, "hit_threshold")
         col.prop(s, "max_distance")
         col.prop(s, "shadows")
+        col.prop(s, "ambient_occlusion")
+        sub = col.column()
+        sub.active = s.ambient_occlusion
+        sub.prop(s, "ao_distance")
+        sub.prop(s, "ao_samples")
         col.prop(s, "normal_method")
         col.prop(s, "normal_epsilon")
         col.separator()

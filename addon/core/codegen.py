@@ -30,7 +30,7 @@ import numpy as np
 from .alg_kernels import kernels
 from .algebraic_codegen import AlgebraicCode
 from .bounds import bound, enclose
-from .frame import FRAME_LAYOUT, PER_DRAW
+from .frame import FRAME_ARRAYS, FRAME_LAYOUT, PER_DRAW
 from .ir import (DEFAULT_ALBEDO, Algebraic, Custom, Fractal, Node, Operation, Primitive, SceneTree,
                  affine_inverse_and_scale, resolved_colors)
 from . import normals, tree_data, user_glsl
@@ -58,7 +58,13 @@ _SMOOTH_OPS = {"UNION": "opSmoothUnion", "INTERSECTION": "opSmoothIntersection",
 # Files every traced image needs, in include order, around the generated map.
 _TRACE_HEAD = ("trace_stats.glsl", "camera_ray.glsl")
 _TRACE_TAIL = ("sphere_trace.glsl", "normal_stencil.glsl", "shading_default.glsl", "main_trace.glsl")
-_SHADOW_FILES = ("shadow_soft.glsl",)
+_SHADOW_FILES = ("shadow_sun.glsl",)
+_AO_FILES = ("ambient_occlusion.glsl",)
+
+
+def _shading_files(shadows: bool, ao: bool) -> tuple[str, ...]:
+    """The optional shading files, before the tracer's tail: none when off."""
+    return (_SHADOW_FILES if shadows else ()) + (_AO_FILES if ao else ())
 _PROBE_TAIL = ("main_probe.glsl",)
 
 # Distance returned where the scene is empty; far beyond any max distance.
@@ -557,13 +563,14 @@ def fold_constants(source: str, values: np.ndarray) -> str:
     return _SCENE_REF.sub(literal, source)
 
 
-_FRAME_REF = re.compile(r"\bframe\.(\w+)(?:\.([xyzwrgba]{1,4})\b)?")
+_FRAME_REF = re.compile(r"\bframe\.(\w+)(?:\[(\d+)\])?(?:\.([xyzwrgba]{1,4})\b)?")
 
 
 def fold_frame(source: str, frame_values: np.ndarray) -> str:
     """``source`` with every read of a FrameData member that no draw of a
     bake changes (frame.FRAME_LAYOUT, PER_DRAW) replaced by its value; the
-    per-draw components stay buffer reads."""
+    per-draw components stay buffer reads, and so do array members indexed
+    by anything but a literal."""
     offsets, at = {}, 0
     for name, size in FRAME_LAYOUT:
         offsets[name] = (at, size)
@@ -573,10 +580,14 @@ def fold_frame(source: str, frame_values: np.ndarray) -> str:
         raise ValueError(f"FrameData has {at} floats, got {len(values)}")
 
     def literal(m: re.Match) -> str:
-        name, swz = m.group(1), m.group(2)
+        name, index, swz = m.group(1), m.group(2), m.group(3)
         if name not in offsets:
             raise ValueError(f"unknown FrameData member {name!r}")
         start, size = offsets[name]
+        if name in FRAME_ARRAYS:
+            if index is None:
+                return m.group(0)
+            start, size = start + 4 * int(index), 4
         if size == 16:  # a matrix: column-major, as packed
             text = f"mat4({', '.join(float_literal(x) for x in values[start:start + 16])})"
             return text if swz is None else f"{text}.{swz}"  # (a matrix is never swizzled)
@@ -596,10 +607,11 @@ _DATA_FILES = (["op_transform.glsl"] + [f for f, _ in _PRIMITIVE_GLSL.values()]
 
 def _header(shadows: bool, entry: str, alg_n: int, method: str, algebraic: bool = False,
             shared_start: bool = False, normal_method: str = normals.DEFAULT_NORMAL_METHOD,
-            albedo_out: bool = False) -> str:
+            albedo_out: bool = False, ao: bool = False) -> str:
     stencil = normals.glsl_define(normal_method, float_literal) if entry == "trace" else ""
     return ("// Generated constants.\n"
             f"#define SDF_SHADOWS {int(shadows and entry == 'trace')}\n#define ALG_N {alg_n}\n"
+            f"#define SDF_AO {int(ao and entry == 'trace')}\n"
             f"#define SDF_STEP_METHOD {STEP_METHODS.index(method)}  // {method}\n"
             f"#define SDF_LONG_STEPS {int(method != 'SPHERE')}\n"
             f"#define SDF_FIRST_APART {int(not algebraic)}\n"
@@ -614,7 +626,7 @@ def _typedef(slots: int) -> str:
 
 
 def _generate_data(tree: SceneTree, entry: str, shadows: bool, step_method: str, cull: bool,
-                   shared_start: bool, normal_method: str, albedo_out: bool) -> Program:
+                   shared_start: bool, normal_method: str, albedo_out: bool, ao: bool = False) -> Program:
     """The data-driven program: a fixed source, the tree in its texels."""
     texels = tree_data.encode(tree, cull=cull)
     colors = set(resolved_colors(tree))
@@ -622,10 +634,10 @@ def _generate_data(tree: SceneTree, entry: str, shadows: bool, step_method: str,
         raise tree_data.DataError("the data-driven evaluator draws every surface in the default clay; "
                                   "the scene sets colours")
     method = effective_step_method(False, step_method)
-    head, tail = (_TRACE_HEAD, (_SHADOW_FILES if shadows else ()) + _TRACE_TAIL) if entry == "trace" else ((), _PROBE_TAIL)
+    head, tail = (_TRACE_HEAD, _shading_files(shadows, ao) + _TRACE_TAIL) if entry == "trace" else ((), _PROBE_TAIL)
     includes = tuple(head) + tuple(_DATA_FILES)
     parts = [_header(shadows, entry, 2, method, shared_start=shared_start, normal_method=normal_method,
-                     albedo_out=albedo_out)]
+                     albedo_out=albedo_out, ao=ao)]
     parts += [f"// ---- {name}\n{read_glsl(name)}" for name in includes]
     if entry == "trace":
         parts.append("// Generated albedo (see addon/core/codegen.py).\nvec3 sceneAlbedo(vec3 p)\n{\n"
@@ -642,10 +654,10 @@ def _generate_data(tree: SceneTree, entry: str, shadows: bool, step_method: str,
 def generate(tree: SceneTree, entry: str = "trace", shadows: bool = False, values: str = "uniform",
              step_method: str = DEFAULT_STEP_METHOD, cull: bool = False, frame: np.ndarray | None = None,
              shared_start: bool = False, normal_method: str = normals.DEFAULT_NORMAL_METHOD,
-             albedo_out: bool = False) -> Program:
+             albedo_out: bool = False, ao: bool = False) -> Program:
     """Generate the shader for a tree. ``entry`` is ``'trace'`` (the renderer)
     or ``'probe'`` (evaluates map at points, for tests and diagnostics);
-    ``shadows`` adds the key light's soft shadow (a structural choice);
+    ``shadows`` adds the Sun lamps' shadows (a structural choice);
     ``values`` picks the uniform-buffer or constant-folded variant;
     ``step_method`` one of STEP_METHODS (see effective_step_method);
     ``cull`` skips far groups of a large union (bounding spheres; off by
@@ -657,7 +669,9 @@ def generate(tree: SceneTree, entry: str = "trace", shadows: bool = False, value
     the draw where its spheres prove them clear (bakes, several samples a
     draw; not with algebraic surfaces, whose steps are directional);
     ``normal_method`` the normal stencil (core/normals.py NORMAL_METHODS);
-    ``albedo_out`` adds the albedo output (bakes, for the EXR's albedo layer)."""
+    ``albedo_out`` adds the albedo output (bakes, for the EXR's albedo layer);
+    ``ao`` adds ambient occlusion (scene.sdf.ambient_occlusion; structural
+    like ``shadows``, its distance and rays are FrameData values)."""
     if entry not in ("trace", "probe"):
         raise ValueError(f"unknown shader entry {entry!r}")
     if values not in VALUE_VARIANTS:
@@ -665,7 +679,7 @@ def generate(tree: SceneTree, entry: str = "trace", shadows: bool = False, value
     if normal_method not in normals.NORMAL_METHODS:
         raise ValueError(f"unknown normal method {normal_method!r}")
     if values == "data":  # one fixed source for every view: nothing folded
-        return _generate_data(tree, entry, shadows, step_method, cull, shared_start, normal_method, albedo_out)
+        return _generate_data(tree, entry, shadows, step_method, cull, shared_start, normal_method, albedo_out, ao)
     # grouping by position would make moving an object a structural change:
     # uniform programs group in tree order, so a drag never recompiles
     colors = sorted(set(resolved_colors(tree)))
@@ -706,7 +720,7 @@ def generate(tree: SceneTree, entry: str = "trace", shadows: bool = False, value
         map_src += "\n".join([
             "// Generated step along a ray (see addon/core/codegen.py).",
             "float mapRay(vec3 p, vec3 v)", "{", *ray_body, "}", ""])
-        head, tail = _TRACE_HEAD, (_SHADOW_FILES if shadows else ()) + _TRACE_TAIL
+        head, tail = _TRACE_HEAD, _shading_files(shadows, ao) + _TRACE_TAIL
     else:
         head, tail = (), _PROBE_TAIL
     includes = tuple(head) + tuple(_file_order(em.files))
@@ -726,7 +740,7 @@ def generate(tree: SceneTree, entry: str = "trace", shadows: bool = False, value
     parts += [f"// ---- {name}\n{read_glsl(name)}" for name in tail]
     method = effective_step_method(bool(em.algebraic), step_method)
     parts.insert(0, _header(shadows, entry, alg_n_used, method, bool(em.algebraic), shared_start, normal_method,
-                            albedo_out))
+                            albedo_out, ao))
     fragment = "\n".join(parts)
     if values == "constant":
         fragment = fold_constants(fragment, values_array)

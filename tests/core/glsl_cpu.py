@@ -406,6 +406,7 @@ _BUILTINS = {
     "sin": lambda x: np.sin(x) if isinstance(x, np.ndarray) else math.sin(x),
     "cos": lambda x: np.cos(x) if isinstance(x, np.ndarray) else math.cos(x),
     "acos": lambda x: np.arccos(x) if isinstance(x, np.ndarray) else math.acos(x),
+    "asin": lambda x: np.arcsin(x) if isinstance(x, np.ndarray) else math.asin(x),
     "atan": lambda y, x: np.arctan2(y, x) if isinstance(y, np.ndarray) else math.atan2(y, x),
     "float": lambda x: float(x),
     "int": lambda x: int(x),

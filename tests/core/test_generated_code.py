@@ -370,10 +370,12 @@ def _frame_struct(buffer: np.ndarray, typedef: str) -> dict:
     """The FrameData buffer read by the layout the GLSL struct declares."""
     members = glsl_cpu.Program(typedef).structs["FrameData"].members
     out, pos = {}, 0
-    for typ, name, _ in members:
-        size = 16 if typ == "mat4" else 4
+    for typ, name, dims in members:
+        count = int(dims[1]) if dims else 0  # an array member's length (a literal: ("num", "8"))
+        size = (16 if typ == "mat4" else 4) * (count or 1)
         chunk = np.asarray(buffer[pos:pos + size], dtype=np.float64)
-        out[name] = glsl_cpu.Mat(chunk.reshape(4, 4).T) if typ == "mat4" else chunk
+        out[name] = glsl_cpu.Mat(chunk.reshape(4, 4).T) if typ == "mat4" else \
+            chunk.reshape(count, 4) if count else chunk
         pos += size
     assert pos == len(buffer), "the buffer and the struct disagree in size"
     return out
@@ -414,7 +416,7 @@ def test_packed_frame_gives_the_camera_rays(ortho):
         at = lambda o_, d_: o_ + d_ * (depth - cpu.call("cameraDepth", o_)) / (-(np.linalg.inv(c2w)[:3, :3] @ d_)[2])
         size = np.linalg.norm(at(ro2, rd2) - at(ro, rd))
         assert math.isclose(cpu.call("pixelFootprint", depth), size, rel_tol=2e-2)
-    sun = _frame_struct(data, program.typedef_source)["sun_dir"][:3]
+    sun = _frame_struct(data, program.typedef_source)["sun_dir"][0, :3]
     assert math.isclose(np.linalg.norm(sun), 1.0, rel_tol=1e-6)
 
 
@@ -430,7 +432,8 @@ def test_a_folded_frame_traces_as_the_buffer_does():
     f = 1.0 / math.tan(0.4)
     proj = np.array([[f * h / w, 0, 0, 0], [0, f, 0, 0], [0, 0, -100.1 / 99.9, -2 * 0.1 * 100 / 99.9], [0, 0, -1, 0]])
     view = frame.View(c2w, proj, w, h)
-    trace, light = frame.TraceSettings(max_steps=90, hit_threshold=0.3), frame.Lighting(sun_color=(1.0, 0.5, 0.25))
+    trace, light = frame.TraceSettings(max_steps=90, hit_threshold=0.3), frame.Lighting(
+        suns=(frame.Sun((0.45, -0.35, 0.82), (1.0, 0.5, 0.25), 0.1),))
     tree = ir.SceneTree([ir.Primitive("s", "SPHERE", np.eye(4)), ir.Primitive("b", "BOX", _moved(1.2, 0.0, 0.3))])
     plain = codegen.generate(tree, values="constant")
     folded = codegen.generate(tree, values="constant", frame=frame.pack_frame(view, trace, light))
@@ -552,7 +555,8 @@ def test_packed_frame_carries_every_value():
     proj[2, 3], proj[3, 2] = -0.2002, -1.0
     view = frame.View(c2w, proj, 320, 200)
     trace = frame.TraceSettings(max_steps=77, hit_threshold=0.4, max_distance=321.0)
-    light = frame.Lighting(sun_direction=(0.0, 3.0, 4.0), sun_color=(1.0, 2.0, 3.0), sky_zenith=(0.1, 0.2, 0.3),
+    suns = (frame.Sun((0.0, 3.0, 4.0), (1.0, 2.0, 3.0), 0.2), frame.Sun((-2.0, 0.0, 0.0), (4.0, 5.0, 6.0), 0.0))
+    light = frame.Lighting(suns=suns, sky_zenith=(0.1, 0.2, 0.3),
                            sky_horizon=(0.4, 0.5, 0.6), ground=(0.7, 0.8, 0.9), transparent=True)
     data = frame.pack_frame(view, trace, light, (64, 32), 5, 9)
     program = codegen.generate(ir.SceneTree([]), entry="trace")
@@ -566,8 +570,10 @@ def test_packed_frame_carries_every_value():
     a, b = view.pixel_footprint()
     np.testing.assert_allclose(f["pixel"][:3], (a, b, 9), rtol=1e-6)
     assert a == 0.0 and math.isclose(b, min(2 / (1.2 * 320), 2 / (1.6 * 200)), rel_tol=1e-12)
-    np.testing.assert_allclose(f["sun_dir"][:3], (0.0, 0.6, 0.8), rtol=1e-6)
-    np.testing.assert_allclose(f["sun_color"][:3], (1, 2, 3))
+    # each lamp: its unit direction and the tangent of its angular radius, its irradiance; the count
+    np.testing.assert_allclose(f["sun_dir"][:2], [(0.0, 0.6, 0.8, math.tan(0.1)), (-1.0, 0.0, 0.0, 0.0)], rtol=1e-6)
+    np.testing.assert_allclose(f["sun_color"][:2, :3], [(1, 2, 3), (4, 5, 6)])
+    assert f["light"][0] == 2 and not f["sun_dir"][2:].any() and len(f["sun_dir"]) == frame.MAX_SUNS
     for name, value in (("sky_zenith", (0.1, 0.2, 0.3)), ("sky_horizon", (0.4, 0.5, 0.6)), ("ground", (0.7, 0.8, 0.9))):
         np.testing.assert_allclose(f[name][:3], value, rtol=1e-6)
     assert f["options"][0] == 1.0
@@ -652,7 +658,7 @@ def test_generated_programs_would_compile(name, tree):
         assert p.entry == entry and p.vertex_source.strip() and p.values.dtype == np.float32
         assert p.values.ndim == 2 and p.values.shape[1] == 4 and len(p.values) >= 1
         assert cpu.defines["SDF_SHADOWS"] == str(int(shadows and entry == "trace"))
-        assert ("softShadow" in cpu.functions) == (shadows and entry == "trace")
+        assert ("sunShadow" in cpu.functions) == (shadows and entry == "trace")
         assert ("sphereTrace" in cpu.functions) == (entry == "trace") and "map" in cpu.functions
         for f in p.includes:
             assert codegen.read_glsl(f)  # every include exists

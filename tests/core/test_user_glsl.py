@@ -56,27 +56,28 @@ def test_map_is_the_users_function_placed_and_divided_by_its_lipschitz_value(nam
 def test_prefixing_changes_only_the_declared_globals_and_keeps_every_line():
     text = """\
 struct Ball { vec3 c; float r; };   // a struct, its members stay
-const float frame = 0.5, scene = 2.0;
+const float frame = 0.5, scene = 2.0, r = 1.0, xy = 3.0;
 Ball map;
-float sdSphere(vec3 p, float r);
-float sdSphere(vec3 p, float r) { float map = r; return length(p) - map; }
+float sdSphere(vec3 p, float s);
+float sdSphere(vec3 p, float s) { float map = s; return length(p) - map; }
 float sdf(vec3 p)
 {
   vec3 q = p.xyz;   /* frame in a comment */
   Ball b = Ball(q, frame);
-  return sdSphere(p - b.c, b.r * scene) + length(q.xy);
+  return sdSphere(p - b.c, b.r * scene) + length(q.xy) * r * xy;
 }
 """
     code = user_glsl.prepare(text, "u3_")
-    assert code.names == ("Ball", "frame", "map", "scene", "sdSphere", "sdf") and code.entry == "u3_sdf"
+    assert code.names == ("Ball", "frame", "map", "r", "scene", "sdSphere", "sdf", "xy") and code.entry == "u3_sdf"
     assert len(code.source.splitlines()) == len(text.splitlines())
     assert code.source.splitlines()[0] == "struct u3_Ball { vec3 c; float r; };   // a struct, its members stay"
-    assert "const float u3_frame = 0.5, u3_scene = 2.0;" in code.source
-    assert "u3_Ball u3_map;" in code.source and "float u3_sdSphere(vec3 p, float r);" in code.source
+    assert "const float u3_frame = 0.5, u3_scene = 2.0, u3_r = 1.0, u3_xy = 3.0;" in code.source
+    assert "u3_Ball u3_map;" in code.source and "float u3_sdSphere(vec3 p, float s);" in code.source
     # a local of a global's name is renamed with it: the same meaning
-    assert "{ float u3_map = r; return length(p) - u3_map; }" in code.source
+    assert "{ float u3_map = s; return length(p) - u3_map; }" in code.source
     assert "vec3 q = p.xyz;   /* frame in a comment */" in code.source  # comments and swizzles untouched
-    assert "return u3_sdSphere(p - b.c, b.r * u3_scene) + length(q.xy);" in code.source
+    # members and swizzles named like globals (b.r, q.xy) are not the globals
+    assert "return u3_sdSphere(p - b.c, b.r * u3_scene) + length(q.xy) * u3_r * u3_xy;" in code.source
     # GLSL's own words are never taken for the user's globals
     assert "precision" not in user_glsl.prepare("precision highp float;\nfloat sdf(vec3 p) { return 1.0; }\n",
                                                 "u0_").names

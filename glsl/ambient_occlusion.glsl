@@ -1,0 +1,59 @@
+// SPDX-License-Identifier: GPL-3.0-or-later
+// Ambient occlusion (scene.sdf.ambient_occlusion): the share of the
+// cosine-weighted hemisphere above a shaded point whose rays travel the AO
+// distance (frame.light.y) without meeting a surface, which scales the
+// sky/ground ambient light. Each shaded sample traces frame.light.z rays,
+// stratified over the hemisphere, the pattern shifted per pixel
+// (interleaved gradient noise, Jimenez 2014, "Next Generation
+// Post-Processing in Call of Duty: Advanced Warfare") and per sample (the
+// R2 sequence, as the pixel offsets): the mean over a pixel's samples, in a
+// bake or over the viewport's progressive passes, converges to the
+// cosine-weighted visibility. The rays are sphere traced with mapRay, whose
+// steps never pass a surface (algebraic ones included).
+const int AO_STEPS = 48;
+
+// An orthonormal basis around the unit vector n (Duff et al. 2017,
+// "Building an Orthonormal Basis, Revisited").
+void aoBasis(vec3 n, out vec3 t, out vec3 b)
+{
+  float s = n.z >= 0.0 ? 1.0 : -1.0;
+  float a = -1.0 / (s + n.z);
+  float c = n.x * n.y * a;
+  t = vec3(1.0 + s * n.x * n.x * a, s * c, -s * n.x);
+  b = vec3(c, s + n.y * n.y * a, -n.y);
+}
+
+// seed: the pixel (xy) and the sample's index (z).
+float ambientOcclusion(vec3 p, vec3 n, float footprint, vec3 seed)
+{
+  float reach = frame.light.y;
+  int rays = max(int(frame.light.z), 1);
+  vec3 t_axis, b_axis;
+  aoBasis(n, t_axis, b_axis);
+  float noise = fract(52.9829189 * fract(dot(seed.xy, vec2(0.06711056, 0.00583715))));
+  vec2 shift = fract(vec2(noise, 0.5 * noise) + seed.z * vec2(0.7548776662466927, 0.5698402909980532));
+  vec3 o = p + n * 0.25 * footprint;
+  float t_start = 0.5 * footprint + 1e-4;
+  int open = 0;
+  for (int k = 0; k < rays; k++) {
+    vec2 u = fract(vec2((float(k) + 0.5) / float(rays), float(k) * 0.6180339887498949) + shift);
+    float r = sqrt(u.x);
+    float phi = 6.283185307179586 * u.y;
+    vec3 d = normalize(t_axis * (r * cos(phi)) + b_axis * (r * sin(phi)) + n * sqrt(max(1.0 - u.x, 0.0)));
+    float t = t_start;
+    bool blocked = true;  // a ray that runs out of steps grazes a surface: it counts as met
+    for (int i = 0; i < AO_STEPS; i++) {
+      if (t >= reach) {
+        blocked = false;
+        break;
+      }
+      float h = mapRay(o + d * t, d);
+      if (h < 0.1 * footprint) {  // (what lies closer than a tenth of a pixel counts as met)
+        break;
+      }
+      t += max(h, 0.001 * t_start);
+    }
+    open += blocked ? 0 : 1;
+  }
+  return float(open) / float(rays);
+}
