@@ -3,25 +3,12 @@
 // cosine-weighted hemisphere above a shaded point whose rays travel the AO
 // distance (frame.light.y) without meeting a surface, which scales the
 // sky/ground ambient light. Each shaded sample traces frame.light.z rays,
-// stratified over the hemisphere, the pattern shifted per pixel
-// (interleaved gradient noise, Jimenez 2014, "Next Generation
-// Post-Processing in Call of Duty: Advanced Warfare") and per sample (the
-// R2 sequence, as the pixel offsets): the mean over a pixel's samples, in a
-// bake or over the viewport's progressive passes, converges to the
-// cosine-weighted visibility. The rays are sphere traced with mapRay, whose
+// stratified over the hemisphere, the pattern shifted per pixel and sample
+// (glsl/sampling.glsl): the mean over a pixel's samples, in a bake or over
+// the viewport's progressive passes, converges to the cosine-weighted
+// visibility. The rays are sphere traced with mapRay, whose
 // steps never pass a surface (algebraic ones included).
 const int AO_STEPS = 48;
-
-// An orthonormal basis around the unit vector n (Duff et al. 2017,
-// "Building an Orthonormal Basis, Revisited").
-void aoBasis(vec3 n, out vec3 t, out vec3 b)
-{
-  float s = n.z >= 0.0 ? 1.0 : -1.0;
-  float a = -1.0 / (s + n.z);
-  float c = n.x * n.y * a;
-  t = vec3(1.0 + s * n.x * n.x * a, s * c, -s * n.x);
-  b = vec3(c, s + n.y * n.y * a, -n.y);
-}
 
 // seed: the pixel (xy) and the sample's index (z).
 float ambientOcclusion(vec3 p, vec3 n, float footprint, vec3 seed)
@@ -29,9 +16,8 @@ float ambientOcclusion(vec3 p, vec3 n, float footprint, vec3 seed)
   float reach = frame.light.y;
   int rays = max(int(frame.light.z), 1);
   vec3 t_axis, b_axis;
-  aoBasis(n, t_axis, b_axis);
-  float noise = fract(52.9829189 * fract(dot(seed.xy, vec2(0.06711056, 0.00583715))));
-  vec2 shift = fract(vec2(noise, 0.5 * noise) + seed.z * vec2(0.7548776662466927, 0.5698402909980532));
+  orthonormalBasis(n, t_axis, b_axis);
+  vec2 shift = sampleShift(seed, 0.0);
   vec3 o = p + n * 0.25 * footprint;
   float t_start = 0.5 * footprint + 1e-4;
   int open = 0;

@@ -32,8 +32,11 @@ vec3 shadeSurface(vec3 p, vec3 n, vec3 rd, float footprint, vec3 albedo, vec3 se
     float lit = 1.0;  // the lamp's visibility: both its diffuse and its highlight
 #if SDF_SHADOWS
     if (diffuse > 0.0) {
-      // start a few footprints off the surface so the hit itself does not occlude
-      lit = sunShadow(p + n * 0.25 * footprint, l, 0.5 * footprint + 1e-4, frame.trace.z, frame.sun_dir[i].w);
+      // the ray from the hit itself, starting a footprint along it: it then
+      // leaves the surface unless the lamp grazes it (an offset along the
+      // normal instead would move the ray, and the penumbra with it)
+      lit = sunShadow(p, l, footprint + 1e-4, frame.trace.z,
+                      frame.sun_dir[i].w, seed);
     }
 #endif
     vec3 h = normalize(l - rd);

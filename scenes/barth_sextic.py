@@ -35,5 +35,5 @@ sun.rotation_euler = (math.radians(30), math.radians(25), math.radians(-35))
 sun.data.energy = 3.0
 
 scene.render.resolution_x, scene.render.resolution_y = 640, 480
-scene.sdf.shadows = False  # soft shadows do not handle algebraic surfaces yet
+scene.sdf.shadows = True
 scene.view_settings.view_transform = "AgX"

@@ -38,5 +38,5 @@ sun.rotation_euler = (math.radians(35), math.radians(20), math.radians(-40))
 sun.data.energy = 3.0
 
 scene.render.resolution_x, scene.render.resolution_y = 640, 480
-scene.sdf.shadows = False  # soft shadows do not handle algebraic surfaces yet
+scene.sdf.shadows = True
 scene.view_settings.view_transform = "AgX"

@@ -46,5 +46,5 @@ sun.rotation_euler = (math.radians(45), math.radians(15), math.radians(-30))
 sun.data.energy = 3.0
 
 scene.render.resolution_x, scene.render.resolution_y = 640, 480
-scene.sdf.shadows = False  # soft shadows do not handle algebraic surfaces yet
+scene.sdf.shadows = True
 scene.view_settings.view_transform = "AgX"

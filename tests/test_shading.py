@@ -238,18 +238,18 @@ def _visible_share(points, light, angle, centre=(0.0, 0.0, 1.0), radius=1.0):
     return 1.0 - _cap_overlap(disc, ball, apart) / (2.0 * np.pi * (1.0 - np.cos(disc)))
 
 
-def _floor_lit_share(builder, render, sun, angle):
+def _floor_lit_share(builder, render, sun, angle, samples=1):
     """The lamp's visibility on the floor as rendered: what the shadow leaves
     of the sun's light, (shadowed - ambient) / (unshadowed - ambient); with
     the floor points and the exact share there."""
     sun.data.angle = angle
     scene = builder.scene
     scene.sdf.shadows = True
-    shadowed, _ = render(scene, samples=1)
+    shadowed, _ = render(scene, samples=samples)
     scene.sdf.shadows = False
-    unshadowed, _ = render(scene, samples=1)
+    unshadowed, _ = render(scene, samples=samples)
     energy, sun.data.energy = sun.data.energy, 0.0
-    ambient, _ = render(scene, samples=1)
+    ambient, _ = render(scene, samples=samples)
     sun.data.energy = energy
     p = _points(scene, shadowed)
     added = unshadowed.color[..., 1] - ambient.color[..., 1]
@@ -275,10 +275,9 @@ def test_hard_shadows_are_where_the_ray_to_the_lamp_meets_the_ball(builder, ext_
     wrong = (np.abs(got - exact) > 1e-3) & (_edge_distance(p, _light(sun)) > 0.01)
     print("pixels", got.size, "shadowed", (exact == 0).sum(), "off by more than 1e-3", (np.abs(got - exact) > 1e-3).sum(),
           "of them away from the edge", wrong.sum())
-    # measured (llvmpipe): 8 of 18,128 floor pixels are off, all within
-    # 0.008 of the edge (a sixth of a pixel: the shadow ray starts a quarter
-    # footprint off the surface); 834 in shadow
-    assert wrong.sum() == 0 and (exact == 0.0).sum() > 300 and (exact == 1.0).sum() > 3000
+    # measured (llvmpipe): none of the 18,128 floor pixels is off, 834 in shadow
+    assert wrong.sum() == 0 and (np.abs(got - exact) > 1e-3).sum() <= 2
+    assert (exact == 0.0).sum() > 300 and (exact == 1.0).sum() > 3000
 
 
 def test_soft_shadows_are_the_visible_share_of_the_lamps_disc(builder, ext_mod):
@@ -293,10 +292,10 @@ def test_soft_shadows_are_the_visible_share_of_the_lamps_disc(builder, ext_mod):
     print("penumbra pixels", penumbra.sum(), "error mean", err[penumbra].mean(), "p95", np.percentile(err[penumbra], 95),
           "max", err.max(), "outside the penumbra max", err[~penumbra].max())
     assert penumbra.sum() > 300 and (exact <= 0.02).sum() > 100
-    # measured (llvmpipe): 449 penumbra pixels, error mean 0.0099, p95
-    # 0.029, max 0.080 (0.015 outside the penumbra); the unsigned estimate
-    # with a smoothstep (the penumbra outside the hard edge) gave mean 0.28
-    assert err[penumbra].mean() <= 0.02 and np.percentile(err[penumbra], 95) <= 0.05 and err.max() <= 0.15
+    # measured (llvmpipe): 449 penumbra pixels, error mean 0.0106, p95
+    # 0.020, max 0.021 (0.0023 outside the penumbra); the unsigned estimate
+    # with a smoothstep (the penumbra outside the hard edge) gave mean 0.30
+    assert err[penumbra].mean() <= 0.015 and np.percentile(err[penumbra], 95) <= 0.03 and err.max() <= 0.04
 
 
 def test_every_visible_sun_lights_and_casts_its_own_shadow(builder, ext_mod):
@@ -444,3 +443,35 @@ def test_the_viewport_accumulates_ambient_occlusion_as_the_bake_does(builder, ex
     # measured (llvmpipe, 4 rays a sample): 0.046 after 1 sample, 0.026
     # after 3, 0.016 after 7, 0.0097 after 15
     assert errs[1] > errs[3] > errs[7] > errs[15] and errs[15] <= 0.5 * errs[1] and errs[15] <= 0.012
+
+
+@pytest.mark.parametrize("angle", [0.0, 10.0])
+def test_algebraic_surfaces_cast_shadows_with_their_safe_steps(builder, ext_mod, angle):
+    """The ball as an algebraic surface (x^2 + y^2 + z^2 - 1, solid): its
+    shadow rays step with its directional estimator, which never passes a
+    root, and sample the lamp's disc. At Angle 0 the floor is lit or not as
+    the ray-ball test says; at 10 degrees the mean over 32 samples follows
+    the exact visible share of the disc."""
+    sun = _ball_on_floor(builder, 120, 90)
+    ball = next(o for o in builder.objects if o.name == "Ball")
+    ball.sdf.kind, ball.sdf.polynomial, ball.sdf.mode, ball.sdf.bound_radius = \
+        "ALGEBRAIC", "x^2 + y^2 + z^2 - 1", "SOLID", 1.2
+    sun.data.energy = 3.0
+    render = ext_mod("addon.blender.bake").render_scene
+    samples = 1 if angle == 0.0 else 32
+    got, exact, p = _floor_lit_share(builder, render, sun, math.radians(angle), samples)
+    err = np.abs(got - exact)
+    if angle == 0.0:
+        wrong = (err > 1e-3) & (_edge_distance(p, _light(sun)) > 0.02)
+        print("pixels", got.size, "shadowed", (exact == 0).sum(), "wrong away from the edge", wrong.sum())
+        # measured (llvmpipe): 0 pixels wrong more than a third of a pixel off the edge
+        assert wrong.sum() == 0 and (exact == 0.0).sum() > 200
+        return
+    penumbra = (exact > 0.02) & (exact < 0.98)
+    print("penumbra pixels", penumbra.sum(), "error mean", err[penumbra].mean(), "signed", (got - exact)[penumbra].mean(),
+          "p95", np.percentile(err[penumbra], 95), "outside the penumbra max", err[~penumbra].max())
+    # measured (llvmpipe, 32 samples): error mean 0.034, signed 0.011, p95
+    # 0.082 (sampling noise); outside the penumbra at most 0.11, at its rim
+    assert penumbra.sum() > 150
+    assert err[penumbra].mean() <= 0.05 and abs((got - exact)[penumbra].mean()) <= 0.02
+    assert err[~penumbra].max() <= 0.15

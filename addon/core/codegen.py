@@ -64,7 +64,8 @@ _AO_FILES = ("ambient_occlusion.glsl",)
 
 def _shading_files(shadows: bool, ao: bool) -> tuple[str, ...]:
     """The optional shading files, before the tracer's tail: none when off."""
-    return (_SHADOW_FILES if shadows else ()) + (_AO_FILES if ao else ())
+    return ((("sampling.glsl",) if shadows or ao else ()) + (_SHADOW_FILES if shadows else ())
+            + (_AO_FILES if ao else ()))
 _PROBE_TAIL = ("main_probe.glsl",)
 
 # Distance returned where the scene is empty; far beyond any max distance.
@@ -615,6 +616,7 @@ def _header(shadows: bool, entry: str, alg_n: int, method: str, algebraic: bool 
             f"#define SDF_STEP_METHOD {STEP_METHODS.index(method)}  // {method}\n"
             f"#define SDF_LONG_STEPS {int(method != 'SPHERE')}\n"
             f"#define SDF_FIRST_APART {int(not algebraic)}\n"
+            f"#define SDF_ISOTROPIC {int(not algebraic)}  // map() bounds the distance to the nearest surface\n"
             f"#define SDF_SHARED_START {int(shared_start and not algebraic and entry == 'trace')}\n"
             f"#define SDF_ALBEDO_OUT {int(albedo_out and entry == 'trace')}\n" + stencil)
 
