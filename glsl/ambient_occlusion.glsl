@@ -8,7 +8,7 @@
 // the viewport's progressive passes, converges to the cosine-weighted
 // visibility. The rays are sphere traced with mapRay, whose
 // steps never pass a surface (algebraic ones included).
-const int AO_STEPS = 48;
+const int AO_STEPS = 64;
 
 // seed: the pixel (xy) and the sample's index (z).
 float ambientOcclusion(vec3 p, vec3 n, float footprint, vec3 seed)
@@ -27,14 +27,14 @@ float ambientOcclusion(vec3 p, vec3 n, float footprint, vec3 seed)
     float phi = 6.283185307179586 * u.y;
     vec3 d = normalize(t_axis * (r * cos(phi)) + b_axis * (r * sin(phi)) + n * sqrt(max(1.0 - u.x, 0.0)));
     float t = t_start;
-    bool blocked = true;  // a ray that runs out of steps grazes a surface: it counts as met
-    for (int i = 0; i < AO_STEPS; i++) {
-      if (t >= reach) {
-        blocked = false;
-        break;
-      }
+    // a ray that runs out of steps before it meets anything counts as open:
+    // it skims a surface without meeting it, or crosses an algebraic
+    // surface's bound sphere in short safe steps
+    bool blocked = false;
+    for (int i = 0; i < AO_STEPS && t < reach; i++) {
       float h = mapRay(o + d * t, d);
-      if (h < 0.1 * footprint) {  // (what lies closer than a tenth of a pixel counts as met)
+      if (h < 1e-4 * t) {  // as the shadow rays' test
+        blocked = true;
         break;
       }
       t += max(h, 0.001 * t_start);

@@ -375,14 +375,20 @@ def _ambient_share(builder, render, samples, **settings):
     return on.color[..., 1][inner] / off.color[..., 1][inner], p[inner]
 
 
-def test_ambient_occlusion_is_the_open_share_of_the_hemisphere(builder, ext_mod):
+@pytest.mark.parametrize("kind", ["PRIMITIVE", "ALGEBRAIC"])
+def test_ambient_occlusion_is_the_open_share_of_the_hemisphere(builder, ext_mod, kind):
     """Beside a unit ball resting on the floor, the cosine-weighted share of
     the sky the ball leaves open is 1 - (R/d)^2 cos(theta) = 1 - 1/d^3 (d
     from the point to the ball's centre; the ball lies wholly above every
-    floor point's horizon). The bake's AO converges to it; past AO Distance
-    the ball darkens nothing."""
+    floor point's horizon). The bake's AO converges to it, the ball a
+    primitive or an algebraic surface (whose AO rays take its directional
+    steps); past AO Distance the ball darkens nothing."""
     sun = _ball_on_floor(builder, 120, 90)
     sun.data.energy = 0.0
+    if kind == "ALGEBRAIC":
+        ball = next(o for o in builder.objects if o.name == "Ball")
+        ball.sdf.kind, ball.sdf.polynomial, ball.sdf.mode, ball.sdf.bound_radius = \
+            "ALGEBRAIC", "x^2 + y^2 + z^2 - 1", "SOLID", 1.2
     render = ext_mod("addon.blender.bake").render_scene
     share, p = _ambient_share(builder, render, 32, ao_distance=8.0, ao_samples=8)
     d = np.linalg.norm(p - (0.0, 0.0, 1.0), axis=-1)
@@ -391,12 +397,12 @@ def test_ambient_occlusion_is_the_open_share_of_the_hemisphere(builder, ext_mod)
     near = d < 2.0
     print("floor pixels", share.size, "near", near.sum(), "mean signed error", err.mean(), "mean abs", np.abs(err).mean(),
           "near mean signed", err[near].mean(), "p99 abs", np.percentile(np.abs(err), 99))
-    # measured (llvmpipe, 32 samples of 8 rays): mean signed error -0.0035,
-    # mean abs 0.0046, within d < 2 mean signed -0.0100 (rays that pass
-    # within a tenth of a pixel of the ball count as met); p99 abs 0.020
+    # measured (llvmpipe, 32 samples of 8 rays; primitive, algebraic): mean
+    # signed error 0.0006, 0.0004; mean abs 0.0033, 0.0034; within d < 2
+    # mean signed -0.0004, -0.0016; p99 abs 0.015, 0.015
     assert near.sum() > 300 and share.size > 5000
-    assert abs(err.mean()) <= 0.007 and np.abs(err).mean() <= 0.008 and abs(err[near].mean()) <= 0.015
-    assert np.percentile(np.abs(err), 99) <= 0.035
+    assert abs(err.mean()) <= 0.003 and np.abs(err).mean() <= 0.005 and abs(err[near].mean()) <= 0.005
+    assert np.percentile(np.abs(err), 99) <= 0.025
     # a short AO distance: points farther than it from the ball keep all the sky
     share, p = _ambient_share(builder, render, 4, ao_distance=0.5, ao_samples=4)
     gap = np.linalg.norm(p - (0.0, 0.0, 1.0), axis=-1) - 1.0
@@ -440,8 +446,8 @@ def test_the_viewport_accumulates_ambient_occlusion_as_the_bake_does(builder, ex
     exact = 1.0 - 1.0 / np.linalg.norm(p[floor] - (0.0, 0.0, 1.0), axis=-1) ** 3
     errs = {n: np.abs(accum[True][n][floor] / off[floor] - exact).mean() for n in (1, 3, 7, 15)}
     print("mean abs AO error after n samples", errs)
-    # measured (llvmpipe, 4 rays a sample): 0.046 after 1 sample, 0.026
-    # after 3, 0.016 after 7, 0.0097 after 15
+    # measured (llvmpipe, 4 rays a sample): 0.037 after 1 sample, 0.027
+    # after 3, 0.020 after 7, 0.0093 after 15
     assert errs[1] > errs[3] > errs[7] > errs[15] and errs[15] <= 0.5 * errs[1] and errs[15] <= 0.012
 
 
