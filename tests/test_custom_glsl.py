@@ -201,6 +201,12 @@ def test_the_viewport_draws_the_rest_and_recompiles_once_per_edit(builder, ext_m
     assert overlay._timer() == overlay.TEXT_POLL_INTERVAL and not overlay.texts_edited()
     once = renderer.compile_count
     overlay_frame(overlay, scene, vm, pm, 64, 48, state, passes=3)
+    reads = overlay.reads
+    scene.objects["Ball"].location.z += 0.1  # a change elsewhere: the scene is read again, the Text is not
+    overlay_frame(overlay, scene, vm, pm, 64, 48, state, passes=3)
+    assert overlay.reads == reads + 1
+    scene.objects["Ball"].location.z -= 0.1
+    overlay_frame(overlay, scene, vm, pm, 64, 48, state, passes=3)
     assert renderer.compile_count == once, "a known broken Text was compiled again"
     reads = overlay.reads
     text.from_string("float sdf(vec3 p)\n{\n  return length(p) - 0.6;\n}\n")
