@@ -4,6 +4,8 @@ exact EXR channel list, PNG through colour management, samples and alpha."""
 from __future__ import annotations
 
 import math
+import os
+import stat
 
 import numpy as np
 import OpenImageIO as oiio
@@ -235,3 +237,26 @@ def test_the_albedo_layer_is_each_pixels_object_colour(builder, ext_mod, tmp_pat
     np.testing.assert_array_equal(albedo[on_big], np.float32([0.9, 0.25, 0.05])[None].repeat(on_big.sum(), 0))
     np.testing.assert_array_equal(albedo[gpu_hit & ~on_big],
                                   np.float32([0.72, 0.70, 0.66])[None].repeat((gpu_hit & ~on_big).sum(), 0))
+
+
+@pytest.mark.parametrize("umask", [0o022, 0o027, 0o077])
+def test_written_files_get_the_users_normal_file_mode(builder, ext_mod, tmp_path, umask):
+    """A baked frame is readable as any file the user creates is (0644 under
+    umask 022): the atomic write's temporary file is created 0600, and that
+    must not survive the rename. A file created with open() is the reference."""
+    builder.empty("Ball", "PRIMITIVE", primitive="SPHERE")
+    builder.camera((0, -6, 0), (math.radians(90), 0, 0), width=16, height=12)
+    bake = ext_mod("addon.blender.bake").bake
+    old = os.umask(umask)
+    try:
+        reference = tmp_path / "reference.txt"
+        reference.write_text("x")
+        paths = [str(tmp_path / "frame.exr"), str(tmp_path / "frame.png")]
+        bake(builder.scene, paths, samples=1)
+    finally:
+        os.umask(old)
+    want = stat.S_IMODE(reference.stat().st_mode)
+    assert want == 0o666 & ~umask
+    for p in paths:
+        assert stat.S_IMODE(os.stat(p).st_mode) == want, (p, oct(os.stat(p).st_mode))
+    assert sorted(os.listdir(tmp_path)) == ["frame.exr", "frame.png", "reference.txt"]  # no temporary left

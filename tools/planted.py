@@ -329,4 +329,7 @@ MUTATIONS = [
       "  if (false) {\n    vec3 a, b;", ("test_shading.py",)),
     M("shadow-ray-moved-off-the-hit", "glsl/shading_default.glsl", "lit = sunShadow(p, l,",
       "lit = sunShadow(p + n * 2.0 * footprint, l,", ("test_shading.py",)),
+    # output files (issue 10)
+    M("output-keeps-temp-file-mode", "addon/output/image_io.py", "        os.chmod(tmp, 0o666 & ~_umask())\n", "",
+      ("test_output.py",)),
 ]

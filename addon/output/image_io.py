@@ -3,7 +3,8 @@
 scene's colour management (Blender's own OCIO config, applied by OpenImageIO).
 
 Files are written to a temporary name beside the target and renamed into
-place, so a failed write never leaves a partial file.
+place, so a failed write never leaves a partial file; they get the mode the
+user's umask gives a normally created file.
 """
 from __future__ import annotations
 
@@ -31,6 +32,13 @@ class DisplayTransform:
     look: str = ""
     exposure: float = 0.0
     gamma: float = 1.0
+
+
+def _umask() -> int:
+    """The process's file-creation mask (reading it means setting it)."""
+    mask = os.umask(0o022)
+    os.umask(mask)
+    return mask
 
 
 def check_writable(path: str) -> None:
@@ -155,6 +163,10 @@ def write_image(
         out.close()
         if not ok:
             raise OutputError(f"cannot write {path}: {out.geterror() or oiio.geterror()}")
+        # mkstemp creates 0600; a frame gets what the user's umask gives a
+        # file made the usual way (0644 under 022), so that other users of
+        # shared storage (compositing, review, a farm's other jobs) can read it
+        os.chmod(tmp, 0o666 & ~_umask())
         os.replace(tmp, path)
     except BaseException:
         if os.path.exists(tmp):
