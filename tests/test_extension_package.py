@@ -29,19 +29,41 @@ INSTALL = textwrap.dedent("""
     assert not hasattr(bpy.types.Object, "sdf"), "unregister left obj.sdf behind"
     bpy.ops.preferences.addon_enable(module="bl_ext.sdf_zip.sdf_render")
     assert hasattr(bpy.types.Object, "sdf")
+    # and it renders: a ball before the camera, baked by the installed copy
+    import importlib, os
+    importlib.import_module("bl_ext.sdf_zip.sdf_render.addon.gpu.context").ensure_gpu()
+    scene = bpy.context.scene
+    ball = bpy.data.objects.new("Ball", None)
+    scene.collection.objects.link(ball)
+    ball.sdf.kind, ball.sdf.primitive = "PRIMITIVE", "SPHERE"
+    cam = bpy.data.objects.new("Cam", bpy.data.cameras.new("Cam"))
+    scene.collection.objects.link(cam)
+    cam.location, cam.rotation_euler = (0.0, -6.0, 0.0), (1.5707963, 0.0, 0.0)
+    scene.camera = cam
+    scene.render.resolution_x, scene.render.resolution_y = 64, 48
+    out = os.path.join(tempfile.mkdtemp(), "ball.exr")
+    assert bpy.ops.sdf.bake(filepath=out) == {"FINISHED"}
+    import OpenImageIO as oiio
+    img = oiio.ImageInput.open(out)
+    z = img.read_image(oiio.FLOAT)[..., list(img.spec().channelnames).index("Z")]
+    hit = (z < 1e9).mean()
+    assert 0.05 < hit < 0.5, hit  # a unit ball 6 units away at 64x48
     print("INSTALL-OK")
 """)
 
 
 def test_build_validate_install(tmp_path):
-    build = subprocess.run([sys.executable, BLENDER_EXT, "build", "--source-dir", ROOT, "--output-dir", str(tmp_path)],
-                           capture_output=True, text=True)
+    """./sdf build writes the zip (only what runs: the manifest, the add-on
+    and its GLSL); it validates, installs into bpy, and bakes a frame."""
+    build = subprocess.run([os.path.join(ROOT, "sdf"), "build", "--output-dir", str(tmp_path)],
+                           capture_output=True, text=True, timeout=300)
     assert build.returncode == 0, build.stdout + build.stderr
+    assert "sdf build: wrote" in build.stdout and "Install from Disk" in build.stdout
     (zip_path,) = glob.glob(str(tmp_path / "*.zip"))
     names = zipfile.ZipFile(zip_path).namelist()
     assert "blender_manifest.toml" in names and "__init__.py" in names
     assert "glsl/sd_sphere.glsl" in names and "addon/core/codegen.py" in names
-    assert not [n for n in names if n.startswith((".venv", "tests/", "tools/", ".git/", ".hypothesis"))]
+    assert {n.split("/")[0] for n in names} == {"blender_manifest.toml", "__init__.py", "addon", "glsl"}, names
     val = subprocess.run([sys.executable, BLENDER_EXT, "validate", zip_path], capture_output=True, text=True)
     assert val.returncode == 0, val.stdout + val.stderr
     script = tmp_path / "install.py"
