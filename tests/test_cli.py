@@ -180,3 +180,86 @@ def test_bad_polynomial_exits_2_naming_the_object(scene_file, tmp_path):
     (line,) = errors(res)
     assert line.startswith("sdf bake: object 'Wavy': polynomial: function 'sin'")
     assert not (tmp_path / "x.exr").exists()
+
+
+ANIMATED = GOOD_SCENE + textwrap.dedent("""
+    # the camera flies in: 6 units from the ball at frame 1, 3 at frame 3
+    for f, y in ((1, -6.0), (3, -3.0)):
+        cam.location = (0, y, 0)
+        cam.keyframe_insert("location", frame=f)
+    scene.render.resolution_x, scene.render.resolution_y = 32, 24
+""")
+
+
+def _ball_depth(distance: float) -> float:
+    """Planar depth where the ray through pixel (16, 12) of a 32x24 image
+    (50 mm lens, 36 mm sensor, horizontal fit) from ``distance`` in front of
+    the unit ball at the origin meets it: |o + s d|^2 = 1 with d's forward
+    component 1, so s is the planar depth."""
+    tan_x = 18.0 / 50.0
+    dx = ((16 + 0.5) / 32 * 2 - 1) * tan_x
+    dz = ((24 - 12 - 0.5) / 24 * 2 - 1) * tan_x * 24 / 32
+    d = np.array([dx, 1.0, dz])
+    o = np.array([0.0, -distance, 0.0])
+    a, b, c = d @ d, 2 * o @ d, o @ o - 1.0
+    return float((-b - np.sqrt(b * b - 4 * a * c)) / (2 * a))
+
+
+def _centre_depth(path) -> float:
+    import OpenImageIO as oiio
+    img = oiio.ImageInput.open(str(path))
+    names = list(img.spec().channelnames)
+    z = img.read_image(oiio.FLOAT)[..., names.index("Z")]
+    img.close()
+    return float(z[12, 16])
+
+
+def test_frame_ranges_bake_numbered_files_resume_and_summarise(scene_file, tmp_path):
+    """--frames: every frame's own animated camera, #### numbering, files of
+    the user's mode; a second run skips what exists, --overwrite bakes
+    again; a malformed range is refused before anything is written."""
+    script = scene_file(ANIMATED)
+    out = tmp_path / "frames" / "ball_####.exr"
+    out.parent.mkdir()
+    res = sdf("bake", script, "--out", str(out), "--frames", "1-3")
+    assert res.returncode == 0, res.stderr
+    names = sorted(os.listdir(out.parent))
+    assert names == ["ball_0001.exr", "ball_0002.exr", "ball_0003.exr"]
+    # the camera 6, 4.5 and 3 units from the ball (Bezier keys ease in and
+    # out symmetrically, so frame 2 is halfway): planar depth of the pixel's hit
+    expected = [_ball_depth(d) for d in (6.0, 4.5, 3.0)]
+    np.testing.assert_allclose([_centre_depth(out.parent / n) for n in names], expected, rtol=1e-5)
+    assert res.stdout.splitlines()[-1].startswith("sdf bake: 3 written, 0 skipped, 0 failed")
+    assert all(os.stat(out.parent / n).st_mode & 0o777 == 0o666 & ~_umask() for n in names)
+    res = sdf("bake", script, "--out", str(out), "--frames", "2-4")
+    assert res.returncode == 0 and res.stdout.splitlines()[-1].startswith("sdf bake: 1 written, 2 skipped, 0 failed")
+    assert "frame 2 (1/3): skipped" in res.stderr and os.path.isfile(out.parent / "ball_0004.exr")
+    before = os.stat(out.parent / "ball_0002.exr").st_mtime_ns
+    res = sdf("bake", script, "--out", str(out), "--frames", "2", "--overwrite")
+    assert res.returncode == 0 and os.stat(out.parent / "ball_0002.exr").st_mtime_ns != before
+    for bad, why in (("3-1", "ends before it starts"), ("", "empty"), ("1-x", "cannot read")):
+        res = sdf("bake", script, "--out", str(tmp_path / "other_####.exr"), "--frames", bad)
+        assert res.returncode == 2 and why in res.stderr, (bad, res.stderr)
+    assert not list(tmp_path.glob("other_*"))
+
+
+def _umask() -> int:
+    mask = os.umask(0)
+    os.umask(mask)
+    return mask
+
+
+def test_a_frame_that_fails_is_reported_and_the_others_are_written(scene_file, tmp_path):
+    """The camera goes missing at frame 2 (a frame-change handler in the
+    scene): that frame fails clearly, frames 1 and 3 are written, and the
+    exit code is 3."""
+    script = scene_file(ANIMATED + textwrap.dedent("""
+        def lose_camera(scene, *_):
+            scene.camera = None if scene.frame_current == 2 else bpy.data.objects["Cam"]
+        bpy.app.handlers.frame_change_pre.append(lose_camera)
+    """))
+    res = sdf("bake", script, "--out", str(tmp_path / "b_##.exr"), "--frames", "1-3")
+    assert res.returncode == 3, res.stderr
+    assert "sdf bake: frame 2 (2/3): scene 'Scene' has no camera" in res.stderr
+    assert sorted(p.name for p in tmp_path.glob("b_*.exr")) == ["b_01.exr", "b_03.exr"]
+    assert res.stdout.splitlines()[-1].startswith("sdf bake: 2 written, 0 skipped, 1 failed (frames 2)")

@@ -332,4 +332,12 @@ MUTATIONS = [
     # output files (issue 10)
     M("output-keeps-temp-file-mode", "addon/output/image_io.py", "        os.chmod(tmp, 0o666 & ~_umask())\n", "",
       ("test_output.py",)),
+    M("frames-resume-ignores-overwrite", "addon/blender/cli.py",
+      "if not args.overwrite and all(os.path.isfile(p) for p in paths):", "if all(os.path.isfile(p) for p in paths):",
+      ("test_cli.py",)),
+    M("frames-not-set", "addon/blender/cli.py", "        scene.frame_set(f)\n", "", ("test_cli.py",)),
+    M("frame-padding-one-short", "addon/core/frames.py", "    width = run.end() - run.start()\n",
+      "    width = run.end() - run.start() - 1\n", ("core/test_frames.py",)),
+    M("failed-frame-exits-0", "addon/blender/cli.py", "    return 3 if written or skipped else 2", "    return 0",
+      ("test_cli.py",)),
 ]

@@ -1,20 +1,25 @@
 # SPDX-License-Identifier: GPL-3.0-or-later
 """The ``sdf`` command line: ``blender -b file.blend -c sdf bake --out FILE``.
 
-Exit codes: 0 done, 2 bad input (one-line reason on stderr).
+Exit codes: 0 done; 2 bad input (one-line reason on stderr); 3 a frame of a
+``--frames`` bake failed but others were written (or were already there).
 """
 from __future__ import annotations
 
 import argparse
+import os
 import sys
 import time
 from typing import Sequence
 
 import bpy
 
+from ..core.frames import FrameRangeError, frame_path, parse_frames
+from ..output.image_io import OutputError, check_writable
 from .bake import BakeError, bake
 
-USAGE = "sdf bake --out FILE [--width W] [--height H] [--samples N] [--scene NAME]"
+USAGE = ("sdf bake --out FILE [--width W] [--height H] [--samples N] [--scene NAME] "
+         "[--frames RANGE [--overwrite]]")
 
 
 class UsageError(Exception):
@@ -43,6 +48,9 @@ def bake_parser(prog: str = "sdf bake") -> argparse.ArgumentParser:
     p.add_argument("--height", type=_positive)
     p.add_argument("--samples", type=_positive)
     p.add_argument("--scene", help="scene name (default: the active scene)")
+    p.add_argument("--frames", help="bake these frames to numbered files: 1-250, 1-250,300,310-320x2; "
+                                    "# in --out is the frame number (#### is zero-padded to 4)")
+    p.add_argument("--overwrite", action="store_true", help="with --frames: bake frames whose files exist too")
     return p
 
 
@@ -82,8 +90,15 @@ def run_bake(args: argparse.Namespace) -> int:
         if scene is None:
             print(f"sdf bake: no scene named '{args.scene}'", file=sys.stderr)
             return 2
+    if args.frames is not None:
+        return run_frames(scene, args)
+    if args.overwrite:
+        print("sdf bake: --overwrite goes with --frames (a single frame is always written)", file=sys.stderr)
+        return 2
+    # a # in the path is the frame number, here the scene's current frame
+    paths = [frame_path(p, scene.frame_current) if "#" in os.path.basename(p) else p for p in args.out]
     try:
-        res = bake(scene, args.out, args.width, args.height, args.samples, TerminalProgress())
+        res = bake(scene, paths, args.width, args.height, args.samples, TerminalProgress())
     except BakeError as exc:
         print(f"sdf bake: {exc}", file=sys.stderr)
         return 2
@@ -92,6 +107,56 @@ def run_bake(args: argparse.Namespace) -> int:
     print(f"sdf bake: wrote {', '.join(res.paths)} ({res.width}x{res.height}, {res.seconds:.2f} s, "
           f"{res.mean_steps:.1f} steps/pixel)")
     return 0
+
+
+def run_frames(scene, args: argparse.Namespace) -> int:
+    """``--frames``: each frame set on the scene (animation, drivers, the
+    camera included) and baked to its numbered files, each written
+    atomically. Frames whose files all exist are skipped unless
+    ``--overwrite``. A frame that fails is reported and the others go on;
+    an output that fails (a full disk) stops the bake. Ends with a summary."""
+    try:
+        frames = parse_frames(args.frames)
+    except FrameRangeError as exc:
+        print(f"sdf bake: {exc}", file=sys.stderr)
+        return 2
+    try:
+        for p in args.out:  # the folder and format, before anything renders
+            check_writable(frame_path(bpy.path.abspath(p), frames[0]))
+    except OutputError as exc:
+        print(f"sdf bake: {exc}", file=sys.stderr)
+        return 2
+    written = skipped = 0
+    failed: list[int] = []
+    start = time.perf_counter()
+    for i, f in enumerate(frames, start=1):
+        paths = [frame_path(bpy.path.abspath(p), f) for p in args.out]
+        where = f"frame {f} ({i}/{len(frames)})"
+        if not args.overwrite and all(os.path.isfile(p) for p in paths):
+            skipped += 1
+            print(f"sdf bake: {where}: skipped, {paths[0]} exists (--overwrite bakes it again)", file=sys.stderr)
+            continue
+        scene.frame_set(f)
+        try:
+            res = bake(scene, paths, args.width, args.height, args.samples)
+        except BakeError as exc:
+            print(f"sdf bake: {where}: {exc}", file=sys.stderr)
+            failed.append(f)
+            if isinstance(exc.__cause__, OutputError):
+                print("sdf bake: stopped: the output cannot be written (no partial frame is left)", file=sys.stderr)
+                break
+            continue
+        written += 1
+        for p in res.problems:
+            print(f"sdf bake: {where}: warning: {p}", file=sys.stderr)
+        print(f"sdf bake: {where}: wrote {', '.join(res.paths)} ({res.seconds:.2f} s)", flush=True)
+    left = len(frames) - written - skipped - len(failed)
+    print(f"sdf bake: {written} written, {skipped} skipped, {len(failed)} failed"
+          + (f" (frames {', '.join(map(str, failed))})" if failed else "")
+          + (f", {left} not baked" if left else "") + f" in {time.perf_counter() - start:.1f} s")
+    if not failed:
+        return 0
+    return 3 if written or skipped else 2
 
 
 def main(argv: Sequence[str]) -> int:

@@ -5,7 +5,8 @@ extension straight from this source tree, runs a scene script and bakes it
 through the extension's own ``sdf`` command.
 
 Run as a script: ``python addon/blender/standalone.py bake SCENE.py --out FILE``.
-Exit codes: 0 done, 1 the scene script raised, 2 bad input.
+Exit codes: 0 done, 1 the scene script raised, 2 bad input, 3 some frames of a
+--frames bake failed.
 """
 from __future__ import annotations
 
@@ -72,7 +73,8 @@ def enable_from_source(reset: bool = True):
 
 
 def _usage() -> int:
-    print("usage: sdf bake SCENE.py --out FILE [--width W] [--height H] [--samples N]", file=sys.stderr)
+    print("usage: sdf bake SCENE.py --out FILE [--width W] [--height H] [--samples N] [--frames RANGE [--overwrite]]",
+          file=sys.stderr)
     return 2
 
 
