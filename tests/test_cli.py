@@ -263,3 +263,67 @@ def test_a_frame_that_fails_is_reported_and_the_others_are_written(scene_file, t
     assert "sdf bake: frame 2 (2/3): scene 'Scene' has no camera" in res.stderr
     assert sorted(p.name for p in tmp_path.glob("b_*.exr")) == ["b_01.exr", "b_03.exr"]
     assert res.stdout.splitlines()[-1].startswith("sdf bake: 2 written, 0 skipped, 1 failed (frames 2)")
+
+
+def test_a_full_disk_stops_the_bake_and_leaves_no_partial_frame(scene_file, tmp_path):
+    """A file-size limit (RLIMIT_FSIZE: writes past it fail as on a full
+    disk) that frame 3's EXR exceeds: frames 1 and 2 are written, frame 3
+    fails with the write's reason, the bake stops there, and neither frame
+    3 nor a temporary file is left."""
+    import resource
+
+    script = scene_file(ANIMATED.replace("(3, -3.0)", "(3, -1.6)"))
+    sizes = []
+    for limit in (None, 0):
+        out = tmp_path / ("free" if limit is None else "full")
+        out.mkdir()
+        if limit == 0:  # between frame 2's size and frame 3's
+            limit = (sizes[1] + sizes[2]) // 2
+
+        def cap(limit=limit):
+            if limit:
+                resource.setrlimit(resource.RLIMIT_FSIZE, (limit, limit))
+
+        res = subprocess.run([os.path.join(ROOT, "sdf"), "bake", script, "--out", str(out / "b_####.exr"),
+                              "--frames", "1-4"], cwd=ROOT, capture_output=True, text=True, timeout=300,
+                             preexec_fn=cap)
+        if not sizes:
+            assert res.returncode == 0, res.stderr
+            sizes = [os.path.getsize(out / f"b_000{f}.exr") for f in (1, 2, 3, 4)]
+            assert sizes[0] < sizes[1] < sizes[2], sizes  # the ball fills more of each frame
+            continue
+        assert res.returncode == 3, res.stderr
+        assert "sdf bake: frame 3 (3/4): cannot write" in res.stderr and "stopped" in res.stderr
+        assert sorted(os.listdir(out)) == ["b_0001.exr", "b_0002.exr"]
+        assert res.stdout.splitlines()[-1].startswith("sdf bake: 2 written, 0 skipped, 1 failed (frames 3), 1 not baked")
+
+
+def test_a_killed_bake_leaves_only_whole_frames_and_resumes(scene_file, tmp_path):
+    """kill -9 while frames render: every file under a frame's own name is
+    a whole EXR (each is written to a temporary name and renamed), and the
+    next run bakes only what is missing."""
+    import signal
+    import time as _time
+
+    import OpenImageIO as oiio
+
+    script = scene_file(ANIMATED.replace("32, 24", "480, 360") + "\nscene.sdf.samples = 16\n")
+    out = tmp_path / "b_####.exr"
+    proc = subprocess.Popen([os.path.join(ROOT, "sdf"), "bake", script, "--out", str(out), "--frames", "1-6"],
+                            cwd=ROOT, stdout=subprocess.PIPE, stderr=subprocess.PIPE, start_new_session=True)
+    deadline = _time.monotonic() + 120
+    while not (tmp_path / "b_0001.exr").exists() and _time.monotonic() < deadline:
+        _time.sleep(0.05)
+    _time.sleep(0.2)  # into the next frame's render or write
+    os.killpg(proc.pid, signal.SIGKILL)
+    proc.wait()
+    done = sorted(p.name for p in tmp_path.glob("b_*.exr"))
+    assert "b_0001.exr" in done and len(done) < 6, done
+    for name in done:
+        img = oiio.ImageInput.open(str(tmp_path / name))
+        assert img is not None and img.read_image(oiio.FLOAT).shape == (360, 480, 12), name
+        img.close()
+    res = sdf("bake", script, "--out", str(out), "--frames", "1-6")
+    assert res.returncode == 0, res.stderr
+    assert res.stdout.splitlines()[-1].startswith(f"sdf bake: {6 - len(done)} written, {len(done)} skipped, 0 failed")
+    assert sorted(p.name for p in tmp_path.glob("b_*.exr")) == [f"b_000{f}.exr" for f in range(1, 7)]

@@ -340,4 +340,6 @@ MUTATIONS = [
       "    width = run.end() - run.start() - 1\n", ("core/test_frames.py",)),
     M("failed-frame-exits-0", "addon/blender/cli.py", "    return 3 if written or skipped else 2", "    return 0",
       ("test_cli.py",)),
+    M("cut-short-frame-renamed-in", "addon/output/image_io.py", "        problem = _last_rows_problem(oiio, tmp, h)\n",
+      "        problem = \"\"\n", ("test_cli.py",)),
 ]

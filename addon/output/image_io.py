@@ -34,6 +34,20 @@ class DisplayTransform:
     gamma: float = 1.0
 
 
+def _last_rows_problem(oiio, path: str, height: int) -> str:
+    """'' when the image's last row reads back, else why not (cheap: one
+    compressed block)."""
+    inp = oiio.ImageInput.open(path)
+    if inp is None:
+        return oiio.geterror() or "it does not open"
+    try:
+        spec = inp.spec()
+        rows = inp.read_scanlines(0, 0, height - 1, height, 0, 0, spec.nchannels, oiio.FLOAT)
+        return "" if rows is not None else (inp.geterror() or "its last rows do not read")
+    finally:
+        inp.close()
+
+
 def _umask() -> int:
     """The process's file-creation mask (reading it means setting it)."""
     mask = os.umask(0o022)
@@ -160,9 +174,15 @@ def write_image(
                 ok = ok and out.write_scanlines(y0, y1, 0, part)
         else:
             ok = out.write_image(data.astype(np.float32))
-        out.close()
-        if not ok:
+        closed = out.close()
+        if not (ok and closed):
             raise OutputError(f"cannot write {path}: {out.geterror() or oiio.geterror()}")
+        # a write that fails at the end (a full disk, a file-size limit) is not
+        # always reported by the writer: the last rows, read back, say whether
+        # the file is whole before it takes the frame's name
+        problem = _last_rows_problem(oiio, tmp, h)
+        if problem:
+            raise OutputError(f"cannot write {path}: the file came out cut short (is the disk full?): {problem}")
         # mkstemp creates 0600; a frame gets what the user's umask gives a
         # file made the usual way (0644 under 022), so that other users of
         # shared storage (compositing, review, a farm's other jobs) can read it
