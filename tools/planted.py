@@ -342,4 +342,7 @@ MUTATIONS = [
       ("test_cli.py",)),
     M("cut-short-frame-renamed-in", "addon/output/image_io.py", "        problem = _last_rows_problem(oiio, tmp, h)\n",
       "        problem = \"\"\n", ("test_cli.py",)),
+    # the Flamenco job type (README "Render farms")
+    M("flamenco-chunk-not-passed", "farm/flamenco/sdf_bake.js", '"--frames", chunk]', '"--frames", settings.frames]',
+      ("test_flamenco.py",)),
 ]

@@ -1,0 +1,73 @@
+# SPDX-License-Identifier: GPL-3.0-or-later
+"""The Flamenco job type (farm/flamenco/sdf_bake.js), compiled under Node.js
+with stand-ins for Flamenco's globals (tests/flamenco_harness.js): the
+tasks cover the frame range exactly once, and every command line is a bake
+the extension's CLI accepts."""
+from __future__ import annotations
+
+import json
+import os
+import shutil
+import subprocess
+
+import pytest
+
+ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
+JOB_TYPE = os.path.join(ROOT, "farm", "flamenco", "sdf_bake.js")
+NODE = shutil.which("node") or shutil.which("nodejs")
+
+
+def compile_job(**settings) -> dict:
+    assert NODE, "Node.js runs the Flamenco job type's tests: install it (apt-get install nodejs)"
+    base = {"frames": "1-250", "chunk_size": 10, "render_output_root": "/farm/renders/shot010",
+            "file_name": "shot010_####.exr", "samples": 0, "scene": "Scene", "blendfile": "/farm/shot010.blend"}
+    res = subprocess.run([NODE, os.path.join(ROOT, "tests", "flamenco_harness.js"), JOB_TYPE,
+                          json.dumps({**base, **settings})], capture_output=True, text=True, timeout=60)
+    assert res.returncode == 0, res.stderr
+    return json.loads(res.stdout)
+
+
+def test_a_ten_thousand_frame_job_becomes_a_thousand_tasks_that_cover_it_once(ext_mod):
+    frames = ext_mod("addon.core.frames")
+    cli = ext_mod("addon.blender.cli")
+    job = compile_job(frames="1-10000", chunk_size=10, samples=16)
+    assert job["error"] is None and job["label"] == "SDF Bake"
+    assert {"frames", "chunk_size", "render_output_root", "file_name", "blendfile"} <= set(job["settings"])
+    tasks = job["tasks"]
+    assert len(tasks) == 1000
+    covered = []
+    for task in tasks:
+        (cmd,) = task["commands"]
+        p = cmd["params"]
+        assert task["type"] == "blender" and cmd["type"] == "blender-render"
+        assert p["exe"] == "{blender}" and p["exeArgs"] == "{blenderArgs}" and p["blendfile"] == "/farm/shot010.blend"
+        args = p["args"]
+        assert args[:3] == ["-c", "sdf", "bake"]
+        parsed = cli.parse_bake_args(args[3:])  # what `blender -c sdf` hands the extension's command
+        assert parsed.out == ["/farm/renders/shot010/shot010_####.exr"] and parsed.samples == 16
+        assert parsed.scene == "Scene" and not parsed.overwrite
+        chunk = frames.parse_frames(parsed.frames)
+        assert len(chunk) == 10 and task["name"] == f"sdf-bake-{parsed.frames}"
+        covered += chunk
+    assert covered == list(range(1, 10001))
+
+
+def test_irregular_ranges_chunk_as_flamenco_does_and_the_bake_reads_every_chunk(ext_mod):
+    frames = ext_mod("addon.core.frames")
+    job = compile_job(frames="1-10,20-25,40", chunk_size=4)
+    chunks = [t["commands"][0]["params"]["args"][6] for t in job["tasks"]]
+    assert chunks == ["1-4", "5-8", "9,10,20,21", "22-25", "40"]
+    assert [f for c in chunks for f in frames.parse_frames(c)] == list(range(1, 11)) + list(range(20, 26)) + [40]
+    # the scene's own samples unless the job sets some
+    assert "--samples" not in job["tasks"][0]["commands"][0]["params"]["args"]
+
+
+@pytest.mark.parametrize("settings, message", [
+    (dict(file_name="shot.exr"), "needs a run of #"),
+    (dict(file_name="shot_####.jpg"), "must end in .exr or .png"),
+    (dict(chunk_size=-3), "chunk_size must be at least 1"),
+    (dict(chunk_size=0), "chunk_size must be at least 1"),
+])
+def test_bad_settings_are_refused_with_a_reason(settings, message):
+    job = compile_job(**settings)
+    assert job["tasks"] == [] and message in job["error"]
