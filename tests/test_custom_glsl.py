@@ -128,9 +128,19 @@ BROKEN = {
 }
 
 
+# Blender 4.5's log gives this error neither a line number nor a source
+# line (it echoes one only for some errors): the message names the Text
+# alone. (4.2's and 5.0's logs number every error.)
+LINELESS_IN_4_5 = {"type error": "Text 'bad.glsl': initializer of type vec3 cannot be assigned"}
+
+
 @pytest.mark.parametrize("case", sorted(BROKEN))
 def test_a_broken_text_is_reported_with_its_line_and_stops_a_bake(builder, ext_mod, texts, case):
+    import bpy
+
     body, expected = BROKEN[case]
+    if (4, 5) <= bpy.app.version[:2] < (5, 0):
+        expected = LINELESS_IN_4_5.get(case, expected)
     builder.empty("Ball", "PRIMITIVE", primitive="SPHERE", radius=0.5)
     obj = builder.empty("Mine", "CUSTOM", location=(2, 0, 0), text=texts("bad.glsl", body))
     builder.camera((0, -6, 0), (math.radians(90), 0, 0), width=32, height=24)

@@ -9,7 +9,11 @@ import stat
 import subprocess
 
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
-REQS_LINE = next(l for l in open(os.path.join(ROOT, "sdf")) if l.startswith("REQS=")).split("=", 1)[1].strip().strip('"')
+_LAUNCHER_LINES = open(os.path.join(ROOT, "sdf")).read().splitlines()
+# the requirements of the default venv: REQS with the first of BPY_VERSIONS
+_DEFAULT_BPY = next(l for l in _LAUNCHER_LINES if l.startswith("BPY_VERSIONS=")).split("=", 1)[1].strip('"').split()[0]
+REQS_LINE = next(l for l in _LAUNCHER_LINES if l.startswith("REQS=")).split("=", 1)[1].strip().strip('"').replace(
+    "$BPY_VERSION", _DEFAULT_BPY)
 
 
 def _copy_launcher(tmp_path):
@@ -72,3 +76,27 @@ def test_the_launcher_keeps_blas_threads_and_huge_pages_off_unless_set(tmp_path)
            "NUMPY_MADVISE_HUGEPAGE": "1"}
     res = subprocess.run(["/bin/sh", launcher, "bake", "x.py"], capture_output=True, text=True, env=env, timeout=60)
     assert res.stdout.strip() == "blas=4 hugepage=1", res.stdout + res.stderr
+
+
+def test_all_versions_runs_the_suite_once_per_tested_blender(tmp_path):
+    """./sdf test --all-versions: the suite under each of BPY_VERSIONS, each
+    in its own venv (the default one in .venv), and a failure in any fails
+    the whole run."""
+    launcher = _copy_launcher(tmp_path)
+    versions = next(l for l in _LAUNCHER_LINES if l.startswith("BPY_VERSIONS=")).split("=", 1)[1].strip('"').split()
+    assert len(versions) >= 2 and versions[0].startswith("5.") and any(v.startswith("4.5.") for v in versions)
+    for i, v in enumerate(versions):
+        venv = tmp_path / (".venv" if i == 0 else f".venv-bpy-{v}")
+        (venv / "bin").mkdir(parents=True)
+        fake = venv / "bin" / "python"
+        code = 1 if v == versions[-1] else 0
+        fake.write_text(f'#!/bin/sh\necho "suite with bpy {v}: $*"\nexit {code}\n')
+        fake.chmod(stat.S_IRWXU)
+        reqs = REQS_LINE.replace(f"bpy=={versions[0]}", f"bpy=={v}")
+        for marker in (".sdf-reqs", ".sdf-gl-ok"):
+            (venv / marker).write_text(reqs + "\n")
+    res = _run(launcher, os.environ["PATH"], "test", "--all-versions", "-k", "x")
+    ran = [l for l in res.stdout.splitlines() if l.startswith("suite with bpy")]
+    assert [l.split(":")[0] for l in ran] == [f"suite with bpy {v}" for v in versions], res.stdout + res.stderr
+    assert all(l.endswith("-k x") for l in ran)  # the arguments reach pytest each time
+    assert res.returncode == 1 and f"the suite failed against bpy {versions[-1]}" in res.stderr

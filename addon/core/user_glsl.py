@@ -209,10 +209,13 @@ WRAPPER_LINE = 1_000_000
 
 
 def check_source(code: UserCode) -> str:
-    """A fragment shader holding only the Text (lines numbered as in the
-    Text) and a main() that calls its entry point: what Blender compiles to
-    check one Text on its own, where no add-on name is visible to it."""
-    return (f"#line 1\n{code.source}\n#line {WRAPPER_LINE}\n"
+    """A fragment shader holding only the Text (first, so its lines are
+    numbered as in the Text) and a main() that calls its entry point: what
+    Blender compiles to check one Text on its own, where no add-on name is
+    visible to it. (No ``#line 1``: Blender 5.0 numbers a log from the
+    fragment source's start anyway, and 4.5 echoed the wrong source line
+    with it.)"""
+    return (f"{code.source}\n#line {WRAPPER_LINE}\n"
             f"void main()\n{{\n  out_color = vec4({code.entry}(vec3(0.0)));\n}}\n")
 
 
@@ -225,12 +228,51 @@ _LOG_LINE = (
 )
 
 
-def compile_errors(log: str, prefix: str) -> list[tuple[int | None, str]]:
+# Blender 4.5's log: errors without numbers ("| Error: ..."), some after
+# the source line they concern, echoed as "  258 |   return lenght(p);".
+_LOG_ECHO = re.compile(r"^\s*(\d+) \| (.*)$")
+_LOG_BARE = re.compile(r"\|\s*(?:Error|error): (.+)$")
+
+
+def _echoed_line(text: str, source: str | None) -> int | None:
+    """The Text's line whose text a log echoed (first match), or None."""
+    if source is None or not text.strip():
+        return None
+    for i, row in enumerate(source.splitlines(), start=1):
+        if row.rstrip() == text.rstrip():
+            return i
+    return None
+
+
+def compile_errors(log: str, prefix: str, source: str | None = None) -> list[tuple[int | None, str]]:
     """The errors in a compiler log of :func:`check_source`: (line in the
     Text, or 0 for the wrapper's call of sdf(), message with the prefix
-    removed)."""
+    removed). ``source``, the prefixed Text, places the errors of logs that
+    only echo the source line (Blender 4.5); an error before any echo takes
+    the next echoed line, and one with none is left without a line."""
     out: list[tuple[int | None, str]] = []
+    pending: list[str] = []
+    echoed: int | None = None
     for row in log.splitlines():
+        if re.match(r"^\s*\|\s*$", row):  # an empty echo: the errors after it have no line
+            echoed = None
+            continue
+        m = _LOG_ECHO.match(row)
+        if m and not any(p.search(row) for p in _LOG_LINE):
+            echoed = _echoed_line(m.group(2), source)
+            if echoed is not None:
+                out += [(echoed, msg) for msg in pending if (echoed, msg) not in out]
+                pending = []
+            continue
+        bare = _LOG_BARE.search(row)
+        if bare and not any(p.search(row) for p in _LOG_LINE):
+            message = bare.group(1).replace("\0", "").replace(prefix, "").strip()
+            if echoed is not None:
+                if (echoed, message) not in out:
+                    out.append((echoed, message))
+            else:
+                pending.append(message)
+            continue
         for pattern in _LOG_LINE:
             m = pattern.search(row)
             if m is None:
@@ -241,6 +283,7 @@ def compile_errors(log: str, prefix: str) -> list[tuple[int | None, str]]:
             if item not in out:
                 out.append(item)
             break
+    out += [(None, msg) for msg in pending if (None, msg) not in out]
     return out
 
 

@@ -165,7 +165,8 @@ class Renderer:
             info.fragment_out(2, "VEC4", "out_stats")
             if program.albedo_out:
                 info.fragment_out(3, "VEC4", "out_albedo")
-            info.depth_write("ANY")
+            if hasattr(info, "depth_write"):  # Blender 4.3+; 4.2 takes gl_FragDepth as it is
+                info.depth_write("ANY")
         info.vertex_source(program.vertex_source)
         info.fragment_source(program.fragment_source)
         self.compile_count += 1
@@ -203,7 +204,7 @@ class Renderer:
                 failure = exc
         errors = []
         if failure is not None:
-            errors = (user_glsl.compile_errors(log.text, code.prefix)
+            errors = (user_glsl.compile_errors(log.text, code.prefix, code.source)
                       or [(None, "the compiler rejected it and gave no message")])
         self._user_checks[digest] = errors
         return errors
@@ -225,7 +226,8 @@ class Renderer:
             info.push_constant("VEC2", "target_size")
             info.push_constant("FLOAT", "weight")
             info.push_constant("FLOAT", "srgb_target")
-            info.depth_write("ANY")
+            if hasattr(info, "depth_write"):  # Blender 4.3+; 4.2 takes gl_FragDepth as it is
+                info.depth_write("ANY")
         elif name == "accumulate":
             info.sampler(0, "FLOAT_2D", "source_tex")
             info.push_constant("FLOAT", "scale")

@@ -127,6 +127,25 @@ def test_compile_logs_map_back_to_the_text():
     assert user_glsl.compile_errors("ERROR: 0:4: 'u0_x' : undeclared identifier", "u0_") == \
         [(4, "'x' : undeclared identifier")]
     assert user_glsl.compile_errors("warning only: nothing here", "u0_") == []
+    # Blender 4.5: errors without numbers, placed by the source line echoed
+    # after them (matched in the Text), or left without a line
+    source = "// a sphere\nfloat u0_sdf(vec3 p)\n{\n  return lenght(p) - 1.0;\n}\n"
+    blender45 = """ERROR (gpu.shader): pyGPU_Shader FragShader:
+      |
+      | Error: no function with name 'lenght'
+      | Error: operands to arithmetic operators must be numeric
+      |
+  258 |   return lenght(p) - 1.0;
+      |   ^
+      | Error: could not implicitly convert return value to float, in function `u0_sdf'
+"""
+    assert user_glsl.compile_errors(blender45, "u0_", source) == [
+        (4, "no function with name 'lenght'"), (4, "operands to arithmetic operators must be numeric"),
+        (4, "could not implicitly convert return value to float, in function `sdf'")]
+    lone = "ERROR (gpu.shader): pyGPU_Shader FragShader:\n      |\n      | Error: initializer of type vec3\n"
+    assert user_glsl.compile_errors(lone, "u0_", source) == [(None, "initializer of type vec3")]
+    assert user_glsl.error_text("a.glsl", [(None, "initializer of type vec3")]) == \
+        "Text 'a.glsl': initializer of type vec3"
     assert user_glsl.error_text("a.glsl", [(0, "no matching function")]).startswith(
         "Text 'a.glsl': sdf() cannot be called as float sdf(vec3 p)")
     assert "gave no message" in user_glsl.error_text("a.glsl", [])
@@ -135,7 +154,7 @@ def test_compile_logs_map_back_to_the_text():
 def test_the_check_shader_holds_only_the_text_numbered_as_written():
     code = user_glsl.prepare("float sdf(vec3 p)\n{\n  return 1.0;\n}\n", "u0_")
     src = user_glsl.check_source(code)
-    assert src.startswith("#line 1\nfloat u0_sdf(vec3 p)\n")
+    assert src.startswith("float u0_sdf(vec3 p)\n")  # the Text's line 1 is the source's
     assert f"#line {user_glsl.WRAPPER_LINE}\n" in src and "u0_sdf(vec3(0.0))" in src
     assert "map" not in src and "scene" not in src
 
