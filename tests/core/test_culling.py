@@ -62,6 +62,9 @@ def test_planes_and_their_unions_are_unbounded():
     assert bounds.bound(ir.Operation("u", "UNION", 0.0, [ball, plane])) is None
     inter = bounds.bound(ir.Operation("i", "INTERSECTION", 0.0, [plane, ball]))
     assert inter is not None and inter[1] == 1.0  # inside the ball
+    # an intersection lies inside its smallest operand: the tightest bound is kept
+    big = ir.Primitive("big", "SPHERE", np.eye(4), radius=3.0)
+    assert bounds.bound(ir.Operation("i2", "INTERSECTION", 0.0, [big, ball]))[1] == 1.0
     assert bounds.bound(ir.Operation("d", "DIFFERENCE", 0.0, [plane, ball])) is None
 
 
