@@ -98,10 +98,10 @@ def _directive_line(text: str) -> int | None:
     return None
 
 
-def _declarations(toks: list[_Token]) -> tuple[dict[str, int], list[tuple[int, int]], set[str]]:
-    """Names declared at global scope (name -> first line), the token ranges
-    of struct bodies, and the struct type names."""
-    names: dict[str, int] = {}
+def _declarations(toks: list[_Token]) -> tuple[set[str], list[tuple[int, int]], set[str]]:
+    """Names declared at global scope, the token ranges of struct bodies,
+    and the struct type names."""
+    names: set[str] = set()
     struct_bodies: list[tuple[int, int]] = []
     structs: set[str] = set()
     depth = paren = 0
@@ -133,7 +133,7 @@ def _declarations(toks: list[_Token]) -> tuple[dict[str, int], list[tuple[int, i
                 after_struct = False
             continue
         if prev is not None and prev.text == "struct":
-            names.setdefault(t.text, t.line)
+            names.add(t.text)
             structs.add(t.text)
             pending_struct = True
             continue
@@ -141,9 +141,9 @@ def _declarations(toks: list[_Token]) -> tuple[dict[str, int], list[tuple[int, i
             continue
         typed = prev.kind == "id" or prev.text == "]"
         if nxt.text == "(" and typed:
-            names.setdefault(t.text, t.line)  # a function (or its prototype)
+            names.add(t.text)  # a function (or its prototype)
         elif nxt.text in _DECLARATOR_END and (typed or prev.text == "," or (after_struct and prev.text == "}")):
-            names.setdefault(t.text, t.line)  # a global or constant
+            names.add(t.text)  # a global or constant
     return names, struct_bodies, structs
 
 
