@@ -209,3 +209,33 @@ def test_user_glsl_takes_a_generated_program_and_refuses_bad_text_in_the_generat
         codegen.generate(ir.SceneTree([_ball("C", "float f(vec3 p) { return 1.0; }", 0.0)]))
     with pytest.raises(ValueError, match="Lipschitz constant must be a positive number"):
         ir.Custom("C", np.eye(4), "float sdf(vec3 p) { return 1.0; }", lipschitz=0.0)
+
+
+def test_what_is_and_is_not_a_global_declaration():
+    """Cases mutation testing found unexercised: a global after a struct's
+    body, arrays (a size before the name), names only called or read at
+    global scope, locals and parameters inside nested braces and
+    parentheses, and GLSL's own type words."""
+    text = """\
+struct Pair { float a; float b; } pair;
+float[2] weights = float[2](0.25, 0.75);
+const float k = max(abs(-1.0), 0.5), j = min(k, 2.0);
+float helper(vec3 p, float r)
+{
+  float inner = r;
+  if ((p.x > 0.0) && (p.y > 0.0)) { float deep = inner; return deep; }
+  return (length(p) - inner) * weights[1] + pair.a * j;
+}
+float sdf(vec3 p) { return helper(p, k); }
+"""
+    code = user_glsl.prepare(text, "u0_")
+    assert code.names == ("Pair", "helper", "j", "k", "pair", "sdf", "weights")
+    src = code.source.splitlines()
+    assert src[0] == "struct u0_Pair { float a; float b; } u0_pair;"
+    assert src[1] == "float[2] u0_weights = float[2](0.25, 0.75);"
+    assert src[2] == "const float u0_k = max(abs(-1.0), 0.5), u0_j = min(u0_k, 2.0);"
+    assert src[6] == "  if ((p.x > 0.0) && (p.y > 0.0)) { float deep = inner; return deep; }"
+    assert src[7] == "  return (length(p) - inner) * u0_weights[1] + u0_pair.a * u0_j;"
+    assert src[9] == "float u0_sdf(vec3 p) { return u0_helper(p, u0_k); }"
+    # a precision statement names a type, no global (sampler types are GLSL's words too)
+    assert user_glsl.prepare("precision highp sampler2D;\nfloat sdf(vec3 p) { return 1.0; }\n", "u0_").names == ("sdf",)
