@@ -63,9 +63,9 @@ class Target:
         return np.array(buf.to_list(), dtype=np.float64).reshape(h, w, 4)[::-1]
 
 
-def draw(overlay, scene, screen_name, target, redraws=1):
-    """Call the registered draw callback for a region, as Blender would: with
-    the window showing ``scene``."""
+def draw(overlay, scene, screen_name, target, redraws=1, callback=None):
+    """Call the registered draw callback (or ``callback(context)``) for a
+    region, as Blender would: with the window showing ``scene``."""
     screen, area, region, _ = _region(screen_name)
     window = bpy.context.window_manager.windows[0]
     shown = window.scene
@@ -75,7 +75,7 @@ def draw(overlay, scene, screen_name, target, redraws=1):
             for _ in range(redraws):
                 with target.fb.bind():
                     target.fb.clear(color=(0.0, 0.0, 0.0, 0.0), depth=1.0)  # Blender redraws the region
-                    overlay._draw_callback()
+                    overlay._draw_callback() if callback is None else callback(bpy.context)
     finally:
         window.scene = shown
     return overlay.states().get(region.as_pointer())
@@ -86,9 +86,9 @@ def _ball_scene(builder, screen_name="Scripting"):
     builder.scene.sdf.viewport_samples = 1
 
 
-def _until_converged(overlay, scene, screen_name, target, limit=200):
+def _until_converged(overlay, scene, screen_name, target, limit=200, callback=None):
     for _ in range(limit):
-        state = draw(overlay, scene, screen_name, target)
+        state = draw(overlay, scene, screen_name, target, callback=callback)
         if state is not None and state.schedule.converged:
             return state
     raise AssertionError("the viewport did not converge")
@@ -113,6 +113,33 @@ def test_callback_writes_srgb_encoded_colour(builder, overlay):
     err = np.abs(stored[..., :3] - expected)[covered]
     assert err.max() <= 1.0 / 255 + 1e-3, err.max()  # 8-bit storage
     assert np.all(stored[..., 3][~(accum[..., 3] > 0)] == 0.0), "background must stay transparent"
+
+
+def test_rendered_shading_with_the_sdf_engine_draws_through_the_same_renderer(builder, overlay, ext_mod):
+    """A 3D view in Rendered shading with the SDF engine: the overlay stands
+    aside, and the engine's view_draw runs the same progressive render into
+    the viewport's display-referred buffer: the stored image is the
+    overlay's (encoded once, by the shader instead of the hardware)."""
+    engine = ext_mod("addon.blender.engine")
+    _ball_scene(builder)
+    _, area, region, _ = _region("Scripting")
+    shading = area.spaces.active.shading
+    builder.scene.render.engine = "SDF_RENDER"
+    srgb = Target(region.width, region.height)
+    _until_converged(overlay, builder.scene, "Scripting", srgb)
+    overlay.reset_states()
+    shading.type = "RENDERED"
+    try:
+        plain = Target(region.width, region.height, srgb=False)
+        assert draw(overlay, builder.scene, "Scripting", plain) is None  # the overlay drew nothing
+        assert np.all(plain.pixels() == 0.0)
+        state = _until_converged(overlay, builder.scene, "Scripting", plain, callback=engine.draw_rendered_view)
+        assert not state.error
+    finally:
+        shading.type = "SOLID"
+    a, b = srgb.pixels(), plain.pixels()
+    assert (a[..., 3] > 0.99).mean() > 0.05
+    assert np.abs(a - b).max() <= 1.0 / 255 + 1e-3  # measured: 1/255 (rounding)
 
 
 def test_each_region_keeps_its_own_state(builder, overlay):

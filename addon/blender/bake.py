@@ -43,11 +43,17 @@ def render_scene(
     height: Optional[int] = None,
     samples: Optional[int] = None,
     progress: Optional[Progress] = None,
+    depsgraph=None,
 ) -> tuple[RenderResult, list[Problem]]:
-    """Render the scene camera's view; returns the images and the scene's problems."""
+    """Render the scene camera's view; returns the images and the scene's
+    problems. ``depsgraph``: the evaluated one to read (a render engine's),
+    by default the scene's own."""
     if scene.camera is None:
         raise BakeError(f"scene '{scene.name}' has no camera: add one and make it the scene camera")
-    dg = read_scene.depsgraph_for(scene)
+    dg = depsgraph if depsgraph is not None else read_scene.depsgraph_for(scene)
+    camera_problem = read_scene.camera_problem(scene, dg)
+    if camera_problem:
+        raise BakeError(camera_problem)
     w, h = read_scene.render_size(scene, width, height)
     tree = read_scene.read_tree(scene, dg, for_render=True)
     fatal = [p for p in tree.problems if p.fatal]

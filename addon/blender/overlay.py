@@ -28,6 +28,8 @@ from ..gpu.renderer import ShaderError, get_renderer
 from . import prefs, read_scene
 from .bake import light_problems
 
+# bl_idname of the SDF render engine (engine.py), whose Rendered views draw themselves.
+ENGINE_ID = "SDF_RENDER"
 # Step budget of the cheap first pass after a change.
 PREVIEW_MAX_STEPS = 96
 # A viewport not drawn for this long no longer keeps the timer alive.
@@ -213,21 +215,35 @@ def draw_view(scene: bpy.types.Scene, view_matrix, projection_matrix, width: int
     return state
 
 
-def _draw_callback() -> None:
-    ctx = bpy.context
-    region, rv3d = ctx.region, ctx.region_data
-    if region is None or rv3d is None:
-        return
-    state = state_for(region.as_pointer())
+def draw_guarded(scene, rv3d, region, state: ViewState, srgb_target: bool) -> None:
+    """:func:`draw_view` for a real region, as its draw code calls it: an
+    error is reported once and kept in the state, never raised per frame."""
     try:
-        draw_view(ctx.scene, rv3d.view_matrix, rv3d.window_matrix, region.width, region.height, state,
-                  srgb_target=True)
+        draw_view(scene, rv3d.view_matrix, rv3d.window_matrix, region.width, region.height, state,
+                  srgb_target=srgb_target)
     except Exception as exc:  # never a traceback per frame: report once, keep the viewport alive
         if not state.error:
             traceback.print_exc()
         state.error = f"SDF viewport: {exc}"
     if state.work_remaining or any(p.custom for p in _prepared.values()):
         ensure_timer()
+
+
+def drawn_by_engine(context) -> bool:
+    """Whether this 3D view shows Rendered shading with the SDF engine,
+    which then draws the SDF scene itself (engine.draw_rendered_view)."""
+    space = context.space_data
+    shading = getattr(space, "shading", None)
+    return (shading is not None and shading.type == "RENDERED"
+            and context.scene.render.engine == ENGINE_ID)
+
+
+def _draw_callback() -> None:
+    ctx = bpy.context
+    region, rv3d = ctx.region, ctx.region_data
+    if region is None or rv3d is None or drawn_by_engine(ctx):
+        return
+    draw_guarded(ctx.scene, rv3d, region, state_for(region.as_pointer()), srgb_target=True)
 
 
 def _active_states() -> list[ViewState]:

@@ -231,7 +231,23 @@ class SDF_PG_scene(bpy.types.PropertyGroup):
                                        "GPU draw short")
 
 
-_classes = (SDF_PG_object, SDF_PG_scene)
+def _update_passes(self, context) -> None:
+    """A pass switched on or off: the compositor's Render Layers node shows
+    the engine's passes again."""
+    layer = getattr(context, "view_layer", None)
+    if layer is not None and hasattr(layer, "update_render_passes"):
+        layer.update_render_passes()
+
+
+class SDF_PG_view_layer(bpy.types.PropertyGroup):
+    """``view_layer.sdf``: the SDF render engine's own passes."""
+
+    use_pass_steps: BoolProperty(name="Steps", default=False, update=_update_passes,
+                                 description="Render pass 'SDF Steps': the sphere-tracing iterations of each "
+                                             "pixel's centre ray, to find where the tracer works hardest")
+
+
+_classes = (SDF_PG_object, SDF_PG_scene, SDF_PG_view_layer)
 
 
 def register() -> None:
@@ -239,9 +255,11 @@ def register() -> None:
         bpy.utils.register_class(c)
     bpy.types.Object.sdf = PointerProperty(type=SDF_PG_object)
     bpy.types.Scene.sdf = PointerProperty(type=SDF_PG_scene)
+    bpy.types.ViewLayer.sdf = PointerProperty(type=SDF_PG_view_layer)
 
 
 def unregister() -> None:
+    del bpy.types.ViewLayer.sdf
     del bpy.types.Scene.sdf
     del bpy.types.Object.sdf
     for c in reversed(_classes):

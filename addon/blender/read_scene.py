@@ -140,6 +140,19 @@ def custom_texts(names) -> tuple:
     return tuple(out)
 
 
+def camera_problem(scene: bpy.types.Scene, depsgraph) -> str:
+    """Why the scene camera cannot render this frame ('' when it can): it is
+    disabled in renders (an animated Disable in Renders included) or no
+    longer in the scene."""
+    cam = scene.camera
+    if cam.name not in scene.objects:
+        return f"camera '{cam.name}' is no longer in scene '{scene.name}': link it again or set another scene camera"
+    if cam.evaluated_get(depsgraph).hide_render:
+        return (f"camera '{cam.name}' is disabled in renders: enable it (Object Properties > Visibility > "
+                "Renders) or set another scene camera")
+    return ""
+
+
 def _hidden(obj, depsgraph, for_render: bool) -> bool:
     """Hidden for render, or (viewport) not visible in the depsgraph's view layer."""
     if for_render:

@@ -113,8 +113,15 @@ class _Target:
         self.width, self.height = width, height
         self.textures = [gpu.types.GPUTexture((width, height), format="RGBA32F") for _ in range(4)]
         self.depth = gpu.types.GPUTexture((width, height), format="DEPTH32F_STENCIL8")
-        self.framebuffer = gpu.types.GPUFrameBuffer(color_slots=self.textures, depth_slot=self.depth)
         self.accum = gpu.types.GPUTexture((width, height), format="RGBA32F")
+        self.bind_framebuffers()
+
+    def bind_framebuffers(self) -> None:
+        """(Re)make the framebuffers over the textures. Textures are shared
+        between Blender's GPU contexts, framebuffers are not: a render
+        engine's render runs in a context of its own, so each render makes
+        them afresh in whatever context is current."""
+        self.framebuffer = gpu.types.GPUFrameBuffer(color_slots=self.textures, depth_slot=self.depth)
         self.accum_fb = gpu.types.GPUFrameBuffer(color_slots=(self.accum,))
 
     def free(self) -> None:
@@ -293,11 +300,16 @@ class Renderer:
         return self._no_blocks
 
     def _target_for(self, width: int, height: int) -> _Target:
+        """The draw target, at least this big, with framebuffers of the current context."""
         t = self._target
         if t is None or t.width < width or t.height < height:
             if t is not None:
                 t.free()
             t = self._target = _Target(width, height)
+        else:
+            t.bind_framebuffers()
+        if self._blocks is not None:
+            self._blocks.bind_framebuffers()
         return t
 
     @staticmethod
