@@ -265,6 +265,20 @@ def test_a_frame_that_fails_is_reported_and_the_others_are_written(scene_file, t
     assert res.stdout.splitlines()[-1].startswith("sdf bake: 2 written, 0 skipped, 1 failed (frames 2)")
 
 
+def test_a_camera_disabled_partway_fails_that_frame(scene_file, tmp_path):
+    """Disable in Renders keyed on at frame 2 and off again at 3: frame 2
+    fails naming the camera, 1 and 3 are written."""
+    script = scene_file(ANIMATED + textwrap.dedent("""
+        for f, hidden in ((1, False), (2, True), (3, False)):
+            cam.hide_render = hidden
+            cam.keyframe_insert("hide_render", frame=f)
+    """))
+    res = sdf("bake", script, "--out", str(tmp_path / "c_#.exr"), "--frames", "1-3")
+    assert res.returncode == 3, res.stderr
+    assert "sdf bake: frame 2 (2/3): camera 'Cam' is disabled in renders" in res.stderr
+    assert sorted(p.name for p in tmp_path.glob("c_*")) == ["c_1.exr", "c_3.exr"]
+
+
 def test_a_full_disk_stops_the_bake_and_leaves_no_partial_frame(scene_file, tmp_path):
     """A file-size limit (RLIMIT_FSIZE: writes past it fail as on a full
     disk) that frame 3's EXR exceeds: frames 1 and 2 are written, frame 3
