@@ -341,3 +341,54 @@ def test_a_killed_bake_leaves_only_whole_frames_and_resumes(scene_file, tmp_path
     assert res.returncode == 0, res.stderr
     assert res.stdout.splitlines()[-1].startswith(f"sdf bake: {6 - len(done)} written, {len(done)} skipped, 0 failed")
     assert sorted(p.name for p in tmp_path.glob("b_*.exr")) == [f"b_000{f}.exr" for f in range(1, 7)]
+
+
+def _read_all(path):
+    import OpenImageIO as oiio
+
+    inp = oiio.ImageInput.open(str(path))
+    spec = inp.spec()
+    pixels = np.asarray(inp.read_image(oiio.FLOAT)).reshape(spec.height, spec.width, spec.nchannels)
+    inp.close()
+    return list(spec.channelnames), pixels
+
+
+def test_without_openimageio_the_bake_writes_through_blender_and_says_so_once(scene_file, tmp_path):
+    """OpenImageIO made unimportable (a module of that name that raises
+    ImportError, first on the path): a two-frame bake still writes EXR and
+    PNG, through Blender's image API, and says so once. The EXR holds RGBA
+    only, equal to the OpenImageIO path's; the PNG, colour-managed by
+    Blender (AgX, Punchy look) rather than by OpenImageIO, agrees with it."""
+    blocker = tmp_path / "blocker"
+    blocker.mkdir()
+    (blocker / "OpenImageIO.py").write_text("raise ImportError('OpenImageIO blocked by the test')\n")
+    script = scene_file(GOOD_SCENE + textwrap.dedent("""
+        scene.render.resolution_x, scene.render.resolution_y = 48, 32
+        scene.view_settings.view_transform = "AgX"
+        scene.view_settings.look = "AgX - Punchy"
+        scene.view_settings.exposure = 0.5
+        s.sdf.color = (0.9, 0.4, 0.1)
+    """))
+    outs = {}
+    for name, env in (("oiio", {}), ("blender", {"PYTHONPATH": str(blocker)})):
+        folder = tmp_path / name
+        folder.mkdir()
+        res = subprocess.run([os.path.join(ROOT, "sdf"), "bake", script, "--out", str(folder / "f_#.exr"),
+                              "--out", str(folder / "f_#.png"), "--frames", "1-2"], cwd=ROOT,
+                             capture_output=True, text=True, timeout=300, env={**os.environ, **env})
+        assert res.returncode == 0, res.stderr
+        notes = [l for l in res.stderr.splitlines() if "OpenImageIO is not installed" in l]
+        assert len(notes) == (1 if name == "blender" else 0), res.stderr
+        assert sorted(os.listdir(folder)) == ["f_1.exr", "f_1.png", "f_2.exr", "f_2.png"]
+        for f in os.listdir(folder):
+            assert (os.stat(folder / f).st_mode & 0o777) == 0o666 & ~_umask(), f
+        outs[name] = {f: _read_all(folder / f) for f in ("f_1.exr", "f_1.png")}
+    names, exr = outs["blender"]["f_1.exr"]
+    assert names == ["R", "G", "B", "A"]
+    ref_names, ref_exr = outs["oiio"]["f_1.exr"]
+    ref_rgba = ref_exr[..., [ref_names.index(c) for c in "RGBA"]]
+    assert (ref_rgba[..., 3] > 0.999).mean() > 0.1
+    assert np.array_equal(exr, ref_rgba)
+    png, ref_png = outs["blender"]["f_1.png"][1], outs["oiio"]["f_1.png"][1]
+    assert png.shape == ref_png.shape == (32, 48, 4)
+    assert np.abs(png - ref_png).max() <= 1.0 / 255  # measured: identical; one 8-bit step for rounding

@@ -1,6 +1,8 @@
 # SPDX-License-Identifier: GPL-3.0-or-later
 """Writing baked frames: multi-channel float EXR, or 8-bit PNG through the
 scene's colour management (Blender's own OCIO config, applied by OpenImageIO).
+Where OpenImageIO is not installed, Blender's image API writes them instead
+(EXR with RGBA only), and the first write says so.
 
 Files are written to a temporary name beside the target and renamed into
 place, so a failed write never leaves a partial file; they get the mode the
@@ -9,6 +11,7 @@ user's umask gives a normally created file.
 from __future__ import annotations
 
 import os
+import sys
 import tempfile
 from dataclasses import dataclass
 from typing import Optional
@@ -81,9 +84,68 @@ def check_writable(path: str) -> None:
 
 
 def _oiio():
-    import OpenImageIO
-
+    """The OpenImageIO module, or None where it is not installed (a Blender
+    without the extension's bundled wheel)."""
+    try:
+        import OpenImageIO
+    except ImportError:
+        return None
     return OpenImageIO
+
+
+FALLBACK_NOTE = ("sdf: OpenImageIO is not installed here, so images are written through Blender's own image "
+                 "API: EXR files hold R, G, B, A only (no Z, normal, steps or albedo channels). The extension's "
+                 "build for your platform bundles OpenImageIO (README, Installing).")
+_fallback_noted = False
+
+
+def _note_fallback() -> None:
+    global _fallback_noted
+    if not _fallback_noted:
+        _fallback_noted = True
+        print(FALLBACK_NOTE, file=sys.stderr, flush=True)
+
+
+def _write_with_blender(tmp: str, path: str, channels: dict[str, np.ndarray], display: Optional[DisplayTransform],
+                        ext: str) -> None:
+    """The fallback writer: Blender's image API (float RGBA, scene-linear
+    premultiplied), with the display transform applied by Blender for PNG."""
+    import bpy
+
+    rgba = np.stack([channels[n] for n in ("R", "G", "B", "A")], axis=-1).astype(np.float32)
+    h, w = rgba.shape[:2]
+    image = bpy.data.images.new(".sdf-write", w, h, alpha=True, float_buffer=True)
+    scene = bpy.data.scenes.new(".sdf-write")
+    try:
+        image.pixels.foreach_set(np.ascontiguousarray(rgba[::-1]).ravel())  # Blender's rows run bottom to top
+        settings = scene.render.image_settings
+        settings.file_format = "OPEN_EXR" if ext == ".exr" else "PNG"
+        settings.color_mode = "RGBA"
+        settings.color_depth = "32" if ext == ".exr" else "8"
+        if ext == ".exr":
+            settings.exr_codec = "ZIP"
+        else:
+            scene.display_settings.display_device = display.display
+            view = scene.view_settings
+            view.view_transform = display.view
+            view.look = display.look or "None"
+            view.exposure, view.gamma = display.exposure, display.gamma
+        try:
+            image.save_render(tmp, scene=scene)
+        except RuntimeError as exc:
+            raise OutputError(f"cannot write {path}: {str(exc).strip()}") from exc
+    finally:
+        bpy.data.images.remove(image)
+        bpy.data.scenes.remove(scene)
+    written = bpy.data.images.load(tmp, check_existing=False)
+    try:
+        whole = tuple(written.size) == (w, h) and len(written.pixels) == w * h * written.channels
+    except RuntimeError:
+        whole = False
+    finally:
+        bpy.data.images.remove(written)
+    if not whole:
+        raise OutputError(f"cannot write {path}: the file came out cut short (is the disk full?)")
 
 
 def _display_pixels(rgba: np.ndarray, display: DisplayTransform) -> np.ndarray:
@@ -137,6 +199,12 @@ def write_image(
     names = list(channels)
     h, w = next(iter(channels.values())).shape[:2]
     ext = os.path.splitext(path)[1].lower()
+    if ext == ".png" and display is None:
+        raise OutputError(f"cannot write {path}: PNG output needs the scene's colour management")
+    if oiio is None:
+        _note_fallback()
+        _atomic(path, ext, lambda tmp: _write_with_blender(tmp, path, channels, display, ext))
+        return
     if ext == ".exr":
         data = None  # interleaved strip by strip below
         spec = oiio.ImageSpec(w, h, len(names), oiio.FLOAT)
@@ -148,16 +216,12 @@ def write_image(
             spec.z_channel = names.index("Z")
     else:
         rgba = np.stack([channels[n] for n in ("R", "G", "B", "A")], axis=-1)
-        if display is None:
-            raise OutputError(f"cannot write {path}: PNG output needs the scene's colour management")
         data = _display_pixels(rgba, display)
         spec = oiio.ImageSpec(w, h, 4, oiio.UINT8)
         spec.channelnames = ("R", "G", "B", "A")
         spec.alpha_channel = 3
-    folder = os.path.dirname(os.path.abspath(path))
-    fd, tmp = tempfile.mkstemp(dir=folder, prefix=".sdf-", suffix=ext)
-    os.close(fd)
-    try:
+
+    def write(tmp: str) -> None:
         out = oiio.ImageOutput.create(tmp)
         if out is None or not out.open(tmp, spec):
             raise OutputError(f"cannot write {path}: {oiio.geterror()}")
@@ -183,6 +247,18 @@ def write_image(
         problem = _last_rows_problem(oiio, tmp, h)
         if problem:
             raise OutputError(f"cannot write {path}: the file came out cut short (is the disk full?): {problem}")
+
+    _atomic(path, ext, write)
+
+
+def _atomic(path: str, ext: str, write) -> None:
+    """``write(tmp)`` a temporary file beside ``path``, then rename it into
+    place; nothing is left behind when it fails."""
+    folder = os.path.dirname(os.path.abspath(path))
+    fd, tmp = tempfile.mkstemp(dir=folder, prefix=".sdf-", suffix=ext)
+    os.close(fd)
+    try:
+        write(tmp)
         # mkstemp creates 0600; a frame gets what the user's umask gives a
         # file made the usual way (0644 under 022), so that other users of
         # shared storage (compositing, review, a farm's other jobs) can read it
