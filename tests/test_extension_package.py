@@ -16,7 +16,20 @@ ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 BLENDER_EXT = os.path.join(bpy.utils.system_resource("SCRIPTS"), "addons_core", "bl_pkg", "cli", "blender_ext.py")
 
 INSTALL = textwrap.dedent("""
-    import sys, tempfile, bpy
+    import importlib.abc, importlib.machinery, sys
+
+    class OnlyBundled(importlib.abc.MetaPathFinder):
+        # a Blender whose Python has no OpenImageIO but the extension's wheel
+        def find_spec(self, name, path, target=None):
+            if name != "OpenImageIO":
+                return None
+            for folder in sys.path:
+                if "/extensions/.local/" in folder:
+                    return importlib.machinery.PathFinder.find_spec(name, [folder])
+            raise ModuleNotFoundError("no OpenImageIO: the extension's wheel is not installed")
+
+    sys.meta_path.insert(0, OnlyBundled())
+    import tempfile, bpy
     zip_path = sys.argv[-1]
     bpy.ops.wm.read_factory_settings(use_empty=True)
     repo = bpy.context.preferences.extensions.repos.new(
@@ -44,6 +57,8 @@ INSTALL = textwrap.dedent("""
     out = os.path.join(tempfile.mkdtemp(), "ball.exr")
     assert bpy.ops.sdf.bake(filepath=out) == {"FINISHED"}
     import OpenImageIO as oiio
+    # the bundled wheel, installed into Blender's user extensions folder, comes first
+    assert oiio.__file__.startswith(os.environ["BLENDER_USER_RESOURCES"]), oiio.__file__
     img = oiio.ImageInput.open(out)
     z = img.read_image(oiio.FLOAT)[..., list(img.spec().channelnames).index("Z")]
     hit = (z < 1e9).mean()
@@ -53,23 +68,44 @@ INSTALL = textwrap.dedent("""
 
 
 def test_build_validate_install(tmp_path):
-    """./sdf build writes the zip (only what runs: the manifest, the add-on
-    and its GLSL); it validates, installs into bpy, and bakes a frame."""
-    build = subprocess.run([os.path.join(ROOT, "sdf"), "build", "--output-dir", str(tmp_path)],
+    """./sdf build writes one zip per platform asked for, each holding only
+    what runs (the manifest, the add-on, its GLSL) and its own platform's
+    OpenImageIO wheel; it validates, installs into bpy (the wheel into the
+    user's extensions folder, here a temporary one) and bakes a frame."""
+    build = subprocess.run([os.path.join(ROOT, "sdf"), "build", "--output-dir", str(tmp_path),
+                            "--platform", "linux-x64", "--platform", "windows-x64"],
                            capture_output=True, text=True, timeout=300)
     assert build.returncode == 0, build.stdout + build.stderr
     assert "sdf build: wrote" in build.stdout and "Install from Disk" in build.stdout
-    (zip_path,) = glob.glob(str(tmp_path / "*.zip"))
-    names = zipfile.ZipFile(zip_path).namelist()
-    assert "blender_manifest.toml" in names and "__init__.py" in names
-    assert "glsl/sd_sphere.glsl" in names and "addon/core/codegen.py" in names
-    assert {n.split("/")[0] for n in names} == {"blender_manifest.toml", "__init__.py", "addon", "glsl"}, names
-    val = subprocess.run([sys.executable, BLENDER_EXT, "validate", zip_path], capture_output=True, text=True)
-    assert val.returncode == 0, val.stdout + val.stderr
+    zips = sorted(glob.glob(str(tmp_path / "*.zip")))
+    assert [os.path.basename(z) for z in zips] == ["sdf_render-0.1.0-linux_x64.zip", "sdf_render-0.1.0-windows_x64.zip"]
+    for zip_path, tag in zip(zips, ("manylinux_2_28_x86_64", "win_amd64")):
+        names = zipfile.ZipFile(zip_path).namelist()
+        assert "blender_manifest.toml" in names and "__init__.py" in names
+        assert "glsl/sd_sphere.glsl" in names and "addon/core/codegen.py" in names
+        assert {n.split("/")[0] for n in names} == {"blender_manifest.toml", "__init__.py", "addon", "glsl", "wheels"}
+        wheels = [n for n in names if n.startswith("wheels/")]
+        assert len(wheels) == 1 and wheels[0].startswith("wheels/openimageio-") and tag in wheels[0], wheels
+        manifest = zipfile.ZipFile(zip_path).read("blender_manifest.toml").decode()
+        assert f'"./{wheels[0]}"' in manifest
+        val = subprocess.run([sys.executable, BLENDER_EXT, "validate", zip_path], capture_output=True, text=True)
+        assert val.returncode == 0, val.stdout + val.stderr
     script = tmp_path / "install.py"
     script.write_text(INSTALL)
-    res = subprocess.run([sys.executable, str(script), zip_path], capture_output=True, text=True, timeout=300)
+    user = tmp_path / "user"
+    user.mkdir()
+    res = subprocess.run([sys.executable, str(script), zips[0]], capture_output=True, text=True, timeout=300,
+                         env={**os.environ, "BLENDER_USER_RESOURCES": str(user)})
     assert "INSTALL-OK" in res.stdout, res.stdout[-3000:] + res.stderr[-3000:]
+
+
+def test_the_tree_manifest_lists_no_wheels():
+    """The development checkout is enabled straight from this tree: its
+    manifest names no wheels (the build adds them), so enabling it never
+    installs anything into Blender's user folders."""
+    with open(os.path.join(ROOT, "blender_manifest.toml"), encoding="utf-8") as f:
+        text = f.read()
+    assert "wheels" not in text and "platforms" not in text
 
 
 def test_sources_use_relative_imports():

@@ -120,43 +120,13 @@ def _tool(name: str):
     return module
 
 
-def build_main(argv: list[str]) -> int:
-    """``./sdf build [--output-dir DIR]``: the extension zip, built and
-    validated by Blender's own extension tool (bl_pkg's blender_ext.py, as
-    ``blender -c extension build`` runs it), into dist/ (or DIR). What goes
-    in is the manifest's [build]."""
-    import subprocess
-
-    import bpy
-
-    tool = os.path.join(bpy.utils.system_resource("SCRIPTS"), "addons_core", "bl_pkg", "cli", "blender_ext.py")
-    out = os.path.join(ROOT, "dist")
-    if argv[:1] == ["--output-dir"] and len(argv) > 1:
-        out, argv = os.path.abspath(argv[1]), argv[2:]
-    os.makedirs(out, exist_ok=True)
-    built = subprocess.run([sys.executable, tool, "build", "--source-dir", ROOT, "--output-dir", out, *argv])
-    if built.returncode != 0:
-        print("sdf build: Blender's extension tool refused the build (its message is above)", file=sys.stderr)
-        return 2
-    zips = sorted(f for f in os.listdir(out) if f.endswith(".zip"))
-    for name in zips:
-        checked = subprocess.run([sys.executable, tool, "validate", os.path.join(out, name)],
-                                 capture_output=True, text=True)
-        if checked.returncode != 0:
-            print(f"sdf build: {name} does not validate:\n{checked.stdout}{checked.stderr}", file=sys.stderr)
-            return 2
-    print(f"sdf build: wrote {', '.join(os.path.join(out, z) for z in zips)}; install it in Blender with "
-          "Preferences > Get Extensions > Install from Disk")
-    return 0
-
-
 def main(argv: list[str]) -> int:
     if not argv:
         return _usage()
     if argv[0] == "bake":
         return bake_main(argv[1:])
     if argv[0] == "build":
-        return build_main(argv[1:])
+        return _tool("build").main(argv[1:])
     if argv[0] == "bench":
         return _tool("bench").main(argv[1:])
     if argv[0] == "bench-perf-worker":
