@@ -7,6 +7,7 @@ import types
 
 import bpy
 import numpy as np
+import pytest
 
 
 class StubLayout:
@@ -259,3 +260,34 @@ def test_the_add_menu_gives_a_new_meta_surface_a_field_radius(ext_mod):
     assert set(ops) == {"Union", "Intersection", "Difference", "Meta"}
     assert ops["Meta"].operation == "META" and ops["Meta"].blend == ui.NEW_META_RADIUS > 0.0
     assert all(not hasattr(ns, "blend") for text, ns in ops.items() if text != "Meta")
+
+
+def test_the_sdf_engine_has_its_passes_panel_and_blenders_shared_panels(builder, ext_mod):
+    """Under the SDF engine: the View Layer tab's Passes panel (only there)
+    offers the passes the engine renders, and Blender's own output, format
+    and colour-management panels show; unregistering takes the engine out
+    of those panels again."""
+    engine = ext_mod("addon.blender.engine")
+    panel = engine.VIEWLAYER_PT_sdf_passes
+    layer = builder.scene.view_layers[0]
+    for name, shown in (("SDF_RENDER", True), ("CYCLES", False), ("BLENDER_WORKBENCH", False)):
+        assert panel.poll(types.SimpleNamespace(engine=name)) is shown, name
+    stub = StubLayout()
+    panel.draw(types.SimpleNamespace(layout=stub), types.SimpleNamespace(view_layer=layer))
+    props = {e[1] for e in stub.log if e[0] == "prop"}
+    assert props == {"use_pass_z", "use_pass_normal", "use_pass_diffuse_color", "use_pass_steps"}
+    assert layer.sdf.bl_rna.properties["use_pass_steps"].description
+    shared = {"RENDER_PT_format", "RENDER_PT_frame_range", "RENDER_PT_output", "RENDER_PT_color_management",
+              "DATA_PT_camera", "DATA_PT_lens", "DATA_PT_light"}
+    assert all("SDF_RENDER" in getattr(bpy.types, p).COMPAT_ENGINES for p in shared)
+    render = builder.scene.render
+    render.engine = "SDF_RENDER"
+    render.engine = "BLENDER_WORKBENCH"
+    engine.unregister()
+    try:
+        assert not any("SDF_RENDER" in getattr(bpy.types, p).COMPAT_ENGINES for p in shared)
+        with pytest.raises(TypeError):
+            render.engine = "SDF_RENDER"
+    finally:
+        engine.register()
+    render.engine = "SDF_RENDER"
