@@ -202,10 +202,14 @@ def test_a_camera_disabled_partway_fails_that_frame_and_stops_the_animation(buil
 
 def test_a_scene_that_cannot_render_reports_why_and_writes_nothing(builder, tmp_path):
     _ball(builder, 32, 24)
-    builder.empty("Broken", "ALGEBRAIC", polynomial="x^2 + ")
+    broken = builder.empty("Broken", "ALGEBRAIC", polynomial="x^2 + ")
     scene = builder.scene
     scene.render.filepath = str(tmp_path / "still.png")
     scene.render.image_settings.file_format = "PNG"
     with pytest.raises(RuntimeError, match="SDF: frame 1: object 'Broken': polynomial: "):
+        bpy.ops.render.render(write_still=True, scene=scene.name)
+    broken.sdf.kind = "NONE"
+    scene.render.use_border = True
+    with pytest.raises(RuntimeError, match="SDF: frame 1: Render Region is not supported"):
         bpy.ops.render.render(write_still=True, scene=scene.name)
     assert not os.listdir(tmp_path)

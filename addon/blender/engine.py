@@ -86,6 +86,9 @@ class SDFRenderEngine(bpy.types.RenderEngine):
 
         self.update_stats("", f"SDF: tracing {width} x {height}, {scene.sdf.samples} samples")
         try:
+            if scene.render.use_border:
+                raise BakeError("Render Region is not supported: turn it off (Output Properties > Format) "
+                                "to render the whole frame")
             result, problems = render_scene(scene, width, height, progress=progress, depsgraph=depsgraph)
         except _Cancelled:
             return
