@@ -42,20 +42,27 @@ def _multilayer(scene, path):
 
 
 def _layers(path) -> dict[str, np.ndarray]:
-    """Each pass of a multilayer EXR by name ('Combined', 'Depth', ...), rows top to bottom."""
-    out = {}
+    """Each pass of a multilayer EXR by name ('Combined', 'Depth', ...),
+    rows top to bottom, channels in the pass's order (R G B A, X Y Z).
+    Blender 5.0 writes a part per pass, 4.5 one part of 'Layer.Pass.C'
+    channels."""
+    groups: dict[str, list[tuple[str, np.ndarray]]] = {}
     inp = oiio.ImageInput.open(str(path))
     try:
         index = 0
         while inp.seek_subimage(index, 0):
             spec = inp.spec()
-            name = spec.getattribute("oiio:subimagename").split(".", 1)[1]
-            out[name] = np.asarray(inp.read_image(index, 0, 0, spec.nchannels, oiio.FLOAT)).reshape(
+            pixels = np.asarray(inp.read_image(index, 0, 0, spec.nchannels, oiio.FLOAT)).reshape(
                 spec.height, spec.width, spec.nchannels)
+            for i, channel in enumerate(spec.channelnames):
+                _, name, c = channel.rsplit(".", 2)
+                groups.setdefault(name, []).append((c, pixels[..., i]))
             index += 1
     finally:
         inp.close()
-    return out
+    order = "RGBAXYZ"
+    return {name: np.stack([p for _, p in sorted(chans, key=lambda cp: order.index(cp[0]))], axis=-1)
+            for name, chans in groups.items()}
 
 
 def _sphere_hits(cam, width, height):
