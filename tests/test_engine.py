@@ -158,6 +158,7 @@ def test_render_animation_writes_the_frames_the_output_settings_ask_for(builder,
     scene = builder.scene
     scene.render.resolution_percentage = 50
     scene.view_settings.view_transform = "AgX"
+    scene.render.dither_intensity = 0.0  # Blender's 8-bit output adds noise otherwise; the bake's PNG has none
     for frame, y in ((2, -7.0), (4, -4.0)):
         cam.location.y = y
         cam.keyframe_insert("location", index=1, frame=frame)
@@ -188,8 +189,8 @@ def test_render_animation_writes_the_frames_the_output_settings_ask_for(builder,
     inp.close()
     covered = frame2[..., 3] > 0.999
     assert covered.sum() > 400  # measured: 545
-    # measured: at most 1/255 apart (rounding) on the ball
-    assert np.abs(frame2[covered] - baked[covered]).max() <= 1.5 / 255
+    # measured: identical under 5.0 and 4.5, one 8-bit step apart under 4.2
+    assert np.abs(frame2[covered] - baked[covered]).max() <= 1.0 / 255 + 1e-6
 
 
 def test_a_camera_disabled_partway_fails_that_frame_and_stops_the_animation(builder, tmp_path):
