@@ -54,8 +54,12 @@ def test_no_method_passes_the_first_root(method, variant, roots, seed):
     hit, t_ref, _, _ = ref.trace(node, origins, dirs, 100.0, scale=6.0)
     for o, v, h, t in zip(origins, dirs, hit, t_ref):
         r = cpu.call("sphereTrace", o, v, True)
-        if r.hit:
-            assert h and r.t <= t + 1e-6 * (1 + t), (method, r.t, t)
+        if r.hit and not h:
+            # a hit the reference lacks only where the ray grazes within the
+            # tolerance (seen: a torus passed at 5.8e-4, hit at 5.9e-4)
+            assert -1e-6 <= float(ref.scene_eval(node, (o + r.t * v)[None])[0][0]) < TOL, (method, r.t)
+        elif r.hit:
+            assert r.t <= t + 1e-6 * (1 + t), (method, r.t, t)
             assert ref.scene_eval(node, (o + r.t * v)[None])[0][0] >= -1e-6  # values travel as float32
             # in front of the root by at most a few tolerances along the ray: the
             # refinement and its extrapolation each move at most one (worst
