@@ -41,6 +41,17 @@ def test_malformed_or_empty_ranges_are_refused(text, message):
         parse_frames(text)
 
 
+@pytest.mark.parametrize("text", [f"1-{MAX_FRAMES}", f"{MAX_FRAMES + 1}-{2 * MAX_FRAMES}",
+                                  f"1-{2 * MAX_FRAMES}x2", f"{MAX_FRAMES + 5},1-{MAX_FRAMES - 1}"])
+def test_a_range_of_exactly_the_limit_is_accepted(text):
+    assert len(parse_frames(text)) == MAX_FRAMES
+
+
+def test_frames_named_before_a_span_count_towards_the_limit():
+    with pytest.raises(FrameRangeError, match="more than 1,000,000 frames"):
+        parse_frames(f"1-2,{MAX_FRAMES + 10}-{2 * MAX_FRAMES + 8}")  # 2 + 999,999
+
+
 @given(frame=st.integers(-99999, 999999), width=st.integers(1, 8))
 def test_a_run_of_hashes_is_the_zero_padded_frame(frame, width):
     got = frame_path(f"/renders/shot#{'#' * 0}/take_{'#' * width}.exr", frame)
