@@ -7,14 +7,8 @@
 // (never larger than the true distance), in the same order of operations.
 // Culled unions are walked nearest first: a group is skipped only where
 // it cannot lower the union, so the value is the unculled one.
-const int DATA_WIDTH = 1024;
 const int DATA_NESTING = 4;
 const int DATA_DEFER = 32;
-
-vec4 dataFetch(int i)
-{
-  return texelFetch(scene_data, ivec2(i % DATA_WIDTH, i / DATA_WIDTH), 0);
-}
 
 float dataPrimitive(int shape, vec3 q, vec4 v)
 {

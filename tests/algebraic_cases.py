@@ -103,6 +103,26 @@ def _ray_stable(entry, terms, o, d, t_gpu, gpu_hit, tol):
     return stable
 
 
+def _hit_within_precision(entry, terms, o, d) -> np.ndarray:
+    """For each ray the oracle sees missing: True where a ray within its
+    float32 uncertainty (shifted sideways by RAY_PRECISION (|o| + t), t the
+    distance to where it passes the bound sphere's centre) meets the
+    surface: a hit there is float32's, not an error."""
+    out = np.zeros(len(o), bool)
+    if not len(o):
+        return out
+    reach = np.maximum(-(o * d).sum(-1), 0.0)
+    delta = RAY_PRECISION * (np.linalg.norm(o, axis=-1) + reach)
+    helper = np.where(np.abs(d[:, 2:3]) < 0.9, np.array([[0.0, 0.0, 1.0]]), np.array([[1.0, 0.0, 0.0]]))
+    side = np.cross(d, helper)
+    side /= np.linalg.norm(side, axis=-1, keepdims=True)
+    up = np.cross(d, side)
+    for shift in (side, -side, up, -up, side + up, side - up, -side + up, -side - up):
+        ok, _ = _first_roots(entry, terms, o + shift * delta[:, None], d)
+        out |= ok
+    return out
+
+
 def compare(entry: dict, view, result, strict: bool = True) -> dict:
     """The issue's metrics for one rendered view.
 
@@ -112,7 +132,10 @@ def compare(entry: dict, view, result, strict: bool = True) -> dict:
       as ``fragile``), nor do touches of listed singular lines. Silhouette
       pixels count too: a thin feature lies entirely in the band.
     - false_hits: rendered hits where the oracle sees no surface, farther
-      than half a pixel from the zero set.
+      than half a pixel from the zero set, and no ray within float32
+      precision of the rendered one meets it either (those are ``fragile``
+      too: which of them hits depends on rounding, the frame the shader
+      works in included).
     - grazing: rendered hits in front of the first root but within half a
       pixel of the zero set (a ray passing within the hit threshold of a node
       or a fold stops there); left out of the depth and normal statistics.
@@ -148,6 +171,10 @@ def compare(entry: dict, view, result, strict: bool = True) -> dict:
         on_cap = np.linalg.norm(p_gpu, axis=-1) >= R * (1 - 1e-3)
         off_surface &= ~(on_cap & (f_gpu < 0))
     false_hit = gpu_hit & ~hit & off_surface
+    idx = np.nonzero(false_hit)
+    fragile_hit = np.zeros(hit.shape, bool)
+    fragile_hit[idx] = _hit_within_precision(entry, terms, o[idx], d[idx])
+    false_hit &= ~fragile_hit
     grazing = gpu_hit & hit & (result.depth < depth - tol) & on_zero_set
     mismatch = ((gpu_hit != hit) & inner).mean()
     # pixels near singular points and curves of f (listed ones, and wherever
@@ -167,7 +194,8 @@ def compare(entry: dict, view, result, strict: bool = True) -> dict:
     cosang = np.abs(np.sum(result.normal * normal, axis=-1))
     nerr = np.degrees(np.arccos(np.clip(cosang, -1.0, 1.0)))[both]
     return dict(
-        tunnelled=int(tunnelled.sum()), fragile=int((candidates & ~stable).sum()), false_hits=int(false_hit.sum()),
+        tunnelled=int(tunnelled.sum()), fragile=int((candidates & ~stable).sum() + fragile_hit.sum()),
+        false_hits=int(false_hit.sum()),
         grazing=int(grazing.sum()), mismatch=float(mismatch),
         depth_p99=p99(derr, f"depth ({entry['name']})", strict),
         normal_p99=p99(nerr, f"normals ({entry['name']})", strict),

@@ -9,11 +9,14 @@ import bpy
 import numpy as np
 
 
-def _read(builder, ext_mod):
+def _read(builder, ext_mod, layer=None):
+    """The tree a render reads: through Blender's render depsgraph."""
     rs = ext_mod("addon.blender.read_scene")
-    with bpy.context.temp_override(scene=builder.scene, view_layer=builder.scene.view_layers[0]):
-        dg = bpy.context.evaluated_depsgraph_get()
-    return rs.read_tree(builder.scene, dg)
+    engine = ext_mod("addon.blender.engine")
+    layer = layer or builder.scene.view_layers[0].name
+    if builder.scene.camera is None:  # Blender renders nothing without one
+        builder.camera((0, -9, 0), (math.radians(90), 0, 0), width=8, height=8)
+    return engine.with_render_depsgraph(builder.scene, layer, lambda dg: rs.read_tree(builder.scene, dg))
 
 
 def test_tree_follows_parenting_and_names(builder, ext_mod):

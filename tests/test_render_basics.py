@@ -75,12 +75,16 @@ def test_tiles_cover_the_image_once(ext_mod):
 def _render_variant(ext_mod, scene, variant, cull=True, samples=2, **options):
     rs = ext_mod("addon.blender.read_scene")
     codegen = ext_mod("addon.core.codegen")
+    rebase = ext_mod("addon.core.rebase")
     dg = rs.depsgraph_for(scene)
     w, h = rs.render_size(scene, None, None)
-    program = codegen.generate(rs.read_tree(scene, dg, for_render=True), values=variant, shadows=scene.sdf.shadows,
-                               step_method=scene.sdf.step_method, cull=cull, **options)
+    tree = rs.read_tree(scene, dg, for_render=True)
+    view = rs.camera_view(scene, dg, w, h)
+    view.focus = rebase.focus_point(view.cam_to_world, rebase.content_centre(tree.roots))  # as a bake does
+    program = codegen.generate(tree, values=variant, shadows=scene.sdf.shadows, step_method=scene.sdf.step_method,
+                               cull=cull, origin=view.origin, **options)
     return ext_mod("addon.gpu.renderer").get_renderer().render(
-        program, rs.camera_view(scene, dg, w, h), rs.trace_settings(scene), rs.lighting(scene, dg), samples=samples)
+        program, view, rs.trace_settings(scene), rs.lighting(scene, dg), samples=samples)
 
 
 def _many_primitives(builder):
@@ -247,7 +251,7 @@ def test_a_program_folded_for_one_view_refuses_another(builder, ext_mod):
     dg = rs.depsgraph_for(scene)
     view, trace, light = rs.camera_view(scene, dg, 96, 64), rs.trace_settings(scene), rs.lighting(scene, dg)
     program = codegen.generate(rs.read_tree(scene, dg, for_render=True), values="constant",
-                               frame=frame.pack_frame(view, trace, light))
+                               frame=frame.pack_frame(view, trace, light), origin=view.origin)
     res = renderer.render(program, view, trace, light, samples=3, tile_size=32)
     assert (res.depth < 1e9).mean() > 0.3
     for other in (rs.camera_view(scene, dg, 48, 32), view):

@@ -14,6 +14,7 @@ from ..core.bounds import beyond_reach
 from ..core.codegen import generate_chosen
 from ..core.frame import MAX_SUNS, pack_frame
 from ..core.ir import Problem
+from ..core.rebase import content_centre, focus_point
 from ..gpu.renderer import RenderResult, ShaderError, get_renderer
 from ..output.image_io import OutputError, check_writable, write_image
 from . import read_scene
@@ -46,16 +47,26 @@ def render_scene(
     depsgraph=None,
 ) -> tuple[RenderResult, list[Problem]]:
     """Render the scene camera's view; returns the images and the scene's
-    problems. ``depsgraph``: the evaluated one to read (a render engine's),
-    by default the scene's own."""
+    problems. ``depsgraph``: the evaluated one to read (a render engine's);
+    by default Blender's render depsgraph of the scene's view layer (the
+    context's, for the context's scene), so a bake shows what F12 does."""
     if scene.camera is None:
         raise BakeError(f"scene '{scene.name}' has no camera: add one and make it the scene camera")
-    dg = depsgraph if depsgraph is not None else read_scene.depsgraph_for(scene)
+    if depsgraph is None:
+        from .engine import with_render_depsgraph
+
+        # the view layer's own evaluation first, as before a render from the
+        # UI: scripts that read matrix_world after a bake see it up to date
+        read_scene.depsgraph_for(scene)
+        return with_render_depsgraph(scene, read_scene.bake_view_layer(scene).name,
+                                     lambda dg: render_scene(scene, width, height, samples, progress, dg))
+    dg = depsgraph
     camera_problem = read_scene.camera_problem(scene, dg)
     if camera_problem:
         raise BakeError(camera_problem)
     w, h = read_scene.render_size(scene, width, height)
-    tree = read_scene.read_tree(scene, dg, for_render=True)
+    visible = read_scene.visibility(dg)
+    tree = read_scene.read_tree(scene, dg, visible=visible)
     fatal = [p for p in tree.problems if p.fatal]
     if fatal:
         raise BakeError(f"object '{fatal[0].name}': {fatal[0].message}")
@@ -64,12 +75,13 @@ def render_scene(
     # evaluator for large scenes (codegen.choose_variant)
     n_samples = samples or scene.sdf.samples
     view = read_scene.camera_view(scene, dg, w, h)
-    trace, lighting = read_scene.trace_settings(scene), read_scene.lighting(scene, dg)
+    view.focus = focus_point(view.cam_to_world, content_centre(tree.roots))
+    trace, lighting = read_scene.trace_settings(scene), read_scene.lighting(scene, dg, visible=visible)
     program = generate_chosen(tree, interactive=False, rays=w * h * n_samples, shadows=scene.sdf.shadows,
                               ao=scene.sdf.ambient_occlusion,
                               step_method=scene.sdf.step_method, cull=scene.sdf.culling,
                               normal_method=scene.sdf.normal_method, albedo_out=True,
-                              frame=pack_frame(view, trace, lighting))
+                              frame=pack_frame(view, trace, lighting), origin=view.origin)
     try:
         result = get_renderer().render(
             program,

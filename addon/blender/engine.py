@@ -26,6 +26,49 @@ class _Cancelled(Exception):
     """The user pressed Esc during a render."""
 
 
+class _Capture:
+    """A function to run on the render depsgraph of the next render, in
+    place of writing a render result (bakes: see with_render_depsgraph)."""
+
+    def __init__(self, fn) -> None:
+        self.fn = fn
+        self.ran = False
+        self.result = None
+        self.error: BaseException | None = None
+
+
+_capture: _Capture | None = None
+
+
+def with_render_depsgraph(scene, layer: str, fn):
+    """``fn(depsgraph)`` on the depsgraph Blender evaluates for a final
+    render of ``scene``'s view layer ``layer``: only a render engine gets
+    one, and only it shows what renders (collections disabled in renders
+    drop out, those disabled in viewports stay). Runs Blender's render
+    pipeline with this engine for that layer, without compositing or the
+    sequencer and without writing anything, restoring the scene's settings
+    after; returns what ``fn`` returned, raising what it raised."""
+    global _capture
+    if scene.camera is None:
+        raise BakeError(f"scene '{scene.name}' has no camera: add one and make it the scene camera")
+    r = scene.render
+    saved = (r.engine, r.use_compositing, r.use_sequencer)
+    job = _Capture(fn)
+    _capture = job
+    try:
+        r.engine, r.use_compositing, r.use_sequencer = ENGINE_ID, False, False
+        bpy.ops.render.render(scene=scene.name, layer=layer)
+    finally:
+        _capture = None
+        r.engine, r.use_compositing, r.use_sequencer = saved
+    if job.error is not None:
+        raise job.error
+    if not job.ran:
+        raise BakeError(f"Blender did not render view layer '{layer}' of scene '{scene.name}' "
+                        "(is it enabled for rendering?)")
+    return job.result
+
+
 def render_passes(view_layer) -> Iterator[tuple[str, int, str, str]]:
     """(name, channels, channel ids, type) of each pass this view layer asks for."""
     yield "Combined", 4, "RGBA", "COLOR"
@@ -75,6 +118,14 @@ class SDFRenderEngine(bpy.types.RenderEngine):
 
     def render(self, depsgraph):
         if self.is_preview:
+            return
+        job = _capture
+        if job is not None:
+            job.ran = True
+            try:
+                job.result = job.fn(depsgraph)
+            except BaseException as exc:  # handed to the caller of with_render_depsgraph
+                job.error = exc
             return
         scene = depsgraph.scene
         width, height = self.resolution_x, self.resolution_y

@@ -5,8 +5,10 @@ from __future__ import annotations
 import bpy
 from bpy.props import BoolProperty, EnumProperty, IntProperty, StringProperty
 
+from ..core.naming import natural_key, reordered
 from .bake import BakeError, bake
 from .props import OPERATION_ITEMS, PRIMITIVE_ITEMS
+from .read_scene import node_parent, operands
 
 # How the carrier empty looks in the viewport, per primitive.
 _EMPTY_DISPLAY = {"SPHERE": "SPHERE", "BOX": "CUBE", "TORUS": "CIRCLE", "CYLINDER": "CIRCLE",
@@ -156,8 +158,8 @@ class SDF_OT_add_operation(bpy.types.Operator):
                             description="How the new object combines its SDF children")
     wrap_selected: BoolProperty(name="Wrap Selected", default=True,
                                 description="Make the selected SDF objects operands of the new operation, "
-                                            "keeping their world placement (for a Difference, the operand "
-                                            "first by name is the shape the others cut)")
+                                            "keeping their world placement (for a Difference, the active "
+                                            "object is the shape the others cut)")
     blend: bpy.props.FloatProperty(name="Blend", default=0.0, min=0.0, soft_max=2.0, unit="LENGTH",
                                    description="Blend radius of the new operation (0 = sharp)")
 
@@ -187,10 +189,54 @@ class SDF_OT_add_operation(bpy.types.Operator):
                 o.parent = op
                 o.matrix_parent_inverse = op.matrix_world.inverted()
                 o.matrix_world = world
-            first = min(picked, key=lambda o: o.name)
-            if self.operation == "DIFFERENCE" and active in picked and active != first:
-                self.report({"WARNING"}, f"'{first.name}' is first by name, so the others cut it; "
-                                         f"rename '{active.name}' to make it the base shape")
+            if self.operation == "DIFFERENCE" and active in picked:
+                # the active object is the base shape: first, the others in the Outliner's order
+                rest = sorted((o for o in picked if o != active), key=lambda o: natural_key(o.name))
+                for i, o in enumerate([active, *rest]):
+                    o.sdf.order = i + 1
+        return {"FINISHED"}
+
+
+class SDF_OT_move_operand(bpy.types.Operator):
+    """Move this operand up or down among its operation's operands (for a Difference, the first is the shape the others cut)"""
+
+    bl_idname = "sdf.move_operand"
+    bl_label = "Move SDF Operand"
+    bl_options = {"REGISTER", "UNDO"}
+
+    name: StringProperty(name="Object", description="Name of the operand to move")
+    direction: EnumProperty(name="Direction", items=(("UP", "Up", "One place earlier"),
+                                                     ("DOWN", "Down", "One place later")),
+                            description="Which way to move the operand")
+
+    def execute(self, context):
+        obj = bpy.data.objects.get(self.name)
+        parent = node_parent(obj) if obj is not None else None
+        if parent is None:
+            self.report({"ERROR"}, f"'{self.name}' is no operand of an SDF operation")
+            return {"CANCELLED"}
+        siblings = operands(parent, parent.children_recursive)
+        names = reordered([o.name for o in siblings], [o.name for o in siblings].index(obj.name),
+                          -1 if self.direction == "UP" else 1)
+        for i, name in enumerate(names):  # every operand gets its place: later ones cannot jump ahead
+            bpy.data.objects[name].sdf.order = i + 1
+        return {"FINISHED"}
+
+
+class SDF_OT_reset_order(bpy.types.Operator):
+    """Forget the operands' positions: they follow the Outliner's order of their names again"""
+
+    bl_idname = "sdf.reset_order"
+    bl_label = "Reset Operand Order"
+    bl_options = {"REGISTER", "UNDO"}
+
+    @classmethod
+    def poll(cls, context):
+        return context.object is not None and context.object.sdf.kind == "OPERATION"
+
+    def execute(self, context):
+        for o in operands(context.object, context.object.children_recursive):
+            o.sdf.order = 0
         return {"FINISHED"}
 
 
@@ -268,7 +314,7 @@ def _render_menu(self, context):
 
 
 _classes = (SDF_OT_bake, SDF_OT_add_primitive, SDF_OT_add_algebraic, SDF_OT_add_fractal, SDF_OT_add_custom,
-            SDF_OT_add_operation, SDF_OT_inherit_color, SDF_OT_select)
+            SDF_OT_add_operation, SDF_OT_inherit_color, SDF_OT_move_operand, SDF_OT_reset_order, SDF_OT_select)
 
 
 def register() -> None:

@@ -22,6 +22,7 @@ from ..core.codegen import generate, generate_chosen
 from ..core.codegen import Program
 from ..core.frame import Lighting, View
 from ..core.ir import SceneTree
+from ..core.rebase import content_centre, focus_point
 from ..core.progressive import PREVIEW, MAX_INTERNAL_PIXELS, MAX_PREVIEW_PIXELS, Schedule, fingerprint, scaled_size
 from ..gpu.progressive import ProgressiveTarget
 from ..gpu.renderer import ShaderError, get_renderer
@@ -74,6 +75,7 @@ class Prepared:
     preview: Optional[Program]
     digest: str
     error: str = ""
+    centre: Optional[np.ndarray] = None  # the content's centre, what views are re-based near (core/rebase.py)
     inputs: tuple = ()  # the algebraic objects' custom numbers when read
     custom: tuple = ()  # the user-GLSL objects' names
     texts: tuple = ()  # and their Texts when read (read_scene.custom_texts)
@@ -118,8 +120,9 @@ def prepare(scene: bpy.types.Scene, dg) -> Prepared:
     reads += 1
     custom = tuple(o.name for o in scene.objects if o.sdf.kind == "CUSTOM")
     texts = read_scene.custom_texts(custom)
-    tree = read_scene.read_tree(scene, dg, for_render=False)
-    light = read_scene.lighting(scene, dg, for_render=False)
+    visible = read_scene.visibility(dg)
+    tree = read_scene.read_tree(scene, dg, visible=visible)
+    light = read_scene.lighting(scene, dg, visible=visible)
     light.transparent = True
     full = preview = None
     error, digest = "", ""
@@ -136,7 +139,8 @@ def prepare(scene: bpy.types.Scene, dg) -> Prepared:
         except ValueError as exc:  # values the generator refuses: shown in the panel, nothing drawn
             full = preview = None
             error = f"SDF viewport: {exc}"
-    out = Prepared(key, tree, light, full, preview, digest, error, _algebraic_inputs(tree), custom, texts)
+    out = Prepared(key, tree, light, full, preview, digest, error, content_centre(tree.roots), _algebraic_inputs(tree),
+                   custom, texts)
     _prepared[scene.session_uid] = out
     return out
 
@@ -191,6 +195,8 @@ def draw_view(scene: bpy.types.Scene, view_matrix, projection_matrix, width: int
     if state.schedule.update(key, settings.viewport_samples or prefs.viewport_samples()):
         state.target.cancel()
     renderer = get_renderer()
+    c2w = np.linalg.inv(vm)
+    focus = focus_point(c2w, prep.centre)
     viewport = gpu.state.viewport_get()
     try:
         state.target.ensure(size, psize)
@@ -198,9 +204,9 @@ def draw_view(scene: bpy.types.Scene, view_matrix, projection_matrix, width: int
         if p is not None:
             if p.kind == PREVIEW:
                 ptrace = dataclasses.replace(trace, max_steps=min(trace.max_steps, PREVIEW_MAX_STEPS))
-                seconds = state.target.run(renderer, p, preview, View(np.linalg.inv(vm), pm, *psize), ptrace, light)
+                seconds = state.target.run(renderer, p, preview, View(c2w, pm, *psize, focus), ptrace, light)
             else:
-                seconds = state.target.run(renderer, p, full, View(np.linalg.inv(vm), pm, *size), trace, light,
+                seconds = state.target.run(renderer, p, full, View(c2w, pm, *size, focus), trace, light,
                                            budget=prefs.redraw_budget() if budget is None else budget)
             if seconds is not None:
                 state.schedule.complete(p, seconds)

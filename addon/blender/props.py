@@ -22,7 +22,8 @@ def _redraw(self, context) -> None:
 KIND_ITEMS = (
     ("NONE", "None", "The object is not part of the SDF scene"),
     ("PRIMITIVE", "Primitive", "An exact distance function placed by this object's transform"),
-    ("OPERATION", "Operation", "A set operation over this object's SDF children, ordered by name"),
+    ("OPERATION", "Operation", "A set operation over this object's SDF children, in the Outliner's order "
+                              "unless reordered in its panel"),
     ("ALGEBRAIC", "Algebraic", "The zero set of a polynomial in local x, y, z, inside a bound sphere"),
     ("FRACTAL", "Fractal", "A fractal solid (the Mandelbulb) in this object's local coordinates"),
     ("CUSTOM", "Custom GLSL", "Your own distance function: a Text that defines float sdf(vec3 p) in this "
@@ -61,10 +62,21 @@ PRIMITIVE_ITEMS = (
 OPERATION_ITEMS = (
     ("UNION", "Union", "Everything inside any operand"),
     ("INTERSECTION", "Intersection", "Only what is inside every operand"),
-    ("DIFFERENCE", "Difference", "The first operand (by name) minus all the others"),
+    ("DIFFERENCE", "Difference", "The first operand minus all the others"),
     ("META", "Meta", "A meta-surface: the operands summed as fields, metaball style, so that nearby ones "
                      "flow together; Blend is the field radius"),
 )
+
+
+# the field radius a Meta starts with (Shift+A, or switching an operation
+# to Meta while its blend is 0, which would make it a plain union)
+NEW_META_RADIUS = 0.5
+
+
+def _operation_changed(self, context) -> None:
+    if self.operation == "META" and self.blend == 0.0:
+        self.blend = NEW_META_RADIUS
+    _redraw(self, context)
 
 
 class SDF_PG_object(bpy.types.PropertyGroup):
@@ -74,7 +86,7 @@ class SDF_PG_object(bpy.types.PropertyGroup):
                        description="Whether and how this object takes part in the SDF scene")
     primitive: EnumProperty(name="Primitive", update=_redraw, items=PRIMITIVE_ITEMS, default="SPHERE",
                             description="The shape this object draws")
-    operation: EnumProperty(name="Operation", update=_redraw, items=OPERATION_ITEMS, default="UNION",
+    operation: EnumProperty(name="Operation", update=_operation_changed, items=OPERATION_ITEMS, default="UNION",
                             description="How this object combines its SDF children")
     blend: FloatProperty(name="Blend", update=_redraw, default=0.0, min=0.0, soft_max=2.0, unit="LENGTH",
                          description="Blend radius in world units: 0 gives a sharp crease, larger values a "
@@ -137,6 +149,10 @@ class SDF_PG_object(bpy.types.PropertyGroup):
                                          "1 for a true distance; too large only makes tracing slower")
     height: FloatProperty(name="Height", update=_redraw, default=2.0, min=0.0, soft_max=20.0, unit="LENGTH",
                           description="Full height along local Z (for a capsule, tip to tip including the caps)")
+    order: IntProperty(name="Operand Order", update=_redraw, default=0, min=0,
+                       description="Position among its operation's operands, set by moving it up or down in the "
+                                   "operation's panel; 0 keeps the Outliner's order, after any operands that "
+                                   "have a position")
 
 
 STEP_METHOD_ITEMS = [
@@ -189,7 +205,7 @@ class SDF_PG_scene(bpy.types.PropertyGroup):
                                              "steps and near ones stay sharp")
     max_distance: FloatProperty(name="Max Distance", update=_redraw, default=1000.0, min=1e-3, unit="LENGTH",
                                 description="Rays that travel farther than this show the background")
-    samples: IntProperty(name="Samples", update=_redraw, default=4, min=1, soft_max=64,
+    samples: IntProperty(name="Samples", update=_redraw, default=16, min=1, soft_max=64,
                          description="Anti-aliasing rays per pixel for baked colour: the pixel centre, then "
                                      "pairs mirrored about it (depth, normal and step passes always use the "
                                      "pixel-centre ray)")

@@ -11,8 +11,8 @@ import numpy as np
 
 from ..core.bounds import blend_problems, value_range_problem
 from ..core.frame import MAX_SUNS, Lighting, Sun, TraceSettings, View
-from ..core import user_glsl
-from ..core.ir import Algebraic, Custom, Fractal, Node, Operation, Primitive, Problem, SceneTree
+from ..core import naming, user_glsl
+from ..core.ir import Algebraic, Assembly, Custom, Fractal, Instance, Node, Operation, Primitive, Problem, SceneTree
 from ..core.polynomial import PolynomialError, parse
 from ..gpu.renderer import get_renderer
 from ..output.image_io import DisplayTransform
@@ -20,15 +20,6 @@ from ..output.image_io import DisplayTransform
 
 def _matrix(m) -> np.ndarray:
     return np.array([list(row) for row in m], dtype=np.float64)
-
-
-def _sdf_parent(obj) -> Optional[bpy.types.Object]:
-    """Nearest ancestor that is itself an SDF object (non-SDF objects in
-    between are transparent)."""
-    p = obj.parent
-    while p is not None and p.sdf.kind == "NONE":
-        p = p.parent
-    return p
 
 
 def own_color(obj) -> Optional[tuple[float, float, float]]:
@@ -62,8 +53,16 @@ def _primitive(obj, matrix: np.ndarray, problems: list[Problem]) -> Optional[Pri
     return prim
 
 
+def bake_view_layer(scene: bpy.types.Scene):
+    """The view layer a bake renders: the context's for the context's scene,
+    else the scene's first."""
+    if bpy.context.scene == scene and bpy.context.view_layer is not None:
+        return bpy.context.view_layer
+    return scene.view_layers[0]
+
+
 def depsgraph_for(scene: bpy.types.Scene):
-    """The evaluated depsgraph of any scene, not only the context's."""
+    """The evaluated (viewport) depsgraph of any scene, not only the context's."""
     if bpy.context.scene == scene:
         return bpy.context.evaluated_depsgraph_get()
     with bpy.context.temp_override(scene=scene, view_layer=scene.view_layers[0]):
@@ -153,54 +152,186 @@ def camera_problem(scene: bpy.types.Scene, depsgraph) -> str:
     return ""
 
 
-def _hidden(obj, depsgraph, for_render: bool) -> bool:
-    """Hidden for render, or (viewport) not visible in the depsgraph's view layer."""
-    if for_render:
-        return obj.hide_render
-    return not obj.visible_get(view_layer=depsgraph.view_layer)
-
-
 _LEAVES = {"PRIMITIVE": _primitive, "ALGEBRAIC": _algebraic, "FRACTAL": _fractal, "CUSTOM": _custom}
+# persistent_id entries past the instance's depth
+_NO_LEVEL = 2147483647
 
 
-def read_tree(scene: bpy.types.Scene, depsgraph, for_render: bool = True) -> SceneTree:
-    """The scene's SDF objects as a tree.
+def is_instancer(obj) -> bool:
+    """An object that instances a collection (Object Properties > Instancing
+    > Collection): a node of the SDF tree that draws the collection's SDF
+    objects at its own placement."""
+    return obj.instance_type == "COLLECTION" and obj.instance_collection is not None
 
-    Children of an OPERATION are its operands, ordered by object name; SDF
-    children of a PRIMITIVE are unioned with it; objects without an SDF
-    ancestor are roots. An object hidden (for render, or in the viewport when
-    ``for_render`` is False) drops out with its SDF subtree.
-    """
-    problems: list[Problem] = []
-    sdf_objects = [o for o in scene.objects if o.sdf.kind != "NONE"]
-    in_scene = {o.name for o in sdf_objects}
-    children: dict[Optional[str], list] = {}
-    for o in sdf_objects:
-        p = _sdf_parent(o)
-        key = p.name if p is not None and p.name in in_scene else None
-        children.setdefault(key, []).append(o)
 
-    def hidden(o) -> bool:
-        return _hidden(o, depsgraph, for_render)
+def is_node(obj) -> bool:
+    """Whether an object is a node of the SDF tree: an SDF object or a
+    collection instance."""
+    return obj.sdf.kind != "NONE" or is_instancer(obj)
 
-    def build(o) -> Optional[Node]:
-        if hidden(o):
+
+def node_parent(obj) -> Optional[bpy.types.Object]:
+    """Nearest ancestor that is itself a node (other objects in between are
+    transparent)."""
+    p = obj.parent
+    while p is not None and not is_node(p):
+        p = p.parent
+    return p
+
+
+def operand_sort_key(obj):
+    """The order of an operation's operands: an explicit order set in the
+    panel first, then as the Outliner lists names (core/naming.py)."""
+    return naming.operand_key(obj.name, int(obj.sdf.order))
+
+
+def operands(obj, candidates) -> list:
+    """The nodes among ``candidates`` whose nearest node ancestor is ``obj``,
+    in operand order."""
+    return sorted((o for o in candidates if is_node(o) and node_parent(o) == obj), key=operand_sort_key)
+
+
+class _Visible:
+    """What the depsgraph draws: the names of the objects it shows at top
+    level, and for every instanced collection the names of the objects its
+    instances show (Blender's own visibility rules: collections disabled in
+    renders or viewports, excluded from the view layer, hidden, or objects
+    disabled inside an instanced collection). A render depsgraph (a render
+    engine's) shows what renders; a viewport one what that view layer shows."""
+
+    def __init__(self, depsgraph) -> None:
+        layer = depsgraph.view_layer
+        viewport = depsgraph.mode != "RENDER"
+        self.top: set[str] = set()
+        self.members: dict[str, set[str]] = {}
+        self.lamps: list[tuple[str, object, np.ndarray]] = []  # (label, light object, world matrix)
+        self.unsupported: dict[str, str] = {}  # instancer -> what it instances that is not drawn
+        entries: dict[tuple, tuple] = {}  # (top instancer, persistent id) -> (object, its own instancer key)
+        instanced = []
+        for inst in depsgraph.object_instances:
+            ob = inst.object.original
+            if not inst.is_instance:
+                if viewport and not ob.visible_get(view_layer=layer):
+                    continue
+                self.top.add(ob.name)
+                if ob.type == "LIGHT":
+                    self.lamps.append((ob.name, ob, _matrix(inst.matrix_world)))
+                continue
+            pid = tuple(i for i in inst.persistent_id if i != _NO_LEVEL)
+            top = inst.parent.original
+            entries[(top.name, pid)] = (ob, top)
+            instanced.append((ob, top, pid, inst))
+        for ob, top, pid, inst in instanced:
+            if top.name not in self.top:
+                continue
+            owner = top if len(pid) <= 1 else entries.get((top.name, pid[1:]), (None,))[0]
+            if owner is None:
+                continue
+            if ob.type == "LIGHT":
+                self.lamps.append((f"{top.name} > {ob.name}", ob, _matrix(inst.matrix_world)))
+            if not is_instancer(owner):
+                if is_node(ob) and ob.sdf.kind != "NONE":
+                    self.unsupported.setdefault(top.name, "instances SDF objects another way than as a "
+                                                          "collection instance (Geometry Nodes, vertices or "
+                                                          "faces); only collection instances are drawn")
+                continue
+            self.members.setdefault(owner.instance_collection.name, set()).add(ob.name)
+
+
+class _Reader:
+    """One read of the scene into a SceneTree: the top level, and each
+    instanced collection once as an Assembly."""
+
+    def __init__(self, depsgraph, visible: _Visible) -> None:
+        self.dg = depsgraph
+        self.visible = visible
+        self.problems: list[Problem] = []
+        self.assemblies: dict[str, Optional[Assembly]] = {}
+        self.reading: set[str] = set()
+
+    def level(self, objects, shown: set[str], where: str = "") -> list[Node]:
+        """The roots of one level: ``objects`` are every object of the level
+        (hidden ones too: a hidden node drops out with its subtree), ``shown``
+        the names drawn."""
+        nodes = [o for o in objects if is_node(o)]
+        names = {o.name for o in nodes}
+        children: dict[Optional[str], list] = {}
+        for o in nodes:
+            p = node_parent(o)
+            children.setdefault(p.name if p is not None and p.name in names else None, []).append(o)
+
+        def build(o) -> Optional[Node]:
+            if o.name not in shown:
+                return None
+            kids = [n for n in (build(c) for c in sorted(children.get(o.name, []), key=operand_sort_key))
+                    if n is not None]
+            if is_instancer(o):
+                placed = self.instance(o)
+                if placed is not None:
+                    kids.insert(0, placed)
+            kind = o.sdf.kind
+            if kind in _LEAVES:
+                matrix = _matrix(o.evaluated_get(self.dg).matrix_world)
+                leaf = _LEAVES[kind](o, matrix, self.problems)
+                if leaf is None:  # bad input: reported, the rest of the scene still draws
+                    return Operation(o.name, "UNION", 0.0, kids) if kids else None
+                # children of a leaf inherit its colour, as operands an operation's
+                return Operation(o.name, "UNION", 0.0, [leaf, *kids], color=leaf.color) if kids else leaf
+            if kind == "NONE":  # a collection instance with nothing of its own
+                if not kids:
+                    return None
+                return kids[0] if len(kids) == 1 else Operation(o.name, "UNION", 0.0, kids)
+            if not kids:
+                self.problems.append(Problem(o.name, f"{o.sdf.operation.lower()} has no SDF operands "
+                                                     "(parent SDF objects to it)"))
+            op = Operation(o.name, o.sdf.operation, max(float(o.sdf.blend), 0.0), kids, color=own_color(o))
+            self.problems.extend(blend_problems(op))
+            return op
+
+        return [n for n in (build(o) for o in sorted(children.get(None, []), key=operand_sort_key)) if n is not None]
+
+    def instance(self, obj) -> Optional[Instance]:
+        """The collection ``obj`` instances, placed at its transform less the
+        collection's instance offset."""
+        coll = obj.instance_collection
+        assembly = self.assembly(coll, obj)
+        if assembly is None:
             return None
-        kids = [n for n in (build(c) for c in sorted(children.get(o.name, []), key=lambda c: c.name)) if n is not None]
-        if o.sdf.kind in _LEAVES:
-            matrix = _matrix(o.evaluated_get(depsgraph).matrix_world)
-            leaf = _LEAVES[o.sdf.kind](o, matrix, problems)
-            if leaf is None:  # bad input: reported, the rest of the scene still draws
-                return Operation(o.name, "UNION", 0.0, kids) if kids else None
-            # children of a leaf inherit its colour, as operands an operation's
-            return Operation(o.name, "UNION", 0.0, [leaf, *kids], color=leaf.color) if kids else leaf
-        if not kids:
-            problems.append(Problem(o.name, f"{o.sdf.operation.lower()} has no SDF operands (parent SDF objects to it)"))
-        op = Operation(o.name, o.sdf.operation, max(float(o.sdf.blend), 0.0), kids, color=own_color(o))
-        problems.extend(blend_problems(op))
-        return op
+        m = _matrix(obj.evaluated_get(self.dg).matrix_world)
+        offset = np.eye(4)
+        offset[:3, 3] = -np.array(coll.instance_offset, dtype=np.float64)
+        return Instance(obj.name, m @ offset, assembly)
 
-    roots = [n for n in (build(o) for o in sorted(children.get(None, []), key=lambda c: c.name)) if n is not None]
+    def assembly(self, coll, instancer) -> Optional[Assembly]:
+        if coll.name in self.assemblies:
+            return self.assemblies[coll.name]
+        if coll.name in self.reading:  # Blender refuses such cycles; never recurse forever
+            self.problems.append(Problem(instancer.name, f"collection '{coll.name}' instances itself"))
+            return None
+        self.reading.add(coll.name)
+        roots = self.level(coll.all_objects, self.visible.members.get(coll.name, set()))
+        self.reading.discard(coll.name)
+        out = self.assemblies[coll.name] = Assembly(coll.name, roots) if roots else None
+        return out
+
+
+def read_tree(scene: bpy.types.Scene, depsgraph, for_render: bool = True,
+              visible: Optional[_Visible] = None) -> SceneTree:
+    """The scene's SDF objects as a tree, as the depsgraph shows them.
+
+    Children of an OPERATION are its operands, in operand order
+    (:func:`operand_sort_key`); SDF children of a PRIMITIVE are unioned with
+    it; nodes without a node ancestor are roots. A collection instance is a
+    node drawing the collection's SDF objects (an Assembly, read once however
+    often it is placed). What is drawn is what the depsgraph shows: a render
+    depsgraph's objects for renders, a viewport one's visible objects for
+    the viewport (``for_render`` is kept for callers; the depsgraph decides).
+    A hidden node drops out with its subtree.
+    """
+    visible = visible if visible is not None else _Visible(depsgraph)
+    reader = _Reader(depsgraph, visible)
+    roots = reader.level(scene.objects, visible.top)
+    problems = reader.problems + [Problem(name, msg) for name, msg in sorted(visible.unsupported.items())]
     return SceneTree(roots, problems)
 
 
@@ -236,23 +367,29 @@ def trace_settings(scene: bpy.types.Scene) -> TraceSettings:
                          normal_epsilon=s.normal_epsilon, ao_distance=s.ao_distance, ao_samples=s.ao_samples)
 
 
-def lighting(scene: bpy.types.Scene, depsgraph, for_render: bool = True) -> Lighting:
-    """Every visible Sun lamp (by name, at most MAX_SUNS; Lighting.ignored
-    names the rest) with its direction, colour times strength and angle;
-    without one, the default key light."""
+def visibility(depsgraph) -> _Visible:
+    """What a depsgraph shows (objects, instances, lamps): read once and
+    passed to :func:`read_tree` and :func:`lighting`."""
+    return _Visible(depsgraph)
+
+
+def lighting(scene: bpy.types.Scene, depsgraph, for_render: bool = True, visible: Optional[_Visible] = None) -> Lighting:
+    """Every lamp the depsgraph shows (instanced ones too; by name, at most
+    MAX_SUNS; Lighting.ignored names the rest) with its direction, colour
+    times strength and angle; without one, the default key light."""
+    visible = visible if visible is not None else _Visible(depsgraph)
     look = Lighting(transparent=bool(scene.render.film_transparent))
-    lamps = sorted((o for o in scene.objects if o.type == "LIGHT" and o.data.type == "SUN"
-                    and not _hidden(o, depsgraph, for_render)), key=lambda o: o.name)
+    lamps = sorted(((label, ob, m) for label, ob, m in visible.lamps if ob.data.type == "SUN"),
+                   key=lambda e: naming.natural_key(e[0]))
     suns = []
-    for lamp in lamps[:MAX_SUNS]:
-        sun = lamp.evaluated_get(depsgraph)
-        z = np.array(sun.matrix_world.to_3x3().col[2], dtype=np.float64)
+    for label, lamp, m in lamps[:MAX_SUNS]:
+        data = lamp.evaluated_get(depsgraph).data
+        z = m[:3, 2].copy()
         z = z / np.linalg.norm(z) if np.linalg.norm(z) > 0 else np.array([0.0, 0.0, 1.0])
-        suns.append(Sun(tuple(z), tuple(float(c) * float(sun.data.energy) for c in sun.data.color),
-                        float(sun.data.angle)))
+        suns.append(Sun(tuple(z), tuple(float(c) * float(data.energy) for c in data.color), float(data.angle)))
     if suns:
         look.suns = tuple(suns)
-    look.ignored = tuple(o.name for o in lamps[MAX_SUNS:])
+    look.ignored = tuple(label for label, _, _ in lamps[MAX_SUNS:])
     return look
 
 

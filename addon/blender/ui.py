@@ -6,15 +6,13 @@ from __future__ import annotations
 import bpy
 
 from ..core.ir import Algebraic, Custom, Fractal, Operation, Primitive
-from . import overlay
-from .props import OPERATION_ITEMS, PRIMITIVE_ITEMS
+from . import overlay, read_scene
+from .props import NEW_META_RADIUS, OPERATION_ITEMS, PRIMITIVE_ITEMS
 
 _PRIMITIVE_ICONS = {"SPHERE": "MESH_UVSPHERE", "BOX": "MESH_CUBE", "TORUS": "MESH_TORUS",
                     "CYLINDER": "MESH_CYLINDER", "CAPSULE": "MESH_CAPSULE", "PLANE": "MESH_PLANE"}
 _OPERATION_ICONS = {"UNION": "SELECT_EXTEND", "INTERSECTION": "SELECT_INTERSECT", "DIFFERENCE": "SELECT_SUBTRACT",
                     "META": "META_BALL"}
-# the field radius the menu gives a new meta-surface (at 0 it would be a plain union)
-NEW_META_RADIUS = 0.5
 
 
 class VIEW3D_MT_sdf_add(bpy.types.Menu):
@@ -95,9 +93,34 @@ def draw_object_settings(layout, obj) -> None:
     elif s.kind == "OPERATION":
         col.prop(s, "operation")
         col.prop(s, "blend", text="Field Radius" if s.operation == "META" else "Blend")
-        n = sum(1 for c in obj.children if c.sdf.kind != "NONE")
-        col.label(text=f"{n} SDF operand{'s' if n != 1 else ''} (children, ordered by name)",
-                  icon="INFO" if n else "ERROR")
+        draw_operands(layout, obj)
+
+
+def draw_operands(layout, obj) -> None:
+    """An operation's operands in their order, each with Move Up / Down."""
+    ops = read_scene.operands(obj, obj.children_recursive)
+    box = layout.box()
+    if not ops:
+        box.label(text="No SDF operands: parent SDF objects to this one", icon="ERROR")
+        return
+    head = box.row()
+    head.label(text=f"{len(ops)} operand{'s' if len(ops) != 1 else ''}, in order", icon="SORTALPHA")
+    if any(o.sdf.order > 0 for o in ops):
+        head.operator("sdf.reset_order", text="", icon="LOOP_BACK")
+    for i, o in enumerate(ops):
+        row = box.row(align=True)
+        cut = obj.sdf.operation == "DIFFERENCE" and i > 0
+        row.operator("sdf.select", text=f"{o.name}{'  (cuts)' if cut else ''}", emboss=False,
+                     icon="OUTLINER_OB_GROUP_INSTANCE" if read_scene.is_instancer(o) and o.sdf.kind == "NONE"
+                     else "OBJECT_DATA").name = o.name
+        sub = row.row(align=True)
+        sub.enabled = i > 0
+        up = sub.operator("sdf.move_operand", text="", icon="TRIA_UP")
+        up.name, up.direction = o.name, "UP"
+        sub = row.row(align=True)
+        sub.enabled = i < len(ops) - 1
+        down = sub.operator("sdf.move_operand", text="", icon="TRIA_DOWN")
+        down.name, down.direction = o.name, "DOWN"
 
 
 class OBJECT_PT_sdf(bpy.types.Panel):

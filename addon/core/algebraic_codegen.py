@@ -264,7 +264,12 @@ class AlgebraicCode:
                  f"  vec3 q = opTransform(p, {self._rows()});",
                  f"  vec3 v = vec3(dot(scene.v[{b}].xyz, rd), dot(scene.v[{b + 1}].xyz, rd), dot(scene.v[{b + 2}].xyz, rd));",
                  f"  float R = scene.v[{b + 3}].x;", f"  float sigma = scene.v[{b + 3}].y;",
-                 "  if (!ballInside(q, R)) {", "    return ballApproach(q, v, R);", "  }",
+                 "  // how far float32 can misplace p: a root that close behind p (g falls",
+                 "  // away from it: rounding carried p past it) is where p is, and a bound",
+                 "  // sphere that close ahead is where p is (its distance is no surface's)",
+                 "  float ulps = 4e-6 * (length(p) + abs(cameraDepth(p)));",
+                 "  if (!ballInside(q, R)) {", "    float approach = ballApproach(q, v, R);",
+                 "    if (approach > ulps) {", "      return approach;", "    }", "  }",
                  "  float S = max(ballExit(q, v, R), 0.0);",
                  "  // past the exit, clear of the inside margin: nothing of this surface further along",
                  "  float beyond = S + 2e-3 * R / length(v);"]
@@ -274,9 +279,6 @@ class AlgebraicCode:
             sign = "(c[0] < 0.0 ? -1.0 : 1.0)" if solid else "1.0"
             if est == "EXACT":
                 lines += ["  float eps = frame.trace.y * pixelFootprint(cameraDepth(p));",
-                          "  // how far float32 can misplace p: a root that close behind p (g falls",
-                          "  // away from it: rounding carried p past it) is where p is",
-                          "  float ulps = 4e-6 * (length(p) + abs(cameraDepth(p)));",
                           "  if (c[0] * c[1] >= 0.0 && abs(c[0]) <= ulps * abs(c[1])) {",
                           "    return 0.0;",
                           "  }",

@@ -14,7 +14,7 @@ from typing import Optional
 
 import numpy as np
 
-from .ir import Algebraic, Custom, Fractal, Node, Operation, Primitive, Problem
+from .ir import Algebraic, Custom, Fractal, Instance, Node, Operation, Primitive, Problem
 
 Sphere = tuple[np.ndarray, float]
 
@@ -61,9 +61,14 @@ def _anisotropy(node: Node) -> Optional[float]:
     field is not a distance bound at all."""
     if isinstance(node, Algebraic):
         return None
-    if isinstance(node, (Primitive, Fractal, Custom)):
+    if isinstance(node, (Primitive, Fractal, Custom, Instance)):
         sv = np.linalg.svd(np.asarray(node.matrix, dtype=np.float64)[:3, :3], compute_uv=False)
-        return float(sv[0] / sv[-1]) if sv[-1] > 0.0 else None
+        if not sv[-1] > 0.0:
+            return None
+        if isinstance(node, Instance):  # the placement's own ratio times the assembly's
+            inner = [_anisotropy(c) for c in node.assembly.roots]
+            return None if any(r is None for r in inner) else float(sv[0] / sv[-1]) * max(inner, default=1.0)
+        return float(sv[0] / sv[-1])
     ratios = [_anisotropy(c) for c in node.children]
     return None if any(r is None for r in ratios) else max(ratios, default=1.0)
 
@@ -78,6 +83,13 @@ def bound(node: Node) -> Optional[Sphere]:
         return _placed(node.matrix, node.reach)
     if isinstance(node, Custom):
         return None  # user GLSL: its extent is unknown
+    if isinstance(node, Instance):
+        inner = assembly_bound(node.assembly)
+        if inner is None:
+            return None
+        m = np.asarray(node.matrix, dtype=np.float64)
+        placed = _placed(m, inner[1])
+        return None if placed is None else (m[:3, :3] @ inner[0] + m[:3, 3], placed[1])
     kids = [bound(c) for c in node.children]
     if not kids:
         return None
@@ -102,6 +114,18 @@ def bound(node: Node) -> Optional[Sphere]:
     candidates = kids if node.op == "INTERSECTION" else kids[:1]
     bounded = [k for k in candidates if k is not None]
     return min(bounded, key=lambda k: k[1]) if bounded else None
+
+
+def assembly_bound(assembly) -> Optional[Sphere]:
+    """The bounding sphere of an assembly's roots in its own coordinates
+    (cached on the assembly: every instance asks)."""
+    cached = getattr(assembly, "_bound", False)
+    if cached is not False:
+        return cached
+    kids = [bound(c) for c in assembly.roots]
+    out = None if not kids or any(k is None for k in kids) else enclose(kids)
+    assembly._bound = out
+    return out
 
 
 # Largest magnitude a scene value may have: float32 (the GPU's floats) holds

@@ -22,7 +22,7 @@ from __future__ import annotations
 import hashlib
 import os
 import re
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from functools import lru_cache
 
 import numpy as np
@@ -31,8 +31,9 @@ from .alg_kernels import kernels
 from .algebraic_codegen import AlgebraicCode
 from .bounds import bound, enclose
 from .frame import FRAME_ARRAYS, FRAME_LAYOUT, PER_DRAW
-from .ir import (DEFAULT_ALBEDO, Algebraic, Custom, Fractal, Node, Operation, Primitive, SceneTree,
-                 affine_inverse_and_scale, resolved_colors)
+from .ir import (DEFAULT_ALBEDO, Algebraic, Assembly, Custom, Fractal, Instance, Node, Operation, Primitive,
+                 SceneTree, affine_inverse_and_scale, flattened, resolved_colors)
+from .rebase import Rebasable
 from . import normals, tree_data, user_glsl
 
 GLSL_DIR = os.path.join(os.path.dirname(os.path.dirname(os.path.dirname(os.path.abspath(__file__)))), "glsl")
@@ -109,15 +110,38 @@ class Program:
     frame: np.ndarray | None = None  # the FrameData folded into the source (bakes), or None
     shared_start: bool = False  # SDF_SHARED_START: reads the block_start sampler (see Renderer.render)
     albedo_out: bool = False  # SDF_ALBEDO_OUT: a fourth output, the pixel centre's albedo (bakes' EXR layer)
+    origin: np.ndarray = field(default_factory=lambda: np.zeros(3))  # the world point the folded values are relative to
+    scene_data: Rebasable | None = None  # the SceneData slots (data programs: the texels), re-based per view
+    texture: Rebasable | None = None  # generated programs' scene_data texels (instance tables), or None
 
     @property
     def uniform_values(self) -> np.ndarray:
         """What the SceneData buffer holds (one unused slot when folded)."""
         return self.values if self.variant == "uniform" else np.zeros((1, 4), dtype=np.float32)
 
+    def uniform_values_at(self, origin) -> np.ndarray:
+        """The SceneData buffer for a view whose points are offsets from
+        ``origin`` (core/rebase.py); folded programs hold their placements
+        around their own origin, which their views use (renderer.view_for)."""
+        if self.variant != "uniform":
+            return self.uniform_values
+        return self.scene_data.at(origin) if self.scene_data is not None else self.values
+
+    @property
+    def has_texture(self) -> bool:
+        """Whether the program reads the scene_data sampler."""
+        return self.variant == "data" or self.texture is not None
+
+    def texels_at(self, origin) -> np.ndarray | None:
+        """The scene_data texture's texels, (rows, DATA_WIDTH, 4), around ``origin``."""
+        source = self.scene_data if self.variant == "data" else self.texture
+        if source is None:
+            return None
+        return source.at(origin).reshape(-1, tree_data.DATA_WIDTH, 4)
+
     @property
     def data_texels(self) -> np.ndarray | None:
-        """The scene_data texture's texels, (rows, DATA_WIDTH, 4), for data programs."""
+        """The scene_data texture's texels around the world origin (data programs)."""
         if self.variant != "data":
             return None
         return self.values.reshape(-1, tree_data.DATA_WIDTH, 4)
@@ -160,6 +184,15 @@ class _Emitter:
         self.cull = cull
         self.spatial = spatial  # constant programs: group by position, specialise transforms; uniform ones: tree order
         self.user: dict[str, user_glsl.UserCode] = {}  # a Text's source -> its prefixed code, one per distinct Text
+        self.local = 0  # depth of assembly functions being emitted (0: map() itself, in world coordinates)
+        self.origin = np.zeros(3)  # what constant programs' world placements are re-based on
+        self.rows: list[int] = []  # slots holding rows of world placements (re-based with the view)
+        self.points: list[int] = []  # slots holding world points (bounding sphere centres)
+        self.assemblies: dict[int, str | None] = {}  # id(assembly) -> its function's name (None: draws nothing)
+        self.functions: list[str] = []  # the assembly functions, each after those it calls
+        self.table: list[tuple[float, float, float, float]] = []  # instance tables (the scene_data texels)
+        self.table_rows: list[int] = []
+        self.table_points: list[int] = []
 
     def slot(self, v: tuple[float, float, float, float]) -> int:
         self.values.append(tuple(float(x) for x in v))
@@ -205,6 +238,8 @@ class _Emitter:
         base = len(self.values)
         for row in inv[:3]:
             self.slot(tuple(row))
+        if not self.local:
+            self.rows += [base, base + 1, base + 2]
         return base, inv, sigma
 
     def algebraic_node(self, node: Algebraic) -> str | None:
@@ -246,7 +281,8 @@ class _Emitter:
             # (the same float32 sums; the compiler cannot drop x * 0.0 itself)
             rows = np.asarray(inv[:3], dtype=np.float32)
             if np.array_equal(rows[:, :3], np.eye(3, dtype=np.float32)):
-                q = "p" if not rows[:, 3].any() else \
+                moved = inv[:3, 3] + (inv[:3, :3] @ self.origin if not self.local else 0.0)
+                q = "p" if not np.float32(moved).any() else \
                     f"(p + vec3(scene.v[{base}].w, scene.v[{base + 1}].w, scene.v[{base + 2}].w))"
             if np.float32(sigma) == 1.0:
                 scale = ""
@@ -288,7 +324,18 @@ class _Emitter:
     def union(self, nodes: list[Node]) -> str | None:
         """The hard union of ``nodes``, culled by bounding spheres where that
         is safe and pays (exact float min is order-free, so regrouping
-        changes no value)."""
+        changes no value); many placements of one assembly become a loop."""
+        if not self.blending and not self.negated:
+            by_assembly: dict[int, list[Instance]] = {}
+            for n in nodes:
+                if isinstance(n, Instance):
+                    by_assembly.setdefault(id(n.assembly), []).append(n)
+            looped = [group for group in by_assembly.values() if len(group) >= INSTANCE_LOOP_MIN]
+            if looped:
+                taken = {id(n) for group in looped for n in group}
+                rest = [n for n in nodes if id(n) not in taken]
+                loops = [self.instance_loop(group) for group in looped]
+                return self.fold(loops + ([self.union(rest)] if rest else []), "opUnion")
         if not self.cull or self.blending or self.negated or len(nodes) < CULL_MIN_OPERANDS:
             return self.fold([self.node(n) for n in nodes], "opUnion")
         placed = [(n, bound(n)) for n in nodes]
@@ -338,6 +385,8 @@ class _Emitter:
         for part in (items[:half], items[half:]):
             centre, radius = enclose([b for _, b in part])
             k = self.slot((*centre, radius))
+            if not self.local:
+                self.points.append(k)
             near = f"d{self.counter}"
             self.counter += 1
             halves.append((part, k, near, any(_has_surface(n) for n, _ in part)))
@@ -392,7 +441,128 @@ class _Emitter:
             acc = self.combined(fn, acc, d, extra)
         return acc
 
+    def assembly_function(self, assembly: Assembly) -> str | None:
+        """The name of the function that evaluates an assembly at a point of
+        its own coordinates, emitted once however often it is placed; with
+        colours, also ``<name>Albedo``. Its body is emitted out of context
+        (no soft operation or subtraction around it, no inherited colour),
+        so every instance shares it."""
+        key = id(assembly)
+        if key in self.assemblies:
+            return self.assemblies[key]
+        saved = (self.lines, self.ray_lines, self.inherited, self.blending, self.negated)
+        self.lines, self.ray_lines, self.inherited = [], [], [DEFAULT_ALBEDO]
+        self.blending = self.negated = 0
+        self.local += 1
+        try:
+            ret = self.union(assembly.roots)
+            body = self.lines
+        finally:
+            self.lines, self.ray_lines, self.inherited, self.blending, self.negated = saved
+            self.local -= 1
+        if ret is None:
+            self.assemblies[key] = None
+            return None
+        name = self.assemblies[key] = f"asm{len(self.functions)}"
+        src = [f"// Generated: collection '{assembly.name}', shared by its instances (see addon/core/codegen.py).",
+               f"float {name}(vec3 p)", "{", *[line for line in body if _ALBEDO_MARK not in line],
+               f"  return {ret};", "}"]
+        if self.colors:
+            src += [f"vec3 {name}Albedo(vec3 p)", "{", *[line.replace(_ALBEDO_MARK, "") for line in body],
+                    f"  return {self.color_of[ret]};", "}"]
+        self.functions.append("\n".join(src) + "\n")
+        return name
+
+    def instance(self, inst: Instance) -> str | None:
+        """One placement of an assembly: its function at the point in the
+        assembly's coordinates, times the placement's sigma_min (a lower
+        bound of the distance, as for every leaf)."""
+        fn = self.assembly_function(inst.assembly)
+        if fn is None:
+            return None
+        placed = self.placement(inst.matrix)
+        if placed is None:
+            return None
+        base, _, sigma = placed
+        self.files.add("op_transform.glsl")
+        k = self.slot((sigma, 0.0, 0.0, 0.0))
+        q = f"opTransform(p, scene.v[{base}], scene.v[{base + 1}], scene.v[{base + 2}])"
+        d = self.var(f"{fn}({q}) * scene.v[{k}].x")
+        if self.colors:
+            self.albedo_line(f"vec3 c{d[1:]} = {fn}Albedo({q});")
+            self.color_of[d] = f"c{d[1:]}"
+        return d
+
+    def instance_loop(self, instances: list[Instance]) -> str | None:
+        """The hard union of many placements of one assembly as a loop over
+        their records in the scene_data texture (data, not code: the source
+        is that of one instance). Records are grouped by position
+        (INSTANCE_GROUP a group), and a group or an instance whose bounding
+        sphere is no nearer than the running minimum is skipped: it cannot
+        lower the union (its surface is at least that far), so the value is
+        a safe bound, the unculled one where the fields are distances."""
+        fn = self.assembly_function(instances[0].assembly)
+        if fn is None:
+            return None
+        records = []
+        for inst in instances:
+            inv, sigma = affine_inverse_and_scale(inst.matrix)
+            if sigma == 0.0:
+                continue
+            b = bound(inst)
+            centre, radius = (b[0], b[1]) if b is not None else (inst.matrix[:3, 3], UNBOUNDED_RADIUS)
+            records.append((np.asarray(centre, dtype=np.float64), float(radius), inv, sigma))
+        if not records:
+            return None
+        groups = _spatial_groups(records, INSTANCE_GROUP)
+        self.files |= {"op_transform.glsl", "data_fetch.glsl"}
+        start = len(self.table)
+        first_member = start + 2 * len(groups)
+        at = first_member
+        for g in groups:  # group records: the sphere around its members, then (first record, count)
+            centre, radius = enclose([(records[i][0], records[i][1]) for i in g]) \
+                if all(records[i][1] < UNBOUNDED_RADIUS for i in g) else (records[g[0]][0], UNBOUNDED_RADIUS)
+            self.table_points.append(len(self.table))
+            self.table.append((*centre, radius))
+            self.table.append((float(at), float(len(g)), 0.0, 0.0))
+            at += INSTANCE_TEXELS * len(g)
+        for g in groups:  # instance records: its sphere, the rows of its inverse placement, sigma_min
+            for i in g:
+                centre, radius, inv, sigma = records[i]
+                self.table_points.append(len(self.table))
+                self.table.append((*centre, radius))
+                self.table_rows += [len(self.table), len(self.table) + 1, len(self.table) + 2]
+                self.table += [tuple(row) for row in inv[:3]]
+                self.table.append((sigma, 0.0, 0.0, 0.0))
+        acc = f"d{self.counter}"
+        n = self.counter
+        self.counter += 1
+        q = "opTransform(p, dataFetch(k + 1), dataFetch(k + 2), dataFetch(k + 3))"
+        head = [f"  float {acc} = {EMPTY_DISTANCE:.1e};",
+                f"  for (int g = {start}; g < {first_member}; g += 2) {{",
+                f"    vec4 gs = dataFetch(g);",
+                f"    if (length(p - gs.xyz) - gs.w >= {acc}) {{", "      continue;", "    }",
+                "    vec4 gr = dataFetch(g + 1);",
+                "    int last = int(gr.x) + " f"{INSTANCE_TEXELS} * int(gr.y);",
+                f"    for (int k = int(gr.x); k < last; k += {INSTANCE_TEXELS}) {{",
+                "      vec4 s = dataFetch(k);",
+                f"      if (length(p - s.xyz) - s.w >= {acc}) {{", "        continue;", "      }",
+                f"      float e{n} = {fn}({q}) * dataFetch(k + 4).x;"]
+        tail = [f"      {acc} = min({acc}, e{n});", "    }", "  }"]
+        if self.colors:
+            self.albedo_line(f"vec3 c{acc[1:]} = vec3(0.0);")
+            self.color_of[acc] = f"c{acc[1:]}"
+        for out in (self.lines, self.ray_lines):
+            out += head
+        if self.colors:
+            self.albedo_line(f"  if (e{n} < {acc}) {{ c{acc[1:]} = {fn}Albedo({q}); }}")
+        for out in (self.lines, self.ray_lines):
+            out += tail
+        return acc
+
     def node(self, node: Node) -> str | None:
+        if isinstance(node, Instance):
+            return self.instance(node)
         if isinstance(node, Primitive):
             return self.primitive(node)
         if isinstance(node, Algebraic):
@@ -407,10 +577,39 @@ class _Emitter:
 _ALGEBRAIC_FILES = ("alg_poly.glsl", "alg_local.glsl", "alg_exact.glsl", "alg_lipschitz.glsl", "alg_taylor.glsl")
 
 
+# Placements of one assembly in one hard union from which they are drawn by
+# a loop over a table (fewer are inlined as calls), the members of a group
+# of that table, and the texels of one instance record.
+INSTANCE_LOOP_MIN = 4
+INSTANCE_GROUP = 16
+INSTANCE_TEXELS = 5
+# The bounding radius of what has no bound (a plane): never culled.
+UNBOUNDED_RADIUS = 1e30
+
+
+def _spatial_groups(records: list, size: int) -> list[list[int]]:
+    """Indices of ``records`` (centre first) split at the median of the
+    longest axis of their centres until each group holds at most ``size``."""
+    todo, out = [list(range(len(records)))], []
+    while todo:
+        idx = todo.pop()
+        if len(idx) <= size:
+            out.append(idx)
+            continue
+        centres = np.array([records[i][0] for i in idx])
+        axis = int(np.argmax(np.ptp(centres, axis=0)))
+        order = [idx[i] for i in np.argsort(centres[:, axis], kind="stable")]
+        half = len(order) // 2
+        todo += [order[half:], order[:half]]
+    return out
+
+
 def _has_surface(node: Node) -> bool:
     """Whether a subtree surely has a surface inside its bound: primitives
     that are drawn, and unions of them (hard or soft). Intersections,
     differences and algebraic zero sets may be empty."""
+    if isinstance(node, Instance):
+        return affine_inverse_and_scale(node.matrix)[1] > 0.0 and any(_has_surface(c) for c in node.assembly.roots)
     if isinstance(node, Primitive):
         return affine_inverse_and_scale(node.matrix)[1] > 0.0
     if isinstance(node, (Algebraic, Fractal, Custom)):
@@ -422,7 +621,8 @@ def _file_order(used: set[str]) -> list[str]:
     """Deterministic include order: transforms, primitives, operations, then
     the algebraic estimators."""
     order = (["op_transform.glsl"] + [f for f, _ in _PRIMITIVE_GLSL.values()] + ["sd_mandelbulb.glsl"]
-             + ["op_boolean.glsl", "op_smooth.glsl", "op_meta.glsl", "color_blend.glsl"] + list(_ALGEBRAIC_FILES))
+             + ["op_boolean.glsl", "op_smooth.glsl", "op_meta.glsl", "color_blend.glsl", "data_fetch.glsl"]
+             + list(_ALGEBRAIC_FILES))
     return [f for f in order if f in used]
 
 
@@ -451,11 +651,16 @@ _LARGE_SOURCE_BYTES = 256 * 1024
 def _leaf_counts(tree: SceneTree, cull: bool = False) -> tuple[int, int, bool]:
     """(leaves, an upper bound of the uniform program's value slots, any
     algebraic leaf), without generating it."""
-    leaves, operations = [], 0
+    leaves, operations, seen = [], 0, set()
     todo = list(tree.roots)
     while todo:
         n = todo.pop()
-        if isinstance(n, Operation):
+        if isinstance(n, Instance):  # its placement's slots; the assembly's code once
+            operations += PRIMITIVE_SLOTS
+            if id(n.assembly) not in seen:
+                seen.add(id(n.assembly))
+                todo += n.assembly.roots
+        elif isinstance(n, Operation):
             operations += 1
             todo += n.children
         else:
@@ -603,7 +808,7 @@ def fold_frame(source: str, frame_values: np.ndarray) -> str:
 
 # Files of the data-driven evaluator: every kind of primitive and operation.
 _DATA_FILES = (["op_transform.glsl"] + [f for f, _ in _PRIMITIVE_GLSL.values()]
-               + ["op_boolean.glsl", "op_smooth.glsl", "op_meta.glsl", "eval_data.glsl"])
+               + ["op_boolean.glsl", "op_smooth.glsl", "op_meta.glsl", "data_fetch.glsl", "eval_data.glsl"])
 
 
 def _header(shadows: bool, entry: str, alg_n: int, method: str, algebraic: bool = False,
@@ -629,8 +834,11 @@ def _typedef(slots: int) -> str:
 
 def _generate_data(tree: SceneTree, entry: str, shadows: bool, step_method: str, cull: bool,
                    shared_start: bool, normal_method: str, albedo_out: bool, ao: bool = False) -> Program:
-    """The data-driven program: a fixed source, the tree in its texels."""
-    texels = tree_data.encode(tree, cull=cull)
+    """The data-driven program: a fixed source, the tree in its texels
+    (instances placed copy by copy: the interpreter's code is data anyway)."""
+    tree = SceneTree([flattened(r) for r in tree.roots], tree.problems)
+    data = tree_data.encode_rebasable(tree, cull=cull)
+    texels = data.at((0.0, 0.0, 0.0))
     colors = set(resolved_colors(tree))
     if colors - {DEFAULT_ALBEDO}:
         raise tree_data.DataError("the data-driven evaluator draws every surface in the default clay; "
@@ -650,13 +858,13 @@ def _generate_data(tree: SceneTree, entry: str, shadows: bool, step_method: str,
     key = hashlib.sha1("\0".join(("data", entry, typedef, vertex, fragment)).encode()).hexdigest()
     return Program(entry, typedef, fragment, vertex, includes + tuple(tail), texels, key, "data",
                    method if entry == "trace" else "", None, shared_start and entry == "trace",
-                   albedo_out and entry == "trace")
+                   albedo_out and entry == "trace", np.zeros(3), data)
 
 
 def generate(tree: SceneTree, entry: str = "trace", shadows: bool = False, values: str = "uniform",
              step_method: str = DEFAULT_STEP_METHOD, cull: bool = False, frame: np.ndarray | None = None,
              shared_start: bool = False, normal_method: str = normals.DEFAULT_NORMAL_METHOD,
-             albedo_out: bool = False, ao: bool = False) -> Program:
+             albedo_out: bool = False, ao: bool = False, origin=(0.0, 0.0, 0.0)) -> Program:
     """Generate the shader for a tree. ``entry`` is ``'trace'`` (the renderer)
     or ``'probe'`` (evaluates map at points, for tests and diagnostics);
     ``shadows`` adds the Sun lamps' shadows (a structural choice);
@@ -673,7 +881,10 @@ def generate(tree: SceneTree, entry: str = "trace", shadows: bool = False, value
     ``normal_method`` the normal stencil (core/normals.py NORMAL_METHODS);
     ``albedo_out`` adds the albedo output (bakes, for the EXR's albedo layer);
     ``ao`` adds ambient occlusion (scene.sdf.ambient_occlusion; structural
-    like ``shadows``, its distance and rays are FrameData values)."""
+    like ``shadows``, its distance and rays are FrameData values);
+    ``origin`` the world point the views' coordinates are offsets from
+    (core/rebase.py: the camera's position), which only constant programs
+    fold: the others re-base their values per view."""
     if entry not in ("trace", "probe"):
         raise ValueError(f"unknown shader entry {entry!r}")
     if values not in VALUE_VARIANTS:
@@ -682,19 +893,27 @@ def generate(tree: SceneTree, entry: str = "trace", shadows: bool = False, value
         raise ValueError(f"unknown normal method {normal_method!r}")
     if values == "data":  # one fixed source for every view: nothing folded
         return _generate_data(tree, entry, shadows, step_method, cull, shared_start, normal_method, albedo_out, ao)
+    tree = shareable(tree)
+    origin = np.asarray(origin, dtype=np.float64).reshape(3) if values == "constant" else np.zeros(3)
     # grouping by position would make moving an object a structural change:
     # uniform programs group in tree order, so a drag never recompiles
     colors = sorted(set(resolved_colors(tree)))
     em = _Emitter(entry, cull=cull, spatial=values == "constant", colors=entry == "trace" and len(colors) > 1)
+    em.origin = origin
     effective_step_method(False, step_method)  # refuses an unknown method before any work
     ret = em.union(tree.roots) or f"{EMPTY_DISTANCE:.1e}"
     single = None  # one albedo for the whole scene: no colour code at all, and the clay is a literal
     if not em.colors and colors and colors[0] != DEFAULT_ALBEDO:
         single = em.slot((*colors[0], 0.0))
     slots = max(len(em.values), 1)
-    values_array = np.zeros((slots, 4), dtype=np.float32)
-    if em.values:
-        values_array[: len(em.values)] = np.asarray(em.values, dtype=np.float64)
+    scene_data = Rebasable(np.asarray(em.values, dtype=np.float64) if em.values else np.zeros((1, 4)),
+                           em.rows, em.points)
+    values_array = scene_data.at(origin)
+    texture = None
+    if em.table:
+        texels = np.zeros((-(-len(em.table) // tree_data.DATA_WIDTH) * tree_data.DATA_WIDTH, 4))
+        texels[: len(em.table)] = em.table
+        texture = Rebasable(texels, em.table_rows, em.table_points)
 
     typedef = _typedef(slots if values == "uniform" else 1)
     map_src = "\n".join(
@@ -734,6 +953,7 @@ def generate(tree: SceneTree, entry: str = "trace", shadows: bool = False, value
     user_blocks = {f"\0user{i}\0": f"// ---- user GLSL {code.prefix[:-1]} (a Text's float sdf(vec3 p))\n{code.source}\n"
                    for i, code in enumerate(em.user.values())}
     parts += list(user_blocks)
+    parts += em.functions
     if em.algebraic and entry == "trace":
         # the unrolled array kernels go first: the estimator files call them
         parts.insert(0, "// ---- generated: polynomial kernels for ALG_N (see addon/core/alg_kernels.py)\n"
@@ -759,4 +979,30 @@ def generate(tree: SceneTree, entry: str = "trace", shadows: bool = False, value
     key = hashlib.sha1("\0".join((entry, typedef, vertex, fragment)).encode()).hexdigest()
     return Program(entry, typedef, fragment, vertex, includes + tuple(tail), values_array, key, values,
                    method if entry == "trace" else "", folded,
-                   shared_start and entry == "trace" and not em.algebraic, albedo_out and entry == "trace")
+                   shared_start and entry == "trace" and not em.algebraic, albedo_out and entry == "trace",
+                   origin.copy(), scene_data, texture)
+
+
+def shareable(tree: SceneTree) -> SceneTree:
+    """The tree with the instances generated code cannot share flattened
+    into copies: an assembly holding an algebraic surface (whose estimators
+    take world points and directions) is placed copy by copy."""
+    def algebraic(node: Node) -> bool:
+        if isinstance(node, Algebraic):
+            return True
+        if isinstance(node, Instance):
+            return any(algebraic(c) for c in node.assembly.roots)
+        return isinstance(node, Operation) and any(algebraic(c) for c in node.children)
+
+    def walk(node: Node) -> Node:
+        if isinstance(node, Instance):
+            return flattened(node) if algebraic(node) else node
+        if isinstance(node, Operation) and any(algebraic(c) for c in node.children):
+            import dataclasses
+
+            return dataclasses.replace(node, children=[walk(c) for c in node.children])
+        return node
+
+    if not any(algebraic(r) and not isinstance(r, Algebraic) for r in tree.roots):
+        return tree
+    return SceneTree([walk(r) for r in tree.roots], tree.problems)

@@ -60,9 +60,19 @@ class View:
     projection: np.ndarray
     width: int
     height: int
+    focus: np.ndarray | None = None  # the origin the view is re-based on (core/rebase.focus_point)
 
     def is_perspective(self) -> bool:
         return abs(float(self.projection[3, 3])) < 0.5
+
+    @property
+    def origin(self) -> np.ndarray:
+        """The world point the shader's coordinates are offsets from
+        (view-relative rendering, core/rebase.py): the focus when one is
+        set, else the camera's position."""
+        if self.focus is not None:
+            return np.asarray(self.focus, dtype=np.float64).reshape(3).copy()
+        return np.asarray(self.cam_to_world, dtype=np.float64)[:3, 3].copy()
 
     def pixel_footprint(self) -> tuple[float, float]:
         """World size of one pixel as ``a + b * depth`` (the smaller axis)."""
@@ -108,7 +118,9 @@ def pack_frame(
     those blocks instead of pixels; ``pixel_starts``: 1 keeps each pixel's
     clear start in its stats, 2 starts the samples at the kept ones instead
     of tracing the pixel centre (viewport passes, glsl/main_trace.glsl)."""
-    c2w = np.asarray(view.cam_to_world, dtype=np.float64)
+    # view-relative: the shader's points are offsets from view.origin (core/rebase.py)
+    c2w = np.asarray(view.cam_to_world, dtype=np.float64).copy()
+    c2w[:3, 3] -= view.origin
     proj = np.asarray(view.projection, dtype=np.float64)
     suns = lighting.suns[:MAX_SUNS]
     dirs, colors = np.zeros((MAX_SUNS, 4)), np.zeros((MAX_SUNS, 4))

@@ -144,7 +144,36 @@ class Operation:
             raise ValueError(f"{self.name}: unknown operation {self.op!r}")
 
 
-Node = Union[Primitive, Algebraic, Fractal, Custom, Operation]
+@dataclass(eq=False)
+class Assembly:
+    """A subtree shared by every instance of one Blender collection: its
+    roots (unioned) in the collection's own coordinates. Instances of one
+    assembly share its generated code and values; only their placements
+    differ (codegen emits it once, as a function)."""
+
+    name: str
+    roots: list["Node"] = field(default_factory=list)
+
+
+@dataclass
+class Instance:
+    """A placement of an assembly: ``matrix`` maps the assembly's
+    coordinates to its parent's (the world, or the enclosing assembly's).
+    Its colours are the assembly's own, wherever it is placed."""
+
+    name: str
+    matrix: np.ndarray
+    assembly: Assembly
+
+    def __post_init__(self) -> None:
+        self.matrix = np.asarray(self.matrix, dtype=np.float64).reshape(4, 4)
+
+    @property
+    def color(self) -> Color:
+        return None
+
+
+Node = Union[Primitive, Algebraic, Fractal, Custom, Operation, Instance]
 
 
 @dataclass(frozen=True)
@@ -167,11 +196,18 @@ class SceneTree:
     problems: list[Problem] = field(default_factory=list)
 
     def primitives(self) -> list[Node]:
-        """All leaves (primitives, algebraic surfaces, fractals, user GLSL) in depth-first order."""
+        """All leaves (primitives, algebraic surfaces, fractals, user GLSL) in
+        depth-first order; an assembly's once, however often it is placed."""
         out: list[Node] = []
+        seen: set[int] = set()
 
         def walk(node: Node) -> None:
-            if not isinstance(node, Operation):
+            if isinstance(node, Instance):
+                if id(node.assembly) not in seen:
+                    seen.add(id(node.assembly))
+                    for c in node.assembly.roots:
+                        walk(c)
+            elif not isinstance(node, Operation):
                 out.append(node)
             else:
                 for c in node.children:
@@ -184,10 +220,19 @@ class SceneTree:
 
 def resolved_colors(tree: "SceneTree") -> list[tuple[float, float, float]]:
     """Each leaf's albedo in depth-first order: its own colour, else its
-    nearest coloured ancestor's, else DEFAULT_ALBEDO."""
+    nearest coloured ancestor's, else DEFAULT_ALBEDO. An assembly's leaves
+    inherit within the assembly only (an instance looks the same wherever it
+    is placed), and count once."""
     out: list[tuple[float, float, float]] = []
+    seen: set[int] = set()
 
     def walk(node: Node, inherited: tuple[float, float, float]) -> None:
+        if isinstance(node, Instance):
+            if id(node.assembly) not in seen:
+                seen.add(id(node.assembly))
+                for c in node.assembly.roots:
+                    walk(c, DEFAULT_ALBEDO)
+            return
         own = tuple(float(c) for c in node.color) if node.color is not None else inherited
         if isinstance(node, Operation):
             for c in node.children:
@@ -214,3 +259,40 @@ def affine_inverse_and_scale(matrix: np.ndarray) -> tuple[np.ndarray, float]:
     if not np.isfinite(smin) or smin <= 1e-12 * max(float(sigma[0]), 1e-300):
         return np.eye(4), 0.0
     return np.linalg.inv(m), smin
+
+
+def flattened(node: Node) -> Node:
+    """The subtree with every instance replaced by a copy of its assembly
+    placed by the instance's matrix (for evaluators that hold no shared
+    code: the data-driven one, algebraic surfaces). Colours stay each
+    assembly's own: its roots are wrapped in an operation of the default
+    albedo, so nothing is inherited from around the instance."""
+    import dataclasses
+
+    def place(n: Node, m: np.ndarray) -> Node:
+        if isinstance(n, Operation):
+            return dataclasses.replace(n, children=[place(c, m) for c in n.children])
+        if isinstance(n, Instance):
+            return place_assembly(n.assembly, m @ n.matrix, n.name)
+        return dataclasses.replace(n, matrix=m @ n.matrix)
+
+    def place_assembly(a: Assembly, m: np.ndarray, name: str) -> Node:
+        return Operation(name, "UNION", 0.0, [place(c, m) for c in a.roots], color=DEFAULT_ALBEDO)
+
+    if isinstance(node, Instance):
+        return place_assembly(node.assembly, node.matrix, node.name)
+    if isinstance(node, Operation):
+        return dataclasses.replace(node, children=[flattened(c) for c in node.children])
+    return node
+
+
+def has_instances(tree: "SceneTree") -> bool:
+    """Whether any node of the tree is an instance."""
+    todo = list(tree.roots)
+    while todo:
+        n = todo.pop()
+        if isinstance(n, Instance):
+            return True
+        if isinstance(n, Operation):
+            todo += n.children
+    return False

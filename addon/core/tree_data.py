@@ -45,6 +45,7 @@ import numpy as np
 
 from .bounds import bound
 from .ir import Algebraic, Custom, Fractal, Node, Operation, Primitive, SceneTree, affine_inverse_and_scale
+from .rebase import Rebasable
 
 OP_END, OP_PRIM, OP_OP, OP_BEGIN, OP_BRANCH, OP_RET, OP_FINISH = range(7)
 # the interpreter's function codes: hard, then soft operations
@@ -61,8 +62,10 @@ DATA_LEAF = 2
 # flags of BRANCH: update cut with the first / second half's far side
 CUT_FIRST, CUT_SECOND = 1, 2
 BRANCH_TEXELS = 5
-# a word's fields that hold addresses relative to the word (resolved by encode)
-_REL_Y, _REL_W = 1, 2
+# a word's fields that hold addresses relative to the word (resolved by
+# encode), and words that hold a row of a world placement or a world point
+# (re-based with the view: core/rebase.py)
+_REL_Y, _REL_W, _ROW, _POINT = 1, 2, 4, 8
 
 
 class DataError(ValueError):
@@ -85,7 +88,7 @@ def _primitive(prim: Primitive) -> Optional[_Code]:
     if sigma == 0.0:
         return None
     words = [(OP_PRIM, SHAPES.index(prim.shape), sigma, 0.0)]
-    words += [tuple(row) for row in inv[:3]]
+    words += [(*row, _ROW) for row in inv[:3]]
     words.append(primitive_parameters(prim))
     return _Code(words, 1)
 
@@ -205,7 +208,7 @@ class _Encoder:
         flags = sum(flag for flag, part in zip((CUT_FIRST, CUT_SECOND), parts) if any(s for _, _, s in part))
         n1, n2 = len(first.words), len(second.words)
         words = [(OP_BRANCH, BRANCH_TEXELS + n1, float(flags), BRANCH_TEXELS + n1 + n2 - 1, _REL_Y | _REL_W)]
-        words += [(*boxes[0][0], 0.0), (*boxes[0][1], 0.0), (*boxes[1][0], 0.0), (*boxes[1][1], 0.0)]
+        words += [(*boxes[0][0], 0.0, _POINT), (*boxes[0][1], 0.0), (*boxes[1][0], 0.0, _POINT), (*boxes[1][1], 0.0)]
         return _Code(words + first.words + second.words, max(first.need, second.need),
                      1 + max(first.defer, second.defer))
 
@@ -220,8 +223,15 @@ def _box(spheres: list) -> tuple[np.ndarray, np.ndarray]:
 
 
 def encode(tree: SceneTree, cull: bool = True) -> np.ndarray:
-    """The instruction texels of a tree, float32 (rows * DATA_WIDTH, 4).
-    Raises DataError when the tree needs more stack than the interpreter has."""
+    """The instruction texels of a tree, float32 (rows * DATA_WIDTH, 4), in
+    world coordinates. Raises DataError when the tree needs more stack than
+    the interpreter has."""
+    return encode_rebasable(tree, cull).at((0.0, 0.0, 0.0))
+
+
+def encode_rebasable(tree: SceneTree, cull: bool = True) -> Rebasable:
+    """:func:`encode`'s texels in float64, with the world rows and points
+    marked, to be re-based on each view's origin."""
     code = _Encoder(cull).union(tree.roots)
     words = code.words if code is not None else []
     if code is not None and code.need > DATA_STACK:
@@ -232,6 +242,7 @@ def encode(tree: SceneTree, cull: bool = True) -> np.ndarray:
                         f"evaluator holds {DATA_DEFER} (DATA_DEFER): nest fewer large unions")
     words = list(words) + [(OP_END, 0.0, 0.0, 0.0)]
     out = np.zeros((max(1, -(-len(words) // DATA_WIDTH)) * DATA_WIDTH, 4), dtype=np.float64)
+    rows, points = [], []
     for i, w in enumerate(words):
         out[i] = w[:4]
         rel = w[4] if len(w) > 4 else 0
@@ -239,9 +250,13 @@ def encode(tree: SceneTree, cull: bool = True) -> np.ndarray:
             out[i, 1] += i
         if rel & _REL_W:
             out[i, 3] += i
+        if rel & _ROW:
+            rows.append(i)
+        if rel & _POINT:
+            points.append(i)
     if not np.all(np.isfinite(out)):
         raise DataError("the scene holds a non-finite value (an object's transform or size)")
-    return out.astype(np.float32)
+    return Rebasable(out, rows, points)
 
 
 _SIZES = {OP_PRIM: 5, OP_BRANCH: BRANCH_TEXELS}

@@ -6,6 +6,7 @@ The viewport, the bake and the tests all go through :class:`Renderer`.
 """
 from __future__ import annotations
 
+import dataclasses
 import hashlib
 from dataclasses import dataclass
 from typing import Callable, Optional
@@ -67,6 +68,15 @@ class RenderResult:
         """Field evaluations per pixel of the pixel-centre rays, block rays included."""
         total = self.steps.mean()
         return float(total + (self.block_steps.mean() if self.block_steps is not None else 0.0))
+
+
+def view_for(program: Program, view: View) -> View:
+    """The view as the program draws it: re-based on the origin a folded
+    program holds its placements around (core/rebase.py), or on the view's
+    own (the program's values are re-based per draw)."""
+    if program.variant == "constant":
+        return dataclasses.replace(view, focus=np.asarray(program.origin, dtype=np.float64))
+    return view
 
 
 def tile_edge(tile_size: int) -> int:
@@ -159,7 +169,7 @@ class Renderer:
         info.uniform_buf(0, "FrameData", "frame")
         info.uniform_buf(1, "SceneData", "scene")
         info.vertex_in(0, "VEC2", "pos")
-        if program.variant == "data":
+        if program.has_texture:
             info.sampler(1, "FLOAT_2D", "scene_data")
         if program.shared_start:
             info.sampler(2, "FLOAT_2D", "block_start")
@@ -260,7 +270,7 @@ class Renderer:
                 sh.uniform_float(k, v)
         self._batches[f"utility:{name}"].draw(sh)
 
-    def _bind_blocks(self, shader, program: Program, frame_ubo, scene_ubo, block_start=None) -> None:
+    def _bind_blocks(self, shader, program: Program, frame_ubo, scene_ubo, block_start=None, origin=None) -> None:
         for name, ubo in (("frame", frame_ubo), ("scene", scene_ubo)):
             if ubo is None:
                 continue
@@ -268,19 +278,22 @@ class Renderer:
                 shader.uniform_block(name, ubo)
             except ValueError:
                 pass  # optimised away: the program does not read it
-        if program.variant == "data":
-            shader.uniform_sampler("scene_data", self._data_texture(program))
+        if program.has_texture:
+            shader.uniform_sampler("scene_data", self._data_texture(program, origin))
         if program.shared_start:
             # a draw with no block pass (FrameData block 0) reads none
             shader.uniform_sampler("block_start", block_start if block_start is not None else self._no_blocks_texture())
 
-    def _data_texture(self, program: Program) -> gpu.types.GPUTexture:
-        """The data-driven program's scene texture, uploaded once per content.
-        The same program's array is recognised without hashing it again: a
+    def _data_texture(self, program: Program, origin=None) -> gpu.types.GPUTexture:
+        """The program's scene_data texture (the data-driven program's tree,
+        or the instance tables) around ``origin``, uploaded once per content.
+        The same program and origin are recognised without hashing again: a
         draw binds it per tile, and at 10,000 objects it is 1.4 MB."""
-        if self._data is not None and self._data[2] is program.values:
+        origin = np.zeros(3) if origin is None else np.asarray(origin, dtype=np.float64).reshape(3)
+        known = (program.key, id(program), origin.tobytes())
+        if self._data is not None and self._data[2] == known:
             return self._data[1]
-        texels = program.data_texels
+        texels = program.texels_at(origin)
         digest = hashlib.sha1(texels.tobytes()).hexdigest()
         if self._data is None or self._data[0] != digest:
             h, w = texels.shape[:2]
@@ -289,9 +302,9 @@ class Renderer:
                 raise ShaderError(f"SDF scene too large: its data needs {h} texture rows and this GPU's textures "
                                   f"hold {limit} (GL_MAX_TEXTURE_SIZE); use fewer SDF objects")
             buf = gpu.types.Buffer("FLOAT", (h * w * 4,), np.ascontiguousarray(texels, dtype=np.float32).ravel())
-            self._data = (digest, gpu.types.GPUTexture((w, h), format="RGBA32F", data=buf), program.values)
+            self._data = (digest, gpu.types.GPUTexture((w, h), format="RGBA32F", data=buf), known)
         else:
-            self._data = (self._data[0], self._data[1], program.values)
+            self._data = (self._data[0], self._data[1], known)
         return self._data[1]
 
     def _no_blocks_texture(self) -> gpu.types.GPUTexture:
@@ -330,11 +343,11 @@ class Renderer:
         return ubo
 
     # -- drawing ---------------------------------------------------------
-    def draw(self, program: Program, frame_ubo, scene_ubo, block_start=None) -> None:
+    def draw(self, program: Program, frame_ubo, scene_ubo, block_start=None, origin=None) -> None:
         """Draw the full-screen pass into whatever framebuffer is bound."""
         sh = self.shader(program)
         sh.bind()
-        self._bind_blocks(sh, program, frame_ubo, scene_ubo, block_start)
+        self._bind_blocks(sh, program, frame_ubo, scene_ubo, block_start, origin)
         self._batches[program.key].draw(sh)
 
     def render(
@@ -360,7 +373,9 @@ class Renderer:
         target = self._target_for(tw, th)
         # rows top to bottom: each tile's rows land flipped, with no copy of the whole image afterwards
         out = [np.empty((h, w, 4), dtype=np.float32) for _ in range(4 if program.albedo_out else 3)]
-        scene_ubo = gpu.types.GPUUniformBuf(np.ascontiguousarray(program.uniform_values, dtype=np.float32))
+        view = view_for(program, view)
+        origin = view.origin
+        scene_ubo = gpu.types.GPUUniformBuf(np.ascontiguousarray(program.uniform_values_at(origin), dtype=np.float32))
         frame_ubo = None
         samples = max(1, samples)
         todo = tiles(w, h, edge)
@@ -383,7 +398,7 @@ class Renderer:
                     gpu.state.depth_test_set("ALWAYS")
                     gpu.state.depth_mask_set(True)
                     gpu.state.blend_set("NONE")
-                    self.draw(program, frame_ubo, scene_ubo)  # reads no block starts itself
+                    self.draw(program, frame_ubo, scene_ubo, origin=origin)  # reads no block starts itself
                     gpu.state.depth_test_set("NONE")
                     gpu.state.depth_mask_set(False)
                 starts = blocks.textures[0]
@@ -396,7 +411,7 @@ class Renderer:
                     gpu.state.depth_test_set("ALWAYS")
                     gpu.state.depth_mask_set(True)
                     gpu.state.blend_set("NONE")
-                    self.draw(program, frame_ubo, scene_ubo, starts)
+                    self.draw(program, frame_ubo, scene_ubo, starts, origin)
                     if sample == 0:
                         for slot in range(1, len(out)):
                             target.framebuffer.read_color(0, 0, cw, ch, 4, slot, "FLOAT", data=readback)
@@ -465,7 +480,9 @@ class Renderer:
         pass's stats texture)."""
         ensure_gpu()
         sh = self.shader(program)
-        scene_ubo = gpu.types.GPUUniformBuf(np.ascontiguousarray(program.uniform_values, dtype=np.float32))
+        view = view_for(program, view)
+        origin = view.origin
+        scene_ubo = gpu.types.GPUUniformBuf(np.ascontiguousarray(program.uniform_values_at(origin), dtype=np.float32))
         if not program.shared_start:
             pixel_starts = 0
         block = BLOCK if pixel_starts == 1 else 0
@@ -482,7 +499,7 @@ class Renderer:
             for x, y, cw, ch in todo:
                 gpu.state.viewport_set(x, y, cw, ch)
                 sh.bind()
-                self._bind_blocks(sh, program, frame_ubo, scene_ubo, starts if pixel_starts else None)
+                self._bind_blocks(sh, program, frame_ubo, scene_ubo, starts if pixel_starts else None, origin)
                 self._batches[program.key].draw(sh)
             gpu.state.viewport_set(0, 0, view.width, view.height)
             gpu.state.depth_test_set("NONE")
@@ -505,12 +522,15 @@ class Renderer:
             for x, y, cw, ch in rects:
                 bx, by = x // BLOCK, y // BLOCK
                 gpu.state.viewport_set(bx, by, (x + cw - 1) // BLOCK - bx + 1, (y + ch - 1) // BLOCK - by + 1)
-                self.draw(program, frame_ubo, scene_ubo)
+                self.draw(program, frame_ubo, scene_ubo, origin=view.origin)
 
-    def probe(self, program: Program, points: np.ndarray) -> np.ndarray:
-        """Evaluate the program's map() at world points (N, 3); returns (N,)."""
+    def probe(self, program: Program, points: np.ndarray, origin=(0.0, 0.0, 0.0)) -> np.ndarray:
+        """Evaluate the program's map() at world points (N, 3); returns (N,).
+        With ``origin`` the shader's points are offsets from it (as a view
+        around it draws: core/rebase.py), taken in float64."""
         ensure_gpu()
-        pts = np.asarray(points, dtype=np.float32).reshape(-1, 3)
+        origin = np.asarray(origin, dtype=np.float64).reshape(3)
+        pts = (np.asarray(points, dtype=np.float64).reshape(-1, 3) - origin).astype(np.float32)
         n = len(pts)
         w = min(n, 256)
         h = (n + w - 1) // w
@@ -518,13 +538,13 @@ class Renderer:
         data[:n, :3] = pts
         tex = gpu.types.GPUTexture((w, h), format="RGBA32F", data=gpu.types.Buffer("FLOAT", h * w * 4, data.ravel().tolist()))
         target = self._target_for(w, h)
-        scene_ubo = gpu.types.GPUUniformBuf(np.ascontiguousarray(program.uniform_values, dtype=np.float32))
+        scene_ubo = gpu.types.GPUUniformBuf(np.ascontiguousarray(program.uniform_values_at(origin), dtype=np.float32))
         sh = self.shader(program)
         with target.framebuffer.bind():
             gpu.state.viewport_set(0, 0, w, h)
             sh.bind()
             sh.uniform_sampler("points", tex)
-            self._bind_blocks(sh, program, None, scene_ubo)
+            self._bind_blocks(sh, program, None, scene_ubo, origin=origin)
             self._batches[program.key].draw(sh)
             buf = target.framebuffer.read_color(0, 0, w, h, 4, 0, "FLOAT")
         return buffer_to_array(buf, h, w, 4).reshape(-1, 4)[:n, 0]

@@ -384,7 +384,8 @@ def _frame_struct(buffer: np.ndarray, typedef: str) -> dict:
 @pytest.mark.parametrize("ortho", [False, True])
 def test_packed_frame_gives_the_camera_rays(ortho):
     """pack_frame() laid out as frame_data.glsl declares it drives
-    cameraRay() to the rays of an independent camera model, and the footprint
+    cameraRay() to the rays of an independent camera model, camera-relative
+    (offsets from the camera's position, core/rebase.py), and the footprint
     is the size of a pixel at the hit depth."""
     w, h = 40, 30
     c2w = np.eye(4)
@@ -405,12 +406,13 @@ def test_packed_frame_gives_the_camera_rays(ortho):
         ndc = np.array([2 * px / w - 1, 2 * py / h - 1])
         inv = c2w @ np.linalg.inv(proj)
         a, b = inv @ np.array([*ndc, -1.0, 1.0]), inv @ np.array([*ndc, 1.0, 1.0])
-        a, b = a[:3] / a[3], b[:3] / b[3]
+        a, b = a[:3] / a[3] - c2w[:3, 3], b[:3] / b[3] - c2w[:3, 3]
         np.testing.assert_allclose(ro, a, atol=1e-5)  # the frame travels as float32
         np.testing.assert_allclose(rd, (b - a) / np.linalg.norm(b - a), atol=1e-6)
         depth = 5.0
         p = ro + rd * 7.0
-        assert math.isclose(cpu.call("cameraDepth", p), -(np.linalg.inv(c2w) @ np.append(p, 1.0))[2], rel_tol=1e-6)
+        assert math.isclose(cpu.call("cameraDepth", p), -(np.linalg.inv(c2w) @ np.append(p + c2w[:3, 3], 1.0))[2],
+                            rel_tol=1e-6)
         # a pixel's world size at a depth: the distance between neighbouring pixels' rays there
         _, ro2, rd2 = cpu.call("cameraRay", np.array([px + 1.0, py]), np.zeros(3), np.zeros(3))
         at = lambda o_, d_: o_ + d_ * (depth - cpu.call("cameraDepth", o_)) / (-(np.linalg.inv(c2w)[:3, :3] @ d_)[2])
@@ -561,8 +563,10 @@ def test_packed_frame_carries_every_value():
     data = frame.pack_frame(view, trace, light, (64, 32), 5, 9)
     program = codegen.generate(ir.SceneTree([]), entry="trace")
     f = _frame_struct(data, program.typedef_source)
-    np.testing.assert_allclose(f["cam_to_world"].m, c2w, atol=1e-6)
-    np.testing.assert_allclose(f["world_to_cam"].m, np.linalg.inv(c2w), atol=1e-6)
+    relative = c2w.copy()
+    relative[:3, 3] = 0.0  # camera-relative: the shader's points are offsets from the camera
+    np.testing.assert_allclose(f["cam_to_world"].m, relative, atol=1e-6)
+    np.testing.assert_allclose(f["world_to_cam"].m, np.linalg.inv(relative), atol=1e-6)
     np.testing.assert_allclose(f["proj"].m, proj, atol=1e-6)
     np.testing.assert_allclose(f["inv_proj"].m, np.linalg.inv(proj), atol=1e-5)
     np.testing.assert_allclose(f["viewport"], (320, 200, 64, 32))
