@@ -67,8 +67,9 @@ float traceSample(vec2 pixel, float size, int index, bool first, bool long_steps
     float e = frame.pixel.w * footprint + 1e-5 * length(p);
     n = sdfNormal(p, e);
     n = dot(n, rd) > 0.0 ? -n : n;  // two-sided surfaces face the viewer
-    albedo = sceneAlbedo(p);  // walked once, for the shading and the albedo layer
-    c = shadeSurface(p, n, rd, footprint, albedo, vec3(pixel, float(index)));
+    Surface surf = sceneSurface(p);  // walked once, for the shading and the albedo layer
+    albedo = surf.albedo;
+    c = shadeSurface(p, n, rd, footprint, surf, vec3(pixel, float(index)));
     coverage += 1.0;
   }
   else {

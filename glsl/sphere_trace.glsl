@@ -50,7 +50,9 @@
 // isotropic bounds (map()), so algebraic programs, whose mapRay() is
 // directional, do not use it.
 const int REFINE_STEPS = 6;
-const int BISECT_STEPS = 6;
+const int MARCH_STEPS = 48;
+const int SOLVE_STEPS = 10;
+const int REFINE_GRACE = 8;
 const float RELAX_OMEGA = 1.6;
 const float ACCEL_BETA = 0.9;
 const float MAX_STEP_FACTOR = 8.0;
@@ -223,36 +225,68 @@ TraceResult sphereTraceFrom(vec3 ro, vec3 rd, bool refine, bool long_steps, floa
       r.t += step;
     }
     if (!converged) {
-      // at most four hit tolerances long: a longer jump along a grazing
-      // ray could pass a thin feature whole
+      // grazing: the bounds shrink geometrically, by the sine of the grazing
+      // angle a step, so the surface lies up to d / sin further than the hit
+      // (57 hit tolerances at 1 degree). March on with the isotropic field
+      // map(), each step aiming just past the root of the line through the
+      // last two values (the secant: a plane at the measured slope) and at
+      // most 1.5 hit tolerances long, until the field changes sign; then
+      // solve for the crossing within that last step (the Illinois variant
+      // of regula falsi) and keep its near end. A step lands a twentieth of
+      // a tolerance past the predicted root, so it enters the surface the
+      // field is approaching unless that is thinner, and no feature 1.5
+      // tolerances thick lies between two steps; where the field stops
+      // falling (the ray grazes a silhouette and leaves it) the ray keeps
+      // its hit. Only rays that report depth (refine) pay for it.
       float tol = threshold * pixelFootprint(depth0 + depth_rate * r.t);
-      r.steps += 2;
-      if (d > 0.0 && d_prev > d && last > 0.0) {
-        float s = min(d * last / (d_prev - d), min(64.0 * d, 4.0 * tol));
-        // kept only if the isotropic field says it lands closer to a surface;
-        // where it lands past one (the field changes sign) the crossing is
-        // bracketed and the near end kept: a hit never moves past the surface
-        float here = map(ro + rd * r.t);
-        float there = map(ro + rd * (r.t + s));
-        if (abs(there) < d) {
-          if (there * here > 0.0) {
-            r.t += s;
+      float here = map(ro + rd * r.t);
+      r.steps++;
+      float slope = (d_prev > d && last > 0.0) ? (d_prev - d) / last : 0.0;
+      if (here > 0.0 && slope > 0.0) {
+        float x = 0.0;
+        float fx = here;
+        float hi = -1.0;
+        float f_hi = 0.0;
+        // the budget bounds the march too, past a small grace: a preview's
+        // cheap pass stays cheap
+        int allowed = max_steps + REFINE_GRACE;
+        for (int k = 0; k < MARCH_STEPS && slope > 0.0 && r.steps < allowed; k++) {
+          float step = min(1.5 * tol, fx / slope + 0.05 * tol);
+          float f = map(ro + rd * (r.t + x + step));
+          r.steps++;
+          if (f <= 0.0) {
+            hi = x + step;
+            f_hi = f;
+            break;
           }
-          else {
-            // the crossing bisected, keeping the near end
-            float lo = 0.0;
-            for (int k = 0; k < BISECT_STEPS; k++) {
-              float mid = 0.5 * (lo + s);
-              if (map(ro + rd * (r.t + mid)) * here > 0.0) {
-                lo = mid;
-              }
-              else {
-                s = mid;
-              }
+          slope = (fx - f) / step;
+          x += step;
+          fx = f;
+        }
+        if (hi > 0.0) {
+          float lo = x;
+          float f_lo = fx;
+          int side = 0;
+          for (int k = 0; k < SOLVE_STEPS && hi - lo > 1e-6 * (r.t + hi) && r.steps < allowed; k++) {
+            float m = clamp(lo + (hi - lo) * f_lo / (f_lo - f_hi), lo + 0.01 * (hi - lo), hi - 0.01 * (hi - lo));
+            float f = map(ro + rd * (r.t + m));
+            r.steps++;
+            if (f > 0.0) {
+              lo = m;
+              f_lo = f;
+              f_hi *= side == 1 ? 0.5 : 1.0;  // Illinois: the end kept twice has its value halved
+              side = 1;
             }
-            r.t += lo;
-            r.steps += BISECT_STEPS;
+            else {
+              hi = m;
+              f_hi = f;
+              f_lo *= side == -1 ? 0.5 : 1.0;
+              side = -1;
+            }
           }
+          // a hundred-thousandth of the distance short: the field is float32's,
+          // whose surface lies within a few millionths of it of the exact one
+          r.t += max(lo - 1e-5 * (r.t + lo), 0.0);
         }
       }
     }

@@ -231,6 +231,8 @@ class Prim:
     params: dict = field(default_factory=dict)
     matrix: np.ndarray = field(default_factory=lambda: np.eye(4))
     color: tuple | None = None
+    specular: float | None = None
+    roughness: float | None = None
 
 
 @dataclass
@@ -241,6 +243,8 @@ class Op:
     children: list = field(default_factory=list)
     blend: float = 0.0
     color: tuple | None = None
+    specular: float | None = None
+    roughness: float | None = None
 
 
 @dataclass
@@ -590,19 +594,29 @@ def _soft_weight(a, b, k):
     return np.where(band, 0.5 + (a - b) / (2.0 * k), (b < a).astype(np.float64))
 
 
-def scene_color(node, p, inherited=CLAY):
-    """The albedo at points (N, 3): a leaf's own colour or the nearest
-    coloured ancestor's (else the clay), carried through every operation with
-    the weights of its value's dependence on each operand: selection for the
-    hard ones, the soft minimum's partial derivatives for the soft ones (an
-    intersection is -smin(-a, -b), a difference -smin(-a, b)), and the kernel
-    weights of the n-ary blobby sum for META. Returns (field, colour)."""
+# the surface of what sets nothing: the clay, Principled's IOR Level and roughness
+CLAY_SURFACE = (*CLAY, 0.5, 0.5)
+
+
+def scene_surface(node, p, inherited=CLAY_SURFACE):
+    """The surface (r, g, b, specular, roughness) at points (N, 3): each
+    value a leaf's own or the nearest ancestor's that sets it (else the
+    clay's), carried through every operation with the weights of its value's
+    dependence on each operand: selection for the hard ones, the soft
+    minimum's partial derivatives for the soft ones (an intersection is
+    -smin(-a, -b), a difference -smin(-a, b)), and the kernel weights of the
+    n-ary blobby sum for META. Returns (field, surface)."""
     node = _node(node)
-    own = np.asarray(node.color if getattr(node, "color", None) is not None else inherited, np.float64)
+    own = np.array(inherited, np.float64)
+    if getattr(node, "color", None) is not None:
+        own[:3] = node.color
+    for i, name in ((3, "specular"), (4, "roughness")):
+        if getattr(node, name, None) is not None:
+            own[i] = getattr(node, name)
     if not isinstance(node, Op):
         d = _eval(node, p)[0]
-        return d, np.broadcast_to(own, d.shape + (3,))
-    parts = [scene_color(c, p, tuple(own)) for c in node.children]
+        return d, np.broadcast_to(own, d.shape + (5,))
+    parts = [scene_surface(c, p, tuple(own)) for c in node.children]
     if node.op.upper() == "META" and node.blend > 0.0:
         values = np.stack([d for d, _ in parts])
         w = np.exp(-(values - values.min(axis=0)) / node.blend)
@@ -621,3 +635,10 @@ def scene_color(node, p, inherited=CLAY):
         col = (1.0 - wb)[..., None] * col + wb[..., None] * cb
         d = _OPS[op if op != "META" else "UNION"](d, np.zeros(d.shape + (3,)), db, np.zeros(d.shape + (3,)), k)[0]
     return d, col
+
+
+def scene_color(node, p, inherited=CLAY):
+    """The albedo at points (N, 3) (scene_surface's first three values).
+    Returns (field, colour)."""
+    d, surface = scene_surface(node, p, (*inherited, *CLAY_SURFACE[3:]))
+    return d, surface[..., :3]

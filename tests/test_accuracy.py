@@ -185,10 +185,12 @@ def test_mandelbulb_hits_its_surface_and_rarely_passes_through(builder, ext_mod)
     tol = scene.sdf.hit_threshold * footprint[hit]
     ratio = np.abs(at_hit) / tol
     print("estimate at the hit / tolerance: p50 p99 max", np.percentile(ratio, [50, 99, 100]))
-    # measured (llvmpipe): p50 0.028, p99 1.39, max 5.1 (float32 orbits part
+    # measured (llvmpipe): p50 0.062, p99 1.40, max 5.3 (float32 orbits part
     # from float64 ones within a few iterations of z^8: the estimate itself is
-    # that ill-conditioned near the set)
-    assert np.percentile(ratio, 50) <= 0.05 and np.percentile(ratio, 99) <= 2.0 and ratio.max() <= 8.0
+    # that ill-conditioned near the set). The p50 was 0.028 while refinement
+    # stopped 0.01 tolerances short of the float32 surface; the bracketed
+    # solve lands on its crossing, where the float64 estimate is that noise
+    assert np.percentile(ratio, 50) <= 0.075 and np.percentile(ratio, 99) <= 2.0 and ratio.max() <= 8.0
     # rays that met an inside point before their hit, or missed one
     ts = np.linspace(0.0, 1.0, 201)[1:]
     d_eye = np.linalg.norm(eye)

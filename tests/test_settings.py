@@ -34,7 +34,7 @@ def test_step_budget_ends_long_rays_on_a_candidate_or_a_miss(builder, ext_mod):
     builder.camera((0.0, -6.0, 1.2), (math.radians(84), 0, 0), width=96, height=72)
     full = _render(ext_mod, builder.scene, max_steps=256)
     small = _render(ext_mod, builder.scene, max_steps=24)
-    refine = 2 * 6 + 2 + 6  # refinement (two evaluations where a step is refused), extrapolation, bisection
+    refine = 2 * 6 + 1 + 32 + 10  # refinement (two evaluations where a step is refused), the grazing march and solve
     assert small.steps.max() <= 24 + refine
     quick = (full.depth < 1e9) & (full.steps <= 24)  # hit within the smaller budget, refinement included
     assert quick.sum() > 200

@@ -14,9 +14,11 @@ from mathutils import Vector
 import scenes_ref
 
 
-def _ball_on_floor(builder, width=120, height=90):
-    builder.empty("Ball", "PRIMITIVE", location=(0.0, 0.0, 1.0), primitive="SPHERE", radius=1.0)
-    builder.empty("Floor", "PRIMITIVE", primitive="PLANE")
+def _ball_on_floor(builder, width=120, height=90, specular=0.0):
+    """A unit ball on the floor under a Sun; matte (specular 0: Lambertian)
+    unless ``specular`` says otherwise."""
+    builder.empty("Ball", "PRIMITIVE", location=(0.0, 0.0, 1.0), primitive="SPHERE", radius=1.0, specular=specular)
+    builder.empty("Floor", "PRIMITIVE", primitive="PLANE", specular=specular)
     builder.camera((0.0, -7.0, 6.0), scenes_ref.look_at((0.0, -7.0, 6.0), (0.0, 0.5, 0.3)), lens=35,
                    width=width, height=height)
     sun = builder.bpy.data.objects.new("Key", builder.bpy.data.lights.new("Key", "SUN"))
@@ -121,9 +123,9 @@ def test_no_shadow_or_occlusion_code_when_they_are_off(ext_mod):
     codegen, ir = ext_mod("addon.core.codegen"), ext_mod("addon.core.ir")
     tree = ir.SceneTree([ir.Primitive("s", "SPHERE", np.eye(4))])
     off, on = codegen.generate(tree, shadows=False), codegen.generate(tree, shadows=True)
-    assert "shadow_sun.glsl" not in off.includes and "float sunShadow(" not in off.fragment_source
+    assert "shadow_ray.glsl" not in off.includes and "float shadowVisible(" not in off.fragment_source
     assert "#define SDF_SHADOWS 0" in off.fragment_source
-    assert "shadow_sun.glsl" in on.includes and "#define SDF_SHADOWS 1" in on.fragment_source
+    assert "shadow_ray.glsl" in on.includes and "#define SDF_SHADOWS 1" in on.fragment_source
     # nor ambient-occlusion code without ambient occlusion, in either evaluator
     for values in ("constant", "data"):
         off, on = codegen.generate(tree, values=values), codegen.generate(tree, values=values, ao=True)
@@ -238,10 +240,32 @@ def _visible_share(points, light, angle, centre=(0.0, 0.0, 1.0), radius=1.0):
     return 1.0 - _cap_overlap(disc, ball, apart) / (2.0 * np.pi * (1.0 - np.cos(disc)))
 
 
-def _floor_lit_share(builder, render, sun, angle, samples=1):
+def _irradiance_share(points, light, angle, centre=(0.0, 0.0, 1.0), radius=1.0, n=512):
+    """The share of a Sun's irradiance on the floor (normal +Z) that the ball
+    leaves: over the cone of directions the lamp's disc spans, weighted by
+    their cosine at the floor, as light arrives (Cycles' sun); by quadrature
+    over n directions (uniform in solid angle, a Fibonacci spiral), each an
+    exact ray-ball test."""
+    a = np.cross(light, (1.0, 0.0, 0.0))
+    a /= np.linalg.norm(a)
+    b = np.cross(light, a)
+    k = (np.arange(n) + 0.5) / n * (1.0 - math.cos(0.5 * angle))
+    phi = np.arange(n) * math.pi * (3.0 - math.sqrt(5.0))
+    dirs = ((1.0 - k)[:, None] * light
+            + np.sqrt(k * (2.0 - k))[:, None] * (np.cos(phi)[:, None] * a + np.sin(phi)[:, None] * b))
+    oc = points[:, None, :] - np.asarray(centre)
+    along = np.einsum("pnk,nk->pn", oc, dirs)
+    blocked = (along < 0.0) & (along * along - (oc * oc).sum(axis=-1) + radius * radius > 0.0)
+    weight = np.maximum(dirs[:, 2], 0.0)
+    return (~blocked * weight).sum(axis=1) / weight.sum()
+
+
+def _floor_lit_share(builder, render, sun, angle, samples=1, box=False):
     """The lamp's visibility on the floor as rendered: what the shadow leaves
     of the sun's light, (shadowed - ambient) / (unshadowed - ambient); with
-    the floor points and the exact share there."""
+    the floor points and the exact share there (``box``: the share of the
+    irradiance, as light arrives, meaned over 4 x 4 points of the pixel's
+    square on the floor z = 0, as the samples' box filter sees it)."""
     sun.data.angle = angle
     scene = builder.scene
     scene.sdf.shadows = True
@@ -255,7 +279,16 @@ def _floor_lit_share(builder, render, sun, angle, samples=1):
     added = unshadowed.color[..., 1] - ambient.color[..., 1]
     floor = (shadowed.depth < 1e9) & (np.abs(np.nan_to_num(p, nan=9.0)[..., 2]) < 1e-3) & (added > 1e-2)
     got = (shadowed.color[..., 1] - ambient.color[..., 1])[floor] / added[floor]
-    return got, _visible_share(p[floor], _light(sun), angle), p[floor]
+    if not box:
+        return got, _visible_share(p[floor], _light(sun), angle), p[floor]
+    h, w = floor.shape
+    o, d = scenes_ref.camera_rays(scene, 4 * w, 4 * h)
+    q = o - d * (o[..., 2] / d[..., 2])[..., None]  # on z = 0
+    q = q.reshape(h, 4, w, 4, 3).transpose(0, 2, 1, 3, 4)[floor].reshape(-1, 3)
+    exact = _visible_share(q, _light(sun), angle)
+    partial = (exact > 0.0) & (exact < 1.0)
+    exact[partial] = _irradiance_share(q[partial], _light(sun), angle)
+    return got, exact.reshape(-1, 16).mean(axis=1), p[floor]
 
 
 def _edge_distance(points, light, centre=(0.0, 0.0, 1.0), radius=1.0):
@@ -281,21 +314,90 @@ def test_hard_shadows_are_where_the_ray_to_the_lamp_meets_the_ball(builder, ext_
 
 
 def test_soft_shadows_are_the_visible_share_of_the_lamps_disc(builder, ext_mod):
-    """Sun Angle 10 degrees: the penumbra against the exact share of the
-    lamp's disc the ball leaves visible (the caps' overlap on the sphere of
-    directions), umbra and full light included."""
+    """Sun Angle 10 degrees: each sample's shadow ray aims at its own point of
+    the lamp's disc, so the penumbra converges to the exact share of the disc
+    the ball leaves visible (the caps' overlap on the sphere of directions),
+    umbra and full light included, as samples accumulate."""
     sun = _ball_on_floor(builder, 160, 120)
     sun.data.energy = 3.0
-    got, exact, _ = _floor_lit_share(builder, ext_mod("addon.blender.bake").render_scene, sun, math.radians(10.0))
-    err = np.abs(got - exact)
-    penumbra = (exact > 0.02) & (exact < 0.98)
-    print("penumbra pixels", penumbra.sum(), "error mean", err[penumbra].mean(), "p95", np.percentile(err[penumbra], 95),
-          "max", err.max(), "outside the penumbra max", err[~penumbra].max())
-    assert penumbra.sum() > 300 and (exact <= 0.02).sum() > 100
-    # measured (llvmpipe): 449 penumbra pixels, error mean 0.0106, p95
-    # 0.020, max 0.021 (0.0023 outside the penumbra); the unsigned estimate
-    # with a smoothstep (the penumbra outside the hard edge) gave mean 0.30
-    assert err[penumbra].mean() <= 0.015 and np.percentile(err[penumbra], 95) <= 0.03 and err.max() <= 0.04
+    render = ext_mod("addon.blender.bake").render_scene
+    errors = {}
+    for samples in (16, 64):
+        got, exact, _ = _floor_lit_share(builder, render, sun, math.radians(10.0), samples, box=True)
+        err = np.abs(got - exact)
+        penumbra = (exact > 0.02) & (exact < 0.98)
+        errors[samples] = err[penumbra].mean()
+        print(samples, "samples: penumbra pixels", penumbra.sum(), "error mean", err[penumbra].mean(),
+              "signed", (got - exact)[penumbra].mean(), "p95", np.percentile(err[penumbra], 95),
+              "outside the penumbra max", err[~penumbra].max())
+        assert penumbra.sum() > 300 and (exact <= 0.02).sum() > 100
+        assert abs((got - exact)[penumbra].mean()) <= 0.01
+        assert err[~penumbra].max() <= 0.08
+    # measured (llvmpipe): mean error 0.046 at 16 samples, 0.022 at 64 (0.0165
+    # at 256), signed 0.007 and 0.006; outside the penumbra at most 0.065 and
+    # 0.031, at its rim. The cone estimate this replaced measured 0.0106 here
+    # at any count, but see the next test
+    assert errors[16] <= 0.055 and errors[64] <= 0.027 and errors[64] <= 0.6 * errors[16]
+
+
+def test_soft_shadows_through_holes_and_thin_walls_converge(builder, ext_mod):
+    """A box with a ball carved out of it (holes through four faces, walls
+    thinning to nothing at their rims) under a Sun of Angle 10 degrees: the
+    floor's light against a float64 Monte Carlo of the disc's visible share
+    (96 stratified directions, each traced through the exact fields). The
+    cone estimate this replaced treated each shadow ray's nearest edge as a
+    straight one: it banded in rings through the holes and lit streaks
+    inside the walls' shadow (docs/viewport.png, figure2a), mean error 0.107
+    here at any sample count."""
+    import reference as ref
+
+    carved = builder.empty("Carved", "OPERATION", location=(0.0, 0.0, 1.0), operation="DIFFERENCE")
+    box = builder.empty("Carved.a Box", "PRIMITIVE", parent=carved, primitive="BOX", size=(0.9, 0.9, 0.9),
+                        rounding=0.1, specular=0.0)
+    ball = builder.empty("Carved.b Ball", "PRIMITIVE", parent=carved, primitive="SPHERE", radius=1.15, specular=0.0)
+    builder.empty("Floor", "PRIMITIVE", primitive="PLANE", specular=0.0)
+    builder.camera((0.0, -6.0, 7.0), scenes_ref.look_at((0.0, -6.0, 7.0), (-1.5, 1.0, 0.0)), lens=35,
+                   width=160, height=120)
+    sun = builder.bpy.data.objects.new("Key", builder.bpy.data.lights.new("Key", "SUN"))
+    builder.scene.collection.objects.link(sun)
+    builder.objects.append(sun)
+    sun.rotation_euler = Vector((0.5, -0.35, 0.55)).to_track_quat("Z", "Y").to_euler()
+    sun.data.energy = 3.0
+    builder.update()
+    angle = math.radians(10.0)
+    render = ext_mod("addon.blender.bake").render_scene
+    occluder = ref.Op("DIFFERENCE", [scenes_ref.prim(box), scenes_ref.prim(ball)])
+    light = _light(sun)
+    a = np.cross(light, (1.0, 0.0, 0.0))
+    a /= np.linalg.norm(a)
+    b = np.cross(light, a)
+    n = 96
+    k = np.arange(n) + 0.5
+    r = math.tan(0.5 * angle) * np.sqrt(k / n)
+    phi = k * math.pi * (3.0 - math.sqrt(5.0))
+    dirs = light + r[:, None] * (np.cos(phi)[:, None] * a + np.sin(phi)[:, None] * b)
+    dirs /= np.linalg.norm(dirs, axis=1, keepdims=True)
+    errors = {}
+    for samples in (16, 64):
+        got, _, p = _floor_lit_share(builder, render, sun, angle, samples)
+        if samples == 16:
+            exact = np.ones(len(p))
+            near = ref.scene_eval(occluder, p)[0] < 3.0
+            origins = np.repeat(p[near], n, axis=0)
+            rays = np.tile(dirs, (near.sum(), 1))
+            hit, *_ = ref.trace(occluder, origins + 1e-6 * rays, rays, 10.0)
+            exact[near] = 1.0 - hit.reshape(-1, n).mean(axis=1)
+        err = np.abs(got - exact)
+        penumbra = (exact > 0.02) & (exact < 0.98)
+        errors[samples] = err[penumbra].mean()
+        print(samples, "samples: penumbra pixels", penumbra.sum(), "error mean", errors[samples],
+              "signed", (got - exact)[penumbra].mean(), "p95", np.percentile(err[penumbra], 95))
+        assert penumbra.sum() > 600 and (exact <= 0.02).sum() > 100  # 870 and 134
+        assert abs((got - exact)[penumbra].mean()) <= 0.02
+    # measured (llvmpipe): mean error 0.057 at 16 samples, 0.030 at 64
+    # (what remains is the pixels' anti-aliasing against the centre's exact
+    # share, and the reference's own 96 directions)
+    assert errors[16] <= 0.068 and errors[64] <= 0.036 and errors[64] <= 0.65 * errors[16]
 
 
 def test_every_visible_sun_lights_and_casts_its_own_shadow(builder, ext_mod):
@@ -352,7 +454,7 @@ def test_every_visible_sun_lights_and_casts_its_own_shadow(builder, ext_mod):
     first.hide_render = second.hide_render = False
     _, problems = render(scene, samples=1)
     assert [(p.name, p.message) for p in problems] == [
-        ("Z6", "not lit by: an SDF scene takes the first 8 Sun lamps by name")]
+        ("Z6", "does not light the SDF scene: it takes the first 8 lamps in the Outliner's order")]
 
 
 def _ambient_share(builder, render, samples, **settings):

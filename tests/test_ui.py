@@ -109,7 +109,8 @@ def test_object_panel_shows_only_fields_that_apply(builder, ext_mod):
         obj.sdf.kind, obj.sdf.primitive = kind, prim
         stub = StubLayout()
         ui.draw_object_settings(stub, obj)
-        assert {e[1] for e in stub.log if e[0] == "prop"} == props, (kind, prim)
+        surface = {"specular", "roughness"} if kind != "NONE" else set()  # beside the colour, on every SDF kind
+        assert {e[1] for e in stub.log if e[0] == "prop"} == props | surface, (kind, prim)
 
 
 def test_add_custom_glsl_starts_from_a_template_that_draws(builder, ext_mod):

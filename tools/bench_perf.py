@@ -11,7 +11,10 @@
   scenes, compile time and frame time;
 - scale: N spread-out spheres, compile time, frame time and shader size of
   every evaluator, culled and not, with the fitted growth exponent; and
-  whole-process bakes of 16 to 10,000 spheres and of a tree 100 levels deep.
+  whole-process bakes of 16 to 10,000 spheres and of a tree 100 levels deep;
+- instances: a ten-primitive assembly placed once as its primitives, and
+  instanced 1 and 1,000 times (tools/bench_scenes/instances.py): compile
+  time, frame time and shader size of the constant and uniform programs.
 
 Writes bench/perf.csv, bench/perf.md and bench/perf_*.png (matplotlib).
 Each measurement runs in its own process (``standalone.py bench-perf-worker``)
@@ -41,6 +44,8 @@ METHODS = ("SPHERE", "RELAXED", "ACCELERATED")
 CONFIGS = tuple((m, m, False) for m in METHODS) + (("SPHERE, blocks", "SPHERE", True),
                                                     ("ACCELERATED, blocks (default)", "ACCELERATED", True))
 SPHERES_SCENE = os.path.join(ROOT, "tools", "bench_scenes", "spheres.py")
+INSTANCES_SCENE = os.path.join(ROOT, "tools", "bench_scenes", "instances.py")
+INSTANCE_N = (0, 1, 1000)  # 0: the assembly's ten primitives placed in the scene itself
 SCALE_N = (1, 4, 16, 64, 256, 1024, 4096, 10000)
 # (variant, culled, largest N): each stops where it would take minutes to compile or draw
 SCALE_RUNS = (("data", True, 10000), ("data", False, 256), ("constant", True, 64), ("constant", False, 1024),
@@ -183,6 +188,25 @@ def worker_scale(n: int, variant: str, cull: bool = True) -> dict:
                       "source_kb": len(program.fragment_source) / 1024, "mean_steps": float(res.steps.mean())}]}
 
 
+def worker_instances(n: int, variant: str) -> dict:
+    """The ten-primitive assembly: its primitives placed once (n = 0) or
+    instanced n times; the program's generation, compile and frame time."""
+    os.environ["SDF_BENCH_INSTANCES"] = str(n)
+    mod = _setup(INSTANCES_SCENE)
+    import bpy
+
+    scene = bpy.context.scene
+    rs, codegen = mod(".addon.blender.read_scene"), mod(".addon.core.codegen")
+    tree = rs.read_tree(scene, rs.depsgraph_for(scene), for_render=True)
+    t0 = time.perf_counter()
+    program = codegen.generate(tree, values=variant)
+    generate_s = time.perf_counter() - t0
+    res, frame, compile_s = _timed_render(mod, program, scene, 320, 240, repeats=1)
+    return {"rows": [{"n": n, "variant": variant, "frame_ms": 1000 * frame, "compile_s": compile_s,
+                      "generate_ms": 1000 * generate_s, "source_kb": len(program.fragment_source) / 1024,
+                      "hit": float((res.depth < 1e9).mean())}]}
+
+
 def worker_anchor_frame(width: int, height: int, samples: int) -> dict:
     """The anchor's frame alone, in one process: the hand-written shader's
     draw and read-back against the bake's render() of the program a bake of
@@ -222,6 +246,8 @@ def worker(argv: list[str]) -> int:
         out = worker_methods(argv[1])
     elif kind == "variants":
         out = worker_variants(argv[1])
+    elif kind == "instances":
+        out = worker_instances(int(argv[1]), argv[2])
     else:
         out = worker_scale(int(argv[1]), argv[2], len(argv) < 4 or argv[3] != "nocull")
     print("RESULT " + json.dumps(out))
@@ -386,6 +412,24 @@ def run() -> int:
         md.append(f"\nGrowth exponent ({variant}, N >= 16): frame time "
                   f"N^{_fit_exponent([r['n'] for r in sub], [r['frame_ms'] for r in sub]):.2f}, compile time "
                   f"N^{_fit_exponent([r['n'] for r in sub], [r['compile_s'] for r in sub]):.2f}.")
+
+    md += ["", "## Instances", "", "A ten-primitive assembly (tools/bench_scenes/instances.py): its primitives "
+           "placed once in the scene, and instanced 1 and 1,000 times (a collection instance each); 320x240, 1 "
+           "sample. Instances share the assembly's code: a thousand compile as fast as its ten primitives.", "",
+           "| placements | variant | generate (ms) | source (KiB) | compile (s) | frame (ms) |",
+           "|---|---|---:|---:|---:|---:|"]
+    for variant in ("constant", "uniform"):
+        for n in INSTANCE_N:
+            r = _run_worker("instances", str(n), variant)
+            label = "10 primitives" if n == 0 else f"{n} instance{'s' if n > 1 else ''}"
+            if isinstance(r, str):
+                md.append(f"| {label} | {variant} | {r} | | | |")
+                continue
+            row = r["rows"][0]
+            rows.append({"section": "instances", **row})
+            md.append(f"| {label} | {variant} | {row['generate_ms']:.0f} | {row['source_kb']:.1f} | "
+                      f"{row['compile_s']:.3f} | {row['frame_ms']:.0f} |")
+            print(f"instances {label} {variant}: compile {row['compile_s']:.3f} s", flush=True)
 
     # whole bakes at scale, as a user runs them: the variant the bake chooses
     md += ["", "## Bakes at scale", "", "`./sdf bake` whole-process wall time (Blender's start included), 320x240, "

@@ -12,7 +12,7 @@ import numpy as np
 
 from ..core.bounds import beyond_reach
 from ..core.codegen import generate_chosen
-from ..core.frame import MAX_SUNS, pack_frame
+from ..core.frame import MAX_LAMPS, pack_frame
 from ..core.ir import Problem
 from ..core.rebase import content_centre, focus_point
 from ..gpu.renderer import RenderResult, ShaderError, get_renderer
@@ -81,7 +81,7 @@ def render_scene(
                               ao=scene.sdf.ambient_occlusion,
                               step_method=scene.sdf.step_method, cull=scene.sdf.culling,
                               normal_method=scene.sdf.normal_method, albedo_out=True,
-                              frame=pack_frame(view, trace, lighting), origin=view.origin)
+                              frame=pack_frame(view, trace, lighting), origin=view.origin, lamps=lighting.kinds())
     try:
         result = get_renderer().render(
             program,
@@ -98,9 +98,11 @@ def render_scene(
 
 
 def light_problems(lighting) -> list[Problem]:
-    """Sun lamps past the number a scene is lit by."""
-    return [Problem(name, f"not lit by: an SDF scene takes the first {MAX_SUNS} Sun lamps by name")
-            for name in lighting.ignored]
+    """What the lamps and World ask for that is not drawn, and the lamps
+    past the number a scene is lit by."""
+    return list(lighting.problems) + [
+        Problem(name, f"does not light the SDF scene: it takes the first {MAX_LAMPS} lamps in the Outliner's order")
+        for name in lighting.ignored]
 
 
 # Share of pixels that may use the whole step budget before a bake warns.

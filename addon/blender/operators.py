@@ -128,18 +128,23 @@ class SDF_OT_add_custom(bpy.types.Operator):
 
 
 class SDF_OT_inherit_color(bpy.types.Operator):
-    """Forget this object's own colour: it takes its SDF parent operation's again (or the clay default)"""
+    """Forget this object's own value: it takes its SDF parent operation's again (or the default)"""
 
     bl_idname = "sdf.inherit_color"
-    bl_label = "Inherit Colour"
+    bl_label = "Inherit"
     bl_options = {"REGISTER", "UNDO"}
+
+    value: EnumProperty(name="Value", default="COLOR",
+                        items=(("COLOR", "Colour", "The surface colour"), ("SPECULAR", "Specular", "The specular"),
+                               ("ROUGHNESS", "Roughness", "The roughness")),
+                        description="Which of the object's surface values to inherit again")
 
     @classmethod
     def poll(cls, context):
         return context.object is not None
 
     def execute(self, context):
-        context.object.sdf.property_unset("color")
+        context.object.sdf.property_unset(self.value.lower())
         context.object.update_tag()  # a change the viewport's per-change cache sees
         from .overlay import tag_redraw
 

@@ -127,7 +127,8 @@ def prepare(scene: bpy.types.Scene, dg) -> Prepared:
     full = preview = None
     error, digest = "", ""
     if settings.show_in_viewport and tree.roots:
-        options = dict(step_method=settings.step_method, cull=settings.culling, normal_method=settings.normal_method)
+        options = dict(step_method=settings.step_method, cull=settings.culling, normal_method=settings.normal_method,
+                       lamps=light.kinds())
         try:
             full = generate_chosen(tree, interactive=True, shadows=settings.shadows, ao=settings.ambient_occlusion,
                                    **options)

@@ -8,7 +8,7 @@ from bpy.props import (BoolProperty, EnumProperty, FloatProperty, FloatVectorPro
                        PointerProperty, StringProperty)
 
 from ..core.codegen import DEFAULT_STEP_METHOD
-from ..core.ir import DEFAULT_ALBEDO
+from ..core.ir import DEFAULT_ALBEDO, DEFAULT_ROUGHNESS, DEFAULT_SPECULAR
 from ..core.normals import DEFAULT_NORMAL_EPSILON, DEFAULT_NORMAL_METHOD
 
 
@@ -127,6 +127,15 @@ class SDF_PG_object(bpy.types.PropertyGroup):
                                description="Surface colour (albedo). Until you set it, the object takes its SDF "
                                            "parent operation's colour, or the clay default; soft operations and "
                                            "meta-surfaces blend colours as they blend shapes")
+    specular: FloatProperty(name="Specular", update=_redraw, default=DEFAULT_SPECULAR, min=0.0, max=1.0,
+                            subtype="FACTOR",
+                            description="Strength of the glossy reflection, as the Principled BSDF's IOR Level: 0 is "
+                                        "matte, 0.5 a plastic-like dielectric. Until you set it, the object takes "
+                                        "its SDF parent operation's")
+    roughness: FloatProperty(name="Roughness", update=_redraw, default=DEFAULT_ROUGHNESS, min=0.0, max=1.0,
+                             subtype="FACTOR",
+                             description="How blurred the glossy reflection is: 0 mirror-like, 1 broad. Until you "
+                                         "set it, the object takes its SDF parent operation's")
     fractal: EnumProperty(name="Fractal", update=_redraw, items=FRACTAL_ITEMS, default="MANDELBULB",
                           description="Which fractal this object draws")
     power: FloatProperty(name="Power", update=_redraw, default=8.0, min=2.0, soft_max=16.0,
@@ -210,9 +219,8 @@ class SDF_PG_scene(bpy.types.PropertyGroup):
                                      "pairs mirrored about it (depth, normal and step passes always use the "
                                      "pixel-centre ray)")
     shadows: BoolProperty(name="Shadows", update=_redraw, default=True,
-                          description="Every visible Sun lamp casts shadows: hard at Angle 0, and soft with a "
-                                      "penumbra as wide as the lamp's Angle otherwise. Costs a second trace per "
-                                      "lamp per shaded sample")
+                          description="Every lamp with Cast Shadow on casts shadows, soft as its size or Angle "
+                                      "makes them as samples accumulate")
     ambient_occlusion: BoolProperty(
         name="Ambient Occlusion", update=_redraw, default=False,
         description="Darken the sky and ground light where nearby surfaces hide the sky: each shaded sample "

@@ -3,6 +3,7 @@
 camera -> View, lamps -> Lighting, scene.sdf -> TraceSettings."""
 from __future__ import annotations
 
+import math
 import os
 from typing import Optional
 
@@ -10,7 +11,7 @@ import bpy
 import numpy as np
 
 from ..core.bounds import blend_problems, value_range_problem
-from ..core.frame import MAX_SUNS, Lighting, Sun, TraceSettings, View
+from ..core.frame import MAX_LAMPS, Lamp, Lighting, TraceSettings, View
 from ..core import naming, user_glsl
 from ..core.ir import Algebraic, Assembly, Custom, Fractal, Instance, Node, Operation, Primitive, Problem, SceneTree
 from ..core.polynomial import PolynomialError, parse
@@ -20,6 +21,19 @@ from ..output.image_io import DisplayTransform
 
 def _matrix(m) -> np.ndarray:
     return np.array([list(row) for row in m], dtype=np.float64)
+
+
+def own_value(obj, name: str) -> Optional[float]:
+    """The object's specular or roughness if it set one, else None: it
+    inherits its SDF parent operation's (the default 0.5 where none sets it)."""
+    if not obj.sdf.is_property_set(name):
+        return None
+    return min(max(float(getattr(obj.sdf, name)), 0.0), 1.0)
+
+
+def own_surface(obj) -> dict:
+    """The colour, specular and roughness an object sets (None: inherited)."""
+    return dict(color=own_color(obj), specular=own_value(obj, "specular"), roughness=own_value(obj, "roughness"))
 
 
 def own_color(obj) -> Optional[tuple[float, float, float]]:
@@ -33,7 +47,7 @@ def own_color(obj) -> Optional[tuple[float, float, float]]:
 def _primitive(obj, matrix: np.ndarray, problems: list[Problem]) -> Optional[Primitive]:
     s = obj.sdf
     prim = Primitive(obj.name, s.primitive, matrix, radius=s.radius, size=tuple(s.size),
-                     rounding=s.rounding, minor_radius=s.minor_radius, height=s.height, color=own_color(obj))
+                     rounding=s.rounding, minor_radius=s.minor_radius, height=s.height, **own_surface(obj))
     problem = value_range_problem(prim)
     if problem is not None:
         problems.append(problem)
@@ -88,14 +102,14 @@ def _algebraic(obj, matrix: np.ndarray, problems: list[Problem]) -> Optional[Alg
         return None
     return Algebraic(obj.name, matrix, poly, bound_radius=s.bound_radius, mode=s.mode, estimator=s.estimator,
                      taylor_lambda=s.taylor_lambda, taylor_r0=s.taylor_r0, taylor_iterations=s.taylor_iterations,
-                     color=own_color(obj))
+                     **own_surface(obj))
 
 
 def _fractal(obj, matrix: np.ndarray, problems: list[Problem]) -> Optional[Fractal]:
     s = obj.sdf
     try:
         return Fractal(obj.name, matrix, s.fractal, power=float(s.power), iterations=int(s.iterations),
-                       bailout=float(s.bailout), color=own_color(obj))
+                       bailout=float(s.bailout), **own_surface(obj))
     except ValueError as exc:  # values set from Python past the properties' limits
         problems.append(Problem(obj.name, str(exc).split(": ", 1)[-1], fatal=True))
         return None
@@ -122,7 +136,7 @@ def _custom(obj, matrix: np.ndarray, problems: list[Problem]) -> Optional[Custom
         problems.append(Problem(obj.name, user_glsl.error_text(text.name, errors), fatal=True))
         return None
     try:
-        return Custom(obj.name, matrix, source, text.name, lipschitz=float(s.lipschitz), color=own_color(obj))
+        return Custom(obj.name, matrix, source, text.name, lipschitz=float(s.lipschitz), **own_surface(obj))
     except ValueError as exc:
         problems.append(Problem(obj.name, str(exc).split(": ", 1)[-1], fatal=True))
         return None
@@ -275,8 +289,9 @@ class _Reader:
                 leaf = _LEAVES[kind](o, matrix, self.problems)
                 if leaf is None:  # bad input: reported, the rest of the scene still draws
                     return Operation(o.name, "UNION", 0.0, kids) if kids else None
-                # children of a leaf inherit its colour, as operands an operation's
-                return Operation(o.name, "UNION", 0.0, [leaf, *kids], color=leaf.color) if kids else leaf
+                # children of a leaf inherit its surface, as operands an operation's
+                return Operation(o.name, "UNION", 0.0, [leaf, *kids], color=leaf.color, specular=leaf.specular,
+                                 roughness=leaf.roughness) if kids else leaf
             if kind == "NONE":  # a collection instance with nothing of its own
                 if not kids:
                     return None
@@ -284,7 +299,7 @@ class _Reader:
             if not kids:
                 self.problems.append(Problem(o.name, f"{o.sdf.operation.lower()} has no SDF operands "
                                                      "(parent SDF objects to it)"))
-            op = Operation(o.name, o.sdf.operation, max(float(o.sdf.blend), 0.0), kids, color=own_color(o))
+            op = Operation(o.name, o.sdf.operation, max(float(o.sdf.blend), 0.0), kids, **own_surface(o))
             self.problems.extend(blend_problems(op))
             return op
 
@@ -373,23 +388,133 @@ def visibility(depsgraph) -> _Visible:
     return _Visible(depsgraph)
 
 
+def _unit(v) -> np.ndarray:
+    v = np.asarray(v, dtype=np.float64)
+    n = float(np.linalg.norm(v))
+    return v / n if n > 0.0 else np.array([0.0, 0.0, 1.0])
+
+
+def _node_emission(label: str, tree, output_type: str, shader_type: str, problems: list[Problem],
+                   what: str) -> Optional[np.ndarray]:
+    """Colour x Strength of the shader node an output node's Surface is
+    linked from (a light's Emission, the World's Background), reporting
+    what is not supported; None when nothing is linked (no light)."""
+    outputs = [n for n in tree.nodes if n.type == output_type]
+    out = next((n for n in outputs if getattr(n, "is_active_output", False)), outputs[0] if outputs else None)
+    if out is None or not out.inputs["Surface"].is_linked:
+        return None
+    node = out.inputs["Surface"].links[0].from_node
+    if node.type != shader_type:
+        problems.append(Problem(label, f"{what}: a {node.bl_label} node is not supported (only {shader_type.title()} "
+                                       "with a colour and strength); it gives no light"))
+        return None
+    color, strength = node.inputs["Color"], node.inputs["Strength"]
+    if color.is_linked or strength.is_linked:
+        problems.append(Problem(label, f"{what}: textures, sky and IES on the {node.bl_label} are not supported; "
+                                       "its unlinked Color x Strength is used"))
+    return np.array(color.default_value[:3], dtype=np.float64) * float(strength.default_value)
+
+
+def _lamp_color(label: str, light, problems: list[Problem]) -> np.ndarray:
+    """A light's colour as Cycles emits it: Color x 2^Exposure, times the
+    blackbody colour of its Temperature where used, times its node tree's
+    Emission (4.x/5.x lights may use nodes)."""
+    c = np.array(light.color, dtype=np.float64) * 2.0 ** float(getattr(light, "exposure", 0.0))
+    if getattr(light, "use_temperature", False):
+        c = c * np.array(light.temperature_color, dtype=np.float64)
+    if light.node_tree is not None and (bpy.app.version >= (5, 0, 0) or light.use_nodes):
+        emission = _node_emission(label, light.node_tree, "OUTPUT_LIGHT", "EMISSION", problems, "light node tree")
+        c = c * emission if emission is not None else np.zeros(3)
+    return c
+
+
+def lamp(label: str, obj, m: np.ndarray, depsgraph, problems: list[Problem]) -> Optional[Lamp]:
+    """One lamp in Cycles' units (measured against Cycles: README "Lamps,
+    World and materials"): Sun irradiance, point and spot intensity
+    power / 4 pi (Normalize off: power / pi, times 4 pi R^2 with a radius),
+    area radiance power / (pi area) (Normalize off: power / pi), areas and
+    spot cones scaled by the object's scale; what Cycles does and this does
+    not is reported."""
+    data = obj.evaluated_get(depsgraph).data
+    color = _lamp_color(label, data, problems) * float(data.energy)
+    normalize = bool(getattr(data, "normalize", True))
+    flags = dict(shadow=bool(data.use_shadow), diffuse=bool(getattr(obj, "visible_diffuse", True)),
+                 glossy=bool(getattr(obj, "visible_glossy", True)))
+    links = getattr(obj, "light_linking", None)
+    if links is not None and (links.receiver_collection is not None or links.blocker_collection is not None):
+        problems.append(Problem(label, "light linking is not supported: this lamp lights and is shadowed by everything"))
+    z = m[:3, 2]
+    if data.type == "SUN":
+        half = 0.5 * float(data.angle)
+        irradiance = color if normalize else color * math.pi * math.sin(half) ** 2
+        return Lamp("SUN", tuple(irradiance), direction=tuple(_unit(z)), radius=float(data.angle), **flags)
+    if data.type in ("POINT", "SPOT"):
+        radius = max(float(data.shadow_soft_size), 0.0)
+        if normalize:
+            intensity = color / (4.0 * math.pi)
+        else:
+            intensity = color * radius * radius if radius > 0.0 else color / math.pi
+        extra = {}
+        if data.type == "SPOT":
+            if getattr(data, "use_square", False):
+                problems.append(Problem(label, "a square spot is not supported: it is drawn round"))
+            lin = m[:3, :3]
+            inv = np.linalg.inv(lin) if abs(np.linalg.det(lin)) > 1e-30 else np.eye(3)
+            extra = dict(axes=tuple(map(tuple, inv)), spot_size=float(data.spot_size), spot_blend=float(data.spot_blend),
+                         direction=tuple(-_unit(z)))
+        return Lamp(data.type, tuple(intensity), position=tuple(m[:3, 3]), radius=radius,
+                    sphere=not bool(getattr(data, "use_soft_falloff", True)), **extra, **flags)
+    if data.type == "AREA":
+        sx = float(data.size) * float(np.linalg.norm(m[:3, 0]))
+        sy = float(data.size if data.shape in ("SQUARE", "DISK") else data.size_y) * float(np.linalg.norm(m[:3, 1]))
+        u = _unit(m[:3, 0]) * 0.5 * sx
+        v = _unit(m[:3, 1]) * 0.5 * sy
+        rect = data.shape in ("SQUARE", "RECTANGLE")
+        area = sx * sy if rect else 0.25 * math.pi * sx * sy
+        if area <= 0.0:
+            problems.append(Problem(label, "the area lamp has zero size and gives no light"))
+            return None
+        radiance = color / (math.pi * area) if normalize else color / math.pi
+        return Lamp("RECT" if rect else "ELLIPSE", tuple(radiance), position=tuple(m[:3, 3]), direction=tuple(-_unit(z)),
+                    axes=(tuple(u), tuple(v)), spread=float(getattr(data, "spread", math.pi)), **flags)
+    problems.append(Problem(label, f"a {data.type.lower()} lamp is not supported"))
+    return None
+
+
+def world_light(scene: bpy.types.Scene, depsgraph, problems: list[Problem]) -> Optional[tuple]:
+    """The World as a uniform environment: its Background node's unlinked
+    Color x Strength (5.x Worlds always use nodes; a 4.x World without
+    nodes: its colour); black where nothing is linked to its output, as in
+    Cycles; None without a World (the fixed sky then)."""
+    if scene.world is None:
+        return None
+    world = scene.world.evaluated_get(depsgraph)
+    label = f"World '{scene.world.name}'"
+    if world.node_tree is None or (bpy.app.version < (5, 0, 0) and not world.use_nodes):
+        return tuple(float(c) for c in world.color)  # 4.x without nodes (5.x Worlds always use them)
+    emission = _node_emission(label, world.node_tree, "OUTPUT_WORLD", "BACKGROUND", problems, "World")
+    return tuple(float(c) for c in emission) if emission is not None else (0.0, 0.0, 0.0)
+
+
 def lighting(scene: bpy.types.Scene, depsgraph, for_render: bool = True, visible: Optional[_Visible] = None) -> Lighting:
-    """Every lamp the depsgraph shows (instanced ones too; by name, at most
-    MAX_SUNS; Lighting.ignored names the rest) with its direction, colour
-    times strength and angle; without one, the default key light."""
+    """Every lamp the depsgraph shows (instanced ones too; in the
+    Outliner's order of their names, at most MAX_LAMPS; Lighting.ignored
+    names the rest) and the World; with neither, the default key light and
+    the fixed sky."""
     visible = visible if visible is not None else _Visible(depsgraph)
-    look = Lighting(transparent=bool(scene.render.film_transparent))
-    lamps = sorted(((label, ob, m) for label, ob, m in visible.lamps if ob.data.type == "SUN"),
-                   key=lambda e: naming.natural_key(e[0]))
-    suns = []
-    for label, lamp, m in lamps[:MAX_SUNS]:
-        data = lamp.evaluated_get(depsgraph).data
-        z = m[:3, 2].copy()
-        z = z / np.linalg.norm(z) if np.linalg.norm(z) > 0 else np.array([0.0, 0.0, 1.0])
-        suns.append(Sun(tuple(z), tuple(float(c) * float(data.energy) for c in data.color), float(data.angle)))
-    if suns:
-        look.suns = tuple(suns)
-    look.ignored = tuple(label for label, _, _ in lamps[MAX_SUNS:])
+    problems: list[Problem] = []
+    world = world_light(scene, depsgraph, problems)
+    entries = sorted(visible.lamps, key=lambda e: naming.natural_key(e[0]))
+    lamps = []
+    for label, obj, m in entries[:MAX_LAMPS]:
+        made = lamp(label, obj, m, depsgraph, problems)
+        if made is not None:
+            lamps.append(made)
+    look = Lighting(world=world, transparent=bool(scene.render.film_transparent))
+    if lamps or world is not None:
+        look.lamps = tuple(lamps)
+    look.ignored = tuple(label for label, _, _ in entries[MAX_LAMPS:])
+    look.problems = tuple(problems)
     return look
 
 

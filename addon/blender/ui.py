@@ -46,12 +46,13 @@ def draw_object_settings(layout, obj) -> None:
     col.use_property_split = True
     col.prop(s, "kind")
     if s.kind != "NONE":
-        row = col.row(align=True)
-        row.prop(s, "color")
-        if s.is_property_set("color"):
-            row.operator("sdf.inherit_color", text="", icon="X")
-        else:
-            row.label(text="", icon="LINKED")
+        for name in ("color", "specular", "roughness"):
+            row = col.row(align=True)
+            row.prop(s, name)
+            if s.is_property_set(name):
+                row.operator("sdf.inherit_color", text="", icon="X").value = name.upper()
+            else:
+                row.label(text="", icon="LINKED")
     if s.kind == "PRIMITIVE":
         col.prop(s, "primitive")
         p = s.primitive

@@ -31,8 +31,8 @@ from .alg_kernels import kernels
 from .algebraic_codegen import AlgebraicCode
 from .bounds import bound, enclose
 from .frame import FRAME_ARRAYS, FRAME_LAYOUT, PER_DRAW
-from .ir import (DEFAULT_ALBEDO, Algebraic, Assembly, Custom, Fractal, Instance, Node, Operation, Primitive,
-                 SceneTree, affine_inverse_and_scale, flattened, resolved_colors)
+from .ir import (DEFAULT_SURFACE, Algebraic, Assembly, Custom, Fractal, Instance, Node, Operation, Primitive,
+                 SceneTree, _own_surface, affine_inverse_and_scale, flattened, resolved_surfaces)
 from .rebase import Rebasable
 from . import normals, tree_data, user_glsl
 
@@ -57,16 +57,28 @@ _SMOOTH_OPS = {"UNION": "opSmoothUnion", "INTERSECTION": "opSmoothIntersection",
                "META": "opMeta"}
 
 # Files every traced image needs, in include order, around the generated map.
-_TRACE_HEAD = ("trace_stats.glsl", "camera_ray.glsl")
+_TRACE_HEAD = ("trace_stats.glsl", "camera_ray.glsl", "surface.glsl")
 _TRACE_TAIL = ("sphere_trace.glsl", "normal_stencil.glsl", "shading_default.glsl", "main_trace.glsl")
-_SHADOW_FILES = ("shadow_sun.glsl",)
+_SHADOW_FILES = ("shadow_ray.glsl",)
 _AO_FILES = ("ambient_occlusion.glsl",)
+_LIGHT_FILES = ("sampling.glsl", "bsdf_principled.glsl", "lamp_sample.glsl")
+# The lamp kinds a shader can light with (core/frame.py LAMP_KINDS) and
+# the spherical emitters (Soft Falloff off): each has a define, 0 where the
+# scene has none, so its code is left out.
+ALL_LAMPS = frozenset(("SUN", "POINT", "SPOT", "RECT", "ELLIPSE", "SPHERE"))
 
 
 def _shading_files(shadows: bool, ao: bool) -> tuple[str, ...]:
-    """The optional shading files, before the tracer's tail: none when off."""
-    return ((("sampling.glsl",) if shadows or ao else ()) + (_SHADOW_FILES if shadows else ())
-            + (_AO_FILES if ao else ()))
+    """The shading files, before the tracer's tail: shadows and ambient
+    occlusion only when on."""
+    return _LIGHT_FILES + (_SHADOW_FILES if shadows else ()) + (_AO_FILES if ao else ())
+
+
+def _lamp_defines(lamps: frozenset) -> str:
+    kinds = set(lamps)
+    if "SPOT" in kinds:
+        kinds.add("POINT")  # a spot is a point lamp with a cone
+    return "".join(f"#define SDF_LAMP_{k} {int(k in kinds)}\n" for k in sorted(ALL_LAMPS))
 _PROBE_TAIL = ("main_probe.glsl",)
 
 # Distance returned where the scene is empty; far beyond any max distance.
@@ -158,21 +170,24 @@ CULL_MIN_OPERANDS = 16
 CULL_LEAF = 2
 
 
-# Marks the lines of map()'s walk that only sceneAlbedo() keeps: the colour
-# of every value, combined as the operations combine distances.
+# Marks the lines of map()'s walk that only sceneSurface() keeps: the
+# surface (albedo and material) of every value, combined as the operations
+# combine distances. A value dN has vec4 cN (albedo, specular) and float rN
+# (roughness).
 _ALBEDO_MARK = "/*albedo*/"
 
 
 class _Emitter:
     """State of one tree walk: code lines of map() and mapRay(), values,
-    files used and the algebraic nodes' functions; with ``colors``, the
-    albedo lines of sceneAlbedo() among map()'s (marked)."""
+    files used and the algebraic nodes' functions; with ``colors`` (the
+    scene's surfaces differ), the surface lines of sceneSurface() among
+    map()'s (marked)."""
 
     def __init__(self, entry: str, cull: bool = True, spatial: bool = True, colors: bool = False) -> None:
         self.entry = entry
         self.colors = colors
-        self.color_of: dict[str, str] = {}  # distance variable -> its albedo variable
-        self.inherited = [DEFAULT_ALBEDO]
+        self.color_of: dict[str, str] = {}  # distance variable dN -> N, its surface's cN and rN
+        self.inherited = [DEFAULT_SURFACE]
         self.lines: list[str] = []
         self.ray_lines: list[str] = []
         self.values: list[tuple[float, float, float, float]] = []
@@ -202,22 +217,38 @@ class _Emitter:
         self.lines.append(f"  {_ALBEDO_MARK}{text}")
 
     def leaf_color(self, node: Node, d: str | None) -> str | None:
-        """Give the leaf's distance variable ``d`` its albedo (own or inherited)."""
+        """Give the leaf's distance variable ``d`` its surface (own or inherited)."""
         if self.colors and d is not None:
-            k = self.slot((*(node.color if node.color is not None else self.inherited[-1]), 0.0))
-            self.albedo_line(f"vec3 c{d[1:]} = scene.v[{k}].xyz;")
-            self.color_of[d] = f"c{d[1:]}"
+            r, g, b, specular, roughness = _own_surface(node, self.inherited[-1])
+            k = self.slot((r, g, b, specular))
+            self.slot((roughness, 0.0, 0.0, 0.0))
+            self.albedo_line(f"vec4 c{d[1:]} = scene.v[{k}]; float r{d[1:]} = scene.v[{k + 1}].x;")
+            self.color_of[d] = d[1:]
         return d
 
     def combined(self, fn: str, a: str, b: str, extra: str = "") -> str:
-        """``fn(a, b extra)`` as a new variable, its albedo combined alike."""
+        """``fn(a, b extra)`` as a new variable, its surface combined alike:
+        mixed by the operation's weight of ``b`` (glsl/color_blend.glsl)."""
         d = self.var(f"{fn}({a}, {b}{extra})")
         if self.colors:
             self.files.add("color_blend.glsl")
-            self.albedo_line(f"vec3 c{d[1:]} = {fn.replace('op', 'color', 1)}({a}, {b}{extra}, "
-                             f"{self.color_of[a]}, {self.color_of[b]});")
-            self.color_of[d] = f"c{d[1:]}"
+            n, x, y = d[1:], self.color_of[a], self.color_of[b]
+            self.albedo_line(f"float w{n} = {fn.replace('op', 'weight', 1)}({a}, {b}{extra}); "
+                             f"vec4 c{n} = mix(c{x}, c{y}, w{n}); float r{n} = mix(r{x}, r{y}, w{n});")
+            self.color_of[d] = n
         return d
+
+    def surface_of(self, d: str, into: str) -> None:
+        """A marked line making ``into``'s surface that of ``d`` where ``d``
+        is the nearer (a union's running minimum taking it)."""
+        a, b = self.color_of[d], self.color_of[into]
+        self.albedo_line(f"if ({d} < d{b}) {{ c{b} = c{a}; r{b} = r{a}; }}")
+
+    def empty_surface(self, acc: str) -> None:
+        """A marked line declaring the surface of a running minimum."""
+        if self.colors:
+            self.albedo_line(f"vec4 c{acc[1:]} = vec4(0.0); float r{acc[1:]} = 0.0;")
+            self.color_of[acc] = acc[1:]
 
     def var(self, expr: str, ray_expr: str | None = None) -> str:
         """A new SSA variable in both map() and mapRay(); ``ray_expr`` is
@@ -344,9 +375,7 @@ class _Emitter:
         self.counter += 2
         for out in (self.lines, self.ray_lines):
             out += [f"  float {acc} = {EMPTY_DISTANCE:.1e};", f"  float {cut} = {EMPTY_DISTANCE:.1e};"]
-        if self.colors:
-            self.albedo_line(f"vec3 c{acc[1:]} = vec3(0.0);")
-            self.color_of[acc] = f"c{acc[1:]}"
+        self.empty_surface(acc)
         self.group([(n, b) for n, b in placed if b is not None], acc, cut)
         return self.fold(free + [acc], "opUnion")
 
@@ -372,7 +401,7 @@ class _Emitter:
                 d = self.node(n)
                 if d is not None:
                     if self.colors:
-                        self.albedo_line(f"{self.color_of[acc]} = {d} < {acc} ? {self.color_of[d]} : {self.color_of[acc]};")
+                        self.surface_of(d, acc)
                     for out in (self.lines, self.ray_lines):
                         out.append(f"  {acc} = min({acc}, {d});")
             return
@@ -409,7 +438,7 @@ class _Emitter:
                 out.append("  }")
 
     def operation(self, op: Operation) -> str | None:
-        self.inherited.append(op.color if op.color is not None else self.inherited[-1])
+        self.inherited.append(_own_surface(op, self.inherited[-1]))
         try:
             return self.operation_body(op)
         finally:
@@ -451,7 +480,7 @@ class _Emitter:
         if key in self.assemblies:
             return self.assemblies[key]
         saved = (self.lines, self.ray_lines, self.inherited, self.blending, self.negated)
-        self.lines, self.ray_lines, self.inherited = [], [], [DEFAULT_ALBEDO]
+        self.lines, self.ray_lines, self.inherited = [], [], [DEFAULT_SURFACE]
         self.blending = self.negated = 0
         self.local += 1
         try:
@@ -468,8 +497,9 @@ class _Emitter:
                f"float {name}(vec3 p)", "{", *[line for line in body if _ALBEDO_MARK not in line],
                f"  return {ret};", "}"]
         if self.colors:
-            src += [f"vec3 {name}Albedo(vec3 p)", "{", *[line.replace(_ALBEDO_MARK, "") for line in body],
-                    f"  return {self.color_of[ret]};", "}"]
+            k = self.color_of[ret]
+            src += [f"void {name}Surface(vec3 p, out vec4 c, out float r)", "{",
+                    *[line.replace(_ALBEDO_MARK, "") for line in body], f"  c = c{k};", f"  r = r{k};", "}"]
         self.functions.append("\n".join(src) + "\n")
         return name
 
@@ -489,8 +519,8 @@ class _Emitter:
         q = f"opTransform(p, scene.v[{base}], scene.v[{base + 1}], scene.v[{base + 2}])"
         d = self.var(f"{fn}({q}) * scene.v[{k}].x")
         if self.colors:
-            self.albedo_line(f"vec3 c{d[1:]} = {fn}Albedo({q});")
-            self.color_of[d] = f"c{d[1:]}"
+            self.albedo_line(f"vec4 c{d[1:]}; float r{d[1:]}; {fn}Surface({q}, c{d[1:]}, r{d[1:]});")
+            self.color_of[d] = d[1:]
         return d
 
     def instance_loop(self, instances: list[Instance]) -> str | None:
@@ -549,13 +579,11 @@ class _Emitter:
                 f"      if (length(p - s.xyz) - s.w >= {acc}) {{", "        continue;", "      }",
                 f"      float e{n} = {fn}({q}) * dataFetch(k + 4).x;"]
         tail = [f"      {acc} = min({acc}, e{n});", "    }", "  }"]
-        if self.colors:
-            self.albedo_line(f"vec3 c{acc[1:]} = vec3(0.0);")
-            self.color_of[acc] = f"c{acc[1:]}"
+        self.empty_surface(acc)
         for out in (self.lines, self.ray_lines):
             out += head
         if self.colors:
-            self.albedo_line(f"  if (e{n} < {acc}) {{ c{acc[1:]} = {fn}Albedo({q}); }}")
+            self.albedo_line(f"  if (e{n} < {acc}) {{ {fn}Surface({q}, c{acc[1:]}, r{acc[1:]}); }}")
         for out in (self.lines, self.ray_lines):
             out += tail
         return acc
@@ -813,8 +841,9 @@ _DATA_FILES = (["op_transform.glsl"] + [f for f, _ in _PRIMITIVE_GLSL.values()]
 
 def _header(shadows: bool, entry: str, alg_n: int, method: str, algebraic: bool = False,
             shared_start: bool = False, normal_method: str = normals.DEFAULT_NORMAL_METHOD,
-            albedo_out: bool = False, ao: bool = False) -> str:
+            albedo_out: bool = False, ao: bool = False, lamps: frozenset = ALL_LAMPS) -> str:
     stencil = normals.glsl_define(normal_method, float_literal) if entry == "trace" else ""
+    stencil += _lamp_defines(lamps) if entry == "trace" else ""
     return ("// Generated constants.\n"
             f"#define SDF_SHADOWS {int(shadows and entry == 'trace')}\n#define ALG_N {alg_n}\n"
             f"#define SDF_AO {int(ao and entry == 'trace')}\n"
@@ -826,6 +855,14 @@ def _header(shadows: bool, entry: str, alg_n: int, method: str, algebraic: bool 
             f"#define SDF_ALBEDO_OUT {int(albedo_out and entry == 'trace')}\n" + stencil)
 
 
+def default_surface() -> str:
+    """The GLSL of the default surface: the clay albedo, Principled's
+    default specular and roughness (core/ir.py DEFAULT_SURFACE)."""
+    r, g, b, specular, roughness = DEFAULT_SURFACE
+    return (f"Surface(vec3({float_literal(r)}, {float_literal(g)}, {float_literal(b)}), {float_literal(specular)}, "
+            f"{float_literal(roughness)})")
+
+
 def _typedef(slots: int) -> str:
     return read_glsl("frame_data.glsl") + (
         "\n// Generated: the scene's uniform values (see addon/core/codegen.py).\n"
@@ -833,25 +870,25 @@ def _typedef(slots: int) -> str:
 
 
 def _generate_data(tree: SceneTree, entry: str, shadows: bool, step_method: str, cull: bool,
-                   shared_start: bool, normal_method: str, albedo_out: bool, ao: bool = False) -> Program:
+                   shared_start: bool, normal_method: str, albedo_out: bool, ao: bool = False,
+                   lamps: frozenset = ALL_LAMPS) -> Program:
     """The data-driven program: a fixed source, the tree in its texels
     (instances placed copy by copy: the interpreter's code is data anyway)."""
     tree = SceneTree([flattened(r) for r in tree.roots], tree.problems)
     data = tree_data.encode_rebasable(tree, cull=cull)
     texels = data.at((0.0, 0.0, 0.0))
-    colors = set(resolved_colors(tree))
-    if colors - {DEFAULT_ALBEDO}:
-        raise tree_data.DataError("the data-driven evaluator draws every surface in the default clay; "
-                                  "the scene sets colours")
+    if set(resolved_surfaces(tree)) - {DEFAULT_SURFACE}:
+        raise tree_data.DataError("the data-driven evaluator draws every surface in the default clay and "
+                                  "material; the scene sets colours or materials")
     method = effective_step_method(False, step_method)
     head, tail = (_TRACE_HEAD, _shading_files(shadows, ao) + _TRACE_TAIL) if entry == "trace" else ((), _PROBE_TAIL)
     includes = tuple(head) + tuple(_DATA_FILES)
     parts = [_header(shadows, entry, 2, method, shared_start=shared_start, normal_method=normal_method,
-                     albedo_out=albedo_out, ao=ao)]
+                     albedo_out=albedo_out, ao=ao, lamps=lamps)]
     parts += [f"// ---- {name}\n{read_glsl(name)}" for name in includes]
     if entry == "trace":
-        parts.append("// Generated albedo (see addon/core/codegen.py).\nvec3 sceneAlbedo(vec3 p)\n{\n"
-                     f"  return vec3({', '.join(float_literal(c) for c in DEFAULT_ALBEDO)});\n}}\n")
+        parts.append("// Generated surface (see addon/core/codegen.py).\nSurface sceneSurface(vec3 p)\n{\n"
+                     f"  return {default_surface()};\n}}\n")
     parts += [f"// ---- {name}\n{read_glsl(name)}" for name in tail]
     fragment = "\n".join(parts)
     typedef, vertex = _typedef(1), read_glsl("fullscreen_vert.glsl")
@@ -864,7 +901,8 @@ def _generate_data(tree: SceneTree, entry: str, shadows: bool, step_method: str,
 def generate(tree: SceneTree, entry: str = "trace", shadows: bool = False, values: str = "uniform",
              step_method: str = DEFAULT_STEP_METHOD, cull: bool = False, frame: np.ndarray | None = None,
              shared_start: bool = False, normal_method: str = normals.DEFAULT_NORMAL_METHOD,
-             albedo_out: bool = False, ao: bool = False, origin=(0.0, 0.0, 0.0)) -> Program:
+             albedo_out: bool = False, ao: bool = False, origin=(0.0, 0.0, 0.0),
+             lamps: frozenset = ALL_LAMPS) -> Program:
     """Generate the shader for a tree. ``entry`` is ``'trace'`` (the renderer)
     or ``'probe'`` (evaluates map at points, for tests and diagnostics);
     ``shadows`` adds the Sun lamps' shadows (a structural choice);
@@ -884,7 +922,9 @@ def generate(tree: SceneTree, entry: str = "trace", shadows: bool = False, value
     like ``shadows``, its distance and rays are FrameData values);
     ``origin`` the world point the views' coordinates are offsets from
     (core/rebase.py: the camera's position), which only constant programs
-    fold: the others re-base their values per view."""
+    fold: the others re-base their values per view; ``lamps`` the lamp
+    kinds the shader lights with (ALL_LAMPS; core/frame.py Lighting.kinds):
+    the others' code is left out."""
     if entry not in ("trace", "probe"):
         raise ValueError(f"unknown shader entry {entry!r}")
     if values not in VALUE_VARIANTS:
@@ -892,19 +932,21 @@ def generate(tree: SceneTree, entry: str = "trace", shadows: bool = False, value
     if normal_method not in normals.NORMAL_METHODS:
         raise ValueError(f"unknown normal method {normal_method!r}")
     if values == "data":  # one fixed source for every view: nothing folded
-        return _generate_data(tree, entry, shadows, step_method, cull, shared_start, normal_method, albedo_out, ao)
+        return _generate_data(tree, entry, shadows, step_method, cull, shared_start, normal_method, albedo_out, ao,
+                              lamps)
     tree = shareable(tree)
     origin = np.asarray(origin, dtype=np.float64).reshape(3) if values == "constant" else np.zeros(3)
     # grouping by position would make moving an object a structural change:
     # uniform programs group in tree order, so a drag never recompiles
-    colors = sorted(set(resolved_colors(tree)))
-    em = _Emitter(entry, cull=cull, spatial=values == "constant", colors=entry == "trace" and len(colors) > 1)
+    surfaces = sorted(set(resolved_surfaces(tree)))
+    em = _Emitter(entry, cull=cull, spatial=values == "constant", colors=entry == "trace" and len(surfaces) > 1)
     em.origin = origin
     effective_step_method(False, step_method)  # refuses an unknown method before any work
     ret = em.union(tree.roots) or f"{EMPTY_DISTANCE:.1e}"
-    single = None  # one albedo for the whole scene: no colour code at all, and the clay is a literal
-    if not em.colors and colors and colors[0] != DEFAULT_ALBEDO:
-        single = em.slot((*colors[0], 0.0))
+    single = None  # one surface for the whole scene: no surface code at all, and the default is a literal
+    if not em.colors and surfaces and surfaces[0] != DEFAULT_SURFACE:
+        single = em.slot(surfaces[0][:4])
+        em.slot((surfaces[0][4], 0.0, 0.0, 0.0))
     slots = max(len(em.values), 1)
     scene_data = Rebasable(np.asarray(em.values, dtype=np.float64) if em.values else np.zeros((1, 4)),
                            em.rows, em.points)
@@ -923,15 +965,17 @@ def generate(tree: SceneTree, entry: str = "trace", shadows: bool = False, value
         + [f"  return {ret};", "}", ""]
     )
     if entry == "trace":
-        if em.colors:
-            albedo_body = ([line.replace(_ALBEDO_MARK, "") for line in em.lines]
-                           + [f"  return {em.color_of.get(ret, 'vec3(0.0)')};"])
+        if em.colors and ret in em.color_of:
+            k = em.color_of[ret]
+            surface_body = ([line.replace(_ALBEDO_MARK, "") for line in em.lines]
+                            + [f"  return Surface(c{k}.rgb, c{k}.a, r{k});"])
+        elif single is not None:
+            surface_body = [f"  return Surface(scene.v[{single}].rgb, scene.v[{single}].a, scene.v[{single + 1}].x);"]
         else:
-            albedo_body = [f"  return scene.v[{single}].xyz;" if single is not None else
-                           f"  return vec3({', '.join(float_literal(c) for c in DEFAULT_ALBEDO)});"]
+            surface_body = [f"  return {default_surface()};"]
         map_src += "\n".join([
-            "// Generated albedo at a surface point, blended as the distances are (see addon/core/codegen.py).",
-            "vec3 sceneAlbedo(vec3 p)", "{", *albedo_body, "}", ""])
+            "// Generated surface at a point: albedo and material, blended as the distances are (see",
+            "// addon/core/codegen.py).", "Surface sceneSurface(vec3 p)", "{", *surface_body, "}", ""])
         # mapRay(p, v): the step along direction v; equal to map(p) unless
         # algebraic surfaces step with their directional estimators
         if em.algebraic:
@@ -962,7 +1006,7 @@ def generate(tree: SceneTree, entry: str = "trace", shadows: bool = False, value
     parts += [f"// ---- {name}\n{read_glsl(name)}" for name in tail]
     method = effective_step_method(bool(em.algebraic), step_method)
     parts.insert(0, _header(shadows, entry, alg_n_used, method, bool(em.algebraic), shared_start, normal_method,
-                            albedo_out, ao))
+                            albedo_out, ao, lamps))
     fragment = "\n".join(parts)
     if values == "constant":
         fragment = fold_constants(fragment, values_array)

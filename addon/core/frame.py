@@ -1,6 +1,6 @@
 # SPDX-License-Identifier: GPL-3.0-or-later
-"""Per-draw values (camera, budget, lighting) packed as the ``FrameData``
-uniform buffer declared in ``glsl/frame_data.glsl``."""
+"""Per-draw values (camera, budget, lamps and World) packed as the
+``FrameData`` uniform buffer declared in ``glsl/frame_data.glsl``."""
 from __future__ import annotations
 
 import math
@@ -8,8 +8,14 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-# Sun lamps one scene is lit by; FrameData holds this many (glsl/frame_data.glsl).
-MAX_SUNS = 8
+# Lamps one scene is lit by; FrameData holds this many (glsl/frame_data.glsl).
+MAX_LAMPS = 8
+MAX_SUNS = MAX_LAMPS  # (the name the Sun-only lighting had)
+# A lamp's kind as the shader reads it (frame.lamp_pos[i].w), and its flags
+# (frame.lamp_n[i].w): casts shadows, a sphere (Soft Falloff off; a disk
+# facing the shaded point otherwise), lights no diffuse / no glossy.
+LAMP_KINDS = ("SUN", "POINT", "SPOT", "RECT", "ELLIPSE")
+LAMP_SHADOW, LAMP_SPHERE, LAMP_NO_DIFFUSE, LAMP_NO_GLOSSY = 1, 2, 4, 8
 
 
 @dataclass
@@ -25,30 +31,75 @@ class TraceSettings:
 
 
 @dataclass(frozen=True)
-class Sun:
+class Lamp:
+    """One lamp in Cycles' units (the conversions from Blender's properties
+    are read_scene.lamp's, measured against Cycles).
+
+    ``emission`` is, by kind: SUN the irradiance (W/m^2, colour times
+    strength); POINT and SPOT the intensity (W/sr: power / 4 pi); RECT and
+    ELLIPSE the radiance of the emitting face (W/m^2/sr: power / (pi area)).
+    ``direction``: SUN the unit direction towards it; SPOT, RECT and ELLIPSE
+    the direction they emit in (the lamp's -Z). ``radius``: POINT and SPOT
+    the emitter's radius (m), SUN its angular diameter (rad). ``axes``: RECT
+    and ELLIPSE the world half-size vectors of the emitter; SPOT the rows of
+    the inverse of the lamp's 3x3 (a scaled spot's cone is elliptic).
+    ``spread``: RECT and ELLIPSE, the angle (rad) they emit into (pi: all
+    of the half space)."""
+
+    kind: str
+    emission: tuple[float, float, float]
+    position: tuple[float, float, float] = (0.0, 0.0, 0.0)
+    direction: tuple[float, float, float] = (0.0, 0.0, 1.0)
+    radius: float = 0.0
+    axes: tuple = ()
+    spot_size: float = math.pi
+    spot_blend: float = 0.0
+    spread: float = math.pi
+    shadow: bool = True
+    sphere: bool = False
+    diffuse: bool = True
+    glossy: bool = True
+
+    def __post_init__(self) -> None:
+        if self.kind not in LAMP_KINDS:
+            raise ValueError(f"unknown lamp kind {self.kind!r}")
+
+
+def Sun(direction, color, angle: float = 0.0) -> Lamp:
     """A distant light: the direction towards it, its irradiance (colour
     times a Sun lamp's strength, W/m^2) and its angular diameter in radians
     (Blender's Sun Angle): 0 casts hard shadows, more a wider penumbra."""
-
-    direction: tuple[float, float, float]
-    color: tuple[float, float, float]
-    angle: float = 0.0
+    return Lamp("SUN", tuple(color), direction=tuple(direction), radius=float(angle))
 
 
-# The key light of a scene with no visible Sun lamp.
+# The key light of a scene with no lamp and no World.
 DEFAULT_SUN = Sun((0.45, -0.35, 0.82), (2.8, 2.7, 2.5), angle=2.0 * math.atan(1.0 / 12.0))
 
 
 @dataclass
 class Lighting:
-    """The default look: Sun lamps (at most MAX_SUNS) and a sky/ground hemisphere."""
+    """The lamps (at most MAX_LAMPS) and the environment: the World's
+    uniform radiance, or without a World the fixed sky/ground hemisphere."""
 
-    suns: tuple[Sun, ...] = (DEFAULT_SUN,)
+    lamps: tuple[Lamp, ...] = (DEFAULT_SUN,)
+    world: tuple[float, float, float] | None = None  # the World's Background colour times strength
     sky_zenith: tuple[float, float, float] = (0.32, 0.45, 0.7)
     sky_horizon: tuple[float, float, float] = (0.75, 0.8, 0.86)
     ground: tuple[float, float, float] = (0.28, 0.26, 0.24)
     transparent: bool = False
-    ignored: tuple[str, ...] = ()  # Sun lamps past MAX_SUNS, by name: reported, not drawn
+    ignored: tuple[str, ...] = ()  # lamps past MAX_LAMPS, by name: reported, not drawn
+    problems: tuple = ()  # what the lamps and World ask for that is not drawn (core.ir Problem), reported once
+
+    @property
+    def suns(self) -> tuple[Lamp, ...]:
+        return tuple(lamp for lamp in self.lamps if lamp.kind == "SUN")
+
+    def kinds(self) -> frozenset:
+        """The lamp kinds present, and SPHERE where a point or spot lamp is a
+        sphere: the generated shader holds only their code."""
+        lamps = self.lamps[:MAX_LAMPS]
+        spheres = any(lamp.sphere and lamp.radius > 0.0 for lamp in lamps if lamp.kind in ("POINT", "SPOT"))
+        return frozenset(lamp.kind for lamp in lamps) | (frozenset(("SPHERE",)) if spheres else frozenset())
 
 
 @dataclass
@@ -85,11 +136,58 @@ class View:
 # bake's draws change (tile origin, samples of the draw, sample base): all
 # others are fixed for a whole bake and may be folded into its program.
 FRAME_LAYOUT = (("cam_to_world", 16), ("world_to_cam", 16), ("proj", 16), ("inv_proj", 16),
-                ("viewport", 4), ("trace", 4), ("pixel", 4), ("sun_dir", 4 * MAX_SUNS), ("sun_color", 4 * MAX_SUNS),
-                ("sky_zenith", 4), ("sky_horizon", 4), ("ground", 4), ("options", 4), ("light", 4))
+                ("viewport", 4), ("trace", 4), ("pixel", 4),
+                ("lamp_pos", 4 * MAX_LAMPS), ("lamp_emit", 4 * MAX_LAMPS), ("lamp_u", 4 * MAX_LAMPS),
+                ("lamp_v", 4 * MAX_LAMPS), ("lamp_n", 4 * MAX_LAMPS),
+                ("world", 4), ("sky_zenith", 4), ("sky_horizon", 4), ("ground", 4), ("options", 4), ("light", 4))
 # Members that are arrays of vec4 (folded only where indexed by a literal).
-FRAME_ARRAYS = {"sun_dir": MAX_SUNS, "sun_color": MAX_SUNS}
+FRAME_ARRAYS = {name: MAX_LAMPS for name in ("lamp_pos", "lamp_emit", "lamp_u", "lamp_v", "lamp_n")}
 PER_DRAW = {"viewport": "zw", "trace": "w", "pixel": "z", "options": "yzw"}
+
+
+def _unit(v) -> np.ndarray:
+    v = np.asarray(v, dtype=np.float64).reshape(3)
+    n = float(np.linalg.norm(v))
+    return v / n if n > 0.0 else np.array([0.0, 0.0, 1.0])
+
+
+def lamp_records(lamp: Lamp, origin: np.ndarray) -> tuple[np.ndarray, ...]:
+    """A lamp's five FrameData vec4s (glsl/frame_data.glsl), positions as
+    offsets from ``origin``."""
+    pos, emit, u, v, n = (np.zeros(4) for _ in range(5))
+    kind = LAMP_KINDS.index(lamp.kind)
+    flags = ((LAMP_SHADOW if lamp.shadow else 0) | (LAMP_SPHERE if lamp.sphere else 0)
+             | (0 if lamp.diffuse else LAMP_NO_DIFFUSE) | (0 if lamp.glossy else LAMP_NO_GLOSSY))
+    emit[:3] = lamp.emission
+    n[3] = flags
+    pos[3] = kind
+    if lamp.kind == "SUN":
+        pos[:3] = _unit(lamp.direction)
+        # the cone of directions its Angle spans, as 1 - cos(angle / 2), to
+        # keep float32's precision at the default half a degree
+        emit[3] = 2.0 * math.sin(0.25 * min(max(lamp.radius, 0.0), math.pi)) ** 2
+        return pos, emit, u, v, n
+    pos[:3] = np.asarray(lamp.position, dtype=np.float64) - origin
+    if lamp.kind in ("POINT", "SPOT"):
+        emit[3] = max(lamp.radius, 0.0)
+    if lamp.kind == "SPOT":
+        rows = np.asarray(lamp.axes, dtype=np.float64).reshape(3, 3) if len(lamp.axes) else np.eye(3)
+        u[:3], v[:3], n[:3] = rows
+        half = 0.5 * min(max(lamp.spot_size, 0.0), math.pi)
+        u[3] = math.cos(half)
+        blend = max(lamp.spot_blend, 0.0)
+        v[3] = 1.0 / ((1.0 - math.cos(half)) * blend) if blend > 0.0 and half > 0.0 else 0.0
+    if lamp.kind in ("RECT", "ELLIPSE"):
+        a, b = (np.asarray(x, dtype=np.float64) for x in lamp.axes)
+        u[:3], v[:3] = a, b
+        n[:3] = _unit(lamp.direction)
+        s = 0.5 * min(max(lamp.spread, 1e-4), math.pi)
+        if s < 0.5 * math.pi - 1e-6:
+            # emission k (tan s - tan a) at angle a from the normal, normalised
+            # to the Lambertian face's power: pi k (tan s sin^2 s - s + sin s cos s) = pi
+            u[3] = 1.0 / (math.tan(s) * math.sin(s) ** 2 - s + math.sin(s) * math.cos(s))
+            v[3] = math.tan(s)
+    return pos, emit, u, v, n
 
 
 def fixed_frame_mask() -> np.ndarray:
@@ -119,29 +217,29 @@ def pack_frame(
     clear start in its stats, 2 starts the samples at the kept ones instead
     of tracing the pixel centre (viewport passes, glsl/main_trace.glsl)."""
     # view-relative: the shader's points are offsets from view.origin (core/rebase.py)
+    origin = view.origin
     c2w = np.asarray(view.cam_to_world, dtype=np.float64).copy()
-    c2w[:3, 3] -= view.origin
+    c2w[:3, 3] -= origin
     proj = np.asarray(view.projection, dtype=np.float64)
-    suns = lighting.suns[:MAX_SUNS]
-    dirs, colors = np.zeros((MAX_SUNS, 4)), np.zeros((MAX_SUNS, 4))
-    for i, sun in enumerate(suns):
-        d = np.asarray(sun.direction, dtype=np.float64)
-        # w: the tangent of the lamp's angular radius, the penumbra's slope
-        dirs[i] = (*(d / max(np.linalg.norm(d), 1e-12)), math.tan(0.5 * min(max(sun.angle, 0.0), 3.0)))
-        colors[i, :3] = sun.color
+    lamps = lighting.lamps[:MAX_LAMPS]
+    records = np.zeros((5, MAX_LAMPS, 4))
+    for i, lamp in enumerate(lamps):
+        for k, rec in enumerate(lamp_records(lamp, origin)):
+            records[k, i] = rec
     a, b = view.pixel_footprint()
     mats = [c2w, np.linalg.inv(c2w), proj, np.linalg.inv(proj)]
+    world = (*lighting.world, 1.0) if lighting.world is not None else (0.0, 0.0, 0.0, 0.0)
     vecs = [
         (view.width, view.height, tile_origin[0], tile_origin[1]),
         (trace.max_steps, trace.hit_threshold, trace.max_distance, samples),
         (a, b, sample_base, trace.normal_epsilon),
-        *dirs,
-        *colors,
+        *records.reshape(-1, 4),
+        world,
         (*lighting.sky_zenith, 0.0),
         (*lighting.sky_horizon, 0.0),
         (*lighting.ground, 0.0),
         (1.0 if lighting.transparent else 0.0, float(block), 1.0 if block_pass else 0.0, float(pixel_starts)),
-        (float(len(suns)), trace.ao_distance, float(trace.ao_samples), 0.0),
+        (float(len(lamps)), trace.ao_distance, float(trace.ao_samples), 0.0),
     ]
     # GLSL matrices are column-major: upload the transpose's rows.
     parts = [m.T.reshape(-1) for m in mats] + [np.asarray(v, dtype=np.float64) for v in vecs]

@@ -16,9 +16,15 @@ import numpy as np
 from .polynomial import Polynomial
 
 PRIMITIVE_SHAPES = ("SPHERE", "BOX", "TORUS", "CYLINDER", "CAPSULE", "PLANE")
-# The clay albedo of objects that set no colour (nor does any SDF ancestor).
+# The clay albedo of objects that set no colour (nor does any SDF ancestor),
+# and the material of those that set no specular or roughness: Principled's
+# defaults (IOR Level 0.5, roughness 0.5).
 DEFAULT_ALBEDO = (0.72, 0.70, 0.66)
+DEFAULT_SPECULAR = 0.5
+DEFAULT_ROUGHNESS = 0.5
+DEFAULT_SURFACE = (*DEFAULT_ALBEDO, DEFAULT_SPECULAR, DEFAULT_ROUGHNESS)
 Color = Optional[tuple[float, float, float]]  # linear RGB albedo; None inherits the operation's
+Scalar = Optional[float]  # a material value; None inherits the operation's
 OPERATIONS = ("UNION", "INTERSECTION", "DIFFERENCE", "META")
 
 
@@ -35,6 +41,8 @@ class Primitive:
     minor_radius: float = 0.25
     height: float = 2.0
     color: Color = None
+    specular: Scalar = None
+    roughness: Scalar = None
 
     def __post_init__(self) -> None:
         if self.shape not in PRIMITIVE_SHAPES:
@@ -63,6 +71,8 @@ class Algebraic:
     taylor_r0: float = 0.0
     taylor_iterations: int = 4
     color: Color = None
+    specular: Scalar = None
+    roughness: Scalar = None
 
     def __post_init__(self) -> None:
         if self.mode not in ALGEBRAIC_MODES:
@@ -88,6 +98,8 @@ class Fractal:
     iterations: int = 12
     bailout: float = 2.0
     color: Color = None
+    specular: Scalar = None
+    roughness: Scalar = None
 
     def __post_init__(self) -> None:
         if self.fractal not in FRACTALS:
@@ -120,6 +132,8 @@ class Custom:
     text: str = ""  # the Text's name, for messages
     lipschitz: float = 1.0
     color: Color = None
+    specular: Scalar = None
+    roughness: Scalar = None
 
     def __post_init__(self) -> None:
         if not (np.isfinite(self.lipschitz) and self.lipschitz > 0.0):
@@ -138,6 +152,8 @@ class Operation:
     blend: float = 0.0
     children: list["Node"] = field(default_factory=list)
     color: Color = None
+    specular: Scalar = None
+    roughness: Scalar = None
 
     def __post_init__(self) -> None:
         if self.op not in OPERATIONS:
@@ -171,6 +187,8 @@ class Instance:
     @property
     def color(self) -> Color:
         return None
+
+    specular = roughness = color
 
 
 Node = Union[Primitive, Algebraic, Fractal, Custom, Operation, Instance]
@@ -218,22 +236,32 @@ class SceneTree:
         return out
 
 
-def resolved_colors(tree: "SceneTree") -> list[tuple[float, float, float]]:
-    """Each leaf's albedo in depth-first order: its own colour, else its
-    nearest coloured ancestor's, else DEFAULT_ALBEDO. An assembly's leaves
-    inherit within the assembly only (an instance looks the same wherever it
-    is placed), and count once."""
-    out: list[tuple[float, float, float]] = []
+def _own_surface(node: "Node", inherited: tuple) -> tuple:
+    """A node's (r, g, b, specular, roughness): each value its own where set,
+    else the inherited one."""
+    albedo = tuple(float(c) for c in node.color) if node.color is not None else inherited[:3]
+    specular = float(node.specular) if node.specular is not None else inherited[3]
+    roughness = float(node.roughness) if node.roughness is not None else inherited[4]
+    return (*albedo, specular, roughness)
+
+
+def resolved_surfaces(tree: "SceneTree") -> list[tuple[float, float, float, float, float]]:
+    """Each leaf's (r, g, b, specular, roughness) in depth-first order: its
+    own values, else its nearest ancestor's that set them, else the
+    defaults (DEFAULT_SURFACE). An assembly's leaves inherit within the
+    assembly only (an instance looks the same wherever it is placed), and
+    count once."""
+    out: list[tuple] = []
     seen: set[int] = set()
 
-    def walk(node: Node, inherited: tuple[float, float, float]) -> None:
+    def walk(node: Node, inherited: tuple) -> None:
         if isinstance(node, Instance):
             if id(node.assembly) not in seen:
                 seen.add(id(node.assembly))
                 for c in node.assembly.roots:
-                    walk(c, DEFAULT_ALBEDO)
+                    walk(c, DEFAULT_SURFACE)
             return
-        own = tuple(float(c) for c in node.color) if node.color is not None else inherited
+        own = _own_surface(node, inherited)
         if isinstance(node, Operation):
             for c in node.children:
                 walk(c, own)
@@ -241,8 +269,13 @@ def resolved_colors(tree: "SceneTree") -> list[tuple[float, float, float]]:
             out.append(own)
 
     for r in tree.roots:
-        walk(r, DEFAULT_ALBEDO)
+        walk(r, DEFAULT_SURFACE)
     return out
+
+
+def resolved_colors(tree: "SceneTree") -> list[tuple[float, float, float]]:
+    """Each leaf's albedo in depth-first order (resolved_surfaces)."""
+    return [s[:3] for s in resolved_surfaces(tree)]
 
 
 def affine_inverse_and_scale(matrix: np.ndarray) -> tuple[np.ndarray, float]:
@@ -264,9 +297,9 @@ def affine_inverse_and_scale(matrix: np.ndarray) -> tuple[np.ndarray, float]:
 def flattened(node: Node) -> Node:
     """The subtree with every instance replaced by a copy of its assembly
     placed by the instance's matrix (for evaluators that hold no shared
-    code: the data-driven one, algebraic surfaces). Colours stay each
+    code: the data-driven one, algebraic surfaces). Surfaces stay each
     assembly's own: its roots are wrapped in an operation of the default
-    albedo, so nothing is inherited from around the instance."""
+    albedo and material, so nothing is inherited from around the instance."""
     import dataclasses
 
     def place(n: Node, m: np.ndarray) -> Node:
@@ -277,7 +310,8 @@ def flattened(node: Node) -> Node:
         return dataclasses.replace(n, matrix=m @ n.matrix)
 
     def place_assembly(a: Assembly, m: np.ndarray, name: str) -> Node:
-        return Operation(name, "UNION", 0.0, [place(c, m) for c in a.roots], color=DEFAULT_ALBEDO)
+        return Operation(name, "UNION", 0.0, [place(c, m) for c in a.roots], color=DEFAULT_ALBEDO,
+                         specular=DEFAULT_SPECULAR, roughness=DEFAULT_ROUGHNESS)
 
     if isinstance(node, Instance):
         return place_assembly(node.assembly, node.matrix, node.name)

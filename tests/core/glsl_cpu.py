@@ -412,6 +412,11 @@ _BUILTINS = {
     "int": lambda x: int(x),
     "bool": lambda x: bool(x),
     "smoothstep": lambda a, b, x: (lambda t: t * t * (3 - 2 * t))(min(max((x - a) / (b - a), 0.0), 1.0)),
+    "exp2": lambda x: np.exp2(x) if isinstance(x, np.ndarray) else 2.0 ** x,
+    "cross": lambda a, b: np.cross(a, b),
+    "tan": lambda x: np.tan(x) if isinstance(x, np.ndarray) else math.tan(x),
+    "all": lambda v: bool(np.all(v)),
+    "any": lambda v: bool(np.any(v)),
 }
 
 

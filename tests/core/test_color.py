@@ -1,9 +1,10 @@
 # SPDX-License-Identifier: GPL-3.0-or-later
-"""Colour (obj.sdf.color): the generated sceneAlbedo() against the float64
-reference (reference.scene_color: inheritance, selection by the hard
-operations, the soft ones' partial derivatives, the meta-surface's kernel
-weights), and what a scene's shader carries: no colour code where one
-albedo serves the whole scene."""
+"""Surfaces (obj.sdf.color, specular and roughness): the generated
+sceneSurface() against the float64 reference (reference.scene_surface:
+inheritance of each value, selection by the hard operations, the soft
+ones' partial derivatives, the meta-surface's kernel weights), and what a
+scene's shader carries: no surface code where one surface serves the whole
+scene."""
 from __future__ import annotations
 
 import numpy as np
@@ -17,39 +18,49 @@ from test_generated_code import QUICK, _SHAPES, _cpu_own, _matrix, _to_ref
 
 _settings = settings(max_examples=10 if QUICK else 30, deadline=None, derandomize=True)
 _color = st.one_of(st.none(), st.tuples(*[st.floats(0.0, 1.0)] * 3))
+_value = st.one_of(st.none(), st.floats(0.0, 1.0))
 
 
 @st.composite
 def _node(draw, depth=0):
-    color = draw(_color)
+    surface = dict(color=draw(_color), specular=draw(_value), roughness=draw(_value))
     if depth >= 2 or draw(st.booleans()):
         shape = draw(st.sampled_from(sorted(s for s in _SHAPES if s != "PLANE")))
-        return ir.Primitive(f"p{draw(st.integers(0, 10**6))}", shape, draw(_matrix()), color=color,
+        return ir.Primitive(f"p{draw(st.integers(0, 10**6))}", shape, draw(_matrix()), **surface,
                             **_SHAPES[shape](draw))
     op = draw(st.sampled_from(ir.OPERATIONS))
     blend = draw(st.sampled_from((0.0, 0.15, 0.6)))
-    return ir.Operation("op", op, blend, draw(st.lists(_node(depth + 1), min_size=1, max_size=3)), color=color)
+    return ir.Operation("op", op, blend, draw(st.lists(_node(depth + 1), min_size=1, max_size=3)), **surface)
 
 
 def _ref(node):
     out = _to_ref(node)
-    out.color = node.color
+    out.color, out.specular, out.roughness = node.color, node.specular, node.roughness
     if isinstance(node, ir.Operation):
         out.children = [_ref(c) for c in node.children]
     return out
 
 
+def _surface(cpu, p) -> np.ndarray:
+    s = cpu.call("sceneSurface", p)
+    return np.array([*s.albedo, s.specular, s.roughness])
+
+
+def _albedo(cpu, p) -> np.ndarray:
+    return _surface(cpu, p)[:3]
+
+
 @_settings
 @given(roots=st.lists(_node(), min_size=1, max_size=3), seed=st.integers(0, 2**31))
-def test_albedo_of_random_trees_matches_the_reference(roots, seed):
+def test_surface_of_random_trees_matches_the_reference(roots, seed):
     tree = ir.SceneTree(roots)
     rng = np.random.default_rng(seed)
     pts = rng.uniform(-3.0, 3.0, size=(10, 3))
-    expected = ref.scene_color(ref.Op("UNION", [_ref(r) for r in roots]), pts)[1]
+    expected = ref.scene_surface(ref.Op("UNION", [_ref(r) for r in roots]), pts)[1]
     for variant in ("uniform", "constant"):
         cpu = _cpu_own(codegen.generate(tree, values=variant))
-        got = np.array([cpu.call("sceneAlbedo", p) for p in pts])
-        np.testing.assert_allclose(got, expected, atol=2e-5)  # colours and distances travel as float32
+        got = np.array([_surface(cpu, p) for p in pts])
+        np.testing.assert_allclose(got, expected, atol=2e-5)  # surfaces and distances travel as float32
 
 
 def _ball(x, color=None, radius=1.0):
@@ -70,39 +81,39 @@ def test_inheritance_and_blends_at_chosen_points():
     cpu = _cpu_own(codegen.generate(tree, values="constant"))
 
     def at(x):
-        return cpu.call("sceneAlbedo", np.array([x, 0.0, 1.2]))
+        return _albedo(cpu, np.array([x, 0.0, 1.2]))
 
     np.testing.assert_allclose(at(0.0), red)  # inherited from its operation
     np.testing.assert_allclose(at(3.0), blue)  # its own
     np.testing.assert_allclose(at(-3.0), ir.DEFAULT_ALBEDO)
     np.testing.assert_allclose(at(10.75), (0.5, 0.5, 0.0), atol=1e-12)  # midway in a soft union: half each
     assert at(10.2)[0] > 0.5 > at(11.3)[0]
-    np.testing.assert_allclose(cpu.call("sceneAlbedo", np.array([20.5, 0.0, 0.0])), blue)  # on the cut
-    np.testing.assert_allclose(cpu.call("sceneAlbedo", np.array([18.9, 0.0, 0.0])), red)  # outside, by the red
+    np.testing.assert_allclose(_albedo(cpu, np.array([20.5, 0.0, 0.0])), blue)  # on the cut
+    np.testing.assert_allclose(_albedo(cpu, np.array([18.9, 0.0, 0.0])), red)  # outside, by the red
 
 
 def test_one_albedo_carries_no_colour_code_and_a_value_edit_keeps_the_key():
     plain = codegen.generate(ir.SceneTree([_ball(0.0), _ball(3.0)]))
-    assert "colorUnion" not in plain.fragment_source and "color_blend.glsl" not in plain.includes
-    clay = ", ".join(codegen.float_literal(c) for c in ir.DEFAULT_ALBEDO)
-    assert f"return vec3({clay});" in plain.fragment_source
+    assert "weightUnion" not in plain.fragment_source and "color_blend.glsl" not in plain.includes
+    assert f"return {codegen.default_surface()};" in plain.fragment_source
     red = codegen.generate(ir.SceneTree([ir.Operation("g", "UNION", 0.0, [_ball(0.0), _ball(3.0)], color=(1, 0, 0))]))
-    pink = codegen.generate(ir.SceneTree([ir.Operation("g", "UNION", 0.0, [_ball(0.0), _ball(3.0)], color=(1, .5, .5))]))
-    assert "colorUnion" not in red.fragment_source and red.key == pink.key  # one colour, held in the buffer
-    assert np.allclose(pink.values[-1, :3], (1, .5, .5))
+    pink = codegen.generate(ir.SceneTree([ir.Operation("g", "UNION", 0.0, [_ball(0.0), _ball(3.0)], color=(1, .5, .5),
+                                                       roughness=0.2)]))
+    assert "weightUnion" not in red.fragment_source and red.key == pink.key  # one surface, held in the buffer
+    assert np.allclose(pink.values[-2], (1, .5, .5, 0.5)) and np.isclose(pink.values[-1, 0], 0.2)
     two = codegen.generate(ir.SceneTree([_ball(0.0, (1, 0, 0)), _ball(3.0, (0, 0, 1))]))
     other = codegen.generate(ir.SceneTree([_ball(0.0, (0, 1, 0)), _ball(3.0, (0, 0, 1))]))
     assert "color_blend.glsl" in two.includes and two.key == other.key
     probe = codegen.generate(ir.SceneTree([_ball(0.0, (1, 0, 0)), _ball(3.0, (0, 0, 1))]), entry="probe")
-    assert "sceneAlbedo" not in probe.fragment_source
+    assert "sceneSurface" not in probe.fragment_source
 
 
 def test_the_data_evaluator_hands_coloured_scenes_back():
     balls = [_ball(float(i), (1.0, 0.0, 0.0) if i == 7 else None) for i in range(300)]
     tree = ir.SceneTree(balls)
-    with pytest.raises(tree_data.DataError, match="sets colours"):
+    with pytest.raises(tree_data.DataError, match="sets colours or materials"):
         codegen.generate(tree, values="data")
     assert codegen.choose_variant(tree, interactive=True) == "data"
     assert codegen.generate_chosen(tree, interactive=True).variant == "constant"
     plain = codegen.generate(ir.SceneTree([_ball(float(i)) for i in range(300)]), values="data")
-    assert "sceneAlbedo" in plain.fragment_source
+    assert "sceneSurface" in plain.fragment_source

@@ -39,8 +39,9 @@ def _uniforms(program: codegen.Program) -> dict:
     """What the renderer binds: the SceneData buffer, and the data-driven
     program's scene texture."""
     out = {"scene": _scene(program)}
-    if program.variant == "data":
-        out["scene_data"] = program.data_texels.astype(np.float64)
+    texels = program.texels_at(np.zeros(3))  # the data-driven tree, or the instance tables
+    if texels is not None:
+        out["scene_data"] = texels.astype(np.float64)
     return out
 
 
@@ -52,8 +53,8 @@ def _cpu(program: codegen.Program, **uniforms) -> glsl_cpu.Program:
 def _cpu_own(program: codegen.Program, **uniforms) -> glsl_cpu.Program:
     """Given only what its variant reads: constant programs get no SceneData
     buffer at all, data-driven ones their texture alone."""
-    own = {"uniform": _uniforms(program), "constant": {},
-           "data": {"scene_data": _uniforms(program).get("scene_data")}}[program.variant]
+    texels = {"scene_data": _uniforms(program)["scene_data"]} if program.has_texture else {}
+    own = {"uniform": _uniforms(program), "constant": texels, "data": texels}[program.variant]
     return glsl_cpu.Program(program.typedef_source + program.fragment_source, uniforms={**own, **uniforms})
 
 
@@ -418,7 +419,7 @@ def test_packed_frame_gives_the_camera_rays(ortho):
         at = lambda o_, d_: o_ + d_ * (depth - cpu.call("cameraDepth", o_)) / (-(np.linalg.inv(c2w)[:3, :3] @ d_)[2])
         size = np.linalg.norm(at(ro2, rd2) - at(ro, rd))
         assert math.isclose(cpu.call("pixelFootprint", depth), size, rel_tol=2e-2)
-    sun = _frame_struct(data, program.typedef_source)["sun_dir"][0, :3]
+    sun = _frame_struct(data, program.typedef_source)["lamp_pos"][0, :3]
     assert math.isclose(np.linalg.norm(sun), 1.0, rel_tol=1e-6)
 
 
@@ -435,7 +436,7 @@ def test_a_folded_frame_traces_as_the_buffer_does():
     proj = np.array([[f * h / w, 0, 0, 0], [0, f, 0, 0], [0, 0, -100.1 / 99.9, -2 * 0.1 * 100 / 99.9], [0, 0, -1, 0]])
     view = frame.View(c2w, proj, w, h)
     trace, light = frame.TraceSettings(max_steps=90, hit_threshold=0.3), frame.Lighting(
-        suns=(frame.Sun((0.45, -0.35, 0.82), (1.0, 0.5, 0.25), 0.1),))
+        lamps=(frame.Sun((0.45, -0.35, 0.82), (1.0, 0.5, 0.25), 0.1),))
     tree = ir.SceneTree([ir.Primitive("s", "SPHERE", np.eye(4)), ir.Primitive("b", "BOX", _moved(1.2, 0.0, 0.3))])
     plain = codegen.generate(tree, values="constant")
     folded = codegen.generate(tree, values="constant", frame=frame.pack_frame(view, trace, light))
@@ -557,14 +558,21 @@ def test_packed_frame_carries_every_value():
     proj[2, 3], proj[3, 2] = -0.2002, -1.0
     view = frame.View(c2w, proj, 320, 200)
     trace = frame.TraceSettings(max_steps=77, hit_threshold=0.4, max_distance=321.0)
-    suns = (frame.Sun((0.0, 3.0, 4.0), (1.0, 2.0, 3.0), 0.2), frame.Sun((-2.0, 0.0, 0.0), (4.0, 5.0, 6.0), 0.0))
-    light = frame.Lighting(suns=suns, sky_zenith=(0.1, 0.2, 0.3),
+    spot_rows = np.linalg.inv(np.diag([2.0, 1.0, 1.0]))  # a spot scaled 2x along X: an elliptic cone
+    lamps = (frame.Sun((0.0, 3.0, 4.0), (1.0, 2.0, 3.0), 0.2),
+             frame.Lamp("POINT", (4.0, 5.0, 6.0), position=(1.5, 1.5, 1.0), radius=0.25, sphere=True),
+             frame.Lamp("SPOT", (1.0, 1.0, 1.0), position=(0.5, 1.5, 3.0), direction=(0.0, 0.0, -1.0),
+                        axes=tuple(map(tuple, spot_rows)), spot_size=math.radians(60), spot_blend=0.25,
+                        shadow=False, glossy=False),
+             frame.Lamp("RECT", (7.0, 8.0, 9.0), position=(0.5, 1.5, 4.0), direction=(0.0, 0.0, -2.0),
+                        axes=((0.5, 0.0, 0.0), (0.0, 0.25, 0.0)), spread=math.radians(60), diffuse=False))
+    light = frame.Lighting(lamps=lamps, world=(0.05, 0.06, 0.07), sky_zenith=(0.1, 0.2, 0.3),
                            sky_horizon=(0.4, 0.5, 0.6), ground=(0.7, 0.8, 0.9), transparent=True)
     data = frame.pack_frame(view, trace, light, (64, 32), 5, 9)
     program = codegen.generate(ir.SceneTree([]), entry="trace")
     f = _frame_struct(data, program.typedef_source)
     relative = c2w.copy()
-    relative[:3, 3] = 0.0  # camera-relative: the shader's points are offsets from the camera
+    relative[:3, 3] = 0.0  # view-relative: the shader's points are offsets from the camera
     np.testing.assert_allclose(f["cam_to_world"].m, relative, atol=1e-6)
     np.testing.assert_allclose(f["world_to_cam"].m, np.linalg.inv(relative), atol=1e-6)
     np.testing.assert_allclose(f["proj"].m, proj, atol=1e-6)
@@ -574,10 +582,32 @@ def test_packed_frame_carries_every_value():
     a, b = view.pixel_footprint()
     np.testing.assert_allclose(f["pixel"][:3], (a, b, 9), rtol=1e-6)
     assert a == 0.0 and math.isclose(b, min(2 / (1.2 * 320), 2 / (1.6 * 200)), rel_tol=1e-12)
-    # each lamp: its unit direction and the tangent of its angular radius, its irradiance; the count
-    np.testing.assert_allclose(f["sun_dir"][:2], [(0.0, 0.6, 0.8, math.tan(0.1)), (-1.0, 0.0, 0.0, 0.0)], rtol=1e-6)
-    np.testing.assert_allclose(f["sun_color"][:2, :3], [(1, 2, 3), (4, 5, 6)])
-    assert f["light"][0] == 2 and not f["sun_dir"][2:].any() and len(f["sun_dir"]) == frame.MAX_SUNS
+    assert f["light"][0] == 4 and len(f["lamp_pos"]) == frame.MAX_LAMPS and not f["lamp_pos"][4:].any()
+    # kinds; a Sun's unit direction and 1 - cos of its angular radius (the cone it samples)
+    np.testing.assert_allclose(f["lamp_pos"][:4, 3], [0, 1, 2, 3])
+    np.testing.assert_allclose(f["lamp_pos"][0, :3], (0.0, 0.6, 0.8), rtol=1e-6)
+    np.testing.assert_allclose(f["lamp_emit"][0], (1, 2, 3, 1.0 - math.cos(0.1)), rtol=1e-6)
+    # positions are offsets from the view's origin (the camera here)
+    np.testing.assert_allclose(f["lamp_pos"][1, :3], (1.0, 0.0, 3.0), atol=1e-6)
+    np.testing.assert_allclose(f["lamp_emit"][1], (4, 5, 6, 0.25))
+    # the spot: its inverse rows, cos(size / 2) and the blend's slope 1 / ((1 - cos) blend)
+    np.testing.assert_allclose([f["lamp_u"][2, :3], f["lamp_v"][2, :3], f["lamp_n"][2, :3]], spot_rows, atol=1e-7)
+    assert math.isclose(f["lamp_u"][2, 3], math.cos(math.radians(30)), rel_tol=1e-6)
+    assert math.isclose(f["lamp_v"][2, 3], 1 / ((1 - math.cos(math.radians(30))) * 0.25), rel_tol=1e-6)
+    # the rectangle: half-size vectors, unit normal, spread: k and tan(spread / 2), with k keeping the
+    # power of a Lambertian face: 2 pi int_0^s k (tan s - tan a) cos a sin a da = pi (numerically)
+    np.testing.assert_allclose(f["lamp_u"][3, :3], (0.5, 0, 0)), np.testing.assert_allclose(f["lamp_v"][3, :3], (0, .25, 0))
+    np.testing.assert_allclose(f["lamp_n"][3, :3], (0.0, 0.0, -1.0))
+    k, tan_s = f["lamp_u"][3, 3], f["lamp_v"][3, 3]
+    assert math.isclose(tan_s, math.tan(math.radians(30)), rel_tol=1e-6)
+    alpha = np.linspace(0.0, math.radians(30), 20001)
+    power = 2 * math.pi * np.trapz(k * (tan_s - np.tan(alpha)) * np.cos(alpha) * np.sin(alpha), alpha)
+    assert math.isclose(power, math.pi, rel_tol=1e-5)
+    # flags: shadows, sphere, no diffuse, no glossy
+    L = frame
+    assert list(f["lamp_n"][:4, 3]) == [L.LAMP_SHADOW, L.LAMP_SHADOW | L.LAMP_SPHERE, L.LAMP_NO_GLOSSY,
+                                       L.LAMP_SHADOW | L.LAMP_NO_DIFFUSE]
+    np.testing.assert_allclose(f["world"], (0.05, 0.06, 0.07, 1.0), rtol=1e-6)
     for name, value in (("sky_zenith", (0.1, 0.2, 0.3)), ("sky_horizon", (0.4, 0.5, 0.6)), ("ground", (0.7, 0.8, 0.9))):
         np.testing.assert_allclose(f[name][:3], value, rtol=1e-6)
     assert f["options"][0] == 1.0
@@ -587,8 +617,8 @@ def test_packed_frame_carries_every_value():
     ortho = frame.View(c2w, np.diag([0.5, 0.8, -0.02, 1.0]), 100, 50)
     assert not ortho.is_perspective() and view.is_perspective()
     assert ortho.pixel_footprint() == (min(2 / (0.5 * 100), 2 / (0.8 * 50)), 0.0)
-    opaque = frame.pack_frame(view, trace, frame.Lighting(), (0, 0), 1, 0)
-    assert _frame_struct(opaque, program.typedef_source)["options"][0] == 0.0
+    opaque = _frame_struct(frame.pack_frame(view, trace, frame.Lighting(), (0, 0), 1, 0), program.typedef_source)
+    assert opaque["options"][0] == 0.0 and opaque["world"][3] == 0.0  # no World: the fixed sky
 
 
 # ----------------------------------------------------------------------- ir
@@ -662,7 +692,7 @@ def test_generated_programs_would_compile(name, tree):
         assert p.entry == entry and p.vertex_source.strip() and p.values.dtype == np.float32
         assert p.values.ndim == 2 and p.values.shape[1] == 4 and len(p.values) >= 1
         assert cpu.defines["SDF_SHADOWS"] == str(int(shadows and entry == "trace"))
-        assert ("sunShadow" in cpu.functions) == (shadows and entry == "trace")
+        assert ("shadowVisible" in cpu.functions) == (shadows and entry == "trace")
         assert ("sphereTrace" in cpu.functions) == (entry == "trace") and "map" in cpu.functions
         for f in p.includes:
             assert codegen.read_glsl(f)  # every include exists

@@ -78,21 +78,24 @@ def _grad(node, p, h=1e-6):
 
 
 # evaluations (refinement included) to reach a floor 1 unit below, by slope
-_GRAZING_STEPS = {0.3: {"SPHERE": 35, "RELAXED": 36, "ACCELERATED": 28},
-                  0.05: {"SPHERE": 144, "RELAXED": 92, "ACCELERATED": 89}}
+_GRAZING_STEPS = {0.3: {"SPHERE": 31, "RELAXED": 32, "ACCELERATED": 24},
+                  0.05: {"SPHERE": 155, "RELAXED": 101, "ACCELERATED": 91}}
 
 
 @pytest.mark.parametrize("slope", sorted(_GRAZING_STEPS))
 def test_accelerated_methods_take_fewer_steps_on_a_grazing_floor(slope):
     """Towards a floor at a shallow angle every method lands on the exact root
-    (1 / slope) and the accelerated step gets there in fewer evaluations
-    (measured counts in _GRAZING_STEPS; bars 10 % above them). RELAXED
-    pays one refused step at the steeper angle."""
+    (1 / slope, within 1e-5 of the distance, which it stops short by) and
+    the accelerated step gets there in fewer evaluations
+    (measured counts in _GRAZING_STEPS, the grazing march and its solve
+    included; bars 10 % above them). RELAXED pays one refused step at the
+    steeper angle."""
     v = np.array([np.sqrt(1 - slope ** 2), 0.0, -slope])
     o = np.array([0.0, 0.0, 1.0])
     for method, measured in _GRAZING_STEPS[slope].items():
         r = _tracer(_floor(), method).call("sphereTrace", o, v, True)
-        assert r.hit and 0.0 <= 1.0 / slope - r.t <= TOL / slope, (method, r.t)
+        # (it stops 1e-5 of the distance short: the GPU's field is float32's)
+        assert r.hit and 0.0 <= 1.0 / slope - r.t <= 1.5e-5 / slope, (method, r.t)
         assert r.steps <= 1.1 * measured, (method, r.steps)
         if method == "SPHERE":
             assert abs(r.steps - measured) <= 1  # Hart's steps on a plane are a fixed sequence
@@ -117,8 +120,8 @@ def test_the_longer_step_falls_back_in_front_of_a_wall(method):
 def test_the_depth_extrapolation_never_jumps_a_thin_wall(method):
     """A ray runs half a tolerance above a floor, sinking by 1e-4 per unit,
     towards a 2e-3 thick wall 8 tolerances ahead of where it hits: the
-    geometric-series extrapolation of the remaining distance (here 32
-    tolerances) must not carry the hit through the wall (it is capped at 4)."""
+    grazing march towards the floor's root (5 units on) must not carry the
+    hit through the wall (its steps are at most 1.5 tolerances)."""
     v = np.array([np.sqrt(1 - 1e-8), 0.0, -1e-4])
     o = np.array([0.0, 0.0, 0.5 * TOL])
     m = np.eye(4)
@@ -172,14 +175,15 @@ def test_algebraic_scenes_trace_with_sphere_steps():
 def test_only_depth_rays_pay_for_the_refinement(method):
     """The jittered samples (refine false) stop at the hit decision: within
     the hit tolerance of the floor, in front of the refined hit, in fewer
-    evaluations; the pixel-centre ray refines to a hundredth of it."""
+    evaluations; the pixel-centre ray refines to a hundredth of it, or to
+    1e-5 of the distance along the ray, where it stops short."""
     v = np.array([np.sqrt(1 - 0.3 ** 2), 0.0, -0.3])
     o = np.array([0.0, 0.0, 1.0])
     cpu = _tracer(_floor(), method)
     fine, rough = cpu.call("sphereTrace", o, v, True), cpu.call("sphereTrace", o, v, False)
     assert fine.hit and rough.hit and rough.steps < fine.steps
     assert 0.0 <= o[2] + rough.t * v[2] <= TOL and rough.t <= fine.t
-    assert o[2] + fine.t * v[2] <= 0.01 * TOL + 1e-9
+    assert o[2] + fine.t * v[2] <= max(0.01 * TOL, 1.5e-5 * fine.t * 0.3) + 1e-9
 
 
 def _shared_tracer(tree: ir.SceneTree, method: str, variant: str = "uniform") -> glsl_cpu.Program:
