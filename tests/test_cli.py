@@ -243,6 +243,23 @@ def test_frame_ranges_bake_numbered_files_resume_and_summarise(scene_file, tmp_p
     assert not list(tmp_path.glob("other_*"))
 
 
+def test_a_frame_range_reports_each_problem_once(scene_file, tmp_path):
+    """What is not supported (a square spot, drawn round) is a warning once
+    in a frame range's log, from the first frame that has it, not once a
+    frame."""
+    script = scene_file(ANIMATED + textwrap.dedent("""
+        spot = bpy.data.objects.new("Square spot", bpy.data.lights.new("Square spot", "SPOT"))
+        scene.collection.objects.link(spot)
+        spot.location = (0, -4, 2)
+        spot.data.use_square = True
+    """))
+    res = sdf("bake", script, "--out", str(tmp_path / "f_####.png"), "--frames", "1-3")
+    assert res.returncode == 0, res.stderr
+    warnings = [l for l in errors(res) if "warning" in l]
+    assert len(warnings) == 1 and "Square spot: a square spot" in warnings[0] and "frame 1 (1/3)" in warnings[0], warnings
+    assert len(list(tmp_path.glob("f_*.png"))) == 3
+
+
 def _umask() -> int:
     mask = os.umask(0)
     os.umask(mask)

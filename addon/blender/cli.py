@@ -128,6 +128,7 @@ def run_frames(scene, args: argparse.Namespace) -> int:
         return 2
     written = skipped = 0
     failed: list[int] = []
+    reported: set[str] = set()  # each problem once, from the first frame that has it
     start = time.perf_counter()
     for i, f in enumerate(frames, start=1):
         paths = [frame_path(bpy.path.abspath(p), f) for p in args.out]
@@ -148,7 +149,9 @@ def run_frames(scene, args: argparse.Namespace) -> int:
             continue
         written += 1
         for p in res.problems:
-            print(f"sdf bake: {where}: warning: {p}", file=sys.stderr)
+            if str(p) not in reported:
+                reported.add(str(p))
+                print(f"sdf bake: {where}: warning: {p} (reported once)", file=sys.stderr)
         print(f"sdf bake: {where}: wrote {', '.join(res.paths)} ({res.seconds:.2f} s)", flush=True)
     left = len(frames) - written - skipped - len(failed)
     print(f"sdf bake: {written} written, {skipped} skipped, {len(failed)} failed"
