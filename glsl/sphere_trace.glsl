@@ -29,11 +29,14 @@
 // Both accept a longer step only where the unbounding spheres of its two ends
 // overlap (step <= d + d_next), so [t, t + step] holds no root; otherwise the
 // plain step d is taken. No method passes the first root.
-// A ray that runs out of steps before max distance ends on its best candidate
-// in screen space (smallest d per pixel footprint, Keinert et al.) when that
-// is within CANDIDATE_PIXELS hit tolerances, instead of a hole. Only the
-// last stretch where d keeps falling counts: a close pass the ray then moved
-// away from is a silhouette, and taking it would fatten silhouettes.
+// A ray that runs out of steps, or reaches max distance, ends on its best
+// candidate in screen space (smallest d per pixel footprint, Keinert et al.)
+// when that is within CANDIDATE_PIXELS hit tolerances, instead of a hole:
+// a floor seen towards the horizon then reaches max distance (its rays
+// converge ever slower there) instead of stopping short of it in a band of
+// misses. Only the last stretch where d keeps falling counts: a close pass
+// the ray then moved away from is a silhouette, and taking it would fatten
+// silhouettes.
 // Shared start (Amanatides, "Ray tracing with cones", 1984, applied to the
 // unbounding spheres): every point of a ray within spread.x + spread.y t of
 // this one at parameter t lies inside the union of this ray's empty spheres
@@ -117,7 +120,6 @@ TraceResult sphereTraceFrom(vec3 ro, vec3 rd, bool refine, bool long_steps, floa
   // camera, or a block ray's clear_t); the chain continues from there
   bool clear = spread.x >= 0.0 && d > spreadReach(spread, ro, t_start);
   float best_err = 1e30;
-  bool far = false;
   bool relax = long_steps;
   bool keep_relaxing = long_steps;
   for (int i = 0; i < max_steps; i++) {
@@ -137,8 +139,7 @@ TraceResult sphereTraceFrom(vec3 ro, vec3 rd, bool refine, bool long_steps, floa
       break;
     }
     if (r.t + d > max_t) {
-      far = true;  // nothing within reach: the plain step alone passes max distance
-      break;
+      break;  // nothing within reach: the plain step alone passes max distance
     }
     float step = d;
 #if SDF_LONG_STEPS
@@ -180,14 +181,13 @@ TraceResult sphereTraceFrom(vec3 ro, vec3 rd, bool refine, bool long_steps, floa
     last = step;
     r.t += step;
     if (r.t > max_t) {
-      far = true;
       break;
     }
   }
   if (clear) {
     r.clear_t = shrunkEnd(spread, ro, r.t, d);  // max distance, the budget or a hit ended it
   }
-  if (!r.hit && !far && best_err < CANDIDATE_PIXELS) {
+  if (!r.hit && best_err < CANDIDATE_PIXELS) {
     r.hit = true;
     r.t = best_t;
     d = best_err * threshold * pixelFootprint(depth0 + depth_rate * best_t);

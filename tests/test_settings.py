@@ -72,17 +72,31 @@ def test_hit_threshold_is_a_fraction_of_the_pixel_footprint(builder, ext_mod):
 
 
 def test_max_distance_shows_the_background_beyond(builder, ext_mod):
-    """The floor is hit exactly where the ray reaches it within max distance."""
+    """The floor is hit where the ray reaches it within max distance, and
+    where the ray reaches max distance within a few hit tolerances of it (the
+    candidate rule of a ray that runs out of steps: towards the horizon a
+    floor then reaches max distance instead of stopping short of it in a band
+    of background, as it did along the top of docs/viewport.png); beyond
+    that it is the background."""
     builder.empty("Floor", "PRIMITIVE", primitive="PLANE")
     builder.camera((0.0, 0.0, 3.0), (math.radians(60), 0, 0), width=80, height=80)
     scene = builder.scene
     res = _render(ext_mod, scene, max_distance=12.0)
-    origin, d, _ = _rays(scene, res)
-    with np.errstate(divide="ignore"):
+    origin, d, forward = _rays(scene, res)
+    with np.errstate(divide="ignore", invalid="ignore"):
         t = np.where(d[..., 2] < 0, -origin[2] / d[..., 2], np.inf)  # ray length to the floor
+        # how far above the floor the ray is at max distance, in hit tolerances there
+        above = (origin[2] + 12.0 * d[..., 2]) / (0.25 * 36.0 / 50.0 / 80 * 12.0 * (d @ forward))
     hit = res.depth < 1e9
-    assert np.all(hit[t < 11.5]) and not np.any(hit[t > 12.5])
-    assert (t < 11.5).sum() > 100 and ((t > 12.5) & np.isfinite(t)).sum() > 100
+    assert np.all(hit[t < 12.0])
+    beyond = (t > 12.0) & np.isfinite(t)
+    print("past max distance: hit", (hit & beyond).sum(), "of", beyond.sum(), "; tolerances above the floor there, "
+          "hit max", above[hit & beyond].max(), "miss min", above[~hit & beyond].min())
+    # measured (llvmpipe): 158 of the 774 rays past max distance hit, all
+    # those within 7.43 tolerances of the floor there (the rule's 8 at the
+    # ray's last sample before max distance); none before the rule
+    assert np.all(hit[beyond & (above < 7.0)]) and not np.any(hit[beyond & (above > 8.5)])
+    assert (beyond & (above < 7.0)).sum() > 50 and (beyond & (above > 8.5)).sum() > 100
     sky = res.color[~hit & np.isfinite(t)]
     assert np.all(sky[:, 3] == 1.0)  # the background, not a hole
     assert (_render(ext_mod, scene, max_distance=1000.0).depth < 1e9).sum() > hit.sum()

@@ -553,3 +553,35 @@ def test_extreme_viewport_sizes(builder, overlay, size):
     assert state.target.size[0] * state.target.size[1] <= 3840 * 2160
     assert state.target.preview_size[0] * state.target.preview_size[1] <= 640 * 360 * 1.01  # the preview's cap
     assert centre[3] > 0.99  # the sphere covers the centre
+
+
+def test_the_screenshot_composite_covers_the_whole_region(builder, overlay):
+    """docs/viewport.png's path (tools/bench.py composited_shot): a floor
+    seen from above, drawn by Blender with its overlays, then the SDF result
+    composited over it, has the floor in every pixel. An offscreen of
+    another size than the region left Blender's overlays a 1-pixel black
+    column down the right edge there."""
+    import importlib.util
+    import os
+
+    spec = importlib.util.spec_from_file_location(
+        "sdf_bench", os.path.join(os.path.dirname(os.path.dirname(os.path.abspath(__file__))), "tools", "bench.py"))
+    bench = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(bench)
+    # the plane is infinite: its empty (whose axes Blender draws) sits out of view
+    builder.empty("Floor", "PRIMITIVE", location=(60.0, 60.0, 0.0), primitive="PLANE", specular=0.0)
+    builder.camera((0.3, -0.2, 6.0), (0.05, 0.0, 0.0), lens=35)
+    scene = builder.scene
+    scene.sdf.viewport_samples = 1
+    builder.update()
+    space, region, _ = view3d()
+    space.shading.type = "SOLID"
+    space.overlay.show_overlays = True
+    from mathutils import Matrix
+
+    vm, pm = (Matrix(m.tolist()) for m in camera_matrices(scene, region.width, region.height))
+    pixels = bench.composited_shot(overlay, scene, space, region, vm, pm, overlay.ViewState())
+    assert pixels.shape[:2] == (region.height, region.width)
+    dark = pixels[..., :3].max(axis=-1) < 0.2
+    print("region", region.width, region.height, "dark pixels", dark.sum(), "by column", np.where(dark.any(axis=0))[0][:5])
+    assert dark.sum() == 0

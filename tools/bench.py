@@ -55,10 +55,12 @@ def bench_one(script: str, width: int, height: int, repeats: int) -> int:
     return 0
 
 
-def bench_viewport(script: str, width: int = 1280, height: int = 720) -> int:
+def bench_viewport(script: str) -> int:
     """``sdf bench viewport``: the overlay's progressive passes on a demo scene
     seen through its camera, over Blender's own drawing of a mesh pushed into
-    it, exactly as the draw handler runs them. Writes docs/viewport.png and
+    it, exactly as the draw handler runs them, at the size of the 3D view's
+    region (Blender draws its overlays for that size: an offscreen of another
+    size got a stray column of them). Writes docs/viewport.png and
     bench/viewport.md."""
     import time
 
@@ -77,6 +79,7 @@ def bench_viewport(script: str, width: int = 1280, height: int = 720) -> int:
     region = next(r for r in area.regions if r.type == "WINDOW")
     space = area.spaces.active
     space.shading.type = "SOLID"
+    width, height = region.width, region.height
     dg = bpy.context.evaluated_depsgraph_get()
     cam = scene.camera.evaluated_get(dg)
     pm = cam.calc_matrix_camera(dg, x=width, y=height)
@@ -116,18 +119,10 @@ def bench_viewport(script: str, width: int = 1280, height: int = 720) -> int:
         with off.bind():
             overlay.draw_view(scene, vm, pm, width, height, unbudgeted, budget=float("inf"))
         whole.append(unbudgeted.schedule.last_pass_seconds)
-    # the screenshot: Blender's drawing, then the converged result composited over it
-    off.draw_view3d(scene, scene.view_layers[0], space, region, vm, pm)
-    with off.bind():
-        overlay.draw_view(scene, vm, pm, width, height, unbudgeted, budget=float("inf"))
-    assert unbudgeted.schedule.converged
+    off.free()
+    pixels = composited_shot(overlay, scene, space, region, vm, pm, unbudgeted)
     moved.location.x += 0.01
     dg.update()
-    with off.bind():
-        fb = gpu.state.active_framebuffer_get()
-        buf = fb.read_color(0, 0, width, height, 4, 0, "FLOAT")
-    pixels = np.array(buf.to_list(), dtype=np.float32).reshape(height, width, 4)[::-1]
-    off.free()
     os.makedirs(os.path.join(ROOT, "docs"), exist_ok=True)
     # the offscreen holds display-referred 8-bit values already: write them untouched
     import OpenImageIO as oiio
@@ -162,6 +157,30 @@ def bench_viewport(script: str, width: int = 1280, height: int = 720) -> int:
     print(text, end="")
     print(f"sdf bench: screenshot {shot}, table bench/viewport.md")
     return 0
+
+
+def composited_shot(overlay, scene, space, region, vm, pm, state) -> np.ndarray:
+    """The screenshot: Blender's drawing of the 3D view's region, then the
+    SDF overlay's converged result composited over it with depth, as the
+    draw handler does; RGBA, display-referred, rows top first. The offscreen
+    has the region's size: Blender draws its overlays for that size."""
+    import gpu
+
+    width, height = region.width, region.height
+    off = gpu.types.GPUOffScreen(width, height)
+    try:
+        while not state.schedule.converged:
+            with off.bind():
+                overlay.draw_view(scene, vm, pm, width, height, state, budget=float("inf"))
+            if state.error:
+                raise RuntimeError(state.error)
+        off.draw_view3d(scene, scene.view_layers[0], space, region, vm, pm)
+        with off.bind():
+            overlay.draw_view(scene, vm, pm, width, height, state, budget=float("inf"))
+            buf = gpu.state.active_framebuffer_get().read_color(0, 0, width, height, 4, 0, "FLOAT")
+    finally:
+        off.free()
+    return np.array(buf.to_list(), dtype=np.float32).reshape(height, width, 4)[::-1]
 
 
 def _redraw_at_scale(overlay, n: int = 1000, width: int = 320, height: int = 240) -> list[str]:
