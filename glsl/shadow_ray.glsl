@@ -1,8 +1,12 @@
 // SPDX-License-Identifier: GPL-3.0-or-later
 // Hard visibility along a shadow ray: whether the segment from p + d t_start
 // to p + d t_max meets no surface. The steps are mapRay's, which never pass
-// a surface (algebraic ones included); a ray that runs out of steps counts
-// as clear (it skims a surface without meeting it). A sampled lamp's light
+// a surface (algebraic ones included). A ray runs out of steps only where
+// its bound stays tiny for long: closing in on a surface at a grazing angle,
+// or along a thin shell whose bound is divided by its Lipschitz factor. It
+// counts as blocked: counted clear, such rays lit specks of light inside
+// the gyroid's shadow in scenes/custom_glsl.py (their bounds wiggle, so
+// whether they still fall at the end tells nothing). A sampled lamp's light
 // is the mean of this over its samples: its penumbra converges as the
 // samples of a pixel accumulate (glsl/lamp_sample.glsl).
 const int SHADOW_RAY_STEPS = 256;
@@ -18,5 +22,5 @@ float shadowVisible(vec3 p, vec3 d, float t_start, float t_max)
     }
     t += clamp(h, min_step, 0.25 * t_max);
   }
-  return 1.0;
+  return t < t_max ? 0.0 : 1.0;
 }

@@ -583,3 +583,87 @@ def test_algebraic_surfaces_cast_shadows_with_their_safe_steps(builder, ext_mod,
     assert penumbra.sum() > 150
     assert err[penumbra].mean() <= 0.05 and abs((got - exact)[penumbra].mean()) <= 0.02
     assert err[~penumbra].max() <= 0.15
+
+
+_GYROID = """
+float map(vec3 p)
+{
+    vec3 q = p * 5.0;
+    return abs(dot(sin(q), cos(q.yzx))) / 5.0 - 0.06;
+}
+
+float sdf(vec3 p)
+{
+    return max(map(p), length(p) - 1.0);
+}
+"""
+
+
+def _gyroid_ball(p):
+    """The field of _GYROID in float64 (a gyroid sheet clipped to the unit ball)."""
+    q = 5.0 * p
+    sheet = np.abs(np.sum(np.sin(q) * np.cos(q[..., [1, 2, 0]]), axis=-1)) / 5.0 - 0.06
+    return np.maximum(sheet, np.linalg.norm(p, axis=-1) - 1.0)
+
+
+def test_shadow_rays_that_run_out_of_steps_do_not_leak_light(builder, ext_mod):
+    """The gyroid shell of scenes/custom_glsl.py (a field with Lipschitz 2.5,
+    thin sheets) under a Sun of Angle 0: every floor pixel is lit exactly
+    where a float64 march of the same field from it towards the lamp meets
+    nothing, but for a band where that ray passes within 0.004 of the sheet.
+    Shadow rays that ran out of their 256 steps along the sheets counted as
+    clear and lit specks inside the shadow (16 of them in the demo scene's
+    bake)."""
+    text = builder.bpy.data.texts.new("gyroid test")
+    text.from_string(_GYROID)
+    centre = np.array([0.0, 0.0, 1.05])
+    builder.empty("Gyroid", "CUSTOM", location=tuple(centre), text=text, lipschitz=2.5, specular=0.0)
+    builder.empty("Floor", "PRIMITIVE", primitive="PLANE", specular=0.0)
+    eye = (3.2, -3.6, 2.6)
+    builder.camera(eye, scenes_ref.look_at(eye, (0.0, 0.0, 0.9)), lens=50, width=320, height=240)
+    sun = builder.bpy.data.objects.new("Key", builder.bpy.data.lights.new("Key", "SUN"))
+    builder.scene.collection.objects.link(sun)
+    builder.objects.append(sun)
+    sun.rotation_euler = (math.radians(35), math.radians(15), math.radians(-40))
+    sun.data.energy = 3.0
+    builder.update()
+    got, _, p = _floor_lit_share(builder, ext_mod("addon.blender.bake").render_scene, sun, 0.0)
+    light = _light(sun)
+    def march(points):
+        """Whether the ray from each point towards the lamp meets the field
+        marched over its Lipschitz bound in float64, and how near it passes."""
+        t = np.full(len(points), 1e-3)
+        closest = np.full(len(points), np.inf)
+        active = np.ones(len(points), bool)
+        blocked = np.zeros(len(points), bool)
+        for _ in range(4000):
+            idx = np.flatnonzero(active)
+            if not len(idx):
+                break
+            q = points[idx] + light * t[idx, None] - centre
+            h = _gyroid_ball(q) / 2.5
+            hit = h < 1e-7
+            closest[idx] = np.minimum(closest[idx], np.where(hit, closest[idx], h))
+            gone = (np.linalg.norm(q, axis=-1) > 1.1) & (q @ light > 0.0)
+            blocked[idx[hit]] = True
+            active[idx[hit | gone]] = False
+            t[idx] += np.maximum(h, 1e-6)
+        assert not active.any()
+        return blocked, closest
+
+    blocked, closest = march(p)
+    clear = ~blocked & (closest > 0.004)
+    # shadowed well inside: the rays from four points 0.004 aside are blocked too
+    a = np.cross(light, (1.0, 0.0, 0.0))
+    a /= np.linalg.norm(a)
+    b = np.cross(light, a)
+    shadowed = blocked.copy()
+    for offset in (a, -a, b, -b):
+        shadowed[blocked] &= march(p[blocked] + 0.004 * offset)[0]
+    wrong_lit = shadowed & (got > 0.5)
+    wrong_dark = clear & (got < 0.5)
+    print("floor", len(p), "shadowed", shadowed.sum(), "clear", clear.sum(), "lit in shadow", wrong_lit.sum(),
+          "dark in light", wrong_dark.sum())
+    assert shadowed.sum() > 2000 and clear.sum() > 10000
+    # measured (llvmpipe): none either way (2 lit in shadow before, at 320x240)
+    assert wrong_lit.sum() == 0 and wrong_dark.sum() <= 2
