@@ -558,9 +558,9 @@ def test_extreme_viewport_sizes(builder, overlay, size):
 def test_the_screenshot_composite_covers_the_whole_region(builder, overlay):
     """docs/viewport.png's path (tools/bench.py composited_shot): a floor
     seen from above, drawn by Blender with its overlays, then the SDF result
-    composited over it, has the floor in every pixel. An offscreen of
-    another size than the region left Blender's overlays a 1-pixel black
-    column down the right edge there."""
+    composited over it, has the floor in every pixel. Blender's drawing of
+    the scene camera, seen from itself, left a 1-pixel black column down the
+    right edge of docs/viewport.png (its frame along the view's border)."""
     import importlib.util
     import os
 
@@ -570,11 +570,12 @@ def test_the_screenshot_composite_covers_the_whole_region(builder, overlay):
     spec.loader.exec_module(bench)
     # the plane is infinite: its empty (whose axes Blender draws) sits out of view
     builder.empty("Floor", "PRIMITIVE", location=(60.0, 60.0, 0.0), primitive="PLANE", specular=0.0)
-    builder.camera((0.3, -0.2, 6.0), (0.05, 0.0, 0.0), lens=35)
+    space, region, _ = view3d()
+    # the camera's own frame at the region's aspect: seen from it, along the view's border
+    builder.camera((0.3, -0.2, 6.0), (0.05, 0.0, 0.0), lens=35, width=region.width, height=region.height)
     scene = builder.scene
     scene.sdf.viewport_samples = 1
     builder.update()
-    space, region, _ = view3d()
     space.shading.type = "SOLID"
     space.overlay.show_overlays = True
     from mathutils import Matrix

@@ -79,6 +79,7 @@ def bench_viewport(script: str) -> int:
     region = next(r for r in area.regions if r.type == "WINDOW")
     space = area.spaces.active
     space.shading.type = "SOLID"
+    space.shading.background_type = "WORLD"  # the sky the bake shows where rays miss
     width, height = region.width, region.height
     dg = bpy.context.evaluated_depsgraph_get()
     cam = scene.camera.evaluated_get(dg)
@@ -159,26 +160,42 @@ def bench_viewport(script: str) -> int:
     return 0
 
 
+def _set_hidden(scene, obj, hidden: bool) -> None:
+    import bpy
+
+    obj.hide_viewport = hidden
+    layer = scene.view_layers[0]
+    with bpy.context.temp_override(scene=scene, view_layer=layer):
+        layer.update()
+
+
 def composited_shot(overlay, scene, space, region, vm, pm, state) -> np.ndarray:
     """The screenshot: Blender's drawing of the 3D view's region, then the
     SDF overlay's converged result composited over it with depth, as the
     draw handler does; RGBA, display-referred, rows top first. The offscreen
-    has the region's size: Blender draws its overlays for that size."""
+    has the region's size, for which Blender draws its overlays. The scene
+    camera is hidden meanwhile: seen from itself, its frame lies along the
+    view's border (it drew a 1-pixel column down the right edge), where
+    Blender's camera view draws none."""
     import gpu
 
     width, height = region.width, region.height
     off = gpu.types.GPUOffScreen(width, height)
+    camera = scene.camera
+    hidden = camera.hide_viewport
     try:
         while not state.schedule.converged:
             with off.bind():
                 overlay.draw_view(scene, vm, pm, width, height, state, budget=float("inf"))
             if state.error:
                 raise RuntimeError(state.error)
+        _set_hidden(scene, camera, True)
         off.draw_view3d(scene, scene.view_layers[0], space, region, vm, pm)
         with off.bind():
             overlay.draw_view(scene, vm, pm, width, height, state, budget=float("inf"))
             buf = gpu.state.active_framebuffer_get().read_color(0, 0, width, height, 4, 0, "FLOAT")
     finally:
+        _set_hidden(scene, camera, hidden)
         off.free()
     return np.array(buf.to_list(), dtype=np.float32).reshape(height, width, 4)[::-1]
 
