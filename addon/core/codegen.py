@@ -530,7 +530,12 @@ class _Emitter:
         (INSTANCE_GROUP a group), and a group or an instance whose bounding
         sphere is no nearer than the running minimum is skipped: it cannot
         lower the union (its surface is at least that far), so the value is
-        a safe bound, the unculled one where the fields are distances."""
+        a safe bound, the unculled one where the fields are distances. A
+        first pass over the groups finds the nearest far side of a group
+        sphere that surely holds a surface (an instance of primitives and
+        unions: ``_has_surface``): the union is no larger than that, so
+        whatever lies beyond it is skipped from the start, instead of the
+        first groups in table order setting the running minimum."""
         fn = self.assembly_function(instances[0].assembly)
         if fn is None:
             return None
@@ -541,12 +546,18 @@ class _Emitter:
                 continue
             b = bound(inst)
             centre, radius = (b[0], b[1]) if b is not None else (inst.matrix[:3, 3], UNBOUNDED_RADIUS)
-            records.append((np.asarray(centre, dtype=np.float64), float(radius), inv, sigma))
+            records.append((np.asarray(centre, dtype=np.float64), float(radius), inv, sigma,
+                            b is not None and radius < UNBOUNDED_RADIUS and _has_surface(inst)))
         if not records:
             return None
         groups = _spatial_groups(records, INSTANCE_GROUP)
         self.files |= {"op_transform.glsl", "data_fetch.glsl"}
-        start = len(self.table)
+        # a header with the group count: the loops' bounds are data, so the
+        # compiler does not unroll them (constant trip counts doubled the
+        # compile time of 1,000 instances over the assembly's ten primitives)
+        header = len(self.table)
+        self.table.append((float(len(groups)), 0.0, 0.0, 0.0))
+        start = header + 1
         first_member = start + 2 * len(groups)
         at = first_member
         for g in groups:  # group records: the sphere around its members, then (first record, count)
@@ -554,11 +565,11 @@ class _Emitter:
                 if all(records[i][1] < UNBOUNDED_RADIUS for i in g) else (records[g[0]][0], UNBOUNDED_RADIUS)
             self.table_points.append(len(self.table))
             self.table.append((*centre, radius))
-            self.table.append((float(at), float(len(g)), 0.0, 0.0))
+            self.table.append((float(at), float(len(g)), float(any(records[i][4] for i in g)), 0.0))
             at += INSTANCE_TEXELS * len(g)
         for g in groups:  # instance records: its sphere, the rows of its inverse placement, sigma_min
             for i in g:
-                centre, radius, inv, sigma = records[i]
+                centre, radius, inv, sigma, _ = records[i]
                 self.table_points.append(len(self.table))
                 self.table.append((*centre, radius))
                 self.table_rows += [len(self.table), len(self.table) + 1, len(self.table) + 2]
@@ -569,14 +580,21 @@ class _Emitter:
         self.counter += 1
         q = "opTransform(p, dataFetch(k + 1), dataFetch(k + 2), dataFetch(k + 3))"
         head = [f"  float {acc} = {EMPTY_DISTANCE:.1e};",
-                f"  for (int g = {start}; g < {first_member}; g += 2) {{",
+                f"  float ub{n} = {EMPTY_DISTANCE:.1e};",
+                f"  int gend{n} = {start} + 2 * int(dataFetch({header}).x);",
+                f"  for (int g = {start}; g < gend{n}; g += 2) {{",
                 f"    vec4 gs = dataFetch(g);",
-                f"    if (length(p - gs.xyz) - gs.w >= {acc}) {{", "      continue;", "    }",
+                f"    if (dataFetch(g + 1).z > 0.5) {{",
+                # a margin past the far side: what lies exactly there is not lost to rounding
+                f"      ub{n} = min(ub{n}, length(p - gs.xyz) + gs.w * 1.0001 + 1e-6);", "    }", "  }",
+                f"  for (int g = {start}; g < gend{n}; g += 2) {{",
+                f"    vec4 gs = dataFetch(g);",
+                f"    if (length(p - gs.xyz) - gs.w >= min({acc}, ub{n})) {{", "      continue;", "    }",
                 "    vec4 gr = dataFetch(g + 1);",
                 "    int last = int(gr.x) + " f"{INSTANCE_TEXELS} * int(gr.y);",
                 f"    for (int k = int(gr.x); k < last; k += {INSTANCE_TEXELS}) {{",
                 "      vec4 s = dataFetch(k);",
-                f"      if (length(p - s.xyz) - s.w >= {acc}) {{", "        continue;", "      }",
+                f"      if (length(p - s.xyz) - s.w >= min({acc}, ub{n})) {{", "        continue;", "      }",
                 f"      float e{n} = {fn}({q}) * dataFetch(k + 4).x;"]
         tail = [f"      {acc} = min({acc}, e{n});", "    }", "  }"]
         self.empty_surface(acc)
