@@ -231,6 +231,42 @@ def test_the_highlight_is_the_principled_bsdfs(builder, ext_mod, roughness):
     assert lit.sum() > 5000 and np.median(rel) <= 0.03
 
 
+@pytest.mark.parametrize("off", ["visible_diffuse", "visible_glossy"])
+def test_a_lamps_ray_visibility_turns_off_its_diffuse_or_its_glossy_light(builder, ext_mod, off):
+    """A grey ball of specular 0.5 under a Sun whose object has Diffuse or
+    Glossy ray visibility off: it lights only the other part, as in Cycles
+    (the same scene, the same flag), and the image differs from the lamp's
+    full light."""
+    builder.empty("Ball", "PRIMITIVE", location=(0.0, 0.0, 1.0), primitive="SPHERE", radius=1.0,
+                  color=(0.8, 0.8, 0.8), specular=0.5, roughness=0.3)
+    m = np.eye(4)
+    m[2, 3] = 1.0
+    eye = (0.0, -6.0, 1.5)
+    builder.camera(eye, scenes_ref.look_at(eye, (0.0, 0.0, 1.0)), lens=110, width=80, height=80)
+    _world(builder, strength=0.0)
+    sun = _lamp(builder, "SUN", (2.0, -4.0, 3.0), energy=4.0, angle=0.0)
+    builder.update()
+    bake = ext_mod("addon.blender.bake")
+    full, _ = bake.render_scene(builder.scene, samples=16)
+    setattr(sun, off, False)
+    builder.update()
+    ours, _ = bake.render_scene(builder.scene, samples=16)
+    twin = cycles_ref.Twin(builder.scene, [("SPHERE", m, (0.8, 0.8, 0.8), 0.5, 0.3)], samples=128)
+    try:
+        cycles = twin.render()
+    finally:
+        twin.remove()
+    ball = (ours.depth < 1e9) & ~cycles_ref.edges(cycles, 0.5)
+    lit = ball & (cycles[..., :3].mean(-1) > 0.01 * cycles[..., :3][ball].mean(-1).max())
+    rel = np.abs(ours.color[..., :3][lit] - cycles[..., :3][lit]).mean(-1) / cycles[..., :3][lit].mean(-1)
+    changed = np.abs(full.color[..., :3] - ours.color[..., :3]).mean(-1)[ball]
+    print(off, "lit", lit.sum(), "median", np.median(rel), "p90", np.percentile(rel, 90), "changed by", changed.max())
+    # measured (llvmpipe): median 0.023 over the 347 pixels the lobe lights
+    # (diffuse off), 0.0073 (glossy off); the image changes by up to 0.98 and 1.6
+    assert lit.sum() > 100 and np.median(rel) <= (0.035 if off == "visible_diffuse" else 0.015)
+    assert changed.max() > 0.5
+
+
 def test_a_point_lamp_falls_off_with_the_inverse_square(builder, ext_mod):
     """A point lamp of power P over a matte floor, radius 0: radiance is
     albedo / pi * P / (4 pi) * cos / r^2 at every floor pixel (analytic)."""
