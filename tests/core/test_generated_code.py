@@ -837,3 +837,38 @@ def test_soft_operations_in_their_blend_zone():
         hard = ref.scene_eval(ref.Op(op, ref_tree.children, 0.0), pts)[0]
         assert np.abs(expected - hard).max() > 0.05, "the points should lie where the blend acts"
         np.testing.assert_allclose([cpu.call("map", p) for p in pts], expected, rtol=1e-6, atol=1e-6)
+
+
+@settings(max_examples=8 if QUICK else 20, deadline=None, derandomize=True)
+@given(seed=st.integers(0, 2**31), count=st.integers(codegen.INSTANCE_LOOP_MIN, 40))
+def test_an_instance_loop_is_the_union_of_its_placements(seed, count):
+    """Placements of one assembly (a box and a torus) drawn by the loop over
+    the instance table, its groups and its nearest-surface cull: map() is
+    the float64 minimum over the placements of the assembly's exact field,
+    at points near and among them, to float32 rounding."""
+    rng = np.random.default_rng(seed)
+    box_m, torus_m = np.eye(4), np.eye(4)
+    torus_m[:3, 3] = (0.6, 0.0, 0.3)
+    assembly = ir.Assembly("asset", [ir.Operation("asset union", "UNION", 0.0, [
+        ir.Primitive("box", "BOX", box_m, size=(0.4, 0.3, 0.2), rounding=0.05),
+        ir.Primitive("torus", "TORUS", torus_m, radius=0.5, minor_radius=0.1)])])
+    placements = []
+    for _ in range(count):
+        q, _ = np.linalg.qr(rng.normal(size=(3, 3)))
+        m = np.eye(4)
+        m[:3, :3] = q * rng.uniform(0.5, 2.0)  # rotation and uniform scale: the fields stay distances
+        m[:3, 3] = rng.uniform(-8.0, 8.0, size=3)
+        placements.append(m)
+    tree = ir.SceneTree([ir.Instance(f"inst {i}", m, assembly) for i, m in enumerate(placements)])
+    program = codegen.generate(tree, values="constant")
+    assert "dataFetch(" in program.fragment_source  # drawn by the loop
+    cpu = _cpu(program)
+    points = np.concatenate([m[:3, 3] + rng.normal(scale=1.0, size=(3, 3)) for m in placements[:6]]
+                            + [rng.uniform(-10.0, 10.0, size=(12, 3))])
+    expected = np.full(len(points), np.inf)
+    for m in placements:
+        for kind, params, local in (("BOX", {"size": (0.4, 0.3, 0.2), "rounding": 0.05}, box_m),
+                                    ("TORUS", {"radius": 0.5, "minor_radius": 0.1}, torus_m)):
+            expected = np.minimum(expected, ref.world_sdf(kind, params, m @ local, points)[0])
+    got = np.array([cpu.call("map", p) for p in points])
+    np.testing.assert_allclose(got, expected, rtol=1e-4, atol=1e-4)
