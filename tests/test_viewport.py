@@ -570,13 +570,15 @@ def test_the_screenshot_composite_covers_the_whole_region(builder, overlay):
     spec.loader.exec_module(bench)
     # the plane is infinite: its empty (whose axes Blender draws) sits out of view
     builder.empty("Floor", "PRIMITIVE", location=(60.0, 60.0, 0.0), primitive="PLANE", specular=0.0)
-    space, region, _ = view3d()
+    space, region, rv3d = view3d()
+    rv3d.view_perspective = "PERSP"  # as the bench's screen has it (a camera view draws no camera frame)
     # the camera's own frame at the region's aspect: seen from it, along the view's border
     builder.camera((0.3, -0.2, 6.0), (0.05, 0.0, 0.0), lens=35, width=region.width, height=region.height)
     scene = builder.scene
     scene.sdf.viewport_samples = 1
     builder.update()
     space.shading.type = "SOLID"
+    space.shading.light, space.shading.color_type, space.shading.background_type = "STUDIO", "MATERIAL", "WORLD"
     space.overlay.show_overlays = True
     from mathutils import Matrix
 
