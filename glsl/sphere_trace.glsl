@@ -6,14 +6,10 @@
 // footprint at the current depth, so distant surfaces neither band nor cost
 // extra steps. After the hit a few more steps (safe for the same reason, and
 // counted) tighten the depth to a hundredth of the threshold, each at most
-// the hit tolerance long: cheap on
-// surfaces seen head-on, capped where rays graze. Where they graze, the
-// bounds shrink geometrically (by 1 - sin of the grazing angle for a plane),
-// so the remaining distance is their geometric series d1 step / (d0 - d1)
-// (a plane at the measured slope); that
-// extrapolation is kept only if the isotropic field map() says it lands
-// closer to a surface (a directional step would measure to the next root),
-// and where it lands past one, the crossing is bisected, keeping the near end.
+// the hit tolerance long: cheap on surfaces seen head-on. Where rays graze
+// they do not converge, and a secant march with the isotropic field map()
+// followed by a bracketed solve finds the near crossing (below, where the
+// refinement ends).
 // It refines depth after the hit decision and never affects which surface
 // is hit; only rays that report depth (refine) pay for it: the jittered
 // anti-aliasing samples shade their unrefined hit, within the tolerance.
