@@ -2,7 +2,9 @@
 // Surface normal from a sample stencil (Balint & Valasek 2018, section 5):
 // the normalised weighted sum of map() at p + e * at_i. SDF_NORMAL_STENCIL is
 // a generated constant holding the chosen stencil's terms (addon/core/
-// normals.py, scene.sdf.normal_method), so only that stencil is compiled in.
+// normals.py, scene.sdf.normal_method), so only that stencil is compiled in:
+// its taps as a constant array and a loop over them, which inlines map()
+// once however many samples the stencil takes.
 // e is the stencil radius in world units.
 vec3 sdfNormal(vec3 p, float e)
 {

@@ -45,12 +45,11 @@ vec3 lampLight(int i, vec3 p, Bsdf b, float footprint, vec3 seed)
     // the ray from the hit itself, starting a footprint along it: it then
     // leaves the surface unless the lamp grazes it (an offset along the
     // normal instead would move the ray, and the penumbra with it)
+    // (one call for every lamp type: each call inlines the field again)
     float t_start = footprint + 1e-4;
-    if (int(frame.lamp_pos[i].w) == 0) {
-      lit = shadowVisible(p, s.l, t_start, frame.trace.z);
-    }
-    else if (s.t > t_start) {
-      lit = shadowVisible(p, s.l, t_start, min(s.t * (1.0 - 1e-4) - 1e-5, frame.trace.z));
+    bool sun = int(frame.lamp_pos[i].w) == 0;
+    if (sun || s.t > t_start) {
+      lit = shadowVisible(p, s.l, t_start, sun ? frame.trace.z : min(s.t * (1.0 - 1e-4) - 1e-5, frame.trace.z));
     }
   }
 #endif

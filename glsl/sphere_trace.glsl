@@ -100,6 +100,9 @@ float shrunkEnd(vec2 spread, vec3 ro, float t, float d)
 // the method; spread.x < 0 tracks no shared start.
 TraceResult sphereTraceFrom(vec3 ro, vec3 rd, bool refine, bool long_steps, float t_start, vec2 spread)
 {
+  // Each loop below calls the field at one place, once an iteration: a
+  // compiler inlines map() at every call, so the number of calls, not of
+  // evaluations, sets the compile time.
   int max_steps = max(int(frame.trace.x), 1);
   float threshold = frame.trace.y;
   float depth0 = cameraDepth(ro);
@@ -107,18 +110,65 @@ TraceResult sphereTraceFrom(vec3 ro, vec3 rd, bool refine, bool long_steps, floa
   // rays on a near plane far behind the view point
   float max_t = frame.trace.z - min(depth0, 0.0);
   float depth_rate = -dot(mat3(frame.world_to_cam) * rd, vec3(0.0, 0.0, 1.0));
-  TraceResult r = TraceResult(false, t_start, 1, t_start);
-  float d = mapRay(ro + rd * t_start, rd);
-  float d_prev = d;
+  TraceResult r = TraceResult(false, t_start, 0, t_start);
+  float d = 0.0;
+  float d_prev = 0.0;
   float last = 0.0;
   float best_t = t_start;
-  // the caller knows the rays within the spread clear up to t_start (the
-  // camera, or a block ray's clear_t); the chain continues from there
-  bool clear = spread.x >= 0.0 && d > spreadReach(spread, ro, t_start);
   float best_err = 1e30;
+  float step = 0.0;  // the first iteration samples t_start itself
+  bool clear = false;
   bool relax = long_steps;
   bool keep_relaxing = long_steps;
-  for (int i = 0; i < max_steps; i++) {
+  for (int i = 0; i <= max_steps; i++) {
+    // one evaluation an iteration, accepted or not: a refused long step is
+    // retried as a plain one on the next iteration, so SIMD lanes that
+    // refuse never make the others wait for a second evaluation
+    float d_next = mapRay(ro + rd * (r.t + step), rd);
+    r.steps++;
+    if (i == 0) {
+      d = d_next;
+      d_prev = d;
+      // the caller knows the rays within the spread clear up to t_start (the
+      // camera, or a block ray's clear_t); the chain continues from there
+      clear = spread.x >= 0.0 && d > spreadReach(spread, ro, t_start);
+    }
+    else {
+      // how far the step's two unbounding spheres overlap, and how far they
+      // must while the rays of the spread are clear
+      float overlap = d + d_next - step;
+      float chain = clear ? 2.0 * spreadReach(spread, ro, r.t + step) : 0.0;
+      bool accepted = true;
+#if SDF_LONG_STEPS
+      if (long_steps && step > d && overlap < chain) {
+        // RELAXED stays plain after its first refusal (Keinert et al.); the
+        // accelerated step adapts to the slope it measures next. A long step
+        // that would end the shared start is retried plain as well
+        relax = false;
+        keep_relaxing = keep_relaxing && (SDF_STEP_METHOD != 1 || overlap >= 0.0);
+        accepted = false;
+      }
+      else {
+        relax = keep_relaxing;
+      }
+#endif
+      if (accepted) {
+        if (clear && overlap < chain) {
+          clear = false;
+          r.clear_t = shrunkEnd(spread, ro, r.t, d);
+        }
+        else if (clear) {
+          r.clear_t = r.t + step;
+        }
+        d_prev = d;
+        d = d_next;
+        last = step;
+        r.t += step;
+        if (r.t > max_t) {
+          break;
+        }
+      }
+    }
     float tol = threshold * pixelFootprint(depth0 + depth_rate * r.t);
     if (d < tol) {
       r.hit = true;
@@ -137,7 +187,7 @@ TraceResult sphereTraceFrom(vec3 ro, vec3 rd, bool refine, bool long_steps, floa
     if (r.t + d > max_t) {
       break;  // nothing within reach: the plain step alone passes max distance
     }
-    float step = d;
+    step = d;
 #if SDF_LONG_STEPS
     if (relax) {
       // while the rays of the spread are clear, the step leaves room for them
@@ -145,40 +195,6 @@ TraceResult sphereTraceFrom(vec3 ro, vec3 rd, bool refine, bool long_steps, floa
       step = d * stepFactor(d, d_prev, last, clear ? 2.0 * spreadReach(spread, ro, r.t + 2.0 * d) : 0.0);
     }
 #endif
-    // one evaluation an iteration, accepted or not: a refused long step is
-    // retried as a plain one on the next iteration, so SIMD lanes that
-    // refuse never make the others wait for a second evaluation
-    float d_next = mapRay(ro + rd * (r.t + step), rd);
-    r.steps++;
-    // how far the step's two unbounding spheres overlap, and how far they
-    // must while the rays of the spread are clear
-    float overlap = d + d_next - step;
-    float chain = clear ? 2.0 * spreadReach(spread, ro, r.t + step) : 0.0;
-#if SDF_LONG_STEPS
-    if (long_steps && step > d && overlap < chain) {
-      // RELAXED stays plain after its first refusal (Keinert et al.); the
-      // accelerated step adapts to the slope it measures next. A long step
-      // that would end the shared start is retried plain as well
-      relax = false;
-      keep_relaxing = keep_relaxing && (SDF_STEP_METHOD != 1 || overlap >= 0.0);
-      continue;
-    }
-    relax = keep_relaxing;
-#endif
-    if (clear && overlap < chain) {
-      clear = false;
-      r.clear_t = shrunkEnd(spread, ro, r.t, d);
-    }
-    else if (clear) {
-      r.clear_t = r.t + step;
-    }
-    d_prev = d;
-    d = d_next;
-    last = step;
-    r.t += step;
-    if (r.t > max_t) {
-      break;
-    }
   }
   if (clear) {
     r.clear_t = shrunkEnd(spread, ro, r.t, d);  // max distance, the budget or a hit ended it
@@ -190,35 +206,39 @@ TraceResult sphereTraceFrom(vec3 ro, vec3 rd, bool refine, bool long_steps, floa
   }
   if (r.hit && refine) {
     // refinement continues from the hit's own sample (d at r.t), with the
-    // method's steps and the same overlap test
+    // method's steps and the same overlap test; a refused long step is
+    // retried plain on the next iteration, as above
     bool converged = false;
-    for (int k = 0; k < REFINE_STEPS; k++) {
+    bool retry = false;
+    int taken = 0;
+    for (int k = 0; k < 2 * REFINE_STEPS && taken < REFINE_STEPS; k++) {
       float tol = threshold * pixelFootprint(depth0 + depth_rate * r.t);
-      if (d < 0.01 * tol) {
+      if (!retry && d < 0.01 * tol) {
         converged = true;
         break;
       }
-      if (d > tol) {
+      if (!retry && d > tol) {
         // a refinement never moves farther than the hit tolerance: a larger
         // directional step means rounding put us past the root
         converged = true;
         break;
       }
-      float step = relax ? d * stepFactor(d, d_prev, last, 0.0) : d;
+      float step = (relax && !retry) ? d * stepFactor(d, d_prev, last, 0.0) : d;
       float d_next = mapRay(ro + rd * (r.t + step), rd);
       r.steps++;
 #if SDF_LONG_STEPS
-      if (step > d && step > d + d_next) {
+      if (!retry && step > d && step > d + d_next) {
         relax = SDF_STEP_METHOD != 1;
-        step = d;
-        d_next = mapRay(ro + rd * (r.t + step), rd);
-        r.steps++;
+        retry = true;
+        continue;
       }
 #endif
+      retry = false;
       d_prev = d;
       d = d_next;
       last = step;
       r.t += step;
+      taken++;
     }
     if (!converged) {
       // grazing: the bounds shrink geometrically, by the sine of the grazing
@@ -233,57 +253,83 @@ TraceResult sphereTraceFrom(vec3 ro, vec3 rd, bool refine, bool long_steps, floa
       // field is approaching unless that is thinner, and no feature 1.5
       // tolerances thick lies between two steps; where the field stops
       // falling (the ray grazes a silhouette and leaves it) the ray keeps
-      // its hit. Only rays that report depth (refine) pay for it.
+      // its hit. Only rays that report depth (refine) pay for it. One loop
+      // holds the three stages (the field at the hit, the march, the solve).
       float tol = threshold * pixelFootprint(depth0 + depth_rate * r.t);
-      float here = map(ro + rd * r.t);
-      r.steps++;
       float slope = (d_prev > d && last > 0.0) ? (d_prev - d) / last : 0.0;
-      if (here > 0.0 && slope > 0.0) {
-        float x = 0.0;
-        float fx = here;
-        float hi = -1.0;
-        float f_hi = 0.0;
-        // the budget bounds the march too, past a small grace: a preview's
-        // cheap pass stays cheap
-        int allowed = max_steps + REFINE_GRACE;
-        for (int k = 0; k < MARCH_STEPS && slope > 0.0 && r.steps < allowed; k++) {
-          float step = min(1.5 * tol, fx / slope + 0.05 * tol);
-          float f = map(ro + rd * (r.t + x + step));
-          r.steps++;
-          if (f <= 0.0) {
-            hi = x + step;
-            f_hi = f;
+      // the budget bounds the march too, past a small grace: a preview's
+      // cheap pass stays cheap
+      int allowed = max_steps + REFINE_GRACE;
+      int stage = 0;  // 0: the field at the hit, 1: marching, 2: solving
+      int marched = 0;
+      int solved = 0;
+      float x = 0.0;
+      float fx = 0.0;
+      float step = 0.0;
+      float lo = 0.0;
+      float f_lo = 0.0;
+      float hi = 0.0;
+      float f_hi = 0.0;
+      int side = 0;
+      for (int k = 0; k < 1 + MARCH_STEPS + SOLVE_STEPS; k++) {
+        float at = 0.0;
+        if (stage == 1) {
+          step = min(1.5 * tol, fx / slope + 0.05 * tol);
+          at = x + step;
+        }
+        else if (stage == 2) {
+          at = clamp(lo + (hi - lo) * f_lo / (f_lo - f_hi), lo + 0.01 * (hi - lo), hi - 0.01 * (hi - lo));
+        }
+        float f = map(ro + rd * (r.t + at));
+        r.steps++;
+        if (stage == 0) {
+          if (!(f > 0.0 && slope > 0.0)) {
             break;
           }
-          slope = (fx - f) / step;
-          x += step;
           fx = f;
+          stage = 1;
         }
-        if (hi > 0.0) {
-          float lo = x;
-          float f_lo = fx;
-          int side = 0;
-          for (int k = 0; k < SOLVE_STEPS && hi - lo > 1e-6 * (r.t + hi) && r.steps < allowed; k++) {
-            float m = clamp(lo + (hi - lo) * f_lo / (f_lo - f_hi), lo + 0.01 * (hi - lo), hi - 0.01 * (hi - lo));
-            float f = map(ro + rd * (r.t + m));
-            r.steps++;
-            if (f > 0.0) {
-              lo = m;
-              f_lo = f;
-              f_hi *= side == 1 ? 0.5 : 1.0;  // Illinois: the end kept twice has its value halved
-              side = 1;
-            }
-            else {
-              hi = m;
-              f_hi = f;
-              f_lo *= side == -1 ? 0.5 : 1.0;
-              side = -1;
-            }
+        else if (stage == 1) {
+          marched++;
+          if (f <= 0.0) {
+            lo = x;
+            f_lo = fx;
+            hi = at;
+            f_hi = f;
+            stage = 2;
           }
-          // a hundred-thousandth of the distance short: the field is float32's,
-          // whose surface lies within a few millionths of it of the exact one
-          r.t += max(lo - 1e-5 * (r.t + lo), 0.0);
+          else {
+            slope = (fx - f) / step;
+            x = at;
+            fx = f;
+          }
         }
+        else {
+          solved++;
+          if (f > 0.0) {
+            lo = at;
+            f_lo = f;
+            f_hi *= side == 1 ? 0.5 : 1.0;  // Illinois: the end kept twice has its value halved
+            side = 1;
+          }
+          else {
+            hi = at;
+            f_hi = f;
+            f_lo *= side == -1 ? 0.5 : 1.0;
+            side = -1;
+          }
+        }
+        if (stage == 1 && !(marched < MARCH_STEPS && slope > 0.0 && r.steps < allowed)) {
+          break;  // no crossing within the march: the hit stays
+        }
+        if (stage == 2 && !(solved < SOLVE_STEPS && hi - lo > 1e-6 * (r.t + hi) && r.steps < allowed)) {
+          break;
+        }
+      }
+      if (stage == 2) {
+        // a hundred-thousandth of the distance short: the field is float32's,
+        // whose surface lies within a few millionths of it of the exact one
+        r.t += max(lo - 1e-5 * (r.t + lo), 0.0);
       }
     }
   }

@@ -45,7 +45,7 @@ CONFIGS = tuple((m, m, False) for m in METHODS) + (("SPHERE, blocks", "SPHERE", 
                                                     ("ACCELERATED, blocks (default)", "ACCELERATED", True))
 SPHERES_SCENE = os.path.join(ROOT, "tools", "bench_scenes", "spheres.py")
 INSTANCES_SCENE = os.path.join(ROOT, "tools", "bench_scenes", "instances.py")
-INSTANCE_N = (0, 1, 1000)  # 0: the assembly's ten primitives placed in the scene itself
+INSTANCE_N = (0, 1, 1000, 10000)  # 0: the assembly's ten primitives placed in the scene itself
 SCALE_N = (1, 4, 16, 64, 256, 1024, 4096, 10000)
 # (variant, culled, largest N): each stops where it would take minutes to compile or draw
 SCALE_RUNS = (("data", True, 10000), ("data", False, 256), ("constant", True, 64), ("constant", False, 1024),
@@ -70,23 +70,46 @@ def _setup(script: str | None):
     return mod
 
 
-def _timed_render(mod, program, scene, w, h, repeats=3):
-    import bpy  # noqa: F401
+def _compile_time(mod, program, scene, repeats: int = 1) -> float:
+    """Seconds of this thread's CPU time that compiling `program` takes: its
+    first draw into a 4x4 target less its second, so that no frame time
+    mixes in. The best of `repeats` compiles, each of the source with a
+    different trailing comment, as this machine's timings vary by 2x."""
+    import dataclasses
 
     rs = mod(".addon.blender.read_scene")
     renderer = mod(".addon.gpu.renderer").get_renderer()
     dg = rs.depsgraph_for(scene)
+    args = (rs.camera_view(scene, dg, 4, 4), rs.trace_settings(scene), rs.lighting(scene, dg))
+    best = math.inf
+    for r in range(repeats):
+        salted = dataclasses.replace(program, fragment_source=program.fragment_source + f"\n// compile {r}\n",
+                                     key=f"{program.key} compile {r}")
+        t0 = time.thread_time()
+        renderer.render(salted, *args, samples=1)
+        first = time.thread_time() - t0
+        t0 = time.thread_time()
+        renderer.render(salted, *args, samples=1)
+        best = min(best, first - (time.thread_time() - t0))
+    return max(best, 0.0)
+
+
+def _timed_render(mod, program, scene, w, h, repeats=3, compiles=1):
+    import bpy  # noqa: F401
+
+    rs = mod(".addon.blender.read_scene")
+    renderer = mod(".addon.gpu.renderer").get_renderer()
+    compile_s = _compile_time(mod, program, scene, compiles)
+    dg = rs.depsgraph_for(scene)
     args = (rs.camera_view(scene, dg, w, h), rs.trace_settings(scene), rs.lighting(scene, dg))
-    t0 = time.perf_counter()
     renderer.render(program, *args, samples=1)
-    first = time.perf_counter() - t0
     times = []
     for _ in range(repeats):
         t0 = time.perf_counter()
         res = renderer.render(program, *args, samples=1)
         times.append(time.perf_counter() - t0)
     frame = statistics.median(times)
-    return res, frame, max(first - frame, 0.0)
+    return res, frame, compile_s
 
 
 def _to_ref(ref, node):
@@ -201,7 +224,7 @@ def worker_instances(n: int, variant: str) -> dict:
     t0 = time.perf_counter()
     program = codegen.generate(tree, values=variant)
     generate_s = time.perf_counter() - t0
-    res, frame, compile_s = _timed_render(mod, program, scene, 320, 240, repeats=1)
+    res, frame, compile_s = _timed_render(mod, program, scene, 320, 240, repeats=1, compiles=3)
     return {"rows": [{"n": n, "variant": variant, "frame_ms": 1000 * frame, "compile_s": compile_s,
                       "generate_ms": 1000 * generate_s, "source_kb": len(program.fragment_source) / 1024,
                       "hit": float((res.depth < 1e9).mean())}]}

@@ -78,15 +78,19 @@ def stencil(name: str) -> tuple[np.ndarray, np.ndarray]:
 
 
 def glsl_define(name: str, literal) -> str:
-    """The ``#define SDF_NORMAL_STENCIL`` line: one term per sample, added to
-    ``g`` (glsl/normal_stencil.glsl); ``literal`` formats a float."""
+    """The ``#define SDF_NORMAL_STENCIL`` line: the stencil's weights and
+    offsets as one constant array (weight_i, at_i, ...) and a loop adding
+    each term to ``g`` (glsl/normal_stencil.glsl); ``literal`` formats a
+    float. A loop, not one term per sample, so that map() is compiled in
+    once for the normal however many samples the stencil takes (drivers
+    unroll it where map() is small)."""
     at, weight = stencil(name)
 
     def vec(v: np.ndarray) -> str:
         return f"vec3({', '.join(literal(float(x)) for x in v)})"
 
-    terms = []
-    for a, w in zip(at, weight):
-        point = "p" if not a.any() else f"p + e * {vec(a)}"
-        terms.append(f"g += {vec(w)} * map({point});")
-    return f"#define SDF_NORMAL_STENCIL {' '.join(terms)}  // {name}, {len(at)} samples\n"
+    n = len(at)
+    taps = ", ".join(f"{vec(w)}, {vec(a)}" for a, w in zip(at, weight))
+    return (f"#define SDF_NORMAL_STENCIL const vec3 taps[{2 * n}] = vec3[{2 * n}]({taps}); "
+            f"for (int i = 0; i < {n}; i++) {{ g += taps[2 * i] * map(p + e * taps[2 * i + 1]); }}"
+            f"  // {name}, {n} samples\n")

@@ -6,7 +6,7 @@ run in float64 by tests that need no Blender and no GPU.
 It reads a whole fragment source (``#define``, ``#if``, structs, constants,
 globals, functions) and calls one function at a time. Supported: float,
 int, bool, vec2/3/4 with swizzles, fixed-size arrays (``in``/``out``/
-``inout`` parameters), structs, if/else, for loops, the built-ins the
+``inout`` parameters, array constructors), structs, if/else, for loops, the built-ins the
 project's GLSL uses, ``while`` and ``texelFetch`` (a sampler is an
 array of texels). Values are Python floats/ints/bools and numpy vectors;
 everything is evaluated in float64. It is a test tool: it trusts its input.
@@ -278,6 +278,15 @@ class _Parser:
 
     def postfix(self):
         node = self.atom()
+        if node[0] == "name" and node[1] in TYPES and self.peek()[1] == "[":
+            # an array constructor, T[N](a, b, ...)
+            self.array_size()
+            self.take("(")
+            args = []
+            while not self.accept(")"):
+                args.append(self.expr())
+                self.accept(",")
+            node = ("array", node[1], args)
         while True:
             if self.accept("["):
                 idx = self.expr()
@@ -719,6 +728,9 @@ class Program:
             return member
         if kind == "call":
             return self._cc(e[1], e[2])
+        if kind == "array":
+            items = [self._cx(a) for a in e[2]]
+            return lambda env: [item(env) for item in items]
         raise NotImplementedError(kind)
 
     def _cc(self, name, arg_exprs):

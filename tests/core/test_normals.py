@@ -105,13 +105,14 @@ def test_only_the_chosen_stencil_is_compiled_in(name, values):
     src = _program(name, values).fragment_source
     defines = re.findall(r"#define SDF_NORMAL_STENCIL (.*)", src)
     assert len(defines) == 1
-    assert defines[0].count("map(") == SAMPLES[name]
-    assert f"// {name}," in defines[0]
+    assert defines[0].count("map(") == 1  # one call in a loop over the samples
+    assert f"i < {SAMPLES[name]};" in defines[0]
+    assert f"// {name}, {SAMPLES[name]} samples" in defines[0]
     assert src.count("\n  SDF_NORMAL_STENCIL\n") == 1  # its one use, in glsl/normal_stencil.glsl
     # the offsets in the source are the stencil's, to float32
     nums = [float(x) for x in re.findall(r"-?\d+\.\d+(?:e-?\d+)?", defines[0].replace("(", " ").replace(")", " "))]
     at, weight = normals.stencil(name)
-    expected = [x for a, w in zip(at, weight) for x in (*w, *(a if a.any() else ()))]
+    expected = [x for a, w in zip(at, weight) for x in (*w, *a)]
     assert np.allclose(nums, expected, atol=1e-7)
 
 
