@@ -318,7 +318,37 @@ def _render_menu(self, context):
     self.layout.operator(SDF_OT_bake.bl_idname, icon="RENDER_STILL")
 
 
-_classes = (SDF_OT_bake, SDF_OT_add_primitive, SDF_OT_add_algebraic, SDF_OT_add_fractal, SDF_OT_add_custom,
+def new_node_tree(name: str = "SDF Nodes"):
+    """A new SDF node tree holding a sphere linked into the output, the
+    start every tree needs."""
+    tree = bpy.data.node_groups.new(name, "SDFNodeTree")
+    out = tree.nodes.new("SDFNodeOutput")
+    out.location = (200.0, 0.0)
+    sphere = tree.nodes.new("SDFNodeSphere")
+    sphere.location = (-100.0, 0.0)
+    tree.links.new(sphere.outputs[0], out.inputs[0])
+    return tree
+
+
+class SDF_OT_new_node_tree(bpy.types.Operator):
+    """Make a new SDF node tree (a sphere linked into its output) for this object to draw"""
+
+    bl_idname = "sdf.new_node_tree"
+    bl_label = "New SDF Node Tree"
+    bl_options = {"REGISTER", "UNDO"}
+
+    @classmethod
+    def poll(cls, context):
+        return context.object is not None
+
+    def execute(self, context):
+        obj = context.object
+        obj.sdf.kind = "NODES"
+        obj.sdf.node_tree = new_node_tree()
+        return {"FINISHED"}
+
+
+_classes = (SDF_OT_new_node_tree, SDF_OT_bake, SDF_OT_add_primitive, SDF_OT_add_algebraic, SDF_OT_add_fractal, SDF_OT_add_custom,
             SDF_OT_add_operation, SDF_OT_inherit_color, SDF_OT_move_operand, SDF_OT_reset_order, SDF_OT_select)
 
 

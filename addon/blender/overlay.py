@@ -147,8 +147,16 @@ def prepare(scene: bpy.types.Scene, dg) -> Prepared:
 
 
 def problems_of(name: str) -> list[str]:
-    """What the last viewport read found wrong with one object (no new read)."""
-    return [p.message for prep in _prepared.values() for p in prep.tree.problems if p.name == name]
+    """What the last viewport read found wrong with one object, and with the
+    nodes of the tree it draws, named (no new read)."""
+    out = []
+    for prep in _prepared.values():
+        for p in prep.tree.problems:
+            if p.name == name:
+                out.append(p.message)
+            elif p.name.startswith(name + " > "):
+                out.append(f"{p.name[len(name) + 3:]}: {p.message}")
+    return out
 
 
 def state_for(key: int) -> ViewState:

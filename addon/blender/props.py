@@ -28,7 +28,12 @@ KIND_ITEMS = (
     ("FRACTAL", "Fractal", "A fractal solid (the Mandelbulb) in this object's local coordinates"),
     ("CUSTOM", "Custom GLSL", "Your own distance function: a Text that defines float sdf(vec3 p) in this "
                               "object's local coordinates"),
+    ("NODES", "Nodes", "An SDF node tree, placed at this object's transform; many objects may draw one tree"),
 )
+
+
+def _is_sdf_tree(self, tree) -> bool:
+    return tree.bl_idname == "SDFNodeTree"
 
 FRACTAL_ITEMS = (
     ("MANDELBULB", "Mandelbulb", "The power-n Mandelbulb: z -> z^n + c with the triplex power, c the local point"),
@@ -158,6 +163,8 @@ class SDF_PG_object(bpy.types.PropertyGroup):
                                          "1 for a true distance; too large only makes tracing slower")
     height: FloatProperty(name="Height", update=_redraw, default=2.0, min=0.0, soft_max=20.0, unit="LENGTH",
                           description="Full height along local Z (for a capsule, tip to tip including the caps)")
+    node_tree: PointerProperty(name="Node Tree", type=bpy.types.NodeTree, poll=_is_sdf_tree, update=_redraw,
+                               description="The SDF node tree this object draws, at its own transform")
     order: IntProperty(name="Operand Order", update=_redraw, default=0, min=0,
                        description="Position among its operation's operands, set by moving it up or down in the "
                                    "operation's panel; 0 keeps the Outliner's order, after any operands that "

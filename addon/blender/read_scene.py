@@ -13,6 +13,7 @@ import numpy as np
 from ..core.bounds import blend_problems, value_range_problem
 from ..core.frame import MAX_LAMPS, Lamp, Lighting, TraceSettings, View
 from ..core import naming, user_glsl
+from . import read_nodes
 from ..core.ir import Algebraic, Assembly, Custom, Fractal, Instance, Node, Operation, Primitive, Problem, SceneTree
 from ..core.polynomial import PolynomialError, parse
 from ..gpu.renderer import get_renderer
@@ -261,6 +262,7 @@ class _Reader:
         self.visible = visible
         self.problems: list[Problem] = []
         self.assemblies: dict[str, Optional[Assembly]] = {}
+        self.node_assemblies: dict[tuple, Optional[Assembly]] = {}
         self.reading: set[str] = set()
 
     def level(self, objects, shown: set[str], where: str = "") -> list[Node]:
@@ -284,6 +286,10 @@ class _Reader:
                 if placed is not None:
                     kids.insert(0, placed)
             kind = o.sdf.kind
+            if kind == "NODES":
+                placed = self.node_instance(o)
+                if placed is not None:
+                    kids.insert(0, placed)
             if kind in _LEAVES:
                 matrix = _matrix(o.evaluated_get(self.dg).matrix_world)
                 leaf = _LEAVES[kind](o, matrix, self.problems)
@@ -292,7 +298,7 @@ class _Reader:
                 # children of a leaf inherit its surface, as operands an operation's
                 return Operation(o.name, "UNION", 0.0, [leaf, *kids], color=leaf.color, specular=leaf.specular,
                                  roughness=leaf.roughness) if kids else leaf
-            if kind == "NONE":  # a collection instance with nothing of its own
+            if kind in ("NONE", "NODES"):  # a collection instance or a node tree: what it draws, and its children
                 if not kids:
                     return None
                 return kids[0] if len(kids) == 1 else Operation(o.name, "UNION", 0.0, kids)
@@ -316,6 +322,24 @@ class _Reader:
         offset = np.eye(4)
         offset[:3, 3] = -np.array(coll.instance_offset, dtype=np.float64)
         return Instance(obj.name, m @ offset, assembly)
+
+    def node_instance(self, obj) -> Optional[Instance]:
+        """The node tree ``obj`` draws, placed at its transform: one Assembly
+        a tree, shared by every object drawing it (a tree that reads objects'
+        transforms is read for each object on its own)."""
+        tree = obj.sdf.node_tree
+        if tree is None:
+            self.problems.append(Problem(obj.name, "no node tree: choose the SDF node tree it draws"))
+            return None
+        m = _matrix(obj.evaluated_get(self.dg).matrix_world)
+        key = ("nodes", tree.name, obj.name if read_nodes.uses_objects(tree) else "")
+        if key not in self.node_assemblies:
+            # the evaluated tree: its animated and driven values at this frame
+            roots, problems = read_nodes.read_node_tree(tree.evaluated_get(self.dg), m, self.dg, obj.name)
+            self.problems.extend(problems)
+            self.node_assemblies[key] = Assembly(f"nodes:{tree.name}", roots) if roots else None
+        assembly = self.node_assemblies[key]
+        return Instance(obj.name, m, assembly) if assembly is not None else None
 
     def assembly(self, coll, instancer) -> Optional[Assembly]:
         if coll.name in self.assemblies:

@@ -45,7 +45,7 @@ def draw_object_settings(layout, obj) -> None:
     col = layout.column()
     col.use_property_split = True
     col.prop(s, "kind")
-    if s.kind != "NONE":
+    if s.kind not in ("NONE", "NODES"):  # a node tree's surfaces are its nodes'
         for name in ("color", "specular", "roughness"):
             row = col.row(align=True)
             row.prop(s, name)
@@ -91,6 +91,10 @@ def draw_object_settings(layout, obj) -> None:
             col.label(text=msg, icon="ERROR")
         if not problems:
             col.label(text="Defines float sdf(vec3 p), in local coordinates", icon="INFO")
+    elif s.kind == "NODES":
+        col.template_ID(s, "node_tree", new="sdf.new_node_tree")
+        for msg in overlay.problems_of(obj.name):
+            col.label(text=msg, icon="ERROR")
     elif s.kind == "OPERATION":
         col.prop(s, "operation")
         col.prop(s, "blend", text="Field Radius" if s.operation == "META" else "Blend")

@@ -1,0 +1,162 @@
+# SPDX-License-Identifier: GPL-3.0-or-later
+"""Reading an SDF node tree into the IR: the roots of an Assembly in the
+tree's own coordinates, which each object drawing the tree places at its
+transform (an Instance), so many objects share one tree's code.
+
+Operands are the links into an operation's Shapes socket, top to bottom as
+the editor draws them; names never order anything. A Transform or Object
+Info node places what feeds it, so its matrix is carried down to the
+leaves. Reroutes pass through; a muted node passes its first input through
+(a muted primitive draws nothing), as Blender's own node trees do.
+"""
+from __future__ import annotations
+
+import math
+from typing import Optional
+
+import bpy
+import numpy as np
+from mathutils import Euler
+
+from ..core.bounds import blend_problems, value_range_problem
+from ..core.ir import Node, Operation, Primitive, Problem
+from . import nodes as sdf_nodes
+
+
+def _surface(node) -> dict:
+    out = {}
+    if node.is_property_set("color"):
+        out["color"] = tuple(min(max(float(c), 0.0), 1.0) for c in node.color)
+    for name in ("specular", "roughness"):
+        if node.is_property_set(name):
+            out[name] = min(max(float(getattr(node, name)), 0.0), 1.0)
+    return out
+
+
+def _trs(node) -> np.ndarray:
+    m = np.eye(4)
+    rot = np.array(Euler(tuple(node.rotation), "XYZ").to_matrix(), dtype=np.float64)
+    m[:3, :3] = rot * np.asarray(node.scale, dtype=np.float64)[None, :]
+    m[:3, 3] = np.asarray(node.translation, dtype=np.float64)
+    return m
+
+
+def output_node(tree) -> Optional[bpy.types.Node]:
+    """The tree's output: the active SDF Output node, else the first."""
+    outs = [n for n in tree.nodes if n.bl_idname == "SDFNodeOutput" and not n.mute]
+    active = tree.nodes.active
+    return active if active in outs else (outs[0] if outs else None)
+
+
+class TreeReader:
+    """One read of one tree for one owner object (whose world matrix Object
+    Info nodes are relative to)."""
+
+    def __init__(self, tree, owner_matrix: np.ndarray, depsgraph, label: str) -> None:
+        self.tree = tree
+        self.owner_inv = np.linalg.inv(owner_matrix) if abs(np.linalg.det(owner_matrix[:3, :3])) > 1e-30 \
+            else np.eye(4)
+        self.dg = depsgraph
+        self.label = label  # the object drawing it, for messages
+        self.problems: list[Problem] = []
+        self.node_messages: dict[str, list[str]] = {}
+        self.visiting: set[str] = set()
+
+    def report(self, node, message: str, fatal: bool = False) -> None:
+        self.node_messages.setdefault(node.name, []).append(message)
+        self.problems.append(Problem(f"{self.label} > {self.tree.name} > {node.name}", message, fatal))
+
+    def roots(self) -> list[Node]:
+        out = output_node(self.tree)
+        if out is None:
+            self.problems.append(Problem(f"{self.label} > {self.tree.name}",
+                                         "the node tree has no SDF Output node: add one (Shift+A > Output)"))
+            return []
+        built = self.input(out, out.inputs[0], np.eye(4))
+        if not built:
+            self.report(out, "nothing is linked into the output: link a shape into it")
+        sdf_nodes.set_problems(self.tree.name, self.node_messages)
+        return built
+
+    def input(self, node, socket, m: np.ndarray) -> list[Node]:
+        """What the links into ``socket`` give, top to bottom."""
+        out = []
+        for link in socket.links:
+            if not link.is_valid or link.is_muted:
+                continue
+            made = self.build(link.from_node, m)
+            out.extend(made)
+        return out
+
+    def build(self, node, m: np.ndarray) -> list[Node]:
+        if node.bl_idname == "NodeReroute":
+            return self.input(node, node.inputs[0], m)
+        if node.name in self.visiting:
+            self.report(node, "is part of a cycle of links: it draws nothing")
+            return []
+        self.visiting.add(node.name)
+        try:
+            return self._build(node, m)
+        finally:
+            self.visiting.discard(node.name)
+
+    def _build(self, node, m: np.ndarray) -> list[Node]:
+        shape = getattr(node, "shape", None)
+        op = getattr(node, "op", None)
+        if node.mute:
+            return [] if shape is not None or not node.inputs else self.input(node, node.inputs[0], m)
+        name = f"{self.tree.name} > {node.name}"
+        if shape is not None:
+            prim = Primitive(name, shape, m, radius=float(getattr(node, "radius", 1.0)),
+                             size=tuple(float(v) for v in node.size), rounding=float(node.rounding),
+                             minor_radius=float(node.minor_radius), height=float(node.height), **_surface(node))
+            problem = value_range_problem(prim)
+            if problem is not None:
+                self.report(node, problem.message, fatal=True)
+                return []
+            sizes = {"SPHERE": (prim.radius,), "BOX": prim.size, "TORUS": (prim.radius, prim.minor_radius),
+                     "CYLINDER": (prim.radius, prim.height), "CAPSULE": (prim.radius,), "PLANE": (1.0,)}[shape]
+            if min(sizes) <= 0.0:
+                self.report(node, f"{shape.lower()} has zero size and draws nothing")
+            if abs(np.linalg.det(m[:3, :3])) < 1e-18:
+                self.report(node, "a scale of zero on some axis flattens it; it draws nothing")
+            return [prim]
+        if op is not None:
+            kids = self.input(node, node.inputs[0], m)
+            if not kids:
+                self.report(node, f"{op.lower()} has no shapes linked into it")
+                return []
+            made = Operation(name, op, max(float(node.blend), 0.0), kids, **_surface(node))
+            for p in blend_problems(made):
+                self.report(node, p.message)
+            return [made]
+        if node.bl_idname == "SDFNodeTransform":
+            local = _trs(node)
+            if not all(math.isfinite(v) for v in local.ravel()):
+                self.report(node, "its values are not finite numbers", fatal=True)
+                return []
+            return self.input(node, node.inputs[0], m @ local)
+        if node.bl_idname == "SDFNodeObjectInfo":
+            if node.object is None:
+                self.report(node, "no object: choose the object whose transform places the shape")
+                return self.input(node, node.inputs[0], m)
+            world = np.array(node.object.evaluated_get(self.dg).matrix_world, dtype=np.float64)
+            return self.input(node, node.inputs[0], m @ self.owner_inv @ world)
+        if node.bl_idname == "SDFNodeOutput":
+            self.report(node, "an output feeds nothing: it is what the tree draws")
+            return []
+        self.report(node, f"a {node.bl_label} node is not an SDF node; it draws nothing")
+        return []
+
+
+def read_node_tree(tree, owner_matrix: np.ndarray, depsgraph, label: str) -> tuple[list[Node], list[Problem]]:
+    """The roots a tree draws, in its own coordinates, and its problems."""
+    reader = TreeReader(tree, owner_matrix, depsgraph, label)
+    roots = reader.roots()
+    return roots, reader.problems
+
+
+def uses_objects(tree) -> bool:
+    """Whether the tree reads objects' transforms (Object Info): then each
+    object drawing it reads it on its own, relative to itself."""
+    return any(n.bl_idname == "SDFNodeObjectInfo" for n in tree.nodes)

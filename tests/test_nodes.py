@@ -1,0 +1,329 @@
+# SPDX-License-Identifier: GPL-3.0-or-later
+"""SDF node trees: random trees built both ways (objects and nodes) give
+the same field, and both agree with the float64 reference; operand order is
+the order of the links, never of names; many objects share one tree's code;
+Object Info and keyframes drive parts; bad trees are reported on the node."""
+from __future__ import annotations
+
+import math
+import re
+
+import bpy
+import numpy as np
+from hypothesis import HealthCheck, given, settings, strategies as st
+
+import reference as ref
+from core import glsl_cpu
+
+_SHAPES = {
+    "SPHERE": lambda d: dict(radius=d(st.floats(0.2, 1.5))),
+    "BOX": lambda d: dict(size=tuple(d(st.floats(0.2, 1.2)) for _ in range(3)), rounding=d(st.floats(0.0, 0.2))),
+    "TORUS": lambda d: dict(radius=d(st.floats(0.5, 1.2)), minor_radius=d(st.floats(0.05, 0.45))),
+    "CYLINDER": lambda d: dict(radius=d(st.floats(0.2, 1.0)), height=d(st.floats(0.2, 2.0))),
+    "CAPSULE": lambda d: dict(radius=d(st.floats(0.1, 0.6)), height=d(st.floats(0.2, 2.5))),
+}
+_LABEL = {"SPHERE": "Sphere", "BOX": "Box", "TORUS": "Torus", "CYLINDER": "Cylinder", "CAPSULE": "Capsule"}
+_OP_LABEL = {"UNION": "Union", "INTERSECTION": "Intersection", "DIFFERENCE": "Difference", "META": "Meta"}
+
+
+def _euler_matrix(rot) -> np.ndarray:
+    """XYZ Euler as Blender defines it: X first, then Y, then Z (R = Rz Ry Rx)."""
+    cx, sx, cy, sy, cz, sz = math.cos(rot[0]), math.sin(rot[0]), math.cos(rot[1]), math.sin(rot[1]), \
+        math.cos(rot[2]), math.sin(rot[2])
+    rx = np.array([[1, 0, 0], [0, cx, -sx], [0, sx, cx]])
+    ry = np.array([[cy, 0, sy], [0, 1, 0], [-sy, 0, cy]])
+    rz = np.array([[cz, -sz, 0], [sz, cz, 0], [0, 0, 1]])
+    return rz @ ry @ rx
+
+
+def _trs(loc, rot, scale) -> np.ndarray:
+    m = np.eye(4)
+    m[:3, :3] = _euler_matrix(rot) * np.asarray(scale)[None, :]
+    m[:3, 3] = loc
+    return m
+
+
+@st.composite
+def _placement(draw):
+    loc = tuple(draw(st.floats(-1.5, 1.5)) for _ in range(3))
+    rot = tuple(draw(st.floats(-3.0, 3.0)) for _ in range(3))
+    scale = tuple(draw(st.floats(0.5, 1.8)) for _ in range(3))
+    return loc, rot, scale
+
+
+@st.composite
+def _tree(draw, depth=0):
+    """('prim', shape, params, placement) or ('op', op, blend, children)."""
+    if depth >= 2 or draw(st.booleans()):
+        shape = draw(st.sampled_from(sorted(_SHAPES)))
+        return ("prim", shape, _SHAPES[shape](draw), draw(_placement()))
+    op = draw(st.sampled_from(sorted(_OP_LABEL)))
+    blend = draw(st.sampled_from((0.0, 0.15, 0.6))) if op != "META" else draw(st.sampled_from((0.3, 0.6)))
+    return ("op", op, blend, draw(st.lists(_tree(depth + 1), min_size=1, max_size=3)))
+
+
+def _link_in_order(tree, sources, socket):
+    """Link ``sources`` into a multi-input socket so that socket.links (the
+    editor's order, top to bottom) lists them in this order."""
+    for node in sources:
+        tree.links.new(node.outputs[0], socket)
+    got = [link.from_node for link in socket.links]
+    if got != list(sources):
+        for link in list(socket.links):
+            tree.links.remove(link)
+        for node in reversed(sources):
+            tree.links.new(node.outputs[0], socket)
+    assert [link.from_node for link in socket.links] == list(sources)
+
+
+def _as_nodes(tree, spec, counter):
+    """The nodes for ``spec`` in ``tree``; returns the node whose output gives it."""
+    counter[0] += 1
+    if spec[0] == "prim":
+        _, shape, params, (loc, rot, scale) = spec
+        prim = tree.nodes.new(f"SDFNode{_LABEL[shape]}")
+        for k, v in params.items():
+            setattr(prim, k, v)
+        xf = tree.nodes.new("SDFNodeTransform")
+        xf.translation, xf.rotation, xf.scale = loc, rot, scale
+        tree.links.new(prim.outputs[0], xf.inputs[0])
+        return xf
+    _, op, blend, children = spec
+    node = tree.nodes.new(f"SDFNode{_OP_LABEL[op]}")
+    node.blend = blend
+    # names that sort against the link order: only the links may order operands
+    kids = [_as_nodes(tree, c, counter) for c in children]
+    for i, k in enumerate(kids):
+        k.name = f"z{len(kids) - i:03d}_{counter[0]}"
+    _link_in_order(tree, kids, node.inputs[0])
+    return node
+
+
+def _as_objects(builder, spec, parent, counter):
+    counter[0] += 1
+    name = f"n{counter[0]:04d}"
+    if spec[0] == "prim":
+        _, shape, params, (loc, rot, scale) = spec
+        return builder.empty(name, "PRIMITIVE", location=loc, rotation=rot, scale=scale, parent=parent,
+                             primitive=shape, **params)
+    _, op, blend, children = spec
+    obj = builder.empty(name, "OPERATION", parent=parent, operation=op, blend=blend)
+    for i, c in enumerate(children):
+        child = _as_objects(builder, c, obj, counter)
+        child.sdf.order = i + 1  # explicit order: the spec's
+    return obj
+
+
+def _as_ref(spec, owner: np.ndarray):
+    if spec[0] == "prim":
+        _, shape, params, placement = spec
+        return ref.Prim(shape, dict(params), owner @ _trs(*placement))
+    _, op, blend, children = spec
+    return ref.Op(op, [_as_ref(c, owner) for c in children], blend)
+
+
+def _map_cpu(ext_mod, scene_tree):
+    codegen = ext_mod("addon.core.codegen")
+    program = codegen.generate(scene_tree, entry="probe", values="constant")
+    texels = program.texels_at(np.zeros(3))
+    uniforms = {"scene_data": texels.astype(np.float64)} if program.has_texture else {}
+    return glsl_cpu.Program(program.typedef_source + program.fragment_source, uniforms=uniforms), program
+
+
+def _new_tree(name="SDF Nodes"):
+    tree = bpy.data.node_groups.new(name, "SDFNodeTree")
+    out = tree.nodes.new("SDFNodeOutput")
+    return tree, out
+
+
+def _read(builder, ext_mod):
+    rs = ext_mod("addon.blender.read_scene")
+    builder.update()
+    return rs.read_tree(builder.scene, rs.depsgraph_for(builder.scene))
+
+
+# a rigid placement: a tree's blend radii are in its own units, scaled with
+# the object drawing it, where an object's are in world units
+_OWNER = ((0.3, -0.2, 0.5), (0.4, -0.7, 1.1), (1.0, 1.0, 1.0))
+
+
+@settings(max_examples=12, deadline=None, suppress_health_check=[HealthCheck.function_scoped_fixture])
+@given(spec=_tree(), seed=st.integers(0, 2**31))
+def test_random_trees_as_objects_and_as_nodes_give_one_field(builder, ext_mod, spec, seed):
+    """A random tree built as objects and as nodes: the generated map() of
+    each, run in float64, agrees to float32 rounding, and both match the
+    float64 reference of the spec (operands in the links' order, which the
+    node names sort against)."""
+    root = builder.empty("root", "OPERATION", location=_OWNER[0], rotation=_OWNER[1], scale=_OWNER[2],
+                         operation="UNION")
+    _as_objects(builder, spec, root, [0])
+    tree, out = _new_tree()
+    try:
+        owner = builder.empty("owner", "NODES", location=_OWNER[0], rotation=_OWNER[1], scale=_OWNER[2])
+        owner.sdf.node_tree = tree
+        tree.links.new(_as_nodes(tree, spec, [0]).outputs[0], out.inputs[0])
+        owner.hide_viewport = True
+        objects_tree = _read(builder, ext_mod)
+        owner.hide_viewport, root.hide_viewport = False, True
+        nodes_tree = _read(builder, ext_mod)
+        assert not [p for p in nodes_tree.problems if p.fatal]
+        cpu_objects, _ = _map_cpu(ext_mod, objects_tree)
+        cpu_nodes, program = _map_cpu(ext_mod, nodes_tree)
+        assert "asm0" in program.fragment_source  # the tree is an assembly, placed by the object
+        pts = np.random.default_rng(seed).uniform(-3.0, 3.0, size=(10, 3)) + np.asarray(_OWNER[0])
+        a = np.array([cpu_objects.call("map", p) for p in pts])
+        b = np.array([cpu_nodes.call("map", p) for p in pts])
+        np.testing.assert_allclose(b, a, rtol=2e-6, atol=2e-6)  # measured: within 1e-6 (float32 literals)
+        expected = ref.scene_eval(_as_ref(spec, _trs(*_OWNER)), pts)[0]
+        np.testing.assert_allclose(b, expected, rtol=1e-5, atol=1e-5)
+    finally:
+        bpy.data.node_groups.remove(tree)
+        for o in [o for o in builder.objects if o.name in bpy.data.objects]:
+            bpy.data.objects.remove(o)
+        builder.objects.clear()
+
+
+def _simple_tree():
+    """Difference of a box minus a sphere, linked box first."""
+    tree, out = _new_tree("Cut")
+    diff = tree.nodes.new("SDFNodeDifference")
+    box = tree.nodes.new("SDFNodeBox")
+    box.size = (1.0, 1.0, 1.0)
+    ball = tree.nodes.new("SDFNodeSphere")
+    ball.radius = 1.2
+    box.name, ball.name = "zz box", "aa ball"  # names sort against the links
+    _link_in_order(tree, [box, ball], diff.inputs[0])
+    tree.links.new(diff.outputs[0], out.inputs[0])
+    return tree, diff, box, ball
+
+
+def test_many_objects_share_one_tree_and_names_change_nothing(builder, ext_mod):
+    """Three objects drawing one tree compile its code once; each is placed
+    at its own transform (the field is the reference's at all three);
+    renaming the objects and the nodes changes neither code nor values."""
+    tree, diff, box, ball = _simple_tree()
+    try:
+        places = [(-3.0, 0.0, 0.0), (0.0, 0.0, 0.0), (3.0, 0.5, 0.0)]
+        for i, loc in enumerate(places):
+            o = builder.empty(f"user{i}", "NODES", location=loc)
+            o.sdf.node_tree = tree
+        cpu, program = _map_cpu(ext_mod, _read(builder, ext_mod))
+        assert len(re.findall(r"^float asm\d+\(vec3 p\)", program.fragment_source, re.M)) == 1
+        assert program.fragment_source.count("sdBox(") == 2  # the definition and the tree's one call
+        pts = np.random.default_rng(3).uniform(-5.0, 5.0, size=(24, 3))
+        parts = [ref.Op("DIFFERENCE", [ref.Prim("BOX", dict(size=(1.0, 1.0, 1.0), rounding=0.0), _trs(loc, (0, 0, 0), (1, 1, 1))),
+                                       ref.Prim("SPHERE", dict(radius=1.2), _trs(loc, (0, 0, 0), (1, 1, 1)))])
+                 for loc in places]
+        expected = ref.scene_eval(ref.Op("UNION", parts), pts)[0]
+        got = np.array([cpu.call("map", p) for p in pts])
+        np.testing.assert_allclose(got, expected, rtol=1e-5, atol=1e-5)
+        for o in builder.objects:
+            o.name = "renamed " + o.name[::-1]
+        box.name, ball.name = "a", "b"
+        _, renamed = _map_cpu(ext_mod, _read(builder, ext_mod))
+        assert renamed.key == program.key and renamed.fragment_source == program.fragment_source
+        np.testing.assert_array_equal(renamed.values, program.values)
+    finally:
+        bpy.data.node_groups.remove(tree)
+
+
+def test_object_info_and_keyframes_drive_parts(builder, ext_mod):
+    """An Object Info node places its shape where an empty is (relative to
+    the object drawing the tree), following the empty; a keyframed node
+    value changes with the frame."""
+    tree, out = _new_tree("Driven")
+    try:
+        ball = tree.nodes.new("SDFNodeSphere")
+        info = tree.nodes.new("SDFNodeObjectInfo")
+        handle = builder.empty("handle", "NONE", location=(2.0, 1.0, 0.0))
+        info.object = handle
+        tree.links.new(ball.outputs[0], info.inputs[0])
+        tree.links.new(info.outputs[0], out.inputs[0])
+        owner = builder.empty("owner", "NODES", location=(0.0, 0.0, 1.0))
+        owner.sdf.node_tree = tree
+        ball.radius = 0.5
+        ball.keyframe_insert("radius", frame=1)
+        ball.radius = 1.5
+        ball.keyframe_insert("radius", frame=11)
+        for frame, loc, radius in ((1, (2.0, 1.0, 0.0), 0.5), (11, (-1.0, 0.0, 2.0), 1.5)):
+            builder.scene.frame_set(frame)
+            handle.location = loc
+            cpu, _ = _map_cpu(ext_mod, _read(builder, ext_mod))
+            assert abs(cpu.call("map", np.array(loc)) + radius) < 1e-5
+            assert abs(cpu.call("map", np.array(loc) + (0.0, 0.0, 3.0)) - (3.0 - radius)) < 1e-5
+    finally:
+        bpy.data.node_groups.remove(tree)
+
+
+def test_bad_trees_are_reported_on_the_node(builder, ext_mod):
+    """No output, an operation with nothing linked, an Object Info without
+    an object and a zero-size primitive: each reported with the object, the
+    tree and the node named, shown on the node, and the rest still draws."""
+    nodes = ext_mod("addon.blender.nodes")
+    empty_tree = bpy.data.node_groups.new("No output", "SDFNodeTree")
+    tree, out = _new_tree("Broken")
+    try:
+        a = builder.empty("a", "NODES")
+        a.sdf.node_tree = empty_tree
+        b = builder.empty("b", "NODES", location=(5.0, 0.0, 0.0))
+        b.sdf.node_tree = tree
+        builder.empty("c", "NODES")  # no tree at all
+        union = tree.nodes.new("SDFNodeUnion")
+        lonely = tree.nodes.new("SDFNodeIntersection")
+        lonely.name = "Lonely"
+        info = tree.nodes.new("SDFNodeObjectInfo")
+        flat = tree.nodes.new("SDFNodeSphere")
+        flat.name, flat.radius = "Flat", 0.0
+        ball = tree.nodes.new("SDFNodeSphere")
+        tree.links.new(ball.outputs[0], info.inputs[0])
+        _link_in_order(tree, [lonely, info, flat], union.inputs[0])
+        tree.links.new(union.outputs[0], out.inputs[0])
+        read = _read(builder, ext_mod)
+        messages = {str(p) for p in read.problems}
+        assert "a > No output: the node tree has no SDF Output node: add one (Shift+A > Output)" in messages
+        assert "c: no node tree: choose the SDF node tree it draws" in messages
+        assert "b > Broken > Lonely: intersection has no shapes linked into it" in messages
+        assert f"b > Broken > {info.name}: no object: choose the object whose transform places the shape" in messages
+        assert "b > Broken > Flat: sphere has zero size and draws nothing" in messages
+        assert nodes.node_problems("Broken", "Lonely") == ["intersection has no shapes linked into it"]
+        cpu, _ = _map_cpu(ext_mod, read)
+        assert abs(cpu.call("map", np.array([5.0, 0.0, 0.0])) + 1.0) < 1e-5  # the ball still draws
+    finally:
+        bpy.data.node_groups.remove(tree)
+        bpy.data.node_groups.remove(empty_tree)
+
+
+def test_node_scene_bakes_as_its_object_twin(builder, ext_mod):
+    """The image of a node scene and of its object twin, rendered by the
+    one renderer: identical pixels, not a blank frame."""
+    rs, renderer_mod = ext_mod("addon.blender.read_scene"), ext_mod("addon.gpu.renderer")
+    codegen = ext_mod("addon.core.codegen")
+    tree, diff, box, ball = _simple_tree()
+    try:
+        box.color = (0.8, 0.2, 0.1)
+        builder.camera((0.0, -6.0, 3.0), (math.radians(63.0), 0.0, 0.0), width=48, height=36)
+        owner = builder.empty("owner", "NODES", location=(0.2, 0.0, 0.0), rotation=(0.0, 0.0, 0.4))
+        owner.sdf.node_tree = tree
+        twin = builder.empty("twin", "OPERATION", location=(0.2, 0.0, 0.0), rotation=(0.0, 0.0, 0.4),
+                             operation="DIFFERENCE")
+        builder.empty("twin box", "PRIMITIVE", parent=twin, primitive="BOX", size=(1.0, 1.0, 1.0),
+                      color=(0.8, 0.2, 0.1), order=1)
+        builder.empty("twin ball", "PRIMITIVE", parent=twin, primitive="SPHERE", radius=1.2, order=2)
+        images = []
+        for shown, hidden in ((owner, twin), (twin, owner)):
+            shown.hide_viewport, hidden.hide_viewport = False, True
+            builder.update()
+            dg = rs.depsgraph_for(builder.scene)
+            program = codegen.generate(rs.read_tree(builder.scene, dg))
+            res = renderer_mod.get_renderer().render(program, rs.camera_view(builder.scene, dg, 48, 36),
+                                                     rs.trace_settings(builder.scene), rs.lighting(builder.scene, dg),
+                                                     samples=1)
+            images.append((res.color, res.depth))
+        (c0, d0), (c1, d1) = images
+        hit = d0 < 1e9
+        assert 0.2 < hit.mean() < 0.9  # the cut box fills part of the frame
+        np.testing.assert_array_equal(hit, d1 < 1e9)
+        np.testing.assert_allclose(c0, c1, atol=2e-6)  # measured: identical up to float32 rounding of the placement
+        np.testing.assert_allclose(d0[hit], d1[hit], rtol=1e-5)
+    finally:
+        bpy.data.node_groups.remove(tree)
