@@ -300,7 +300,7 @@ def test_node_scene_bakes_as_its_object_twin(builder, ext_mod):
     codegen = ext_mod("addon.core.codegen")
     tree, diff, box, ball = _simple_tree()
     try:
-        box.color = (0.8, 0.2, 0.1)
+        box.surface_color = (0.8, 0.2, 0.1)
         builder.camera((0.0, -6.0, 3.0), (math.radians(63.0), 0.0, 0.0), width=48, height=36)
         owner = builder.empty("owner", "NODES", location=(0.2, 0.0, 0.0), rotation=(0.0, 0.0, 0.4))
         owner.sdf.node_tree = tree
@@ -325,5 +325,33 @@ def test_node_scene_bakes_as_its_object_twin(builder, ext_mod):
         np.testing.assert_array_equal(hit, d1 < 1e9)
         np.testing.assert_allclose(c0, c1, atol=2e-6)  # measured: identical up to float32 rounding of the placement
         np.testing.assert_allclose(d0[hit], d1[hit], rtol=1e-5)
+    finally:
+        bpy.data.node_groups.remove(tree)
+
+
+def test_every_node_draws_its_values_with_tooltips(ext_mod):
+    """Each node type: its values drawn on the node, its values and surface
+    in the sidebar, every property with a tooltip; and the New button's
+    tree draws a sphere."""
+    from test_ui import StubLayout
+
+    nodes, operators = ext_mod("addon.blender.nodes"), ext_mod("addon.blender.operators")
+    tree = operators.new_node_tree("Drawn")
+    try:
+        assert [n.bl_idname for n in tree.nodes] == ["SDFNodeOutput", "SDFNodeSphere"]
+        assert tree.nodes["SDF Output"].inputs[0].links[0].from_node.bl_idname == "SDFNodeSphere"
+        for cls in nodes._classes:
+            if not issubclass(cls, bpy.types.Node):
+                continue
+            node = tree.nodes.new(cls.bl_idname)
+            for stub_fn, extra in ((node.draw_buttons, set()), (node.draw_buttons_ext, set(nodes.SURFACE_NAMES))):
+                stub = StubLayout()
+                stub_fn(bpy.context, stub)
+                surface = extra if hasattr(node, "surface_color") else set()
+                assert {e[1] for e in stub.log if e[0] == "prop"} == set(cls.value_names) | surface, cls.bl_idname
+            assert cls.__doc__, cls.bl_idname
+            for prop in cls.bl_rna.properties:
+                if prop.is_runtime:
+                    assert prop.description, f"{cls.bl_idname}.{prop.identifier} needs a tooltip"
     finally:
         bpy.data.node_groups.remove(tree)

@@ -50,7 +50,7 @@ def _context(scene, obj=None):
 
 
 def test_operators_are_undoable_and_documented(ext):
-    for name in ("add_primitive", "add_operation", "add_fractal", "add_custom", "bake", "select"):
+    for name in ("add_primitive", "add_operation", "add_fractal", "add_custom", "bake", "select", "new_node_tree"):
         op = getattr(bpy.ops.sdf, name)
         rna = op.get_rna_type()
         assert rna.description, name
@@ -103,13 +103,15 @@ def test_object_panel_shows_only_fields_that_apply(builder, ext_mod):
         ("FRACTAL", "SPHERE"): {"kind", "color", "fractal", "power", "iterations", "bailout"},
         ("CUSTOM", "SPHERE"): {"kind", "color", "text", "lipschitz"},
         ("NONE", "SPHERE"): {"kind"},
+        ("NODES", "SPHERE"): {"kind", "node_tree"},
     }
     obj = builder.empty("Panel test", "NONE")
     for (kind, prim), props in expect.items():
         obj.sdf.kind, obj.sdf.primitive = kind, prim
         stub = StubLayout()
         ui.draw_object_settings(stub, obj)
-        surface = {"specular", "roughness"} if kind != "NONE" else set()  # beside the colour, on every SDF kind
+        # beside the colour, on every SDF kind but a node tree's (its nodes have them)
+        surface = {"specular", "roughness"} if kind not in ("NONE", "NODES") else set()
         assert {e[1] for e in stub.log if e[0] == "prop"} == props | surface, (kind, prim)
 
 

@@ -17,6 +17,8 @@ from ..core.ir import DEFAULT_ALBEDO, DEFAULT_ROUGHNESS, DEFAULT_SPECULAR
 from .props import NEW_META_RADIUS, OPERATION_ITEMS, PRIMITIVE_ITEMS
 
 TREE = "SDFNodeTree"
+# a node's surface (Node.color is Blender's own: the node's background)
+SURFACE_NAMES = ("surface_color", "specular", "roughness")
 SOCKET = "SDFSocketShape"
 
 # problems of the last read, by (tree name, node name): drawn on the node
@@ -88,7 +90,7 @@ class _SDFNode:
         """The sidebar: the values, then the surface where the node has one."""
         for name in self.value_names:
             layout.prop(self, name)
-        for name in ("color", "specular", "roughness"):
+        for name in SURFACE_NAMES:
             if hasattr(self, name):
                 layout.prop(self, name)
         self.draw_problems(layout)
@@ -98,7 +100,7 @@ class _SDFNode:
 
 def _surface_props(cls_dict: dict) -> None:
     cls_dict["__annotations__"].update(
-        color=FloatVectorProperty(
+        surface_color=FloatVectorProperty(
             name="Color", update=_redraw, size=3, subtype="COLOR", default=DEFAULT_ALBEDO, min=0.0, max=1.0,
             description="Surface color (albedo); until you set it, the node takes the color of the node it "
                         "feeds, or the clay default"),

@@ -25,8 +25,8 @@ from . import nodes as sdf_nodes
 
 def _surface(node) -> dict:
     out = {}
-    if node.is_property_set("color"):
-        out["color"] = tuple(min(max(float(c), 0.0), 1.0) for c in node.color)
+    if node.is_property_set("surface_color"):
+        out["color"] = tuple(min(max(float(c), 0.0), 1.0) for c in node.surface_color)
     for name in ("specular", "roughness"):
         if node.is_property_set(name):
             out[name] = min(max(float(getattr(node, name)), 0.0), 1.0)
