@@ -355,3 +355,58 @@ def test_every_node_draws_its_values_with_tooltips(ext_mod):
                     assert prop.description, f"{cls.bl_idname}.{prop.identifier} needs a tooltip"
     finally:
         bpy.data.node_groups.remove(tree)
+
+
+def test_convert_an_object_tree_to_nodes(builder, ext_mod):
+    """Convert to SDF Nodes: the new object's node tree draws the field the
+    objects drew (float64 map() against the reference of the objects, in
+    their operand order), surfaces carried over; the objects are kept in an
+    excluded collection; and a tree that cannot convert is refused with its
+    object named, changing nothing."""
+    convert = ext_mod("addon.blender.convert_nodes")
+    root = builder.empty("Carved", "OPERATION", location=(0.5, 0.2, -0.3), rotation=(0.2, 0.0, 0.7),
+                         operation="DIFFERENCE", blend=0.1)
+    body = builder.empty("Body", "OPERATION", parent=root, operation="UNION", blend=0.3, order=1)
+    builder.empty("b box", "PRIMITIVE", parent=body, location=(0.3, 0, 0), rotation=(0, 0.4, 0),
+                  scale=(1.2, 0.8, 1.0), primitive="BOX", size=(0.8, 0.6, 0.5), color=(0.9, 0.1, 0.1))
+    builder.empty("a ball", "PRIMITIVE", parent=body, location=(-0.6, 0, 0.2), primitive="SPHERE", radius=0.7)
+    builder.empty("cutter", "PRIMITIVE", parent=root, location=(0, 0, 0.6), primitive="CYLINDER", radius=0.3,
+                  height=3.0, order=2)
+    before = _read(builder, ext_mod)
+    cpu_before, _ = _map_cpu(ext_mod, before)
+    tree, drawer = convert.convert(root, builder.scene)
+    builder.objects.append(drawer)
+    kept = bpy.data.collections[f"{root.name} (objects before nodes)"]
+    try:
+        assert drawer.sdf.kind == "NODES" and drawer.sdf.node_tree == tree
+        assert set(kept.objects) == {o for o in builder.objects if o.name in ("Carved", "Body", "b box", "a ball", "cutter")}
+        after = _read(builder, ext_mod)
+        assert [r.name for r in after.roots] == [drawer.name] and not after.problems
+        cpu_after, _ = _map_cpu(ext_mod, after)
+        pts = np.random.default_rng(5).uniform(-2.0, 2.5, size=(30, 3))
+        want = np.array([cpu_before.call("map", p) for p in pts])
+        got = np.array([cpu_after.call("map", p) for p in pts])
+        np.testing.assert_allclose(got, want, rtol=2e-6, atol=2e-6)
+        place = _trs((0.5, 0.2, -0.3), (0.2, 0.0, 0.7), (1, 1, 1))
+        expected_ref = ref.Op("DIFFERENCE", [
+            ref.Op("UNION", [ref.Prim("SPHERE", dict(radius=0.7), place @ _trs((-0.6, 0, 0.2), (0, 0, 0), (1, 1, 1))),
+                             ref.Prim("BOX", dict(size=(0.8, 0.6, 0.5), rounding=0.0),
+                                      place @ _trs((0.3, 0, 0), (0, 0.4, 0), (1.2, 0.8, 1.0)))], 0.3),
+            ref.Prim("CYLINDER", dict(radius=0.3, height=3.0), place @ _trs((0, 0, 0.6), (0, 0, 0), (1, 1, 1)))], 0.1)
+        np.testing.assert_allclose(got, ref.scene_eval(expected_ref, pts)[0], rtol=1e-5, atol=1e-5)
+        box_node = tree.nodes["b box"]
+        assert tuple(round(c, 6) for c in box_node.surface_color) == (0.9, 0.1, 0.1)
+        assert not tree.nodes["a ball"].is_property_set("surface_color")
+        # a tree holding a Mandelbulb is refused, with nothing made
+        bulb_root = builder.empty("Bulbs", "OPERATION", location=(9, 0, 0))
+        builder.empty("Bulb", "FRACTAL", parent=bulb_root)
+        trees = len(bpy.data.node_groups)
+        try:
+            convert.convert(bulb_root, builder.scene)
+            raise AssertionError("a Mandelbulb converted")
+        except convert.ConvertError as exc:
+            assert str(exc) == "Bulb: a fractal object has no node yet; only primitives and operations convert"
+        assert len(bpy.data.node_groups) == trees and bulb_root.sdf.kind == "OPERATION"
+    finally:
+        bpy.data.node_groups.remove(tree)
+        bpy.data.collections.remove(kept)

@@ -348,7 +348,36 @@ class SDF_OT_new_node_tree(bpy.types.Operator):
         return {"FINISHED"}
 
 
-_classes = (SDF_OT_new_node_tree, SDF_OT_bake, SDF_OT_add_primitive, SDF_OT_add_algebraic, SDF_OT_add_fractal, SDF_OT_add_custom,
+class SDF_OT_convert_to_nodes(bpy.types.Operator):
+    """Convert the active SDF object and its SDF children into a node tree drawn by a new object in its place; the objects are kept in an excluded collection"""
+
+    bl_idname = "sdf.convert_to_nodes"
+    bl_label = "Convert to SDF Nodes"
+    bl_options = {"REGISTER", "UNDO"}
+
+    @classmethod
+    def poll(cls, context):
+        obj = context.object
+        return context.mode == "OBJECT" and obj is not None and obj.sdf.kind in ("PRIMITIVE", "OPERATION")
+
+    def execute(self, context):
+        from .convert_nodes import ConvertError, convert
+
+        try:
+            tree, drawer = convert(context.object, context.scene)
+        except ConvertError as exc:
+            self.report({"ERROR"}, str(exc))
+            return {"CANCELLED"}
+        for o in list(context.view_layer.objects.selected):
+            o.select_set(False)
+        drawer.select_set(True)
+        context.view_layer.objects.active = drawer
+        self.report({"INFO"}, f"'{drawer.name}' draws node tree '{tree.name}'; the objects are in an excluded "
+                              "collection")
+        return {"FINISHED"}
+
+
+_classes = (SDF_OT_convert_to_nodes, SDF_OT_new_node_tree, SDF_OT_bake, SDF_OT_add_primitive, SDF_OT_add_algebraic, SDF_OT_add_fractal, SDF_OT_add_custom,
             SDF_OT_add_operation, SDF_OT_inherit_color, SDF_OT_move_operand, SDF_OT_reset_order, SDF_OT_select)
 
 

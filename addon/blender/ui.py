@@ -99,6 +99,8 @@ def draw_object_settings(layout, obj) -> None:
         col.prop(s, "operation")
         col.prop(s, "blend", text="Field Radius" if s.operation == "META" else "Blend")
         draw_operands(layout, obj)
+    if s.kind in ("PRIMITIVE", "OPERATION"):
+        layout.operator("sdf.convert_to_nodes", icon="NODETREE")
 
 
 def draw_operands(layout, obj) -> None:
