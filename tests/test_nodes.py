@@ -410,3 +410,70 @@ def test_convert_an_object_tree_to_nodes(builder, ext_mod):
     finally:
         bpy.data.node_groups.remove(tree)
         bpy.data.collections.remove(kept)
+
+
+def test_groups_are_reused_nested_and_made_once(builder, ext_mod):
+    """A group tree used twice in a tree, and again inside another group,
+    compiles its code once; each use is placed by the transforms above it
+    (the field is the reference's); a group inside itself is reported as a
+    cycle through groups on its node, and the rest still draws."""
+    part, part_out = _new_tree("Part")
+    pair, pair_out = _new_tree("Pair")
+    top, top_out = _new_tree("Top")
+    try:
+        box = part.nodes.new("SDFNodeBox")
+        box.size = (0.5, 0.3, 0.2)
+        part.links.new(box.outputs[0], part_out.inputs[0])
+        union = pair.nodes.new("SDFNodeUnion")
+        uses = []
+        for x in (-1.0, 1.0):
+            g = pair.nodes.new("SDFNodeGroup")
+            g.node_tree = part
+            xf = pair.nodes.new("SDFNodeTransform")
+            xf.translation = (x, 0.0, 0.0)
+            pair.links.new(g.outputs[0], xf.inputs[0])
+            uses.append(xf)
+        _link_in_order(pair, uses, union.inputs[0])
+        pair.links.new(union.outputs[0], pair_out.inputs[0])
+        top_union = top.nodes.new("SDFNodeUnion")
+        g_pair = top.nodes.new("SDFNodeGroup")
+        g_pair.node_tree = pair
+        g_part = top.nodes.new("SDFNodeGroup")
+        g_part.node_tree = part
+        lift = top.nodes.new("SDFNodeTransform")
+        lift.translation, lift.rotation = (0.0, 0.0, 2.0), (0.0, 0.0, 0.5)
+        top.links.new(g_part.outputs[0], lift.inputs[0])
+        _link_in_order(top, [g_pair, lift], top_union.inputs[0])
+        top.links.new(top_union.outputs[0], top_out.inputs[0])
+        owner = builder.empty("owner", "NODES", location=(0.0, 1.0, 0.0))
+        owner.sdf.node_tree = top
+        read = _read(builder, ext_mod)
+        assert not read.problems
+        cpu, program = _map_cpu(ext_mod, read)
+        assert program.fragment_source.count("sdBox(") == 2  # the definition and the part's one call
+        owner_m = _trs((0.0, 1.0, 0.0), (0, 0, 0), (1, 1, 1))
+        prim = dict(size=(0.5, 0.3, 0.2), rounding=0.0)
+        expected_ref = ref.Op("UNION", [
+            ref.Prim("BOX", prim, owner_m @ _trs((-1.0, 0, 0), (0, 0, 0), (1, 1, 1))),
+            ref.Prim("BOX", prim, owner_m @ _trs((1.0, 0, 0), (0, 0, 0), (1, 1, 1))),
+            ref.Prim("BOX", prim, owner_m @ _trs((0.0, 0.0, 2.0), (0.0, 0.0, 0.5), (1, 1, 1)))])
+        pts = np.random.default_rng(9).uniform(-2.5, 3.0, size=(30, 3))
+        np.testing.assert_allclose([cpu.call("map", p) for p in pts], ref.scene_eval(expected_ref, pts)[0],
+                                   rtol=1e-5, atol=1e-5)
+        # Part now uses Pair, which uses Part: a cycle, reported where it closes
+        loop = part.nodes.new("SDFNodeGroup")
+        loop.name = "Loop"
+        loop.node_tree = pair
+        part_union = part.nodes.new("SDFNodeUnion")
+        for link in list(part_out.inputs[0].links):
+            part.links.remove(link)
+        _link_in_order(part, [box, loop], part_union.inputs[0])
+        part.links.new(part_union.outputs[0], part_out.inputs[0])
+        read = _read(builder, ext_mod)
+        messages = [str(p) for p in read.problems]
+        assert "owner > Part > Loop: a cycle through groups (Pair > Part > Pair): it draws nothing" in messages
+        cpu, _ = _map_cpu(ext_mod, read)
+        assert abs(cpu.call("map", np.array([0.0, 1.0, 2.0])) + 0.2) < 1e-5  # the lifted part still draws
+    finally:
+        for t in (top, pair, part):
+            bpy.data.node_groups.remove(t)

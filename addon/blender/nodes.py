@@ -212,6 +212,27 @@ class SDFNodeObjectInfo(_SDFNode, bpy.types.Node):
         self.outputs.new(SOCKET, "Shape")
 
 
+def _other_sdf_tree(self, tree) -> bool:
+    return tree.bl_idname == TREE and tree != self.id_data
+
+
+class SDFNodeGroup(_SDFNode, bpy.types.Node):
+    """Another SDF node tree, used as one part: however often it is used, its code is made once"""
+
+    bl_idname = "SDFNodeGroup"
+    bl_label = "Group"
+    value_names = ("node_tree",)
+
+    node_tree: PointerProperty(name="Node Tree", type=bpy.types.NodeTree, poll=_other_sdf_tree, update=_redraw,
+                               description="The SDF node tree this node draws, in this tree's coordinates")
+
+    def draw_label(self) -> str:
+        return self.node_tree.name if self.node_tree is not None else "Group"
+
+    def init(self, context) -> None:
+        self.outputs.new(SOCKET, "Shape")
+
+
 class SDFNodeOutput(_SDFNode, bpy.types.Node):
     """What the tree draws"""
 
@@ -232,11 +253,12 @@ _CATEGORIES = [
     _Category("SDF_PRIMITIVES", "Primitives", items=[NodeItem(c.bl_idname) for c in PRIMITIVE_NODES]),
     _Category("SDF_OPERATIONS", "Operations", items=[NodeItem(c.bl_idname) for c in OPERATION_NODES]),
     _Category("SDF_PLACEMENT", "Placement", items=[NodeItem("SDFNodeTransform"), NodeItem("SDFNodeObjectInfo")]),
+    _Category("SDF_GROUP", "Group", items=[NodeItem("SDFNodeGroup")]),
     _Category("SDF_OUTPUT", "Output", items=[NodeItem("SDFNodeOutput")]),
 ]
 
 _classes = (SDFNodeTree, SDFSocketShape, *PRIMITIVE_NODES, *OPERATION_NODES, SDFNodeTransform, SDFNodeObjectInfo,
-            SDFNodeOutput)
+            SDFNodeGroup, SDFNodeOutput)
 
 
 def register() -> None:

@@ -19,7 +19,7 @@ import numpy as np
 from mathutils import Euler
 
 from ..core.bounds import blend_problems, value_range_problem
-from ..core.ir import Node, Operation, Primitive, Problem
+from ..core.ir import Assembly, Instance, Node, Operation, Primitive, Problem
 from . import nodes as sdf_nodes
 
 
@@ -52,15 +52,22 @@ class TreeReader:
     """One read of one tree for one owner object (whose world matrix Object
     Info nodes are relative to)."""
 
-    def __init__(self, tree, owner_matrix: np.ndarray, depsgraph, label: str) -> None:
+    def __init__(self, tree, owner_matrix: np.ndarray, depsgraph, label: str, parent: "TreeReader | None" = None,
+                 assemblies: Optional[dict] = None) -> None:
         self.tree = tree
         self.owner_inv = np.linalg.inv(owner_matrix) if abs(np.linalg.det(owner_matrix[:3, :3])) > 1e-30 \
             else np.eye(4)
         self.dg = depsgraph
         self.label = label  # the object drawing it, for messages
-        self.problems: list[Problem] = []
+        self.problems: list[Problem] = parent.problems if parent is not None else []
         self.node_messages: dict[str, list[str]] = {}
         self.visiting: set[str] = set()
+        # the trees being read, outermost first (a group inside itself is a cycle), and
+        # each group tree's assembly, shared by all its uses in this read
+        self.stack: list[str] = (parent.stack if parent is not None else []) + [tree.name]
+        self.assemblies: dict[tuple, Optional[Assembly]] = parent.assemblies if parent is not None else \
+            (assemblies if assemblies is not None else {})
+        self.owner_matrix = owner_matrix
 
     def report(self, node, message: str, fatal: bool = False) -> None:
         self.node_messages.setdefault(node.name, []).append(message)
@@ -142,6 +149,8 @@ class TreeReader:
                 return self.input(node, node.inputs[0], m)
             world = np.array(node.object.evaluated_get(self.dg).matrix_world, dtype=np.float64)
             return self.input(node, node.inputs[0], m @ self.owner_inv @ world)
+        if node.bl_idname == "SDFNodeGroup":
+            return self.group(node, name, m)
         if node.bl_idname == "SDFNodeOutput":
             self.report(node, "an output feeds nothing: it is what the tree draws")
             return []
@@ -149,14 +158,46 @@ class TreeReader:
         return []
 
 
-def read_node_tree(tree, owner_matrix: np.ndarray, depsgraph, label: str) -> tuple[list[Node], list[Problem]]:
-    """The roots a tree draws, in its own coordinates, and its problems."""
-    reader = TreeReader(tree, owner_matrix, depsgraph, label)
+    def group(self, node, name: str, m: np.ndarray) -> list[Node]:
+        """A group node: its tree as an Assembly (read once per read, however
+        often it is used), placed by the transforms above it."""
+        sub = node.node_tree
+        if sub is None:
+            self.report(node, "no node tree: choose the tree the group draws")
+            return []
+        if sub.name in self.stack:
+            chain = " > ".join(self.stack[self.stack.index(sub.name):] + [sub.name])
+            self.report(node, f"a cycle through groups ({chain}): it draws nothing")
+            return []
+        key = (sub.name, self.label if uses_objects(sub) else "")
+        if key not in self.assemblies:
+            reader = TreeReader(sub, self.owner_matrix, self.dg, self.label, parent=self)
+            roots = reader.roots()
+            self.assemblies[key] = Assembly(f"node tree {sub.name}", roots) if roots else None
+        assembly = self.assemblies[key]
+        return [Instance(name, m, assembly)] if assembly is not None else []
+
+
+def read_node_tree(tree, owner_matrix: np.ndarray, depsgraph, label: str,
+                   assemblies: Optional[dict] = None) -> tuple[list[Node], list[Problem]]:
+    """The roots a tree draws, in its own coordinates, and its problems;
+    ``assemblies`` (group trees already read, shared by one scene read)
+    makes a group used by several trees one Assembly."""
+    reader = TreeReader(tree, owner_matrix, depsgraph, label, assemblies=assemblies)
     roots = reader.roots()
     return roots, reader.problems
 
 
-def uses_objects(tree) -> bool:
-    """Whether the tree reads objects' transforms (Object Info): then each
-    object drawing it reads it on its own, relative to itself."""
-    return any(n.bl_idname == "SDFNodeObjectInfo" for n in tree.nodes)
+def uses_objects(tree, seen: Optional[set] = None) -> bool:
+    """Whether the tree, or a group in it, reads objects' transforms (Object
+    Info): then each object drawing it reads it on its own, relative to
+    itself."""
+    seen = seen if seen is not None else set()
+    seen.add(tree.name)
+    for n in tree.nodes:
+        if n.bl_idname == "SDFNodeObjectInfo":
+            return True
+        if n.bl_idname == "SDFNodeGroup" and n.node_tree is not None and n.node_tree.name not in seen:
+            if uses_objects(n.node_tree, seen):
+                return True
+    return False

@@ -263,6 +263,7 @@ class _Reader:
         self.problems: list[Problem] = []
         self.assemblies: dict[str, Optional[Assembly]] = {}
         self.node_assemblies: dict[tuple, Optional[Assembly]] = {}
+        self.group_assemblies: dict[tuple, Optional[Assembly]] = {}
         self.reading: set[str] = set()
 
     def level(self, objects, shown: set[str], where: str = "") -> list[Node]:
@@ -335,7 +336,8 @@ class _Reader:
         key = ("nodes", tree.name, obj.name if read_nodes.uses_objects(tree) else "")
         if key not in self.node_assemblies:
             # the evaluated tree: its animated and driven values at this frame
-            roots, problems = read_nodes.read_node_tree(tree.evaluated_get(self.dg), m, self.dg, obj.name)
+            roots, problems = read_nodes.read_node_tree(tree.evaluated_get(self.dg), m, self.dg, obj.name,
+                                                        self.group_assemblies)
             self.problems.extend(problems)
             self.node_assemblies[key] = Assembly(f"nodes:{tree.name}", roots) if roots else None
         assembly = self.node_assemblies[key]
