@@ -477,3 +477,71 @@ def test_groups_are_reused_nested_and_made_once(builder, ext_mod):
     finally:
         for t in (top, pair, part):
             bpy.data.node_groups.remove(t)
+
+
+def test_algebraic_mandelbulb_and_custom_nodes_generate_their_object_twins_program(builder, ext_mod):
+    """Algebraic surface, Mandelbulb and Custom GLSL nodes: a tree of them
+    drawn by an object generates the very program its object twin does
+    (the same source and values: the same renderer from the same IR);
+    a bad polynomial and a missing Text are reported on their nodes."""
+    codegen = ext_mod("addon.core.codegen")
+    text = bpy.data.texts.new("twin.glsl")
+    text.from_string("float sdf(vec3 p) { return length(p) - 0.7; }\n")
+    tree, out = _new_tree("Surfaces")
+    tree["K"] = 0.8
+    try:
+        place = dict(location=(0.4, -0.3, 0.2), rotation=(0.3, 0.1, -0.5))
+        programs = []
+        for kind, make_obj, make_node in (
+                ("ALGEBRAIC", dict(polynomial="x^2 + y^2 + z^2 - K", bound_radius=1.5, estimator="LIPSCHITZ"),
+                 ("SDFNodeAlgebraic", dict(polynomial="x^2 + y^2 + z^2 - K", bound_radius=1.5, estimator="LIPSCHITZ"))),
+                ("FRACTAL", dict(power=6.0, iterations=9), ("SDFNodeMandelbulb", dict(power=6.0, iterations=9))),
+                ("CUSTOM", dict(text=text, lipschitz=1.5), ("SDFNodeCustom", dict(text=text, lipschitz=1.5)))):
+            for n in list(tree.nodes):
+                if n != out:
+                    tree.nodes.remove(n)
+            node = tree.nodes.new(make_node[0])
+            for k, v in make_node[1].items():
+                setattr(node, k, v)
+            tree.links.new(node.outputs[0], out.inputs[0])
+            twin = builder.empty(f"twin {kind}", kind, **place, **make_obj)
+            if kind == "ALGEBRAIC":
+                twin["K"] = 0.8
+            owner = builder.empty(f"owner {kind}", "NODES", **place)
+            owner.sdf.node_tree = tree
+            pair = []
+            for shown, hidden in ((twin, owner), (owner, twin)):
+                shown.hide_viewport, hidden.hide_viewport = False, True
+                read = _read(builder, ext_mod)
+                assert not read.problems, read.problems
+                pair.append(read)
+            if kind == "ALGEBRAIC":  # assemblies of algebraic surfaces are placed as copies: the same program
+                a, b = (codegen.generate(r, values="uniform") for r in pair)
+                assert a.fragment_source == b.fragment_source
+                np.testing.assert_allclose(b.values, a.values, rtol=1e-6, atol=1e-6)
+            else:  # the same field, from the instance's code
+                cpus = [_map_cpu(ext_mod, r)[0] for r in pair]
+                pts = np.random.default_rng(2).uniform(-1.0, 1.0, size=(8, 3)) + np.array(place["location"])
+                a, b = ([c.call("map", p) for p in pts] for c in cpus)
+                np.testing.assert_allclose(b, a, rtol=2e-6, atol=2e-6)
+            programs.append(codegen.generate(pair[1]).key)
+            twin.hide_viewport = owner.hide_viewport = True
+        assert len(set(programs)) == 3
+        node.text = None
+        bad = tree.nodes.new("SDFNodeAlgebraic")
+        bad.name, bad.polynomial = "Bad", "x^2 +"
+        union = tree.nodes.new("SDFNodeUnion")
+        for link in list(out.inputs[0].links):
+            tree.links.remove(link)
+        _link_in_order(tree, [node, bad], union.inputs[0])
+        tree.links.new(union.outputs[0], out.inputs[0])
+        owner.hide_viewport = False
+        read = _read(builder, ext_mod)
+        nodes = ext_mod("addon.blender.nodes")
+        assert nodes.node_problems("Surfaces", node.name)[0].startswith("no Text: choose the Text")
+        assert nodes.node_problems("Surfaces", "Bad")[0].startswith("polynomial: ")
+        # bad input: a bake stops on it (exit 2), the viewport drops the node
+        assert {p.fatal for p in read.problems if p.name.endswith(("> Bad", f"> {node.name}"))} == {True}
+    finally:
+        bpy.data.node_groups.remove(tree)
+        bpy.data.texts.remove(text)

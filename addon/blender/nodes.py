@@ -9,12 +9,12 @@ animate with keyframes and drivers like any other property.
 from __future__ import annotations
 
 import bpy
-from bpy.props import EnumProperty, FloatProperty, FloatVectorProperty, PointerProperty
+from bpy.props import EnumProperty, FloatProperty, FloatVectorProperty, IntProperty, PointerProperty, StringProperty
 import nodeitems_utils
 from nodeitems_utils import NodeCategory, NodeItem
 
 from ..core.ir import DEFAULT_ALBEDO, DEFAULT_ROUGHNESS, DEFAULT_SPECULAR
-from .props import NEW_META_RADIUS, OPERATION_ITEMS, PRIMITIVE_ITEMS
+from .props import ESTIMATOR_ITEMS, MODE_ITEMS, NEW_META_RADIUS, OPERATION_ITEMS, PRIMITIVE_ITEMS
 
 TREE = "SDFNodeTree"
 # a node's surface (Node.color is Blender's own: the node's background)
@@ -176,6 +176,60 @@ def _operation_class(op: str, label: str, tip: str) -> type:
 OPERATION_NODES = tuple(_operation_class(op, label, tip) for op, label, tip in OPERATION_ITEMS)
 
 
+def _leaf_class(idname: str, label: str, tip: str, annotations: dict, values: tuple) -> type:
+    d = {"__annotations__": dict(annotations), "bl_idname": idname, "bl_label": label, "__doc__": tip,
+         "value_names": values}
+
+    def init(self, context) -> None:
+        self.outputs.new(SOCKET, "Shape")
+
+    d["init"] = init
+    _surface_props(d)
+    return type(idname, (_SDFNode, bpy.types.Node), d)
+
+
+SDFNodeAlgebraic = _leaf_class(
+    "SDFNodeAlgebraic", "Algebraic Surface", "The zero set of a polynomial in x, y, z, inside a bound sphere", dict(
+        polynomial=StringProperty(name="Polynomial", update=_redraw, default="x^2 + y^2 + z^2 - 1",
+                                  description="Polynomial in x, y, z: numbers, + - * ^ (whole powers), parentheses, "
+                                              "and names of the node tree's custom properties"),
+        bound_radius=FloatProperty(name="Bound Radius", update=_redraw, default=2.0, min=1e-4, soft_max=100.0,
+                                   subtype="DISTANCE", description="The surface is drawn inside this sphere"),
+        mode=EnumProperty(name="Mode", update=_redraw, items=MODE_ITEMS, default="SURFACE",
+                          description="Two-sided surface, or a solid usable in CSG operations"),
+        estimator=EnumProperty(name="Estimator", update=_redraw, items=ESTIMATOR_ITEMS, default="EXACT",
+                               description="How the tracer finds the surface along each ray"),
+        taylor_lambda=FloatProperty(name="Relaxation", update=_redraw, default=0.5, min=0.01, max=1.0,
+                                    description="Relaxation of the Taylor fixed-point iteration"),
+        taylor_r0=FloatProperty(name="Start Radius", update=_redraw, default=0.0, min=0.0, soft_max=10.0,
+                                subtype="DISTANCE", description="Start radius of the Taylor iteration; 0 starts "
+                                                                "from the linear estimate"),
+        taylor_iterations=IntProperty(name="Iterations", update=_redraw, default=4, min=1, soft_max=32,
+                                      description="Fixed-point iterations per step (Taylor and Lipschitz)"),
+    ), ("polynomial", "bound_radius", "mode", "estimator", "taylor_lambda", "taylor_r0", "taylor_iterations"))
+
+SDFNodeMandelbulb = _leaf_class(
+    "SDFNodeMandelbulb", "Mandelbulb", "The power-n Mandelbulb fractal", dict(
+        power=FloatProperty(name="Power", update=_redraw, default=8.0, min=2.0, soft_max=16.0,
+                            description="The exponent n of z -> z^n + c; 8 gives the classic bulb"),
+        iterations=IntProperty(name="Iterations", update=_redraw, default=12, min=1, max=256, soft_max=32,
+                               description="Iterations per distance evaluation: more show finer detail"),
+        bailout=FloatProperty(name="Bailout", update=_redraw, default=2.0, min=1.0, soft_max=8.0,
+                              description="An orbit past this radius has escaped"),
+    ), ("power", "iterations", "bailout"))
+
+SDFNodeCustom = _leaf_class(
+    "SDFNodeCustom", "Custom GLSL", "Your own distance function: a Text that defines float sdf(vec3 p)", dict(
+        text=PointerProperty(name="Text", type=bpy.types.Text, update=_redraw,
+                             description="The Text holding your GLSL; it must define float sdf(vec3 p)"),
+        lipschitz=FloatProperty(name="Lipschitz", update=_redraw, default=1.0, min=1e-3, soft_max=100.0,
+                                description="A bound you assert on the gradient of sdf(); its value is divided "
+                                            "by it"),
+    ), ("text", "lipschitz"))
+
+LEAF_NODES = (SDFNodeAlgebraic, SDFNodeMandelbulb, SDFNodeCustom)
+
+
 class SDFNodeTransform(_SDFNode, bpy.types.Node):
     """Move, rotate and scale the shape fed into it"""
 
@@ -251,13 +305,14 @@ class _Category(NodeCategory):
 
 _CATEGORIES = [
     _Category("SDF_PRIMITIVES", "Primitives", items=[NodeItem(c.bl_idname) for c in PRIMITIVE_NODES]),
+    _Category("SDF_SURFACES", "Surfaces", items=[NodeItem(c.bl_idname) for c in LEAF_NODES]),
     _Category("SDF_OPERATIONS", "Operations", items=[NodeItem(c.bl_idname) for c in OPERATION_NODES]),
     _Category("SDF_PLACEMENT", "Placement", items=[NodeItem("SDFNodeTransform"), NodeItem("SDFNodeObjectInfo")]),
     _Category("SDF_GROUP", "Group", items=[NodeItem("SDFNodeGroup")]),
     _Category("SDF_OUTPUT", "Output", items=[NodeItem("SDFNodeOutput")]),
 ]
 
-_classes = (SDFNodeTree, SDFSocketShape, *PRIMITIVE_NODES, *OPERATION_NODES, SDFNodeTransform, SDFNodeObjectInfo,
+_classes = (SDFNodeTree, SDFSocketShape, *PRIMITIVE_NODES, *OPERATION_NODES, *LEAF_NODES, SDFNodeTransform, SDFNodeObjectInfo,
             SDFNodeGroup, SDFNodeOutput)
 
 

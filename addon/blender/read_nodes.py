@@ -19,8 +19,10 @@ import numpy as np
 from mathutils import Euler
 
 from ..core.bounds import blend_problems, value_range_problem
-from ..core.ir import Assembly, Instance, Node, Operation, Primitive, Problem
+from ..core.ir import Algebraic, Assembly, Custom, Fractal, Instance, Node, Operation, Primitive, Problem
+from ..core.polynomial import PolynomialError, parse
 from . import nodes as sdf_nodes
+from . import read_scene
 
 
 def _surface(node) -> dict:
@@ -68,6 +70,10 @@ class TreeReader:
         self.assemblies: dict[tuple, Optional[Assembly]] = parent.assemblies if parent is not None else \
             (assemblies if assemblies is not None else {})
         self.owner_matrix = owner_matrix
+
+    def leaf_problems(self, node, found: list[Problem]) -> None:
+        for p in found:
+            self.report(node, p.message, p.fatal)
 
     def report(self, node, message: str, fatal: bool = False) -> None:
         self.node_messages.setdefault(node.name, []).append(message)
@@ -137,6 +143,9 @@ class TreeReader:
             for p in blend_problems(made):
                 self.report(node, p.message)
             return [made]
+        if node.bl_idname in _LEAVES:
+            made = _LEAVES[node.bl_idname](self, node, name, m)
+            return [made] if made is not None else []
         if node.bl_idname == "SDFNodeTransform":
             local = _trs(node)
             if not all(math.isfinite(v) for v in local.ravel()):
@@ -176,6 +185,37 @@ class TreeReader:
             self.assemblies[key] = Assembly(f"node tree {sub.name}", roots) if roots else None
         assembly = self.assemblies[key]
         return [Instance(name, m, assembly)] if assembly is not None else []
+
+
+def _algebraic(reader: TreeReader, node, name: str, m: np.ndarray) -> Optional[Algebraic]:
+    names = {k: float(v) for k, v in reader.tree.items() if isinstance(v, (int, float)) and not isinstance(v, bool)}
+    try:
+        poly = parse(node.polynomial, names)
+    except PolynomialError as exc:
+        reader.report(node, f"polynomial: {exc}", fatal=True)
+        return None
+    return Algebraic(name, m, poly, bound_radius=float(node.bound_radius), mode=node.mode, estimator=node.estimator,
+                     taylor_lambda=float(node.taylor_lambda), taylor_r0=float(node.taylor_r0),
+                     taylor_iterations=int(node.taylor_iterations), **_surface(node))
+
+
+def _mandelbulb(reader: TreeReader, node, name: str, m: np.ndarray) -> Optional[Fractal]:
+    try:
+        return Fractal(name, m, "MANDELBULB", power=float(node.power), iterations=int(node.iterations),
+                       bailout=float(node.bailout), **_surface(node))
+    except ValueError as exc:  # values set from Python past the properties' limits
+        reader.report(node, str(exc).split(": ", 1)[-1], fatal=True)
+        return None
+
+
+def _custom(reader: TreeReader, node, name: str, m: np.ndarray) -> Optional[Custom]:
+    found: list[Problem] = []
+    made = read_scene.user_code_leaf(name, node.text, float(node.lipschitz), m, _surface(node), found)
+    reader.leaf_problems(node, found)
+    return made
+
+
+_LEAVES = {"SDFNodeAlgebraic": _algebraic, "SDFNodeMandelbulb": _mandelbulb, "SDFNodeCustom": _custom}
 
 
 def read_node_tree(tree, owner_matrix: np.ndarray, depsgraph, label: str,

@@ -120,26 +120,31 @@ def _custom(obj, matrix: np.ndarray, problems: list[Problem]) -> Optional[Custom
     """User GLSL: its Text, checked on its own by Blender's shader compiler
     (once per content); a Text that fails is reported with its line and the
     object draws nothing."""
-    s = obj.sdf
-    text = s.text
+    return user_code_leaf(obj.name, obj.sdf.text, float(obj.sdf.lipschitz), matrix, own_surface(obj), problems)
+
+
+def user_code_leaf(name: str, text, lipschitz: float, matrix: np.ndarray, surface: dict,
+                   problems: list[Problem]) -> Optional[Custom]:
+    """A user-GLSL leaf from its Text (an object's or a node's), or None with
+    the problem reported under ``name``."""
     if text is None:
-        problems.append(Problem(obj.name, "no Text: choose the Text that defines float sdf(vec3 p) (the one "
-                                          "it had was deleted, or none was set)", fatal=True))
+        problems.append(Problem(name, "no Text: choose the Text that defines float sdf(vec3 p) (the one "
+                                      "it had was deleted, or none was set)", fatal=True))
         return None
     source = text.as_string()
     try:
         errors = get_renderer().check_user_code(source)
     except user_glsl.UserCodeError as exc:
         where = f"Text '{text.name}' line {exc.line}" if exc.line else f"Text '{text.name}'"
-        problems.append(Problem(obj.name, f"{where}: {exc.message}", fatal=True))
+        problems.append(Problem(name, f"{where}: {exc.message}", fatal=True))
         return None
     if errors:
-        problems.append(Problem(obj.name, user_glsl.error_text(text.name, errors), fatal=True))
+        problems.append(Problem(name, user_glsl.error_text(text.name, errors), fatal=True))
         return None
     try:
-        return Custom(obj.name, matrix, source, text.name, lipschitz=float(s.lipschitz), **own_surface(obj))
+        return Custom(name, matrix, source, text.name, lipschitz=lipschitz, **surface)
     except ValueError as exc:
-        problems.append(Problem(obj.name, str(exc).split(": ", 1)[-1], fatal=True))
+        problems.append(Problem(name, str(exc).split(": ", 1)[-1], fatal=True))
         return None
 
 
@@ -339,7 +344,7 @@ class _Reader:
             roots, problems = read_nodes.read_node_tree(tree.evaluated_get(self.dg), m, self.dg, obj.name,
                                                         self.group_assemblies)
             self.problems.extend(problems)
-            self.node_assemblies[key] = Assembly(f"nodes:{tree.name}", roots) if roots else None
+            self.node_assemblies[key] = Assembly(f"node tree {tree.name}", roots) if roots else None
         assembly = self.node_assemblies[key]
         return Instance(obj.name, m, assembly) if assembly is not None else None
 

@@ -493,7 +493,9 @@ class _Emitter:
             self.assemblies[key] = None
             return None
         name = self.assemblies[key] = f"asm{len(self.functions)}"
-        src = [f"// Generated: collection '{assembly.name}', shared by its instances (see addon/core/codegen.py).",
+        # no name in the source: renaming a collection or a node tree recompiles nothing
+        src = ["// Generated: an assembly (a collection or node tree), shared by its instances (see "
+               "addon/core/codegen.py).",
                f"float {name}(vec3 p)", "{", *[line for line in body if _ALBEDO_MARK not in line],
                f"  return {ret};", "}"]
         if self.colors:
