@@ -100,9 +100,10 @@ float shrunkEnd(vec2 spread, vec3 ro, float t, float d)
 // the method; spread.x < 0 tracks no shared start.
 TraceResult sphereTraceFrom(vec3 ro, vec3 rd, bool refine, bool long_steps, float t_start, vec2 spread)
 {
-  // Each loop below calls the field at one place, once an iteration: a
-  // compiler inlines map() at every call, so the number of calls, not of
-  // evaluations, sets the compile time.
+  // Each loop below calls the field at one place, once an iteration (the
+  // trace once more, at its start, which keeps the loop's body as cheap as
+  // it can be): a compiler inlines map() at every call, so the number of
+  // calls, not of evaluations, sets the compile time.
   int max_steps = max(int(frame.trace.x), 1);
   float threshold = frame.trace.y;
   float depth0 = cameraDepth(ro);
@@ -110,65 +111,18 @@ TraceResult sphereTraceFrom(vec3 ro, vec3 rd, bool refine, bool long_steps, floa
   // rays on a near plane far behind the view point
   float max_t = frame.trace.z - min(depth0, 0.0);
   float depth_rate = -dot(mat3(frame.world_to_cam) * rd, vec3(0.0, 0.0, 1.0));
-  TraceResult r = TraceResult(false, t_start, 0, t_start);
-  float d = 0.0;
-  float d_prev = 0.0;
+  TraceResult r = TraceResult(false, t_start, 1, t_start);
+  float d = mapRay(ro + rd * t_start, rd);
+  float d_prev = d;
   float last = 0.0;
   float best_t = t_start;
+  // the caller knows the rays within the spread clear up to t_start (the
+  // camera, or a block ray's clear_t); the chain continues from there
+  bool clear = spread.x >= 0.0 && d > spreadReach(spread, ro, t_start);
   float best_err = 1e30;
-  float step = 0.0;  // the first iteration samples t_start itself
-  bool clear = false;
   bool relax = long_steps;
   bool keep_relaxing = long_steps;
-  for (int i = 0; i <= max_steps; i++) {
-    // one evaluation an iteration, accepted or not: a refused long step is
-    // retried as a plain one on the next iteration, so SIMD lanes that
-    // refuse never make the others wait for a second evaluation
-    float d_next = mapRay(ro + rd * (r.t + step), rd);
-    r.steps++;
-    if (i == 0) {
-      d = d_next;
-      d_prev = d;
-      // the caller knows the rays within the spread clear up to t_start (the
-      // camera, or a block ray's clear_t); the chain continues from there
-      clear = spread.x >= 0.0 && d > spreadReach(spread, ro, t_start);
-    }
-    else {
-      // how far the step's two unbounding spheres overlap, and how far they
-      // must while the rays of the spread are clear
-      float overlap = d + d_next - step;
-      float chain = clear ? 2.0 * spreadReach(spread, ro, r.t + step) : 0.0;
-      bool accepted = true;
-#if SDF_LONG_STEPS
-      if (long_steps && step > d && overlap < chain) {
-        // RELAXED stays plain after its first refusal (Keinert et al.); the
-        // accelerated step adapts to the slope it measures next. A long step
-        // that would end the shared start is retried plain as well
-        relax = false;
-        keep_relaxing = keep_relaxing && (SDF_STEP_METHOD != 1 || overlap >= 0.0);
-        accepted = false;
-      }
-      else {
-        relax = keep_relaxing;
-      }
-#endif
-      if (accepted) {
-        if (clear && overlap < chain) {
-          clear = false;
-          r.clear_t = shrunkEnd(spread, ro, r.t, d);
-        }
-        else if (clear) {
-          r.clear_t = r.t + step;
-        }
-        d_prev = d;
-        d = d_next;
-        last = step;
-        r.t += step;
-        if (r.t > max_t) {
-          break;
-        }
-      }
-    }
+  for (int i = 0; i < max_steps; i++) {
     float tol = threshold * pixelFootprint(depth0 + depth_rate * r.t);
     if (d < tol) {
       r.hit = true;
@@ -187,7 +141,7 @@ TraceResult sphereTraceFrom(vec3 ro, vec3 rd, bool refine, bool long_steps, floa
     if (r.t + d > max_t) {
       break;  // nothing within reach: the plain step alone passes max distance
     }
-    step = d;
+    float step = d;
 #if SDF_LONG_STEPS
     if (relax) {
       // while the rays of the spread are clear, the step leaves room for them
@@ -195,6 +149,40 @@ TraceResult sphereTraceFrom(vec3 ro, vec3 rd, bool refine, bool long_steps, floa
       step = d * stepFactor(d, d_prev, last, clear ? 2.0 * spreadReach(spread, ro, r.t + 2.0 * d) : 0.0);
     }
 #endif
+    // one evaluation an iteration, accepted or not: a refused long step is
+    // retried as a plain one on the next iteration, so SIMD lanes that
+    // refuse never make the others wait for a second evaluation
+    float d_next = mapRay(ro + rd * (r.t + step), rd);
+    r.steps++;
+    // how far the step's two unbounding spheres overlap, and how far they
+    // must while the rays of the spread are clear
+    float overlap = d + d_next - step;
+    float chain = clear ? 2.0 * spreadReach(spread, ro, r.t + step) : 0.0;
+#if SDF_LONG_STEPS
+    if (long_steps && step > d && overlap < chain) {
+      // RELAXED stays plain after its first refusal (Keinert et al.); the
+      // accelerated step adapts to the slope it measures next. A long step
+      // that would end the shared start is retried plain as well
+      relax = false;
+      keep_relaxing = keep_relaxing && (SDF_STEP_METHOD != 1 || overlap >= 0.0);
+      continue;
+    }
+    relax = keep_relaxing;
+#endif
+    if (clear && overlap < chain) {
+      clear = false;
+      r.clear_t = shrunkEnd(spread, ro, r.t, d);
+    }
+    else if (clear) {
+      r.clear_t = r.t + step;
+    }
+    d_prev = d;
+    d = d_next;
+    last = step;
+    r.t += step;
+    if (r.t > max_t) {
+      break;
+    }
   }
   if (clear) {
     r.clear_t = shrunkEnd(spread, ro, r.t, d);  // max distance, the budget or a hit ended it

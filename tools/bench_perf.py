@@ -234,7 +234,7 @@ def worker_anchor_frame(width: int, height: int, samples: int) -> dict:
     """The anchor's frame alone, in one process: the hand-written shader's
     draw and read-back against the bake's render() of the program a bake of
     csg5 chooses (compiles excluded, best of 3)."""
-    mod = _setup(os.path.join(ROOT, "tools", "bench_scenes", "csg5.py"))
+    mod = _setup(os.environ.get("SDF_ANCHOR_SCENE") or os.path.join(ROOT, "tools", "bench_scenes", "csg5.py"))
     import bpy
     import gpu
 
@@ -244,11 +244,17 @@ def worker_anchor_frame(width: int, height: int, samples: int) -> dict:
     scene = bpy.context.scene
     rs, codegen = mod(".addon.blender.read_scene"), mod(".addon.core.codegen")
     frame, renderer = mod(".addon.core.frame"), mod(".addon.gpu.renderer").get_renderer()
+    bake = mod(".addon.blender.bake")
     dg = rs.depsgraph_for(scene)
+    tree = rs.read_tree(scene, dg, for_render=True)
+    # the program and view a bake makes (blender/bake.py): camera-relative, focused on the content
     view, trace, light = rs.camera_view(scene, dg, width, height), rs.trace_settings(scene), rs.lighting(scene, dg)
-    program = codegen.generate_chosen(rs.read_tree(scene, dg, for_render=True), interactive=False,
-                                      rays=width * height * samples, shadows=scene.sdf.shadows,
-                                      step_method=scene.sdf.step_method, frame=frame.pack_frame(view, trace, light))
+    view.focus = bake.focus_point(view.cam_to_world, bake.content_centre(tree.roots))
+    program = codegen.generate_chosen(tree, interactive=False, rays=width * height * samples,
+                                      shadows=scene.sdf.shadows, step_method=scene.sdf.step_method,
+                                      normal_method=scene.sdf.normal_method, albedo_out=True,
+                                      frame=frame.pack_frame(view, trace, light), origin=view.origin,
+                                      lamps=light.kinds())
     parts = hand.build(width, height, samples)
     times = {"hand": [], "ours": []}
     for _ in range(4):  # the first of each compiles
