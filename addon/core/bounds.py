@@ -73,6 +73,36 @@ def _anisotropy(node: Node) -> Optional[float]:
     return None if any(r is None for r in ratios) else max(ratios, default=1.0)
 
 
+def modified_bound(inner: Sphere, mod) -> Optional[Sphere]:
+    """The bounding sphere of a modified assembly, in its coordinates, from
+    the assembly's (``inner``)."""
+    c, r = np.asarray(inner[0], dtype=np.float64), float(inner[1])
+    if mod.kind == "ROUND":
+        return c, r + max(float(mod.amount), 0.0)
+    if mod.kind == "SHELL":
+        return c, r + 0.5 * abs(float(mod.amount))
+    if mod.kind == "ELONGATE":
+        return c, r + float(np.linalg.norm(np.asarray(mod.size, dtype=np.float64)))
+    if mod.kind == "MIRROR":
+        flip = np.where(np.asarray(mod.axes, dtype=bool), -1.0, 1.0)
+        corners = [(c * s, r) for s in _sign_combinations(flip)]
+        return enclose(corners)
+    if mod.kind == "ARRAY":
+        o = np.asarray(mod.offset, dtype=np.float64)
+        return enclose([(c, r), (c + (int(mod.count) - 1) * o, r)])
+    # RADIAL: every copy lies within the circle of the centre's distance from Z
+    rho = float(np.hypot(c[0], c[1]))
+    return np.array([0.0, 0.0, c[2]]), rho + r
+
+
+def _sign_combinations(flip: np.ndarray) -> list[np.ndarray]:
+    out = [np.ones(3)]
+    for axis in range(3):
+        if flip[axis] < 0.0:
+            out += [s * np.where(np.arange(3) == axis, -1.0, 1.0) for s in out]
+    return out
+
+
 def bound(node: Node) -> Optional[Sphere]:
     """The bounding sphere of a subtree, or None where it has none."""
     if isinstance(node, Primitive):
@@ -85,6 +115,8 @@ def bound(node: Node) -> Optional[Sphere]:
         return None  # user GLSL: its extent is unknown
     if isinstance(node, Instance):
         inner = assembly_bound(node.assembly)
+        if inner is not None and node.modifier is not None:
+            inner = modified_bound(inner, node.modifier)
         if inner is None:
             return None
         m = np.asarray(node.matrix, dtype=np.float64)

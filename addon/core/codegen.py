@@ -29,10 +29,10 @@ import numpy as np
 
 from .alg_kernels import kernels
 from .algebraic_codegen import AlgebraicCode
-from .bounds import bound, enclose
+from .bounds import assembly_bound, bound, enclose
 from .frame import FRAME_ARRAYS, FRAME_LAYOUT, PER_DRAW
 from .ir import (DEFAULT_SURFACE, Algebraic, Assembly, Custom, Fractal, Instance, Node, Operation, Primitive,
-                 SceneTree, _own_surface, affine_inverse_and_scale, flattened, resolved_surfaces)
+                 SceneTree, _own_surface, affine_inverse_and_scale, flattened, has_modifiers, resolved_surfaces)
 from .rebase import Rebasable
 from . import normals, tree_data, user_glsl
 
@@ -359,7 +359,7 @@ class _Emitter:
         if not self.blending and not self.negated:
             by_assembly: dict[int, list[Instance]] = {}
             for n in nodes:
-                if isinstance(n, Instance):
+                if isinstance(n, Instance) and n.modifier is None:
                     by_assembly.setdefault(id(n.assembly), []).append(n)
             looped = [group for group in by_assembly.values() if len(group) >= INSTANCE_LOOP_MIN]
             if looped:
@@ -519,10 +519,107 @@ class _Emitter:
         self.files.add("op_transform.glsl")
         k = self.slot((sigma, 0.0, 0.0, 0.0))
         q = f"opTransform(p, scene.v[{base}], scene.v[{base + 1}], scene.v[{base + 2}])"
+        if inst.modifier is not None:
+            return self.modified(inst, fn, q, k)
         d = self.var(f"{fn}({q}) * scene.v[{k}].x")
         if self.colors:
             self.albedo_line(f"vec4 c{d[1:]}; float r{d[1:]}; {fn}Surface({q}, c{d[1:]}, r{d[1:]});")
             self.color_of[d] = d[1:]
+        return d
+
+    def modified(self, inst: Instance, fn: str, q: str, k: int) -> str | None:
+        """A modified assembly (glsl/op_round.glsl ... op_array.glsl, each
+        saying why the result stays a bound): ``fn`` at the modified local
+        point ``q`` or its copies, times sigma_min (slot ``k``)."""
+        mod = inst.modifier
+        n = self.counter
+        self.counter += 1
+        d = f"d{n}"
+        sigma = f"scene.v[{k}].x"
+        if mod.kind in ("ROUND", "SHELL", "MIRROR", "ELONGATE"):
+            if mod.kind in ("ROUND", "SHELL"):
+                self.files.add("op_round.glsl" if mod.kind == "ROUND" else "op_shell.glsl")
+                v = self.slot((float(mod.amount), 0.0, 0.0, 0.0))
+                fn_name = "opRound" if mod.kind == "ROUND" else "opShell"
+                at, expr = q, f"{fn_name}({fn}(q{n}), scene.v[{v}].x)"
+            else:
+                fname, op = ("op_mirror.glsl", "opMirror") if mod.kind == "MIRROR" else ("op_elongate.glsl", "opElongate")
+                self.files.add(fname)
+                arg = tuple(float(a) for a in mod.axes) if mod.kind == "MIRROR" else tuple(float(h) for h in mod.size)
+                v = self.slot((*arg, 0.0))
+                at, expr = f"{op}({q}, scene.v[{v}].xyz)", f"{fn}(q{n})"
+            lines = [f"  vec3 q{n} = {at};", f"  float {d} = {expr} * {sigma};"]
+            for out in (self.lines, self.ray_lines):
+                out += lines
+            if self.colors:
+                self.albedo_line(f"vec4 c{n}; float r{n}; {fn}Surface(q{n}, c{n}, r{n});")
+                self.color_of[d] = str(n)
+            return d
+        return self.array(inst, fn, q, sigma, n)
+
+    def array(self, inst: Instance, fn: str, q: str, sigma: str, n: int) -> str | None:
+        """ARRAY and RADIAL: the copies within K cells of the nearest, the
+        two next ones by their bounding spheres (glsl/op_array.glsl); all
+        copies where the assembly has no bound or K reaches them all."""
+        mod = inst.modifier
+        d = f"d{n}"
+        count = int(mod.count)
+        inner = assembly_bound(inst.assembly)
+        self.files.add("op_array.glsl")
+        lines = [f"  vec3 q{n} = {q};", f"  float {d} = {EMPTY_DISTANCE:.1e};"]
+        if mod.kind == "ARRAY":
+            offset = np.asarray(mod.offset, dtype=np.float64)
+            length = float(np.linalg.norm(offset))
+            # the unchecked copies' spheres then never hold the point: (K + 1/2) |offset| > R
+            reach = count - 1 if inner is None or length == 0.0 else \
+                max(0, int(np.floor(inner[1] / length - 0.5)) + 1)
+            centre = inner[0] if inner is not None else np.zeros(3)
+            o = self.slot((*offset, float(count)))
+            c = self.slot((*centre, inner[1] if inner is not None else UNBOUNDED_RADIUS))
+            every = 2 * reach + 1 >= count
+            lines += [f"  int i{n} = opArrayCell(q{n}, scene.v[{c}].xyz, scene.v[{o}].xyz, {count});",
+                      f"  for (int i = {0 if every else f'max(i{n} - {reach}, 0)'}; "
+                      f"i <= {count - 1 if every else f'min(i{n} + {reach}, {count - 1})'}; i++) {{",
+                      f"    vec3 a{n} = q{n} - float(i) * scene.v[{o}].xyz;",
+                      f"    float e{n} = {fn}(a{n});"]
+            sphere = [] if every else [
+                f"  for (int j = -1; j <= 1; j += 2) {{",
+                f"    int i = i{n} + j * {reach + 1};",
+                f"    if (i >= 0 && i < {count}) {{",
+                f"      {d} = min({d}, length(q{n} - scene.v[{c}].xyz - float(i) * scene.v[{o}].xyz) - scene.v[{c}].w);",
+                "    }", "  }"]
+        else:
+            step = 2.0 * np.pi / count
+            reach = (count - 1) // 2 + 1
+            if inner is not None:
+                rho = float(np.hypot(inner[0][0], inner[0][1]))
+                for kk in range(count):
+                    angle = (kk + 0.5) * step
+                    if angle >= np.pi / 2.0 and rho > inner[1] or rho * np.sin(min(angle, np.pi / 2.0)) > inner[1]:
+                        reach = kk
+                        break
+            centre = inner[0] if inner is not None else np.zeros(3)
+            a = self.slot((step, float(count), float(np.arctan2(centre[1], centre[0])), 0.0))
+            c = self.slot((*centre, inner[1] if inner is not None else UNBOUNDED_RADIUS))
+            every = inner is None or 2 * reach + 1 >= count
+            lines += [f"  int i{n} = opRadialCell(q{n}, scene.v[{a}].x, scene.v[{a}].z);",
+                      f"  for (int i = {f'i{n} - {count // 2}' if every else f'i{n} - {reach}'}; "
+                      f"i <= {f'i{n} - {count // 2} + {count - 1}' if every else f'i{n} + {reach}'}; i++) {{",
+                      f"    vec3 a{n} = opRadialPoint(q{n}, float(i) * scene.v[{a}].x);",
+                      f"    float e{n} = {fn}(a{n});"]
+            sphere = [] if every else [
+                f"  for (int j = -1; j <= 1; j += 2) {{",
+                f"    vec3 b{n} = opRadialPoint(q{n}, float(i{n} + j * {reach + 1}) * scene.v[{a}].x);",
+                f"    {d} = min({d}, length(b{n} - scene.v[{c}].xyz) - scene.v[{c}].w);",
+                "  }"]
+        for out in (self.lines, self.ray_lines):
+            out += lines
+        self.empty_surface(d)
+        if self.colors:
+            self.albedo_line(f"  if (e{n} < {d}) {{ {fn}Surface(a{n}, c{n}, r{n}); }}")
+        tail = [f"    {d} = min({d}, e{n});", "  }"] + sphere + [f"  {d} *= {sigma};"]
+        for out in (self.lines, self.ray_lines):
+            out += tail
         return d
 
     def instance_loop(self, instances: list[Instance]) -> str | None:
@@ -669,7 +766,8 @@ def _file_order(used: set[str]) -> list[str]:
     """Deterministic include order: transforms, primitives, operations, then
     the algebraic estimators."""
     order = (["op_transform.glsl"] + [f for f, _ in _PRIMITIVE_GLSL.values()] + ["sd_mandelbulb.glsl"]
-             + ["op_boolean.glsl", "op_smooth.glsl", "op_meta.glsl", "color_blend.glsl", "data_fetch.glsl"]
+             + ["op_boolean.glsl", "op_smooth.glsl", "op_meta.glsl", "op_round.glsl", "op_shell.glsl",
+                "op_mirror.glsl", "op_elongate.glsl", "op_array.glsl", "color_blend.glsl", "data_fetch.glsl"]
              + list(_ALGEBRAIC_FILES))
     return [f for f in order if f in used]
 
@@ -894,6 +992,8 @@ def _generate_data(tree: SceneTree, entry: str, shadows: bool, step_method: str,
                    lamps: frozenset = ALL_LAMPS) -> Program:
     """The data-driven program: a fixed source, the tree in its texels
     (instances placed copy by copy: the interpreter's code is data anyway)."""
+    if has_modifiers(tree):
+        raise tree_data.DataError("the data-driven evaluator holds no modifiers (mirror, array, round ...)")
     tree = SceneTree([flattened(r) for r in tree.roots], tree.problems)
     data = tree_data.encode_rebasable(tree, cull=cull)
     texels = data.at((0.0, 0.0, 0.0))

@@ -171,15 +171,47 @@ class Assembly:
     roots: list["Node"] = field(default_factory=list)
 
 
+MODIFIERS = ("ROUND", "SHELL", "MIRROR", "ELONGATE", "ARRAY", "RADIAL")
+
+
+@dataclass(frozen=True)
+class Modifier:
+    """A domain or distance operation applied to an assembly in its own
+    coordinates (glsl/op_modifiers.glsl says why each stays a bound):
+    ROUND subtracts ``amount``; SHELL keeps a wall ``amount`` thick around
+    the surface; MIRROR reflects the positive side of the ``axes`` set
+    onto the negative; ELONGATE stretches by ``size`` (half lengths);
+    ARRAY places ``count`` copies ``offset`` apart; RADIAL ``count``
+    copies around the local Z axis."""
+
+    kind: str
+    amount: float = 0.0
+    axes: tuple[bool, bool, bool] = (True, False, False)
+    size: tuple[float, float, float] = (0.0, 0.0, 0.0)
+    count: int = 2
+    offset: tuple[float, float, float] = (1.0, 0.0, 0.0)
+
+    def __post_init__(self) -> None:
+        if self.kind not in MODIFIERS:
+            raise ValueError(f"unknown modifier {self.kind!r}")
+        if self.kind in ("ARRAY", "RADIAL") and not 1 <= int(self.count) <= MAX_COPIES:
+            raise ValueError(f"the count must be 1 to {MAX_COPIES} (got {self.count})")
+
+
+MAX_COPIES = 10000
+
+
 @dataclass
 class Instance:
     """A placement of an assembly: ``matrix`` maps the assembly's
     coordinates to its parent's (the world, or the enclosing assembly's).
-    Its colours are the assembly's own, wherever it is placed."""
+    Its colours are the assembly's own, wherever it is placed. With a
+    ``modifier``, what it places is the assembly so modified."""
 
     name: str
     matrix: np.ndarray
     assembly: Assembly
+    modifier: Optional[Modifier] = None
 
     def __post_init__(self) -> None:
         self.matrix = np.asarray(self.matrix, dtype=np.float64).reshape(4, 4)
@@ -305,6 +337,8 @@ def flattened(node: Node) -> Node:
     def place(n: Node, m: np.ndarray) -> Node:
         if isinstance(n, Operation):
             return dataclasses.replace(n, children=[place(c, m) for c in n.children])
+        if isinstance(n, Instance) and n.modifier is not None:
+            return dataclasses.replace(n, matrix=m @ n.matrix)  # a modified assembly is code, never copies
         if isinstance(n, Instance):
             return place_assembly(n.assembly, m @ n.matrix, n.name)
         return dataclasses.replace(n, matrix=m @ n.matrix)
@@ -313,11 +347,28 @@ def flattened(node: Node) -> Node:
         return Operation(name, "UNION", 0.0, [place(c, m) for c in a.roots], color=DEFAULT_ALBEDO,
                          specular=DEFAULT_SPECULAR, roughness=DEFAULT_ROUGHNESS)
 
-    if isinstance(node, Instance):
+    if isinstance(node, Instance) and node.modifier is None:
         return place_assembly(node.assembly, node.matrix, node.name)
     if isinstance(node, Operation):
         return dataclasses.replace(node, children=[flattened(c) for c in node.children])
     return node
+
+
+def has_modifiers(tree: "SceneTree") -> bool:
+    """Whether any node of the tree is a modified assembly (which only
+    generated code evaluates: the data-driven evaluator holds none)."""
+    todo, seen = list(tree.roots), set()
+    while todo:
+        n = todo.pop()
+        if isinstance(n, Instance):
+            if n.modifier is not None:
+                return True
+            if id(n.assembly) not in seen:
+                seen.add(id(n.assembly))
+                todo += n.assembly.roots
+        elif isinstance(n, Operation):
+            todo += n.children
+    return False
 
 
 def has_instances(tree: "SceneTree") -> bool:
