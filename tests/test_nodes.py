@@ -545,3 +545,104 @@ def test_algebraic_mandelbulb_and_custom_nodes_generate_their_object_twins_progr
     finally:
         bpy.data.node_groups.remove(tree)
         bpy.data.texts.remove(text)
+
+
+def _trace_ref(field, origins, dirs, t_max=30.0):
+    """First roots of a float64 1-Lipschitz field along rays (sphere tracing
+    to 1e-7), and the least field value each ray passed (how near a ray that
+    misses came to the surface)."""
+    t = np.zeros(len(origins))
+    closest = np.full(len(origins), np.inf)
+    alive = np.ones(len(origins), dtype=bool)
+    for _ in range(4000):
+        if not alive.any():
+            break
+        idx = np.flatnonzero(alive)
+        d = field(origins[idx] + dirs[idx] * t[idx, None])
+        closest[idx] = np.minimum(closest[idx], d)
+        t[idx] += np.maximum(d, 0.0)
+        alive[idx[(d < 1e-7) | (t[idx] > t_max)]] = False
+    return np.where(t <= t_max, t, np.inf), closest
+
+
+def test_each_modifier_node_renders_without_tunnelling(builder, ext_mod):
+    """A tree of each modifier over a cut box, rendered by the one renderer:
+    no pixel lies beyond the float64 reference's first surface (a tunnelled
+    ray), coverage agrees with the reference's, and the hit depths match it;
+    the reference is each modifier from its definition (every copy of an
+    array; tests/core/test_modifiers.py)."""
+    import os
+    import sys
+
+    sys.path.insert(0, os.path.join(os.path.dirname(os.path.abspath(__file__)), "core"))
+    from test_modifiers import _modified_ref
+
+    rs, renderer_mod, codegen = ext_mod("addon.blender.read_scene"), ext_mod("addon.gpu.renderer"), \
+        ext_mod("addon.core.codegen")
+    ir = ext_mod("addon.core.ir")
+    w, h = 48, 36
+    cam = builder.camera((0.0, -5.0, 3.0), (math.radians(60.0), 0.0, 0.0), width=w, height=h)
+    builder.update()
+    origins, dirs = ref.camera_rays(np.array(cam.matrix_world), w, h)
+    origins, dirs = origins.reshape(-1, 3), dirs.reshape(-1, 3)
+    cases = [("SDFNodeRound", dict(amount=0.15), ir.Modifier("ROUND", amount=0.15)),
+             ("SDFNodeShell", dict(amount=0.1), ir.Modifier("SHELL", amount=0.1)),
+             ("SDFNodeMirror", dict(axes=(True, False, True)), ir.Modifier("MIRROR", axes=(True, False, True))),
+             ("SDFNodeElongate", dict(size=(0.6, 0.0, 0.3)), ir.Modifier("ELONGATE", size=(0.6, 0.0, 0.3))),
+             ("SDFNodeArray", dict(count=4, offset=(0.8, 0.5, 0.0)),
+              ir.Modifier("ARRAY", count=4, offset=(0.8, 0.5, 0.0))),
+             ("SDFNodeRadialArray", dict(count=7), ir.Modifier("RADIAL", count=7))]
+    box_m = _trs((0.9, 0.2, 0.3), (0.2, 0.3, 0.4), (1, 1, 1))
+    child = [("BOX", dict(size=(0.5, 0.35, 0.3), rounding=0.0), box_m)]
+    tree, out = _new_tree("Modified")
+    try:
+        owner = builder.empty("owner", "NODES", location=(-0.5, 0.0, 0.0))
+        owner.sdf.node_tree = tree
+        place = _trs((-0.5, 0.0, 0.0), (0, 0, 0), (1, 1, 1))
+        for idname, values, mod in cases:
+            for n in [n for n in tree.nodes if n != out]:
+                tree.nodes.remove(n)
+            box = tree.nodes.new("SDFNodeBox")
+            box.size = (0.5, 0.35, 0.3)
+            xf = tree.nodes.new("SDFNodeTransform")
+            xf.translation, xf.rotation = (0.9, 0.2, 0.3), (0.2, 0.3, 0.4)
+            node = tree.nodes.new(idname)
+            for k, v in values.items():
+                setattr(node, k, v)
+            tree.links.new(box.outputs[0], xf.inputs[0])
+            tree.links.new(xf.outputs[0], node.inputs[0])
+            tree.links.new(node.outputs[0], out.inputs[0])
+            builder.update()
+            dg = rs.depsgraph_for(builder.scene)
+            read = rs.read_tree(builder.scene, dg)
+            assert not read.problems, read.problems
+            program = codegen.generate(read)
+            res = renderer_mod.get_renderer().render(program, rs.camera_view(builder.scene, dg, w, h),
+                                                     rs.trace_settings(builder.scene),
+                                                     rs.lighting(builder.scene, dg), samples=1)
+            inv = np.linalg.inv(place)
+            field = lambda x: _modified_ref(mod, child, x @ inv[:3, :3].T + inv[:3, 3])  # noqa: E731
+            t_ref, closest = _trace_ref(field, origins, dirs)
+            cam_z = -np.array(cam.matrix_world)[:3, 2]
+            depth_ref = (t_ref * (dirs @ cam_z)).reshape(h, w)
+            hit_ref, hit = np.isfinite(depth_ref), res.depth < 1e9
+            assert 0.03 < hit_ref.mean() < 0.95, (idname, hit_ref.mean())
+            tunnelled = hit_ref & (~hit | (res.depth > depth_ref * (1.0 + 1e-3)))
+            assert not tunnelled.any(), (idname, int(tunnelled.sum()))
+            # a hit the reference misses is a ray that passed within the candidate rule's reach of
+            # the surface (8 hit tolerances of 0.25 pixel footprints; measured: 7 such pixels at most)
+            footprint = np.where(hit, res.depth, 1.0).ravel() * (36.0 / 50.0 / w)
+            extra = (hit & ~hit_ref).ravel()
+            assert np.all(closest[extra] < 2.0 * footprint[extra]), idname
+            both = hit & hit_ref
+            # depths are the reference's (measured: 9e-5 at most), but where a ray ended on its
+            # candidate (nearer, within the candidate rule's reach of the surface: silhouettes)
+            err = np.where(both, np.abs(res.depth - depth_ref) / np.where(both, depth_ref, 1.0), 0.0).ravel()
+            off = np.flatnonzero(err > 2e-4)
+            t_ours = res.depth.ravel()[off] / (dirs[off] @ cam_z)
+            assert np.all(res.depth.ravel()[off] < depth_ref.ravel()[off]), idname
+            assert np.all(field(origins[off] + dirs[off] * t_ours[:, None]) < 2.0 * footprint[off]), idname
+            # measured: 0 to 2 such pixels but the radial array's 12 of 588 (2 %)
+            assert len(off) <= 0.03 * both.sum() + 2, (idname, len(off))
+    finally:
+        bpy.data.node_groups.remove(tree)

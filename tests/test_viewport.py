@@ -294,6 +294,15 @@ def test_a_redraw_reads_the_scene_only_after_a_change(builder, overlay):
     sun = builder.bpy.data.objects.new("Sun", builder.bpy.data.lights.new("Sun", "SUN"))
     scene.collection.objects.link(sun)
     builder.objects.append(sun)
+    tree = builder.bpy.data.node_groups.new("Redraw nodes", "SDFNodeTree")
+    out, ball = tree.nodes.new("SDFNodeOutput"), tree.nodes.new("SDFNodeSphere")
+    tree.links.new(ball.outputs[0], out.inputs[0])
+    surface = tree.nodes.new("SDFNodeAlgebraic")
+    surface.polynomial, surface.bound_radius = "x^2 + y^2 + z^2 - q", 0.6
+    tree["q"] = 0.1
+    node_obj = builder.empty("Node user", "NODES", location=(0.0, 0.0, -2.0))
+    node_obj.sdf.node_tree = tree
+    overlay_frame(overlay, scene, vm, pm, w, h, state, passes=3)
     changes = [
         lambda: setattr(scene.objects["Lens.2 Sphere"], "location", (0.3, 0.0, 0.0)),
         lambda: setattr(scene.objects["Lens.2 Sphere"].sdf, "radius", 0.7),
@@ -301,16 +310,20 @@ def test_a_redraw_reads_the_scene_only_after_a_change(builder, overlay):
         lambda: alg.__setitem__("r", 0.5),
         lambda: setattr(sun, "rotation_euler", (0.4, 0.2, 0.0)),
         lambda: scene.frame_set(scene.frame_current + 1),
+        lambda: setattr(ball, "radius", 0.6),  # a node value
+        lambda: tree.links.new(surface.outputs[0], out.inputs[0]),  # a link (the output now draws the surface)
+        lambda: tree.__setitem__("q", 0.2),  # a name the tree's polynomial reads
     ]
     for i, change in enumerate(changes):
         reads, resets = overlay.reads, state.schedule.resets
         change()
         overlay_frame(overlay, scene, vm, pm, w, h, state, passes=1)
         assert overlay.reads == reads + 1, f"change {i} was not seen"
-        if i < 5:  # the frame change alters nothing drawn
+        if i != 5:  # the frame change alters nothing drawn
             assert state.schedule.resets == resets + 1, f"change {i} did not restart the passes"
         overlay_frame(overlay, scene, vm, pm, w, h, state, passes=2)
         assert overlay.reads == reads + 1, f"redraws after change {i} read again"
+    builder.bpy.data.node_groups.remove(tree)
 
 
 @pytest.mark.parametrize("preview", ["SPHERE", "RELAXED"])

@@ -230,6 +230,51 @@ SDFNodeCustom = _leaf_class(
 LEAF_NODES = (SDFNodeAlgebraic, SDFNodeMandelbulb, SDFNodeCustom)
 
 
+def _modifier_class(idname: str, label: str, kind: str, tip: str, annotations: dict, values: tuple) -> type:
+    d = {"__annotations__": dict(annotations), "bl_idname": idname, "bl_label": label, "__doc__": tip,
+         "value_names": values, "modifier": kind}
+
+    def init(self, context) -> None:
+        self.inputs.new(SOCKET, "Shapes", use_multi_input=True)
+        self.outputs.new(SOCKET, "Shape")
+
+    d["init"] = init
+    return type(idname, (_SDFNode, bpy.types.Node), d)
+
+
+MODIFIER_NODES = (
+    _modifier_class("SDFNodeRound", "Round", "ROUND", "Grow the shapes by a radius, rounding their edges", dict(
+        amount=FloatProperty(name="Radius", update=_redraw, default=0.1, min=0.0, soft_max=1.0, subtype="DISTANCE",
+                             description="How far the surface grows; convex edges become this round")),
+        ("amount",)),
+    _modifier_class("SDFNodeShell", "Shell", "SHELL", "A hollow wall around the shapes' surface", dict(
+        amount=FloatProperty(name="Thickness", update=_redraw, default=0.05, min=0.0, soft_max=1.0,
+                             subtype="DISTANCE", description="Thickness of the wall, centred on the surface")),
+        ("amount",)),
+    _modifier_class("SDFNodeMirror", "Mirror", "MIRROR", "Mirror the shapes' positive side onto the negative "
+                    "side of each chosen axis", dict(
+                        axes=bpy.props.BoolVectorProperty(name="Axes", update=_redraw, size=3,
+                                                          default=(True, False, False), subtype="XYZ",
+                                                          description="The axes mirrored across")),
+                    ("axes",)),
+    _modifier_class("SDFNodeElongate", "Elongate", "ELONGATE", "Stretch the shapes from their origin", dict(
+        size=FloatVectorProperty(name="Length", update=_redraw, size=3, default=(0.5, 0.0, 0.0), min=0.0,
+                                 soft_max=5.0, subtype="XYZ_LENGTH",
+                                 description="How far each half is pushed out along each axis")),
+        ("size",)),
+    _modifier_class("SDFNodeArray", "Array", "ARRAY", "Copies of the shapes along an offset", dict(
+        count=IntProperty(name="Count", update=_redraw, default=3, min=1, max=10000, soft_max=100,
+                          description="How many copies, the first where the shapes are"),
+        offset=FloatVectorProperty(name="Offset", update=_redraw, size=3, default=(2.0, 0.0, 0.0),
+                                   subtype="TRANSLATION", description="From one copy to the next")),
+        ("count", "offset")),
+    _modifier_class("SDFNodeRadialArray", "Radial Array", "RADIAL", "Copies of the shapes around the Z axis", dict(
+        count=IntProperty(name="Count", update=_redraw, default=6, min=1, max=10000, soft_max=64,
+                          description="How many copies, evenly around the Z axis")),
+        ("count",)),
+)
+
+
 class SDFNodeTransform(_SDFNode, bpy.types.Node):
     """Move, rotate and scale the shape fed into it"""
 
@@ -307,12 +352,13 @@ _CATEGORIES = [
     _Category("SDF_PRIMITIVES", "Primitives", items=[NodeItem(c.bl_idname) for c in PRIMITIVE_NODES]),
     _Category("SDF_SURFACES", "Surfaces", items=[NodeItem(c.bl_idname) for c in LEAF_NODES]),
     _Category("SDF_OPERATIONS", "Operations", items=[NodeItem(c.bl_idname) for c in OPERATION_NODES]),
+    _Category("SDF_MODIFIERS", "Modifiers", items=[NodeItem(c.bl_idname) for c in MODIFIER_NODES]),
     _Category("SDF_PLACEMENT", "Placement", items=[NodeItem("SDFNodeTransform"), NodeItem("SDFNodeObjectInfo")]),
     _Category("SDF_GROUP", "Group", items=[NodeItem("SDFNodeGroup")]),
     _Category("SDF_OUTPUT", "Output", items=[NodeItem("SDFNodeOutput")]),
 ]
 
-_classes = (SDFNodeTree, SDFSocketShape, *PRIMITIVE_NODES, *OPERATION_NODES, *LEAF_NODES, SDFNodeTransform, SDFNodeObjectInfo,
+_classes = (SDFNodeTree, SDFSocketShape, *PRIMITIVE_NODES, *OPERATION_NODES, *LEAF_NODES, *MODIFIER_NODES, SDFNodeTransform, SDFNodeObjectInfo,
             SDFNodeGroup, SDFNodeOutput)
 
 

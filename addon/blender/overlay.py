@@ -101,6 +101,8 @@ def _algebraic_inputs(tree) -> tuple:
         if not hasattr(leaf, "polynomial"):
             continue
         obj = bpy.data.objects.get(leaf.name)
+        if obj is None and " > " in leaf.name:  # a node's: the names are its tree's custom properties
+            obj = bpy.data.node_groups.get(leaf.name.split(" > ")[0])
         out.append((leaf.name, tuple(sorted(read_scene.custom_numbers(obj).items())) if obj else None))
     return tuple(out)
 

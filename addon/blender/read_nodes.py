@@ -19,7 +19,8 @@ import numpy as np
 from mathutils import Euler
 
 from ..core.bounds import blend_problems, value_range_problem
-from ..core.ir import Algebraic, Assembly, Custom, Fractal, Instance, Node, Operation, Primitive, Problem
+from ..core.ir import (Algebraic, Assembly, Custom, Fractal, Instance, Modifier, Node, Operation, Primitive,
+                       Problem, SceneTree)
 from ..core.polynomial import PolynomialError, parse
 from . import nodes as sdf_nodes
 from . import read_scene
@@ -143,6 +144,9 @@ class TreeReader:
             for p in blend_problems(made):
                 self.report(node, p.message)
             return [made]
+        kind = getattr(node, "modifier", None)
+        if kind is not None:
+            return self.modified(node, name, kind, m)
         if node.bl_idname in _LEAVES:
             made = _LEAVES[node.bl_idname](self, node, name, m)
             return [made] if made is not None else []
@@ -166,6 +170,31 @@ class TreeReader:
         self.report(node, f"a {node.bl_label} node is not an SDF node; it draws nothing")
         return []
 
+
+    def modified(self, node, name: str, kind: str, m: np.ndarray) -> list[Node]:
+        """A modifier node: what feeds it, read in the node's own frame (the
+        transforms above it), as an assembly the modifier applies to."""
+        kids = self.input(node, node.inputs[0], np.eye(4))
+        if not kids:
+            self.report(node, f"{node.bl_label.lower()} has no shapes linked into it")
+            return []
+        if any(isinstance(leaf, Algebraic) for leaf in SceneTree(kids).primitives()):
+            self.report(node, "algebraic surfaces cannot be modified (their estimators take world points); "
+                              "it draws nothing", fatal=True)
+            return []
+        values = {"ROUND": dict(amount=float(getattr(node, "amount", 0.0))),
+                  "SHELL": dict(amount=float(getattr(node, "amount", 0.0))),
+                  "MIRROR": dict(axes=tuple(bool(a) for a in getattr(node, "axes", (True, False, False)))),
+                  "ELONGATE": dict(size=tuple(max(float(v), 0.0) for v in getattr(node, "size", (0, 0, 0)))),
+                  "ARRAY": dict(count=int(getattr(node, "count", 1)),
+                                offset=tuple(float(v) for v in getattr(node, "offset", (0, 0, 0)))),
+                  "RADIAL": dict(count=int(getattr(node, "count", 1)))}[kind]
+        try:
+            modifier = Modifier(kind, **values)
+        except ValueError as exc:
+            self.report(node, str(exc), fatal=True)
+            return []
+        return [Instance(name, m, Assembly(name, kids), modifier=modifier)]
 
     def group(self, node, name: str, m: np.ndarray) -> list[Node]:
         """A group node: its tree as an Assembly (read once per read, however
