@@ -217,7 +217,8 @@ class TreeReader:
 
 
 def _algebraic(reader: TreeReader, node, name: str, m: np.ndarray) -> Optional[Algebraic]:
-    names = {k: float(v) for k, v in reader.tree.items() if isinstance(v, (int, float)) and not isinstance(v, bool)}
+    # the original tree's: assigning a custom property from a script updates no evaluated copy
+    names = read_scene.custom_numbers(getattr(reader.tree, "original", reader.tree))
     try:
         poly = parse(node.polynomial, names)
     except PolynomialError as exc:
