@@ -646,3 +646,56 @@ def test_each_modifier_node_renders_without_tunnelling(builder, ext_mod):
             assert len(off) <= 0.03 * both.sum() + 2, (idname, len(off))
     finally:
         bpy.data.node_groups.remove(tree)
+
+
+def test_modifier_objects_give_their_node_twins_field(builder, ext_mod):
+    """Each modifier as an object operation over its SDF children (in the
+    object's local frame) gives the field of the same modifier as a node
+    (float64 generated code, at random points); a modifier with no
+    children is reported."""
+    ir = ext_mod("addon.core.ir")
+    cases = [("ROUND", dict(modifier_amount=0.2), "SDFNodeRound", dict(amount=0.2)),
+             ("SHELL", dict(modifier_amount=0.1), "SDFNodeShell", dict(amount=0.1)),
+             ("MIRROR", dict(modifier_axes=(False, True, True)), "SDFNodeMirror", dict(axes=(False, True, True))),
+             ("ELONGATE", dict(modifier_size=(0.3, 0.0, 0.4)), "SDFNodeElongate", dict(size=(0.3, 0.0, 0.4))),
+             ("ARRAY", dict(modifier_count=5, modifier_offset=(0.7, 0.2, 0.0)), "SDFNodeArray",
+              dict(count=5, offset=(0.7, 0.2, 0.0))),
+             ("RADIAL", dict(modifier_count=5), "SDFNodeRadialArray", dict(count=5))]
+    tree, out = _new_tree("Twin modifiers")
+    place = dict(location=(0.3, -0.4, 0.2), rotation=(0.1, 0.2, 0.6))
+    try:
+        lonely = builder.empty("lonely", "MODIFIER", location=(9.0, 0.0, 0.0))
+        for kind, obj_values, idname, node_values in cases:
+            mod_obj = builder.empty(f"mod {kind}", "MODIFIER", **place, modifier=kind, **obj_values)
+            builder.empty(f"ball {kind}", "PRIMITIVE", parent=mod_obj, location=(0.8, 0.1, 0.0), primitive="BOX",
+                          size=(0.3, 0.2, 0.4))
+            for n in [n for n in tree.nodes if n != out]:
+                tree.nodes.remove(n)
+            box = tree.nodes.new("SDFNodeBox")
+            box.size = (0.3, 0.2, 0.4)
+            xf = tree.nodes.new("SDFNodeTransform")
+            xf.translation = (0.8, 0.1, 0.0)
+            node = tree.nodes.new(idname)
+            for k, v in node_values.items():
+                setattr(node, k, v)
+            tree.links.new(box.outputs[0], xf.inputs[0])
+            tree.links.new(xf.outputs[0], node.inputs[0])
+            tree.links.new(node.outputs[0], out.inputs[0])
+            owner = builder.empty(f"owner {kind}", "NODES", **place)
+            owner.sdf.node_tree = tree
+            reads = []
+            for shown, hidden in ((mod_obj, owner), (owner, mod_obj)):
+                shown.hide_viewport, hidden.hide_viewport = False, True
+                read = _read(builder, ext_mod)
+                reads.append(read)
+            assert [str(p) for p in reads[0].problems] == [
+                "lonely: the modifier has no SDF children to modify (parent SDF objects to it)"]
+            assert any(isinstance(r, ir.Instance) and r.modifier is not None for r in reads[0].roots)
+            cpus = [_map_cpu(ext_mod, r)[0] for r in reads]
+            pts = np.random.default_rng(8).uniform(-2.0, 2.5, size=(10, 3))
+            a, b = ([c.call("map", p) for p in pts] for c in cpus)
+            np.testing.assert_allclose(a, b, rtol=2e-6, atol=2e-6, err_msg=kind)
+            mod_obj.hide_viewport = owner.hide_viewport = True
+        assert lonely.sdf.kind == "MODIFIER"
+    finally:
+        bpy.data.node_groups.remove(tree)

@@ -104,6 +104,7 @@ def test_object_panel_shows_only_fields_that_apply(builder, ext_mod):
         ("CUSTOM", "SPHERE"): {"kind", "color", "text", "lipschitz"},
         ("NONE", "SPHERE"): {"kind"},
         ("NODES", "SPHERE"): {"kind", "node_tree"},
+        ("MODIFIER", "SPHERE"): {"kind", "modifier", "modifier_amount"},
     }
     obj = builder.empty("Panel test", "NONE")
     for (kind, prim), props in expect.items():
@@ -111,7 +112,7 @@ def test_object_panel_shows_only_fields_that_apply(builder, ext_mod):
         stub = StubLayout()
         ui.draw_object_settings(stub, obj)
         # beside the colour, on every SDF kind but a node tree's (its nodes have them)
-        surface = {"specular", "roughness"} if kind not in ("NONE", "NODES") else set()
+        surface = {"specular", "roughness"} if kind not in ("NONE", "NODES", "MODIFIER") else set()
         assert {e[1] for e in stub.log if e[0] == "prop"} == props | surface, (kind, prim)
 
 

@@ -4,7 +4,7 @@ and ``scene.sdf`` (how the scene is traced)."""
 from __future__ import annotations
 
 import bpy
-from bpy.props import (BoolProperty, EnumProperty, FloatProperty, FloatVectorProperty, IntProperty,
+from bpy.props import (BoolProperty, BoolVectorProperty, EnumProperty, FloatProperty, FloatVectorProperty, IntProperty,
                        PointerProperty, StringProperty)
 
 from ..core.codegen import DEFAULT_STEP_METHOD
@@ -29,6 +29,17 @@ KIND_ITEMS = (
     ("CUSTOM", "Custom GLSL", "Your own distance function: a Text that defines float sdf(vec3 p) in this "
                               "object's local coordinates"),
     ("NODES", "Nodes", "An SDF node tree, placed at this object's transform; many objects may draw one tree"),
+    ("MODIFIER", "Modifier", "A modifier (round, shell, mirror, elongate, array) applied to this object's SDF "
+                             "children, in this object's local frame"),
+)
+
+MODIFIER_ITEMS = (
+    ("ROUND", "Round", "Grow the shapes by a radius, rounding their edges"),
+    ("SHELL", "Shell", "A hollow wall around the shapes' surface"),
+    ("MIRROR", "Mirror", "Mirror the positive side of each chosen local axis onto the negative side"),
+    ("ELONGATE", "Elongate", "Stretch the shapes from this object's origin"),
+    ("ARRAY", "Array", "Copies of the shapes along an offset"),
+    ("RADIAL", "Radial Array", "Copies of the shapes around this object's local Z axis"),
 )
 
 
@@ -163,6 +174,21 @@ class SDF_PG_object(bpy.types.PropertyGroup):
                                          "1 for a true distance; too large only makes tracing slower")
     height: FloatProperty(name="Height", update=_redraw, default=2.0, min=0.0, soft_max=20.0, unit="LENGTH",
                           description="Full height along local Z (for a capsule, tip to tip including the caps)")
+    modifier: EnumProperty(name="Modifier", update=_redraw, items=MODIFIER_ITEMS, default="ROUND",
+                           description="What the modifier does to this object's SDF children")
+    modifier_amount: FloatProperty(name="Amount", update=_redraw, default=0.1, min=0.0, soft_max=1.0, unit="LENGTH",
+                                   description="Round: how far the surface grows. Shell: the wall's thickness "
+                                               "(local units)")
+    modifier_axes: BoolVectorProperty(name="Axes", update=_redraw, size=3, default=(True, False, False),
+                                      subtype="XYZ", description="The local axes mirrored across")
+    modifier_size: FloatVectorProperty(name="Length", update=_redraw, size=3, default=(0.5, 0.0, 0.0), min=0.0,
+                                       soft_max=5.0, subtype="XYZ", unit="LENGTH",
+                                       description="How far each half is pushed out along each local axis")
+    modifier_count: IntProperty(name="Count", update=_redraw, default=3, min=1, max=10000, soft_max=100,
+                                description="How many copies, the first where the shapes are")
+    modifier_offset: FloatVectorProperty(name="Offset", update=_redraw, size=3, default=(2.0, 0.0, 0.0),
+                                         subtype="TRANSLATION", unit="LENGTH",
+                                         description="From one copy to the next, in local units")
     node_tree: PointerProperty(name="Node Tree", type=bpy.types.NodeTree, poll=_is_sdf_tree, update=_redraw,
                                description="The SDF node tree this object draws, at its own transform")
     order: IntProperty(name="Operand Order", update=_redraw, default=0, min=0,

@@ -12,6 +12,7 @@ leaves. Reroutes pass through; a muted node passes its first input through
 from __future__ import annotations
 
 import math
+from types import SimpleNamespace
 from typing import Optional
 
 import bpy
@@ -19,7 +20,7 @@ import numpy as np
 from mathutils import Euler
 
 from ..core.bounds import blend_problems, value_range_problem
-from ..core.ir import (Algebraic, Assembly, Custom, Fractal, Instance, Modifier, Node, Operation, Primitive,
+from ..core.ir import (Algebraic, Assembly, Custom, Fractal, Instance, Node, Operation, Primitive,
                        Problem, SceneTree)
 from ..core.polynomial import PolynomialError, parse
 from . import nodes as sdf_nodes
@@ -182,15 +183,13 @@ class TreeReader:
             self.report(node, "algebraic surfaces cannot be modified (their estimators take world points); "
                               "it draws nothing", fatal=True)
             return []
-        values = {"ROUND": dict(amount=float(getattr(node, "amount", 0.0))),
-                  "SHELL": dict(amount=float(getattr(node, "amount", 0.0))),
-                  "MIRROR": dict(axes=tuple(bool(a) for a in getattr(node, "axes", (True, False, False)))),
-                  "ELONGATE": dict(size=tuple(max(float(v), 0.0) for v in getattr(node, "size", (0, 0, 0)))),
-                  "ARRAY": dict(count=int(getattr(node, "count", 1)),
-                                offset=tuple(float(v) for v in getattr(node, "offset", (0, 0, 0)))),
-                  "RADIAL": dict(count=int(getattr(node, "count", 1)))}[kind]
+        values = SimpleNamespace(modifier=kind, modifier_amount=getattr(node, "amount", 0.0),
+                                 modifier_axes=getattr(node, "axes", (True, False, False)),
+                                 modifier_size=getattr(node, "size", (0.0, 0.0, 0.0)),
+                                 modifier_count=getattr(node, "count", 1),
+                                 modifier_offset=getattr(node, "offset", (0.0, 0.0, 0.0)))
         try:
-            modifier = Modifier(kind, **values)
+            modifier = read_scene.object_modifier(values)
         except ValueError as exc:
             self.report(node, str(exc), fatal=True)
             return []

@@ -14,7 +14,8 @@ from ..core.bounds import blend_problems, value_range_problem
 from ..core.frame import MAX_LAMPS, Lamp, Lighting, TraceSettings, View
 from ..core import naming, user_glsl
 from . import read_nodes
-from ..core.ir import Algebraic, Assembly, Custom, Fractal, Instance, Node, Operation, Primitive, Problem, SceneTree
+from ..core.ir import (Algebraic, Assembly, Custom, Fractal, Instance, Modifier, Node, Operation, Primitive,
+                       Problem, SceneTree, affine_inverse_and_scale, transformed)
 from ..core.polynomial import PolynomialError, parse
 from ..gpu.renderer import get_renderer
 from ..output.image_io import DisplayTransform
@@ -146,6 +147,20 @@ def user_code_leaf(name: str, text, lipschitz: float, matrix: np.ndarray, surfac
     except ValueError as exc:
         problems.append(Problem(name, str(exc).split(": ", 1)[-1], fatal=True))
         return None
+
+
+def object_modifier(s) -> Modifier:
+    """The Modifier an object's (or node's) values describe."""
+    kind = s.modifier
+    if kind in ("ROUND", "SHELL"):
+        return Modifier(kind, amount=float(s.modifier_amount))
+    if kind == "MIRROR":
+        return Modifier(kind, axes=tuple(bool(a) for a in s.modifier_axes))
+    if kind == "ELONGATE":
+        return Modifier(kind, size=tuple(max(float(v), 0.0) for v in s.modifier_size))
+    if kind == "ARRAY":
+        return Modifier(kind, count=int(s.modifier_count), offset=tuple(float(v) for v in s.modifier_offset))
+    return Modifier(kind, count=int(s.modifier_count))
 
 
 def custom_texts(names) -> tuple:
@@ -304,6 +319,8 @@ class _Reader:
                 # children of a leaf inherit its surface, as operands an operation's
                 return Operation(o.name, "UNION", 0.0, [leaf, *kids], color=leaf.color, specular=leaf.specular,
                                  roughness=leaf.roughness) if kids else leaf
+            if kind == "MODIFIER":
+                return self.modifier(o, kids)
             if kind in ("NONE", "NODES"):  # a collection instance or a node tree: what it draws, and its children
                 if not kids:
                     return None
@@ -328,6 +345,25 @@ class _Reader:
         offset = np.eye(4)
         offset[:3, 3] = -np.array(coll.instance_offset, dtype=np.float64)
         return Instance(obj.name, m @ offset, assembly)
+
+    def modifier(self, obj, kids: list) -> Optional[Node]:
+        """A modifier object: its SDF children, in its local frame, as an
+        assembly the modifier applies to (placed at its transform)."""
+        if not kids:
+            self.problems.append(Problem(obj.name, "the modifier has no SDF children to modify (parent SDF "
+                                                   "objects to it)"))
+            return None
+        m = _matrix(obj.evaluated_get(self.dg).matrix_world)
+        inv, sigma = affine_inverse_and_scale(m)
+        if sigma == 0.0:
+            self.problems.append(Problem(obj.name, "object scale is zero on some axis; it draws nothing"))
+            return None
+        local = [transformed(k, inv) for k in kids]
+        if any(isinstance(leaf, Algebraic) for leaf in SceneTree(local).primitives()):
+            self.problems.append(Problem(obj.name, "algebraic surfaces cannot be modified (their estimators take "
+                                                   "world points); it draws nothing", fatal=True))
+            return None
+        return Instance(obj.name, m, Assembly(obj.name, local), modifier=object_modifier(obj.sdf))
 
     def node_instance(self, obj) -> Optional[Instance]:
         """The node tree ``obj`` draws, placed at its transform: one Assembly

@@ -45,7 +45,7 @@ def draw_object_settings(layout, obj) -> None:
     col = layout.column()
     col.use_property_split = True
     col.prop(s, "kind")
-    if s.kind not in ("NONE", "NODES"):  # a node tree's surfaces are its nodes'
+    if s.kind not in ("NONE", "NODES", "MODIFIER"):  # a node tree's surfaces are its nodes'
         for name in ("color", "specular", "roughness"):
             row = col.row(align=True)
             row.prop(s, name)
@@ -91,6 +91,18 @@ def draw_object_settings(layout, obj) -> None:
             col.label(text=msg, icon="ERROR")
         if not problems:
             col.label(text="Defines float sdf(vec3 p), in local coordinates", icon="INFO")
+    elif s.kind == "MODIFIER":
+        col.prop(s, "modifier")
+        field = {"ROUND": ("modifier_amount",), "SHELL": ("modifier_amount",), "MIRROR": ("modifier_axes",),
+                 "ELONGATE": ("modifier_size",), "ARRAY": ("modifier_count", "modifier_offset"),
+                 "RADIAL": ("modifier_count",)}[s.modifier]
+        for name in field:
+            if name == "modifier_amount":
+                col.prop(s, name, text="Thickness" if s.modifier == "SHELL" else "Radius")
+            else:
+                col.prop(s, name)
+        for msg in overlay.problems_of(obj.name):
+            col.label(text=msg, icon="ERROR")
     elif s.kind == "NODES":
         col.template_ID(s, "node_tree", new="sdf.new_node_tree")
         for msg in overlay.problems_of(obj.name):

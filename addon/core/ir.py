@@ -354,6 +354,16 @@ def flattened(node: Node) -> Node:
     return node
 
 
+def transformed(node: Node, m: np.ndarray) -> Node:
+    """The subtree placed by ``m`` (applied after each node's own matrix):
+    leaves and instances get m @ matrix, operations keep their values."""
+    import dataclasses
+
+    if isinstance(node, Operation):
+        return dataclasses.replace(node, children=[transformed(c, m) for c in node.children])
+    return dataclasses.replace(node, matrix=np.asarray(m, dtype=np.float64) @ node.matrix)
+
+
 def has_modifiers(tree: "SceneTree") -> bool:
     """Whether any node of the tree is a modified assembly (which only
     generated code evaluates: the data-driven evaluator holds none)."""
