@@ -591,7 +591,9 @@ def test_each_modifier_node_renders_without_tunnelling(builder, ext_mod):
              ("SDFNodeElongate", dict(size=(0.6, 0.0, 0.3)), ir.Modifier("ELONGATE", size=(0.6, 0.0, 0.3))),
              ("SDFNodeArray", dict(count=4, offset=(0.8, 0.5, 0.0)),
               ir.Modifier("ARRAY", count=4, offset=(0.8, 0.5, 0.0))),
-             ("SDFNodeRadialArray", dict(count=7), ir.Modifier("RADIAL", count=7))]
+             ("SDFNodeRadialArray", dict(count=7), ir.Modifier("RADIAL", count=7)),
+             ("SDFNodeDisplace", dict(amount=0.04, scale=6.0, count=3), ir.Modifier("DISPLACE", amount=0.04,
+                                                                                   scale=6.0, count=3))]
     box_m = _trs((0.9, 0.2, 0.3), (0.2, 0.3, 0.4), (1, 1, 1))
     child = [("BOX", dict(size=(0.5, 0.35, 0.3), rounding=0.0), box_m)]
     tree, out = _new_tree("Modified")
@@ -660,7 +662,9 @@ def test_modifier_objects_give_their_node_twins_field(builder, ext_mod):
              ("ELONGATE", dict(modifier_size=(0.3, 0.0, 0.4)), "SDFNodeElongate", dict(size=(0.3, 0.0, 0.4))),
              ("ARRAY", dict(modifier_count=5, modifier_offset=(0.7, 0.2, 0.0)), "SDFNodeArray",
               dict(count=5, offset=(0.7, 0.2, 0.0))),
-             ("RADIAL", dict(modifier_count=5), "SDFNodeRadialArray", dict(count=5))]
+             ("RADIAL", dict(modifier_count=5), "SDFNodeRadialArray", dict(count=5)),
+             ("DISPLACE", dict(modifier_amount=0.05, modifier_scale=5.0, modifier_count=3), "SDFNodeDisplace",
+              dict(amount=0.05, scale=5.0, count=3))]
     tree, out = _new_tree("Twin modifiers")
     place = dict(location=(0.3, -0.4, 0.2), rotation=(0.1, 0.2, 0.6))
     try:

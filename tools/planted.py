@@ -439,4 +439,6 @@ MUTATIONS = [
     M("modified-instances-looped", "addon/core/codegen.py",
       "                if isinstance(n, Instance) and n.modifier is None:", "                if isinstance(n, Instance):",
       ("test_nodes.py",)),
+    M("displace-factor-of-one-octave", "glsl/op_displace.glsl",
+      "/ (1.0 + float(octaves) * amplitude * scale);", "/ (1.0 + amplitude * scale);", ("core/test_modifiers.py",)),
 ]

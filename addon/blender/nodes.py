@@ -268,6 +268,15 @@ MODIFIER_NODES = (
         offset=FloatVectorProperty(name="Offset", update=_redraw, size=3, default=(2.0, 0.0, 0.0),
                                    subtype="TRANSLATION", description="From one copy to the next")),
         ("count", "offset")),
+    _modifier_class("SDFNodeDisplace", "Displace", "DISPLACE", "Roughen the shapes' surface with noise", dict(
+        amount=FloatProperty(name="Amplitude", update=_redraw, default=0.05, min=0.0, soft_max=0.5,
+                             subtype="DISTANCE", description="How far the noise moves the surface, at most twice this"),
+        scale=FloatProperty(name="Scale", update=_redraw, default=4.0, min=0.0, soft_max=50.0,
+                            description="Frequency of the noise's first octave, in waves per unit"),
+        count=IntProperty(name="Octaves", update=_redraw, default=3, min=1, max=16,
+                          description="Octaves of the noise, each twice the frequency and half the amplitude of "
+                                      "the last; each adds detail and makes tracing slower")),
+        ("amount", "scale", "count")),
     _modifier_class("SDFNodeRadialArray", "Radial Array", "RADIAL", "Copies of the shapes around the Z axis", dict(
         count=IntProperty(name="Count", update=_redraw, default=6, min=1, max=10000, soft_max=64,
                           description="How many copies, evenly around the Z axis")),

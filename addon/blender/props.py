@@ -40,6 +40,7 @@ MODIFIER_ITEMS = (
     ("ELONGATE", "Elongate", "Stretch the shapes from this object's origin"),
     ("ARRAY", "Array", "Copies of the shapes along an offset"),
     ("RADIAL", "Radial Array", "Copies of the shapes around this object's local Z axis"),
+    ("DISPLACE", "Displace", "Roughen the shapes' surface with noise"),
 )
 
 
@@ -177,15 +178,19 @@ class SDF_PG_object(bpy.types.PropertyGroup):
     modifier: EnumProperty(name="Modifier", update=_redraw, items=MODIFIER_ITEMS, default="ROUND",
                            description="What the modifier does to this object's SDF children")
     modifier_amount: FloatProperty(name="Amount", update=_redraw, default=0.1, min=0.0, soft_max=1.0, unit="LENGTH",
-                                   description="Round: how far the surface grows. Shell: the wall's thickness "
-                                               "(local units)")
+                                   description="Round: how far the surface grows. Shell: the wall's thickness. "
+                                               "Displace: the noise's amplitude (local units)")
     modifier_axes: BoolVectorProperty(name="Axes", update=_redraw, size=3, default=(True, False, False),
                                       subtype="XYZ", description="The local axes mirrored across")
     modifier_size: FloatVectorProperty(name="Length", update=_redraw, size=3, default=(0.5, 0.0, 0.0), min=0.0,
                                        soft_max=5.0, subtype="XYZ", unit="LENGTH",
                                        description="How far each half is pushed out along each local axis")
     modifier_count: IntProperty(name="Count", update=_redraw, default=3, min=1, max=10000, soft_max=100,
-                                description="How many copies, the first where the shapes are")
+                                description="Arrays: how many copies, the first where the shapes are. Displace: "
+                                            "the noise's octaves (1 to 16)")
+    modifier_scale: FloatProperty(name="Scale", update=_redraw, default=4.0, min=0.0, soft_max=50.0,
+                                  description="Displace: frequency of the noise's first octave, in waves per "
+                                              "local unit")
     modifier_offset: FloatVectorProperty(name="Offset", update=_redraw, size=3, default=(2.0, 0.0, 0.0),
                                          subtype="TRANSLATION", unit="LENGTH",
                                          description="From one copy to the next, in local units")

@@ -187,6 +187,7 @@ class TreeReader:
                                  modifier_axes=getattr(node, "axes", (True, False, False)),
                                  modifier_size=getattr(node, "size", (0.0, 0.0, 0.0)),
                                  modifier_count=getattr(node, "count", 1),
+                                 modifier_scale=getattr(node, "scale", 1.0),
                                  modifier_offset=getattr(node, "offset", (0.0, 0.0, 0.0)))
         try:
             modifier = read_scene.object_modifier(values)

@@ -160,6 +160,9 @@ def object_modifier(s) -> Modifier:
         return Modifier(kind, size=tuple(max(float(v), 0.0) for v in s.modifier_size))
     if kind == "ARRAY":
         return Modifier(kind, count=int(s.modifier_count), offset=tuple(float(v) for v in s.modifier_offset))
+    if kind == "DISPLACE":
+        return Modifier(kind, amount=max(float(s.modifier_amount), 0.0), scale=max(float(s.modifier_scale), 0.0),
+                        count=int(s.modifier_count))
     return Modifier(kind, count=int(s.modifier_count))
 
 

@@ -95,10 +95,13 @@ def draw_object_settings(layout, obj) -> None:
         col.prop(s, "modifier")
         field = {"ROUND": ("modifier_amount",), "SHELL": ("modifier_amount",), "MIRROR": ("modifier_axes",),
                  "ELONGATE": ("modifier_size",), "ARRAY": ("modifier_count", "modifier_offset"),
-                 "RADIAL": ("modifier_count",)}[s.modifier]
+                 "RADIAL": ("modifier_count",),
+                 "DISPLACE": ("modifier_amount", "modifier_scale", "modifier_count")}[s.modifier]
+        labels = {"SHELL": {"modifier_amount": "Thickness"}, "ROUND": {"modifier_amount": "Radius"},
+                  "DISPLACE": {"modifier_amount": "Amplitude", "modifier_count": "Octaves"}}.get(s.modifier, {})
         for name in field:
-            if name == "modifier_amount":
-                col.prop(s, name, text="Thickness" if s.modifier == "SHELL" else "Radius")
+            if name in labels:
+                col.prop(s, name, text=labels[name])
             else:
                 col.prop(s, name)
         for msg in overlay.problems_of(obj.name):

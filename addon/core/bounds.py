@@ -73,10 +73,15 @@ def _anisotropy(node: Node) -> Optional[float]:
     return None if any(r is None for r in ratios) else max(ratios, default=1.0)
 
 
-def modified_bound(inner: Sphere, mod) -> Optional[Sphere]:
+def modified_bound(inner: Sphere, mod, ratio: Optional[float] = 1.0) -> Optional[Sphere]:
     """The bounding sphere of a modified assembly, in its coordinates, from
-    the assembly's (``inner``)."""
+    the assembly's (``inner``; ``ratio``: how far below the true distance
+    its field may lie, _anisotropy)."""
     c, r = np.asarray(inner[0], dtype=np.float64), float(inner[1])
+    if mod.kind == "DISPLACE":
+        # the noise is below 2 amplitudes: the surface moves where the field is below
+        # that, at most that times ratio beyond the assembly's
+        return None if ratio is None else (c, r + 2.0 * abs(float(mod.amount)) * ratio)
     if mod.kind == "ROUND":
         return c, r + max(float(mod.amount), 0.0)
     if mod.kind == "SHELL":
@@ -116,7 +121,9 @@ def bound(node: Node) -> Optional[Sphere]:
     if isinstance(node, Instance):
         inner = assembly_bound(node.assembly)
         if inner is not None and node.modifier is not None:
-            inner = modified_bound(inner, node.modifier)
+            ratios = [_anisotropy(c) for c in node.assembly.roots]
+            ratio = None if any(x is None for x in ratios) else max(ratios, default=1.0)
+            inner = modified_bound(inner, node.modifier, ratio)
         if inner is None:
             return None
         m = np.asarray(node.matrix, dtype=np.float64)

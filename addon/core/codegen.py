@@ -536,8 +536,13 @@ class _Emitter:
         self.counter += 1
         d = f"d{n}"
         sigma = f"scene.v[{k}].x"
-        if mod.kind in ("ROUND", "SHELL", "MIRROR", "ELONGATE"):
-            if mod.kind in ("ROUND", "SHELL"):
+        if mod.kind in ("ROUND", "SHELL", "MIRROR", "ELONGATE", "DISPLACE"):
+            if mod.kind == "DISPLACE":
+                self.files.add("op_displace.glsl")
+                v = self.slot((float(mod.amount), float(mod.scale), float(int(mod.count)), 0.0))
+                at = q
+                expr = f"opDisplace({fn}(q{n}), q{n}, scene.v[{v}].x, scene.v[{v}].y, int(scene.v[{v}].z))"
+            elif mod.kind in ("ROUND", "SHELL"):
                 self.files.add("op_round.glsl" if mod.kind == "ROUND" else "op_shell.glsl")
                 v = self.slot((float(mod.amount), 0.0, 0.0, 0.0))
                 fn_name = "opRound" if mod.kind == "ROUND" else "opShell"
@@ -767,7 +772,8 @@ def _file_order(used: set[str]) -> list[str]:
     the algebraic estimators."""
     order = (["op_transform.glsl"] + [f for f, _ in _PRIMITIVE_GLSL.values()] + ["sd_mandelbulb.glsl"]
              + ["op_boolean.glsl", "op_smooth.glsl", "op_meta.glsl", "op_round.glsl", "op_shell.glsl",
-                "op_mirror.glsl", "op_elongate.glsl", "op_array.glsl", "color_blend.glsl", "data_fetch.glsl"]
+                "op_mirror.glsl", "op_elongate.glsl", "op_array.glsl", "op_displace.glsl", "color_blend.glsl",
+                "data_fetch.glsl"]
              + list(_ALGEBRAIC_FILES))
     return [f for f in order if f in used]
 

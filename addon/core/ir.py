@@ -171,7 +171,7 @@ class Assembly:
     roots: list["Node"] = field(default_factory=list)
 
 
-MODIFIERS = ("ROUND", "SHELL", "MIRROR", "ELONGATE", "ARRAY", "RADIAL")
+MODIFIERS = ("ROUND", "SHELL", "MIRROR", "ELONGATE", "ARRAY", "RADIAL", "DISPLACE")
 
 
 @dataclass(frozen=True)
@@ -182,7 +182,8 @@ class Modifier:
     the surface; MIRROR reflects the positive side of the ``axes`` set
     onto the negative; ELONGATE stretches by ``size`` (half lengths);
     ARRAY places ``count`` copies ``offset`` apart; RADIAL ``count``
-    copies around the local Z axis."""
+    copies around the local Z axis; DISPLACE adds noise of amplitude
+    ``amount``, frequency ``scale`` and ``count`` octaves."""
 
     kind: str
     amount: float = 0.0
@@ -190,8 +191,11 @@ class Modifier:
     size: tuple[float, float, float] = (0.0, 0.0, 0.0)
     count: int = 2
     offset: tuple[float, float, float] = (1.0, 0.0, 0.0)
+    scale: float = 1.0
 
     def __post_init__(self) -> None:
+        if self.kind == "DISPLACE" and not 1 <= int(self.count) <= 16:
+            raise ValueError(f"the octaves must be 1 to 16 (got {self.count})")
         if self.kind not in MODIFIERS:
             raise ValueError(f"unknown modifier {self.kind!r}")
         if self.kind in ("ARRAY", "RADIAL") and not 1 <= int(self.count) <= MAX_COPIES:

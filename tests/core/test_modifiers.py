@@ -1,5 +1,5 @@
 # SPDX-License-Identifier: GPL-3.0-or-later
-"""Modifiers (round, shell, mirror, elongate, linear and radial arrays),
+"""Modifiers (round, shell, mirror, elongate, linear and radial arrays, displace),
 the generated map() run in float64 (glsl_cpu.py) against a numpy reference
 written from each operation's definition (every copy of an array, not the
 cells the shader checks):
@@ -49,6 +49,14 @@ def _modified_ref(mod: ir.Modifier, child: list, q: np.ndarray) -> np.ndarray:
         return f(q - np.clip(q, -h, h))
     if mod.kind == "ARRAY":
         return np.min([f(q - i * np.array(mod.offset)) for i in range(mod.count)], axis=0)
+    if mod.kind == "DISPLACE":
+        # sum over octaves of a 2^-o sin sin sin of 2^o s R^o q, the field plus it over (1 + n a s)
+        turn = np.array([[0.36, 0.48, -0.8], [-0.8, 0.6, 0.0], [0.48, 0.64, 0.6]]).T
+        noise, x = np.zeros(len(q)), q * mod.scale
+        for o in range(mod.count):
+            noise += mod.amount * 0.5 ** o * np.prod(np.sin(x), axis=1)
+            x = 2.0 * x @ turn.T
+        return (f(q) + noise) / (1.0 + mod.count * mod.amount * mod.scale)
     # RADIAL: copy k is the shape turned by k 2pi/n about Z
     return np.min([f(q @ _rot_z(2.0 * np.pi * k / mod.count)) for k in range(mod.count)], axis=0)
 
@@ -76,8 +84,9 @@ def _case(draw):
         kind, amount=draw(st.floats(0.02, 0.3)),
         axes=tuple(draw(st.booleans()) for _ in range(3)),
         size=tuple(draw(st.floats(0.0, 0.5)) for _ in range(3)),
-        count=draw(st.integers(1, 12)),
-        offset=tuple(draw(st.floats(-1.2, 1.2)) for _ in range(3)))
+        count=draw(st.integers(1, 12 if kind != "DISPLACE" else 4)),
+        offset=tuple(draw(st.floats(-1.2, 1.2)) for _ in range(3)),
+        scale=draw(st.floats(1.0, 6.0)))
     place = _placement_matrix([draw(st.floats(-1, 1)) for _ in range(3)], draw(st.floats(-3, 3)),
                               draw(st.floats(0.6, 1.6)))
     return mod, child, place
