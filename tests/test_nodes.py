@@ -593,7 +593,9 @@ def test_each_modifier_node_renders_without_tunnelling(builder, ext_mod):
               ir.Modifier("ARRAY", count=4, offset=(0.8, 0.5, 0.0))),
              ("SDFNodeRadialArray", dict(count=7), ir.Modifier("RADIAL", count=7)),
              ("SDFNodeDisplace", dict(amount=0.04, scale=6.0, count=3), ir.Modifier("DISPLACE", amount=0.04,
-                                                                                   scale=6.0, count=3))]
+                                                                                   scale=6.0, count=3)),
+             ("SDFNodeTwist", dict(amount=1.5, axis="X"), ir.Modifier("TWIST", amount=1.5, axis=0)),
+             ("SDFNodeBend", dict(amount=0.8, axis="Z"), ir.Modifier("BEND", amount=0.8, axis=2))]
     box_m = _trs((0.9, 0.2, 0.3), (0.2, 0.3, 0.4), (1, 1, 1))
     child = [("BOX", dict(size=(0.5, 0.35, 0.3), rounding=0.0), box_m)]
     tree, out = _new_tree("Modified")
@@ -644,8 +646,10 @@ def test_each_modifier_node_renders_without_tunnelling(builder, ext_mod):
             t_ours = res.depth.ravel()[off] / (dirs[off] @ cam_z)
             assert np.all(res.depth.ravel()[off] < depth_ref.ravel()[off]), idname
             assert np.all(field(origins[off] + dirs[off] * t_ours[:, None]) < 2.0 * footprint[off]), idname
-            # measured: 0 to 2 such pixels but the radial array's 12 of 588 (2 %)
-            assert len(off) <= 0.03 * both.sum() + 2, (idname, len(off))
+            # measured: 0 to 2 such pixels but the radial array's 12 of 588 (2 %) and the twist's 10
+            # of 134 (7 %): a warp's field is divided by its factor, so more grazing rays end there
+            warp = idname in ("SDFNodeTwist", "SDFNodeBend")
+            assert len(off) <= (0.10 if warp else 0.03) * both.sum() + 2, (idname, len(off))
     finally:
         bpy.data.node_groups.remove(tree)
 
@@ -664,7 +668,9 @@ def test_modifier_objects_give_their_node_twins_field(builder, ext_mod):
               dict(count=5, offset=(0.7, 0.2, 0.0))),
              ("RADIAL", dict(modifier_count=5), "SDFNodeRadialArray", dict(count=5)),
              ("DISPLACE", dict(modifier_amount=0.05, modifier_scale=5.0, modifier_count=3), "SDFNodeDisplace",
-              dict(amount=0.05, scale=5.0, count=3))]
+              dict(amount=0.05, scale=5.0, count=3)),
+             ("TWIST", dict(modifier_rate=1.2, modifier_axis="X"), "SDFNodeTwist", dict(amount=1.2, axis="X")),
+             ("BEND", dict(modifier_rate=0.7, modifier_axis="Z"), "SDFNodeBend", dict(amount=0.7, axis="Z"))]
     tree, out = _new_tree("Twin modifiers")
     place = dict(location=(0.3, -0.4, 0.2), rotation=(0.1, 0.2, 0.6))
     try:

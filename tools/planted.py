@@ -441,4 +441,7 @@ MUTATIONS = [
       ("test_nodes.py",)),
     M("displace-factor-of-one-octave", "glsl/op_displace.glsl",
       "/ (1.0 + float(octaves) * amplitude * scale);", "/ (1.0 + amplitude * scale);", ("core/test_modifiers.py",)),
+    M("warp-undivided", "addon/core/codegen.py",
+      "        v = self.slot((float(mod.amount), extent, 1.0 / lipschitz, float(int(mod.axis))))",
+      "        v = self.slot((float(mod.amount), extent, 1.0, float(int(mod.axis))))", ("core/test_modifiers.py",)),
 ]

@@ -242,6 +242,9 @@ def _modifier_class(idname: str, label: str, kind: str, tip: str, annotations: d
     return type(idname, (_SDFNode, bpy.types.Node), d)
 
 
+AXIS_ITEMS = (("X", "X", "The local X axis"), ("Y", "Y", "The local Y axis"), ("Z", "Z", "The local Z axis"))
+
+
 MODIFIER_NODES = (
     _modifier_class("SDFNodeRound", "Round", "ROUND", "Grow the shapes by a radius, rounding their edges", dict(
         amount=FloatProperty(name="Radius", update=_redraw, default=0.1, min=0.0, soft_max=1.0, subtype="DISTANCE",
@@ -277,6 +280,23 @@ MODIFIER_NODES = (
                           description="Octaves of the noise, each twice the frequency and half the amplitude of "
                                       "the last; each adds detail and makes tracing slower")),
         ("amount", "scale", "count")),
+    _modifier_class("SDFNodeTwist", "Twist", "TWIST", "Twist the shapes about an axis", dict(
+        amount=FloatProperty(name="Rate", update=_redraw, default=1.0, soft_min=-10.0, soft_max=10.0,
+                             description="How far space turns about the axis per unit along it, in radians; the "
+                                         "field is divided by a factor that grows with it and the shapes' extent"),
+        axis=EnumProperty(name="Axis", update=_redraw, items=AXIS_ITEMS, default="Z",
+                          description="The axis twisted about")),
+        ("amount", "axis")),
+    _modifier_class("SDFNodeBend", "Bend", "BEND", "Bend the shapes: space turns about an axis at a rate along "
+                    "the next one", dict(
+                        amount=FloatProperty(name="Rate", update=_redraw, default=0.5, soft_min=-10.0, soft_max=10.0,
+                                             description="How far space turns per unit, in radians; the field is "
+                                                         "divided by a factor that grows with it and the shapes' "
+                                                         "extent"),
+                        axis=EnumProperty(name="Axis", update=_redraw, items=AXIS_ITEMS, default="Z",
+                                          description="The axis bent about (the bend grows along the axis after "
+                                                      "it: Z bends along X)")),
+                    ("amount", "axis")),
     _modifier_class("SDFNodeRadialArray", "Radial Array", "RADIAL", "Copies of the shapes around the Z axis", dict(
         count=IntProperty(name="Count", update=_redraw, default=6, min=1, max=10000, soft_max=64,
                           description="How many copies, evenly around the Z axis")),

@@ -41,6 +41,8 @@ MODIFIER_ITEMS = (
     ("ARRAY", "Array", "Copies of the shapes along an offset"),
     ("RADIAL", "Radial Array", "Copies of the shapes around this object's local Z axis"),
     ("DISPLACE", "Displace", "Roughen the shapes' surface with noise"),
+    ("TWIST", "Twist", "Twist the shapes about a local axis"),
+    ("BEND", "Bend", "Bend the shapes about a local axis, at a rate along the next axis"),
 )
 
 
@@ -188,6 +190,14 @@ class SDF_PG_object(bpy.types.PropertyGroup):
     modifier_count: IntProperty(name="Count", update=_redraw, default=3, min=1, max=10000, soft_max=100,
                                 description="Arrays: how many copies, the first where the shapes are. Displace: "
                                             "the noise's octaves (1 to 16)")
+    modifier_rate: FloatProperty(name="Rate", update=_redraw, default=1.0, soft_min=-10.0, soft_max=10.0,
+                                 description="Twist and Bend: how far space turns per local unit, in radians; the "
+                                             "field is divided by a factor that grows with it and the shapes' "
+                                             "extent")
+    modifier_axis: EnumProperty(name="Axis", update=_redraw, default="Z",
+                                items=(("X", "X", "The local X axis"), ("Y", "Y", "The local Y axis"),
+                                       ("Z", "Z", "The local Z axis")),
+                                description="Twist and Bend: the local axis space turns about")
     modifier_scale: FloatProperty(name="Scale", update=_redraw, default=4.0, min=0.0, soft_max=50.0,
                                   description="Displace: frequency of the noise's first octave, in waves per "
                                               "local unit")

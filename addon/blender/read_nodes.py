@@ -188,6 +188,8 @@ class TreeReader:
                                  modifier_size=getattr(node, "size", (0.0, 0.0, 0.0)),
                                  modifier_count=getattr(node, "count", 1),
                                  modifier_scale=getattr(node, "scale", 1.0),
+                                 modifier_rate=getattr(node, "amount", 0.0),
+                                 modifier_axis=getattr(node, "axis", "Z"),
                                  modifier_offset=getattr(node, "offset", (0.0, 0.0, 0.0)))
         try:
             modifier = read_scene.object_modifier(values)

@@ -163,6 +163,8 @@ def object_modifier(s) -> Modifier:
     if kind == "DISPLACE":
         return Modifier(kind, amount=max(float(s.modifier_amount), 0.0), scale=max(float(s.modifier_scale), 0.0),
                         count=int(s.modifier_count))
+    if kind in ("TWIST", "BEND"):
+        return Modifier(kind, amount=float(s.modifier_rate), axis="XYZ".index(s.modifier_axis))
     return Modifier(kind, count=int(s.modifier_count))
 
 

@@ -96,7 +96,8 @@ def draw_object_settings(layout, obj) -> None:
         field = {"ROUND": ("modifier_amount",), "SHELL": ("modifier_amount",), "MIRROR": ("modifier_axes",),
                  "ELONGATE": ("modifier_size",), "ARRAY": ("modifier_count", "modifier_offset"),
                  "RADIAL": ("modifier_count",),
-                 "DISPLACE": ("modifier_amount", "modifier_scale", "modifier_count")}[s.modifier]
+                 "DISPLACE": ("modifier_amount", "modifier_scale", "modifier_count"),
+                 "TWIST": ("modifier_rate", "modifier_axis"), "BEND": ("modifier_rate", "modifier_axis")}[s.modifier]
         labels = {"SHELL": {"modifier_amount": "Thickness"}, "ROUND": {"modifier_amount": "Radius"},
                   "DISPLACE": {"modifier_amount": "Amplitude", "modifier_count": "Octaves"}}.get(s.modifier, {})
         for name in field:

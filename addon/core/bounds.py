@@ -92,6 +92,13 @@ def modified_bound(inner: Sphere, mod, ratio: Optional[float] = 1.0) -> Optional
         flip = np.where(np.asarray(mod.axes, dtype=bool), -1.0, 1.0)
         corners = [(c * s, r) for s in _sign_combinations(flip)]
         return enclose(corners)
+    if mod.kind in ("TWIST", "BEND"):
+        # both keep the distance from the warp's axis and the coordinate along it
+        along = c[int(mod.axis)]
+        across = float(np.hypot(*np.delete(c, int(mod.axis)))) + r
+        centre = np.zeros(3)
+        centre[int(mod.axis)] = along
+        return centre, float(np.hypot(across, r))
     if mod.kind == "ARRAY":
         o = np.asarray(mod.offset, dtype=np.float64)
         return enclose([(c, r), (c + (int(mod.count) - 1) * o, r)])

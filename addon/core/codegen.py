@@ -560,7 +560,36 @@ class _Emitter:
                 self.albedo_line(f"vec4 c{n}; float r{n}; {fn}Surface(q{n}, c{n}, r{n});")
                 self.color_of[d] = str(n)
             return d
+        if mod.kind in ("TWIST", "BEND"):
+            return self.warp(inst, fn, q, sigma, n)
         return self.array(inst, fn, q, sigma, n)
+
+    def warp(self, inst: Instance, fn: str, q: str, sigma: str, n: int) -> str | None:
+        """TWIST and BEND (glsl/op_warp.glsl): the warped field at the
+        point's projection onto the cylinder of the shapes' extent E, over
+        L(k E), and no less than the distance to that cylinder."""
+        mod = inst.modifier
+        inner = assembly_bound(inst.assembly)
+        if inner is None:
+            raise ValueError(f"{inst.name}: a twist or bend needs shapes with a bounded extent")
+        centre = np.asarray(inner[0], dtype=np.float64)
+        extent = float(np.hypot(*np.delete(centre, int(mod.axis)))) + float(inner[1])
+        a = abs(float(mod.amount)) * extent
+        lipschitz = 1.0 + a if mod.kind == "BEND" else 0.5 * (a + float(np.sqrt(a * a + 4.0)))
+        self.files.add("op_warp.glsl")
+        v = self.slot((float(mod.amount), extent, 1.0 / lipschitz, float(int(mod.axis))))
+        d = f"d{n}"
+        bend = "true" if mod.kind == "BEND" else "false"
+        lines = [f"  vec3 q{n} = opWarpAxisToZ({q}, int(scene.v[{v}].w));",
+                 f"  vec3 a{n} = opWarpAxisFromZ(opWarpPoint(opWarpClamp(q{n}, scene.v[{v}].y), scene.v[{v}].x, "
+                 f"{bend}), int(scene.v[{v}].w));",
+                 f"  float {d} = max({fn}(a{n}) * scene.v[{v}].z, length(q{n}.xy) - scene.v[{v}].y) * {sigma};"]
+        for out in (self.lines, self.ray_lines):
+            out += lines
+        if self.colors:
+            self.albedo_line(f"vec4 c{n}; float r{n}; {fn}Surface(a{n}, c{n}, r{n});")
+            self.color_of[d] = str(n)
+        return d
 
     def array(self, inst: Instance, fn: str, q: str, sigma: str, n: int) -> str | None:
         """ARRAY and RADIAL: the copies within K cells of the nearest, the
@@ -772,7 +801,8 @@ def _file_order(used: set[str]) -> list[str]:
     the algebraic estimators."""
     order = (["op_transform.glsl"] + [f for f, _ in _PRIMITIVE_GLSL.values()] + ["sd_mandelbulb.glsl"]
              + ["op_boolean.glsl", "op_smooth.glsl", "op_meta.glsl", "op_round.glsl", "op_shell.glsl",
-                "op_mirror.glsl", "op_elongate.glsl", "op_array.glsl", "op_displace.glsl", "color_blend.glsl",
+                "op_mirror.glsl", "op_elongate.glsl", "op_array.glsl", "op_displace.glsl", "op_warp.glsl",
+                "color_blend.glsl",
                 "data_fetch.glsl"]
              + list(_ALGEBRAIC_FILES))
     return [f for f in order if f in used]

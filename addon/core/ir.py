@@ -171,7 +171,7 @@ class Assembly:
     roots: list["Node"] = field(default_factory=list)
 
 
-MODIFIERS = ("ROUND", "SHELL", "MIRROR", "ELONGATE", "ARRAY", "RADIAL", "DISPLACE")
+MODIFIERS = ("ROUND", "SHELL", "MIRROR", "ELONGATE", "ARRAY", "RADIAL", "DISPLACE", "TWIST", "BEND")
 
 
 @dataclass(frozen=True)
@@ -183,7 +183,9 @@ class Modifier:
     onto the negative; ELONGATE stretches by ``size`` (half lengths);
     ARRAY places ``count`` copies ``offset`` apart; RADIAL ``count``
     copies around the local Z axis; DISPLACE adds noise of amplitude
-    ``amount``, frequency ``scale`` and ``count`` octaves."""
+    ``amount``, frequency ``scale`` and ``count`` octaves; TWIST and BEND
+    turn space about local ``axis`` (0 X, 1 Y, 2 Z) at ``amount`` radians
+    a unit."""
 
     kind: str
     amount: float = 0.0
@@ -192,6 +194,7 @@ class Modifier:
     count: int = 2
     offset: tuple[float, float, float] = (1.0, 0.0, 0.0)
     scale: float = 1.0
+    axis: int = 2
 
     def __post_init__(self) -> None:
         if self.kind == "DISPLACE" and not 1 <= int(self.count) <= 16:

@@ -57,6 +57,16 @@ def _modified_ref(mod: ir.Modifier, child: list, q: np.ndarray) -> np.ndarray:
             noise += mod.amount * 0.5 ** o * np.prod(np.sin(x), axis=1)
             x = 2.0 * x @ turn.T
         return (f(q) + noise) / (1.0 + mod.count * mod.amount * mod.scale)
+    if mod.kind in ("TWIST", "BEND"):
+        # the warped field (the shapes' space turned by k z or k x about the axis), and its
+        # factor written from the Jacobian's norm, against the zero set sampled densely
+        perm = {0: [1, 2, 0], 1: [2, 0, 1], 2: [0, 1, 2]}[mod.axis]
+        back = np.argsort(perm)
+        w = q[:, perm]
+        angle = -mod.amount * (w[:, 0] if mod.kind == "BEND" else w[:, 2])
+        c, s = np.cos(angle), np.sin(angle)
+        warped = np.stack([c * w[:, 0] - s * w[:, 1], s * w[:, 0] + c * w[:, 1], w[:, 2]], axis=1)[:, back]
+        return f(warped)
     # RADIAL: copy k is the shape turned by k 2pi/n about Z
     return np.min([f(q @ _rot_z(2.0 * np.pi * k / mod.count)) for k in range(mod.count)], axis=0)
 
@@ -81,12 +91,12 @@ def _case(draw):
         m = _placement_matrix([draw(st.floats(-0.6, 1.8)) for _ in range(3)], draw(st.floats(-3, 3)), 1.0)
         child.append((shape, params, m))
     mod = ir.Modifier(
-        kind, amount=draw(st.floats(0.02, 0.3)),
+        kind, amount=draw(st.floats(0.02, 0.3) if kind not in ("TWIST", "BEND") else st.floats(-2.0, 2.0)),
         axes=tuple(draw(st.booleans()) for _ in range(3)),
         size=tuple(draw(st.floats(0.0, 0.5)) for _ in range(3)),
         count=draw(st.integers(1, 12 if kind != "DISPLACE" else 4)),
         offset=tuple(draw(st.floats(-1.2, 1.2)) for _ in range(3)),
-        scale=draw(st.floats(1.0, 6.0)))
+        scale=draw(st.floats(1.0, 6.0)), axis=draw(st.integers(0, 2)))
     place = _placement_matrix([draw(st.floats(-1, 1)) for _ in range(3)], draw(st.floats(-3, 3)),
                               draw(st.floats(0.6, 1.6)))
     return mod, child, place
@@ -149,7 +159,11 @@ def test_a_modified_field_never_exceeds_the_distance_to_its_own_zero_set(case, s
     pts = rng.uniform(lo - 0.5, hi + 0.5, size=(14, 3))
     got = np.array([cpu.call("map", p) for p in pts])
     want = field(pts)
-    assert np.all(got <= want + 1e-5), (got - want).max()
+    # a warp's field is the warped one divided by its Lipschitz factor: not the reference's
+    # value, but its sign; the others' is the reference's near the surface, no larger elsewhere
+    exact = mod.kind not in ("TWIST", "BEND")
+    if exact:
+        assert np.all(got <= want + 1e-5), (got - want).max()
     if len(surface):
         dist = np.min(np.linalg.norm(pts[:, None, :] - surface[None, :, :], axis=-1), axis=1)
         # the sampled set lies within a grid spacing of every part of the surface
@@ -157,7 +171,12 @@ def test_a_modified_field_never_exceeds_the_distance_to_its_own_zero_set(case, s
     # near the surface the checked cells hold the nearest copy: the reference's value
     near = surface[rng.choice(len(surface), size=min(6, len(surface)), replace=False)] if len(surface) else pts[:0]
     near = near + rng.normal(scale=0.03, size=near.shape)
-    np.testing.assert_allclose([cpu.call("map", p) for p in near], field(near), rtol=1e-5, atol=1e-5)
+    got_near, want_near = np.array([cpu.call("map", p) for p in near]), field(near)
+    if exact:
+        np.testing.assert_allclose(got_near, want_near, rtol=1e-5, atol=1e-5)
+    else:
+        sure = np.abs(want_near) > 1e-4
+        assert np.array_equal(np.sign(got_near[sure]), np.sign(want_near[sure]))
     # the sphere bounds the surface (culling relies on it)
     if len(surface):
         assert np.all(np.linalg.norm(surface - c, axis=1) <= r + 1e-6)
@@ -201,3 +220,24 @@ def test_radial_and_linear_arrays_of_many_copies_far_from_their_axis():
             np.testing.assert_allclose([cpu.call("map", p) for p in pts], want, rtol=1e-5, atol=1e-5)
         far = rng.uniform(-4, 4, size=(20, 3))
         assert np.all(np.array([cpu.call("map", p) for p in far]) <= _modified_ref(mod, child, far) + 1e-5)
+
+
+def test_strong_warps_are_divided_by_their_factor():
+    """A box twisted and bent hard (k E about 2): just off its surface the
+    field stays below the distance to the warped surface sampled densely,
+    which an undivided field would exceed by about the factor (2.4 for the
+    twist, 3 for the bend)."""
+    child = [("BOX", dict(size=(0.25, 0.6, 0.9), rounding=0.0), _placement_matrix([0.3, 0.0, 0.0], 0.3, 1.0))]
+    rng = np.random.default_rng(11)
+    for mod in (ir.Modifier("TWIST", amount=2.0, axis=2), ir.Modifier("BEND", amount=1.6, axis=1)):
+        tree, cpu = _program(mod, child, np.eye(4))
+        from addon.core.bounds import bound
+
+        c, r = bound(tree.roots[0])
+        field = lambda x: _modified_ref(mod, child, x)  # noqa: E731
+        surface, spacing = _zero_set(field, np.asarray(c) - r - 0.2, np.asarray(c) + r + 0.2, n=44)
+        picks = surface[rng.choice(len(surface), size=12, replace=False)]
+        pts = picks + rng.normal(size=picks.shape) * 0.25
+        dist = np.min(np.linalg.norm(pts[:, None, :] - surface[None, :, :], axis=-1), axis=1)
+        got = np.array([cpu.call("map", p) for p in pts])
+        assert np.all(got <= dist + 0.5 * spacing), (mod.kind, (got - dist).max(), spacing)
