@@ -553,13 +553,7 @@ class _Emitter:
                 arg = tuple(float(a) for a in mod.axes) if mod.kind == "MIRROR" else tuple(float(h) for h in mod.size)
                 v = self.slot((*arg, 0.0))
                 at, expr = f"{op}({q}, scene.v[{v}].xyz)", f"{fn}(q{n})"
-            lines = [f"  vec3 q{n} = {at};", f"  float {d} = {expr} * {sigma};"]
-            for out in (self.lines, self.ray_lines):
-                out += lines
-            if self.colors:
-                self.albedo_line(f"vec4 c{n}; float r{n}; {fn}Surface(q{n}, c{n}, r{n});")
-                self.color_of[d] = str(n)
-            return d
+            return self.point_field([f"  vec3 q{n} = {at};", f"  float {d} = {expr} * {sigma};"], fn, f"q{n}", n)
         if mod.kind in ("TWIST", "BEND"):
             return self.warp(inst, fn, q, sigma, n)
         return self.array(inst, fn, q, sigma, n)
@@ -584,10 +578,17 @@ class _Emitter:
                  f"  vec3 a{n} = opWarpAxisFromZ(opWarpPoint(opWarpClamp(q{n}, scene.v[{v}].y), scene.v[{v}].x, "
                  f"{bend}), int(scene.v[{v}].w));",
                  f"  float {d} = max({fn}(a{n}) * scene.v[{v}].z, length(q{n}.xy) - scene.v[{v}].y) * {sigma};"]
+        return self.point_field(lines, fn, f"a{n}", n)
+
+    def point_field(self, lines: list[str], fn: str, point: str, n: int) -> str:
+        """Emit ``lines`` (ending in d{n}, the assembly ``fn`` evaluated at
+        the modified ``point``) into map() and mapRay(), and with colours the
+        assembly's surface at that point."""
         for out in (self.lines, self.ray_lines):
             out += lines
+        d = f"d{n}"
         if self.colors:
-            self.albedo_line(f"vec4 c{n}; float r{n}; {fn}Surface(a{n}, c{n}, r{n});")
+            self.albedo_line(f"vec4 c{n}; float r{n}; {fn}Surface({point}, c{n}, r{n});")
             self.color_of[d] = str(n)
         return d
 

@@ -281,12 +281,7 @@ class _Parser:
         if node[0] == "name" and node[1] in TYPES and self.peek()[1] == "[":
             # an array constructor, T[N](a, b, ...)
             self.array_size()
-            self.take("(")
-            args = []
-            while not self.accept(")"):
-                args.append(self.expr())
-                self.accept(",")
-            node = ("array", node[1], args)
+            node = ("array", node[1], self.arguments())
         while True:
             if self.accept("["):
                 idx = self.expr()
@@ -295,14 +290,18 @@ class _Parser:
             elif self.accept("."):
                 node = ("member", node, self.take()[1])
             elif self.peek()[1] == "(" and node[0] == "name":
-                self.take("(")
-                args = []
-                while not self.accept(")"):
-                    args.append(self.expr())
-                    self.accept(",")
-                node = ("call", node[1], args)
+                node = ("call", node[1], self.arguments())
             else:
                 return node
+
+    def arguments(self):
+        """A parenthesised, comma-separated list of expressions."""
+        self.take("(")
+        args = []
+        while not self.accept(")"):
+            args.append(self.expr())
+            self.accept(",")
+        return args
 
     def atom(self):
         kind, val = self.take()
