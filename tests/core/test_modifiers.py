@@ -241,3 +241,18 @@ def test_strong_warps_are_divided_by_their_factor():
         dist = np.min(np.linalg.norm(pts[:, None, :] - surface[None, :, :], axis=-1), axis=1)
         got = np.array([cpu.call("map", p) for p in pts])
         assert np.all(got <= dist + 0.5 * spacing), (mod.kind, (got - dist).max(), spacing)
+
+
+def test_mirror_keeps_the_positive_side():
+    """A box off-centre on +X and a ball on -Y, mirrored across X and Y: the
+    field is the reference's (the positive parts reflected), so the ball,
+    on the negative side of Y, is gone and the box is drawn on both sides."""
+    child = [("BOX", dict(size=(0.3, 0.2, 0.25), rounding=0.0), _placement_matrix([0.9, 0.3, 0.0], 0.3, 1.0)),
+             ("SPHERE", dict(radius=0.3), _placement_matrix([0.0, -0.9, 0.0], 0.0, 1.0))]
+    mod = ir.Modifier("MIRROR", axes=(True, True, False))
+    _, cpu = _program(mod, child, np.eye(4))
+    pts = np.random.default_rng(6).uniform(-1.5, 1.5, size=(30, 3))
+    got = np.array([cpu.call("map", p) for p in pts])
+    np.testing.assert_allclose(got, _modified_ref(mod, child, pts), rtol=1e-5, atol=1e-5)
+    assert cpu.call("map", np.array([-0.9, -0.3, 0.0])) < 0.0  # the box's reflection
+    assert cpu.call("map", np.array([0.0, -0.9, 0.0])) > 0.1  # the ball on the dropped side
