@@ -14,7 +14,7 @@ import nodeitems_utils
 from nodeitems_utils import NodeCategory, NodeItem
 
 from ..core.ir import DEFAULT_ALBEDO, DEFAULT_ROUGHNESS, DEFAULT_SPECULAR
-from .props import ESTIMATOR_ITEMS, MODE_ITEMS, NEW_META_RADIUS, OPERATION_ITEMS, PRIMITIVE_ITEMS
+from .props import ESTIMATOR_ITEMS, MODE_ITEMS, NEW_META_RADIUS, OPERATION_ITEMS, PRIMITIVE_ITEMS, _redraw
 
 TREE = "SDFNodeTree"
 # a node's surface (Node.color is Blender's own: the node's background)
@@ -35,12 +35,6 @@ def set_problems(tree_name: str, problems: dict[str, list[str]]) -> None:
 
 def node_problems(tree_name: str, node_name: str) -> list[str]:
     return _problems.get((tree_name, node_name), [])
-
-
-def _redraw(self, context) -> None:
-    from .overlay import tag_redraw
-
-    tag_redraw()
 
 
 class SDFNodeTree(bpy.types.NodeTree):
