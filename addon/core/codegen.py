@@ -208,6 +208,7 @@ class _Emitter:
         self.table: list[tuple[float, float, float, float]] = []  # instance tables (the scene_data texels)
         self.table_rows: list[int] = []
         self.table_points: list[int] = []
+        self.asm_loads: list[str] = []  # uniform programs: lines copying the assemblies' values (see assembly_function)
 
     def slot(self, v: tuple[float, float, float, float]) -> int:
         self.values.append(tuple(float(x) for x in v))
@@ -493,11 +494,23 @@ class _Emitter:
             self.assemblies[key] = None
             return None
         name = self.assemblies[key] = f"asm{len(self.functions)}"
+        lines = [line for line in body if _ALBEDO_MARK not in line]
+        head: list[str] = []
+        if not self.spatial:
+            # uniform programs: the assembly's values are copied once per map() into a private
+            # array, which its function reads; read from the uniform block inside an instance
+            # loop, llvmpipe took 11.7 s to compile 1,000 instances and 4.0 s a 160x120 frame
+            # (2.4 s and 1.3 s this way)
+            used = sorted({int(k) for line in lines for k in _SCENE_SLOT.findall(line)})
+            if used:
+                at = {k: i for i, k in enumerate(used)}
+                lines = [_SCENE_SLOT.sub(lambda m: f"{name}_v[{at[int(m.group(1))]}]", line) for line in lines]
+                head = [f"vec4 {name}_v[{len(used)}];"]
+                self.asm_loads += [f"  {name}_v[{i}] = scene.v[{k}];" for i, k in enumerate(used)]
         # no name in the source: renaming a collection or a node tree recompiles nothing
         src = ["// Generated: an assembly (a collection or node tree), shared by its instances (see "
-               "addon/core/codegen.py).",
-               f"float {name}(vec3 p)", "{", *[line for line in body if _ALBEDO_MARK not in line],
-               f"  return {ret};", "}"]
+               "addon/core/codegen.py).", *head,
+               f"float {name}(vec3 p)", "{", *lines, f"  return {ret};", "}"]
         if self.colors:
             k = self.color_of[ret]
             src += [f"void {name}Surface(vec3 p, out vec4 c, out float r)", "{",
@@ -928,6 +941,7 @@ def effective_step_method(tree_has_algebraic: bool, step_method: str) -> str:
         raise ValueError(f"unknown step method {step_method!r}")
     return "SPHERE" if tree_has_algebraic else step_method
 _SCENE_REF = re.compile(r"scene\.v\[(\d+)\](?:\.([xyzw]{1,4})\b)?")
+_SCENE_SLOT = re.compile(r"scene\.v\[(\d+)\]")
 
 
 def float_literal(x: float) -> str:
@@ -1118,7 +1132,7 @@ def generate(tree: SceneTree, entry: str = "trace", shadows: bool = False, value
     map_src = "\n".join(
         ["// Generated scene distance bound (see addon/core/codegen.py).",
          "float map(vec3 p)", "{"]
-        + [line for line in em.lines if _ALBEDO_MARK not in line]
+        + em.asm_loads + [line for line in em.lines if _ALBEDO_MARK not in line]
         + [f"  return {ret};", "}", ""]
     )
     if entry == "trace":
@@ -1136,7 +1150,7 @@ def generate(tree: SceneTree, entry: str = "trace", shadows: bool = False, value
         # mapRay(p, v): the step along direction v; equal to map(p) unless
         # algebraic surfaces step with their directional estimators
         if em.algebraic:
-            ray_body = em.ray_lines + [f"  return {ret};"]
+            ray_body = em.asm_loads + em.ray_lines + [f"  return {ret};"]
         else:
             ray_body = ["  return map(p);"]
         map_src += "\n".join([

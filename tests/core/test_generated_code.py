@@ -839,13 +839,16 @@ def test_soft_operations_in_their_blend_zone():
         np.testing.assert_allclose([cpu.call("map", p) for p in pts], expected, rtol=1e-6, atol=1e-6)
 
 
+@pytest.mark.parametrize("variant", codegen.GENERATED_VARIANTS)
 @settings(max_examples=8 if QUICK else 20, deadline=None, derandomize=True)
 @given(seed=st.integers(0, 2**31), count=st.integers(codegen.INSTANCE_LOOP_MIN, 40))
-def test_an_instance_loop_is_the_union_of_its_placements(seed, count):
+def test_an_instance_loop_is_the_union_of_its_placements(variant, seed, count):
     """Placements of one assembly (a box and a torus) drawn by the loop over
     the instance table, its groups and its nearest-surface cull: map() is
     the float64 minimum over the placements of the assembly's exact field,
-    at points near and among them, to float32 rounding."""
+    at points near and among them, to float32 rounding; with the assembly's
+    values literals or, in uniform programs, copied from the uniform block
+    into the assembly's own array."""
     rng = np.random.default_rng(seed)
     box_m, torus_m = np.eye(4), np.eye(4)
     torus_m[:3, 3] = (0.6, 0.0, 0.3)
@@ -860,8 +863,9 @@ def test_an_instance_loop_is_the_union_of_its_placements(seed, count):
         m[:3, 3] = rng.uniform(-8.0, 8.0, size=3)
         placements.append(m)
     tree = ir.SceneTree([ir.Instance(f"inst {i}", m, assembly) for i, m in enumerate(placements)])
-    program = codegen.generate(tree, values="constant")
+    program = codegen.generate(tree, values=variant)
     assert "dataFetch(" in program.fragment_source  # drawn by the loop
+    assert ("asm0_v[" in program.fragment_source) == (variant == "uniform")
     cpu = _cpu(program)
     points = np.concatenate([m[:3, 3] + rng.normal(scale=1.0, size=(3, 3)) for m in placements[:6]]
                             + [rng.uniform(-10.0, 10.0, size=(12, 3))])
