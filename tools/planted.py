@@ -441,4 +441,6 @@ MUTATIONS = [
     M("warp-undivided", "addon/core/codegen.py",
       "        v = self.slot((float(mod.amount), extent, 1.0 / lipschitz, float(int(mod.axis))))",
       "        v = self.slot((float(mod.amount), extent, 1.0, float(int(mod.axis))))", ("core/test_modifiers.py",)),
+    M("assembly-values-not-copied", "addon/core/codegen.py", "        + em.asm_loads + [line for line in em.lines",
+      "        + [line for line in em.lines", ("core/test_generated_code.py",)),
 ]
