@@ -615,15 +615,15 @@ class _Emitter:
         inner = assembly_bound(inst.assembly)
         self.files.add("op_array.glsl")
         lines = [f"  vec3 q{n} = {q};", f"  float {d} = {EMPTY_DISTANCE:.1e};"]
+        centre = inner[0] if inner is not None else np.zeros(3)
+        c = self.slot((*centre, inner[1] if inner is not None else UNBOUNDED_RADIUS))
         if mod.kind == "ARRAY":
             offset = np.asarray(mod.offset, dtype=np.float64)
             length = float(np.linalg.norm(offset))
             # the unchecked copies' spheres then never hold the point: (K + 1/2) |offset| > R
             reach = count - 1 if inner is None or length == 0.0 else \
                 max(0, int(np.floor(inner[1] / length - 0.5)) + 1)
-            centre = inner[0] if inner is not None else np.zeros(3)
             o = self.slot((*offset, float(count)))
-            c = self.slot((*centre, inner[1] if inner is not None else UNBOUNDED_RADIUS))
             every = 2 * reach + 1 >= count
             lines += [f"  int i{n} = opArrayCell(q{n}, scene.v[{c}].xyz, scene.v[{o}].xyz, {count});",
                       f"  for (int i = {0 if every else f'max(i{n} - {reach}, 0)'}; "
@@ -642,13 +642,12 @@ class _Emitter:
             if inner is not None:
                 rho = float(np.hypot(inner[0][0], inner[0][1]))
                 for kk in range(count):
-                    angle = (kk + 0.5) * step
-                    if angle >= np.pi / 2.0 and rho > inner[1] or rho * np.sin(min(angle, np.pi / 2.0)) > inner[1]:
+                    # a copy (K + 1/2) steps away in angle is farther than rho sin of that (rho past
+                    # a quarter turn): beyond R, its sphere does not hold the point
+                    if rho * np.sin(min((kk + 0.5) * step, np.pi / 2.0)) > inner[1]:
                         reach = kk
                         break
-            centre = inner[0] if inner is not None else np.zeros(3)
             a = self.slot((step, float(count), float(np.arctan2(centre[1], centre[0])), 0.0))
-            c = self.slot((*centre, inner[1] if inner is not None else UNBOUNDED_RADIUS))
             every = inner is None or 2 * reach + 1 >= count
             lines += [f"  int i{n} = opRadialCell(q{n}, scene.v[{a}].x, scene.v[{a}].z);",
                       f"  for (int i = {f'i{n} - {count // 2}' if every else f'i{n} - {reach}'}; "
