@@ -13,7 +13,6 @@ from __future__ import annotations
 from typing import Optional
 
 import bpy
-import numpy as np
 from mathutils import Matrix
 
 from .read_scene import is_instancer, node_parent, operands
