@@ -82,8 +82,8 @@ def glsl_define(name: str, literal) -> str:
     offsets as one constant array (weight_i, at_i, ...) and a loop adding
     each term to ``g`` (glsl/normal_stencil.glsl); ``literal`` formats a
     float. A loop, not one term per sample, so that map() is compiled in
-    once for the normal however many samples the stencil takes (drivers
-    unroll it where map() is small)."""
+    once for the normal however many samples the stencil takes (a driver
+    may still unroll it where map() is small)."""
     at, weight = stencil(name)
 
     def vec(v: np.ndarray) -> str:
