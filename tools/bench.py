@@ -210,7 +210,7 @@ def _redraw_at_scale(overlay, n: int = 1000, width: int = 320, height: int = 240
     import bpy
     import gpu
 
-    scene = bpy.data.scenes.new("redraw bench")
+    scene = bpy.data.scenes.new(f"redraw bench {n}")
     side = int(np.ceil(np.sqrt(n)))
     for i in range(n):
         obj = bpy.data.objects.new(f"Ball {i:04d}", None)
@@ -218,6 +218,7 @@ def _redraw_at_scale(overlay, n: int = 1000, width: int = 320, height: int = 240
         obj.location = (40.0 * (i % side) / side - 20.0, 40.0 * (i // side) / side - 20.0, 0.0)
         obj.sdf.kind = "PRIMITIVE"
         obj.sdf.radius = 0.4
+        first = obj if i == 0 else first
     scene.sdf.viewport_samples = 1
     vm = np.array([[1, 0, 0, 0], [0, 0.6, -0.8, 0], [0, 0.8, 0.6, -60], [0, 0, 0, 1]], dtype=np.float64)
     f = 1.0 / np.tan(np.radians(25.0))
@@ -236,7 +237,7 @@ def _redraw_at_scale(overlay, n: int = 1000, width: int = 320, height: int = 240
             idle.append(time.perf_counter() - t0)
         edited = []
         for k in range(3):
-            scene.objects["Ball 0000"].location.z = 0.01 * (k + 1)
+            first.location.z = 0.01 * (k + 1)  # (a second call's objects get suffixed names)
             t0 = time.perf_counter()
             overlay.prepare(scene, overlay.read_scene.depsgraph_for(scene))
             edited.append(time.perf_counter() - t0)

@@ -1044,8 +1044,13 @@ def _generate_data(tree: SceneTree, entry: str, shadows: bool, step_method: str,
     (instances placed copy by copy: the interpreter's code is data anyway)."""
     if has_modifiers(tree):
         raise tree_data.DataError("the data-driven evaluator holds no modifiers (mirror, array, round ...)")
-    tree = SceneTree([flattened(r) for r in tree.roots], tree.problems)
-    data = tree_data.encode_rebasable(tree, cull=cull)
+    # a read's tree is encoded once however many programs draw it (the viewport's preview and
+    # full passes: at 10,000 objects each encoding took over a second)
+    encoded = tree.__dict__.setdefault("_encoded", {})
+    if cull not in encoded:
+        flat = SceneTree([flattened(r) for r in tree.roots], tree.problems)
+        encoded[cull] = (flat, tree_data.encode_rebasable(flat, cull=cull))
+    tree, data = encoded[cull]
     texels = data.at((0.0, 0.0, 0.0))
     if set(resolved_surfaces(tree)) - {DEFAULT_SURFACE}:
         raise tree_data.DataError("the data-driven evaluator draws every surface in the default clay and "

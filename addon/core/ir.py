@@ -325,12 +325,18 @@ def affine_inverse_and_scale(matrix: np.ndarray) -> tuple[np.ndarray, float]:
     Returns sigma_min = 0 for a degenerate (flattened) matrix.
     """
     m = np.asarray(matrix, dtype=np.float64)
-    lin = m[:3, :3]
-    sigma = np.linalg.svd(lin, compute_uv=False)
+    if not np.all(np.isfinite(m[:3, :3])):
+        return np.eye(4), 0.0
+    u, sigma, vt = np.linalg.svd(m[:3, :3])
     smin = float(sigma[-1])
     if not np.isfinite(smin) or smin <= 1e-12 * max(float(sigma[0]), 1e-300):
         return np.eye(4), 0.0
-    return np.linalg.inv(m), smin
+    # the inverse from the decomposition already made (L^-1 = V S^-1 U^T): a separate
+    # np.linalg.inv per leaf took most of a 10,000-object read
+    inv = np.eye(4)
+    inv[:3, :3] = (vt.T / sigma) @ u.T
+    inv[:3, 3] = -inv[:3, :3] @ m[:3, 3]
+    return inv, smin
 
 
 def flattened(node: Node) -> Node:

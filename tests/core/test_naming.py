@@ -6,7 +6,7 @@ from __future__ import annotations
 
 from hypothesis import given, settings, strategies as st
 
-from addon.core.naming import natural_compare, natural_key, operand_key, reordered
+from addon.core.naming import natural_compare, natural_key, natural_sort_key, operand_key, reordered
 
 
 def test_examples_from_the_outliner():
@@ -61,17 +61,18 @@ def _blender_compare(a: str, b: str) -> int:
 _names = st.text(alphabet="abAB0129 ._-", min_size=0, max_size=7)
 
 
-@settings(max_examples=600, deadline=None)
+@settings(max_examples=600, deadline=None, derandomize=True)
 @given(_names, _names)
 def test_agrees_with_blenders_comparison(a, b):
-    """Everywhere but where one name is, ignoring case, a prefix of the
-    other (Blender then orders by bytes, which is no total order: see
-    test_a_total_order), with spaces, punctuation and zeros."""
-    if a.lower().startswith(b.lower()) or b.lower().startswith(a.lower()):
-        shorter, longer = sorted((a, b), key=len)
-        if len(shorter) < len(longer):
-            assert natural_compare(shorter, longer) < 0  # a prefix comes first
-            return
+    """Everywhere but where one name's runs (numbers by value, letters
+    ignoring case) start the other's (Blender then orders by the zeros, then
+    by bytes, which is no total order: see test_a_total_order; '00' and '0A'
+    are such a pair), with spaces, punctuation and zeros."""
+    ta, tb = natural_sort_key(a)[0], natural_sort_key(b)[0]
+    if ta != tb and (ta[:len(tb)] == tb or tb[:len(ta)] == ta):
+        shorter, longer = (a, b) if len(ta) < len(tb) else (b, a)
+        assert natural_compare(shorter, longer) < 0  # a prefix comes first
+        return
     assert natural_compare(a, b) == _blender_compare(a, b), (a, b)
 
 
