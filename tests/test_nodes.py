@@ -142,6 +142,15 @@ def _read(builder, ext_mod):
     return rs.read_tree(builder.scene, rs.depsgraph_for(builder.scene))
 
 
+def _read_each(builder, ext_mod, first, second):
+    """The scene read with only ``first`` of the two shown, then only ``second``."""
+    reads = []
+    for shown, hidden in ((first, second), (second, first)):
+        shown.hide_viewport, hidden.hide_viewport = False, True
+        reads.append(_read(builder, ext_mod))
+    return reads
+
+
 # a rigid placement: a tree's blend radii are in its own units, scaled with
 # the object drawing it, where an object's are in world units
 _OWNER = ((0.3, -0.2, 0.5), (0.4, -0.7, 1.1), (1.0, 1.0, 1.0))
@@ -509,12 +518,9 @@ def test_algebraic_mandelbulb_and_custom_nodes_generate_their_object_twins_progr
                 twin["K"] = 0.8
             owner = builder.empty(f"owner {kind}", "NODES", **place)
             owner.sdf.node_tree = tree
-            pair = []
-            for shown, hidden in ((twin, owner), (owner, twin)):
-                shown.hide_viewport, hidden.hide_viewport = False, True
-                read = _read(builder, ext_mod)
+            pair = _read_each(builder, ext_mod, twin, owner)
+            for read in pair:
                 assert not read.problems, read.problems
-                pair.append(read)
             if kind == "ALGEBRAIC":  # assemblies of algebraic surfaces are placed as copies: the same program
                 a, b = (codegen.generate(r, values="uniform") for r in pair)
                 assert a.fragment_source == b.fragment_source
@@ -693,11 +699,7 @@ def test_modifier_objects_give_their_node_twins_field(builder, ext_mod):
             tree.links.new(node.outputs[0], out.inputs[0])
             owner = builder.empty(f"owner {kind}", "NODES", **place)
             owner.sdf.node_tree = tree
-            reads = []
-            for shown, hidden in ((mod_obj, owner), (owner, mod_obj)):
-                shown.hide_viewport, hidden.hide_viewport = False, True
-                read = _read(builder, ext_mod)
-                reads.append(read)
+            reads = _read_each(builder, ext_mod, mod_obj, owner)
             assert [str(p) for p in reads[0].problems] == [
                 "lonely: the modifier has no SDF children to modify (parent SDF objects to it)"]
             assert any(isinstance(r, ir.Instance) and r.modifier is not None for r in reads[0].roots)
