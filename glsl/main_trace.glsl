@@ -81,7 +81,12 @@ float traceSample(vec2 pixel, float size, int index, bool first, bool long_steps
     out_stats = vec4(float(r.steps), 0.0, r.hit ? windowDepth(p) : 1.0, float(g_inner_steps));
 #if SDF_ALBEDO_OUT
     // the bake's albedo layer: the pixel centre's, as depth and normal
+#if SDF_ID_OUT
+    // the pick id in alpha (codegen: Program.id_names), 0 on a miss
+    out_albedo = r.hit ? vec4(albedo, sceneId(p)) : vec4(0.0);
+#else
     out_albedo = r.hit ? vec4(albedo, 1.0) : vec4(0.0);
+#endif
 #endif
     gl_FragDepth = r.hit ? windowDepth(p) : 1.0;
   }

@@ -48,10 +48,12 @@ SCRIPT = textwrap.dedent("""
             changes=sum(getattr(f, "__name__", "") == "_on_change"
                         for name in ("depsgraph_update_post", "frame_change_post", "undo_post", "redo_post")
                         for f in getattr(bpy.app.handlers, name)),
+            pick_keys=sum(i.idname == "sdf.select_pick" for km in bpy.context.window_manager.keyconfigs.addon.keymaps
+                          for i in km.keymap_items),
         )
 
     assert registered() == dict(handler=True, load_post=True, classes=[True] * 5, props=True, add_menu=True), registered()
-    assert counts() == dict(load_post=1, add_menu=1, render_menu=1, changes=4), counts()
+    assert counts() == dict(load_post=1, add_menu=1, render_menu=1, changes=4, pick_keys=2), counts()
     cli = mod("addon.blender.cli")
     assert cli._cli_handle is not None
     first_handle = overlay.handle()
@@ -60,20 +62,20 @@ SCRIPT = textwrap.dedent("""
     gone = registered()
     assert gone == dict(handler=False, load_post=False, classes=[False] * 5, props=False, add_menu=False), gone
     assert removed(first_handle), "unregister left the draw handler with Blender"
-    assert counts() == dict(load_post=0, add_menu=0, render_menu=0, changes=0), counts()
+    assert counts() == dict(load_post=0, add_menu=0, render_menu=0, changes=0, pick_keys=0), counts()
     assert not overlay.timer_running()
     assert cli._cli_handle is None
     bpy.ops.preferences.addon_enable(module=standalone.MODULE)
     overlay = mod("addon.blender.overlay")
     assert registered()["handler"] and registered()["load_post"]
-    assert counts() == dict(load_post=1, add_menu=1, render_menu=1, changes=4), counts()
+    assert counts() == dict(load_post=1, add_menu=1, render_menu=1, changes=4, pick_keys=2), counts()
     assert overlay.handle() is not first_handle
     # a second enable/disable cycle leaves exactly one of each again
     second_handle = overlay.handle()
     bpy.ops.preferences.addon_disable(module=standalone.MODULE)
     bpy.ops.preferences.addon_enable(module=standalone.MODULE)
     overlay = mod("addon.blender.overlay")
-    assert removed(second_handle) and counts() == dict(load_post=1, add_menu=1, render_menu=1, changes=4), counts()
+    assert removed(second_handle) and counts() == dict(load_post=1, add_menu=1, render_menu=1, changes=4, pick_keys=2), counts()
 
     # a saved file with SDF objects comes back with a working overlay
     scene = bpy.context.scene

@@ -7,7 +7,7 @@ from __future__ import annotations
 
 import bpy
 
-from . import cli, engine, nodes, operators, overlay, prefs, props, ui
+from . import cli, engine, nodes, operators, overlay, pick, prefs, props, ui
 from ..gpu.renderer import free_renderer
 
 _modules = (prefs, props, nodes, operators, ui, overlay, engine)
@@ -23,4 +23,5 @@ def unregister() -> None:
     cli.unregister()
     for m in reversed(_modules):
         m.unregister()
+    pick.free()
     free_renderer()

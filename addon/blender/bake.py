@@ -45,11 +45,14 @@ def render_scene(
     samples: Optional[int] = None,
     progress: Optional[Progress] = None,
     depsgraph=None,
+    object_index: Optional[bool] = None,
 ) -> tuple[RenderResult, list[Problem]]:
     """Render the scene camera's view; returns the images and the scene's
     problems. ``depsgraph``: the evaluated one to read (a render engine's);
     by default Blender's render depsgraph of the scene's view layer (the
-    context's, for the context's scene), so a bake shows what F12 does."""
+    context's, for the context's scene), so a bake shows what F12 does.
+    ``object_index`` adds Cycles' Object Index pass (by default where the
+    view layer asks for it: Passes > Data > Object Index)."""
     if scene.camera is None:
         raise BakeError(f"scene '{scene.name}' has no camera: add one and make it the scene camera")
     if depsgraph is None:
@@ -59,8 +62,11 @@ def render_scene(
         # UI: scripts that read matrix_world after a bake see it up to date
         read_scene.depsgraph_for(scene)
         return with_render_depsgraph(scene, read_scene.bake_view_layer(scene).name,
-                                     lambda dg: render_scene(scene, width, height, samples, progress, dg))
+                                     lambda dg: render_scene(scene, width, height, samples, progress, dg,
+                                                             object_index))
     dg = depsgraph
+    if object_index is None:
+        object_index = bool(dg.view_layer.use_pass_object_index)
     camera_problem = read_scene.camera_problem(scene, dg)
     if camera_problem:
         raise BakeError(camera_problem)
@@ -80,7 +86,7 @@ def render_scene(
     program = generate_chosen(tree, interactive=False, rays=w * h * n_samples, shadows=scene.sdf.shadows,
                               ao=scene.sdf.ambient_occlusion,
                               step_method=scene.sdf.step_method, cull=scene.sdf.culling,
-                              normal_method=scene.sdf.normal_method, albedo_out=True,
+                              normal_method=scene.sdf.normal_method, albedo_out=True, ids=object_index,
                               frame=pack_frame(view, trace, lighting), origin=view.origin, lamps=lighting.kinds())
     try:
         result = get_renderer().render(
@@ -94,7 +100,21 @@ def render_scene(
         )
     except ShaderError as exc:
         raise BakeError(str(exc).splitlines()[0]) from exc
+    if result.ids is not None:
+        result.object_index = pass_indices(program.id_names)[result.ids]
     return result, tree.problems + light_problems(lighting) + _render_problems(scene, tree, result, dg)
+
+
+def pass_indices(id_names) -> np.ndarray:
+    """Each pick id's object's Pass Index (Object Properties > Relations),
+    as Cycles' Object Index pass holds it; 0 for id 0, a miss. A top-level
+    leaf is its own object, an instance (collection instance, node-tree
+    object) the object that places it."""
+    out = np.zeros(len(id_names) + 1, dtype=np.float32)
+    for i, name in enumerate(id_names):
+        obj = bpy.data.objects.get(name)
+        out[i + 1] = obj.pass_index if obj is not None else 0
+    return out
 
 
 def light_problems(lighting) -> list[Problem]:
@@ -131,6 +151,7 @@ def exr_channels(result: RenderResult) -> dict[str, np.ndarray]:
         "N.X": n[..., 0], "N.Y": n[..., 1], "N.Z": n[..., 2],
         "steps": result.steps,
         **({f"albedo.{c}": result.albedo[..., i] for i, c in enumerate("RGB")} if result.albedo is not None else {}),
+        **({"IndexOB": result.object_index} if result.object_index is not None else {}),
     }
 
 

@@ -20,6 +20,8 @@ from .bake import BakeError, render_scene
 ENGINE_ID = overlay.ENGINE_ID
 STEPS_PASS = "SDF Steps"
 ALBEDO_PASS = "DiffCol"  # Blender's name for the diffuse colour pass (Cycles, EEVEE)
+# Blender's name for the Object Index pass, which Cycles writes as "Object Index" from 5.0 on
+INDEX_PASS = "Object Index" if bpy.app.version >= (5, 0, 0) else "IndexOB"
 
 
 class _Cancelled(Exception):
@@ -78,6 +80,8 @@ def render_passes(view_layer) -> Iterator[tuple[str, int, str, str]]:
         yield "Normal", 3, "XYZ", "VECTOR"
     if view_layer.use_pass_diffuse_color:
         yield ALBEDO_PASS, 3, "RGB", "COLOR"
+    if view_layer.use_pass_object_index:
+        yield INDEX_PASS, 1, "X", "VALUE"
     if view_layer.sdf.use_pass_steps:
         yield STEPS_PASS, 1, "X", "VALUE"
 
@@ -91,6 +95,7 @@ def pass_pixels(result: RenderResult, name: str) -> np.ndarray:
         "Normal": result.normal,
         ALBEDO_PASS: result.albedo,
         STEPS_PASS: result.steps,
+        INDEX_PASS: result.object_index,
     }[name]
     return np.ascontiguousarray(image[::-1], dtype=np.float32).ravel()
 

@@ -266,6 +266,37 @@ class SDF_OT_select(bpy.types.Operator):
         return {"FINISHED"}
 
 
+class SDF_OT_select_pick(bpy.types.Operator):
+    """Select the SDF object whose surface is under the mouse; a click elsewhere selects as usual"""
+
+    bl_idname = "sdf.select_pick"
+    bl_label = "Select SDF Surface"
+    bl_options = {"REGISTER", "UNDO"}
+
+    extend: BoolProperty(name="Extend", default=False, options={"SKIP_SAVE"},
+                         description="Toggle the object in the selection instead of selecting it alone")
+
+    @classmethod
+    def poll(cls, context) -> bool:
+        return (context.area is not None and context.area.type == "VIEW_3D" and context.mode == "OBJECT"
+                and context.region_data is not None)
+
+    def invoke(self, context, event):
+        from . import pick
+
+        region, rv3d = context.region, context.region_data
+        try:
+            name = pick.pick(context.scene, rv3d.view_matrix, rv3d.window_matrix, region.width, region.height,
+                             event.mouse_region_x, event.mouse_region_y)
+        except Exception as exc:  # a shader that fails here fails in the overlay too, which reports it
+            print(f"SDF: selecting by surface failed: {exc}")
+            return {"PASS_THROUGH"}
+        obj = bpy.data.objects.get(name) if name is not None else None
+        if obj is None or not pick.select_object(context.view_layer, obj, self.extend):
+            return {"PASS_THROUGH"}  # Blender's own click select takes it
+        return {"FINISHED"}
+
+
 class SDF_OT_bake(bpy.types.Operator):
     """Sphere-trace the scene camera's view of the SDF scene and save it as EXR (all passes) or PNG"""
 
@@ -378,16 +409,36 @@ class SDF_OT_convert_to_nodes(bpy.types.Operator):
 
 
 _classes = (SDF_OT_convert_to_nodes, SDF_OT_new_node_tree, SDF_OT_bake, SDF_OT_add_primitive, SDF_OT_add_algebraic, SDF_OT_add_fractal, SDF_OT_add_custom,
-            SDF_OT_add_operation, SDF_OT_inherit_color, SDF_OT_move_operand, SDF_OT_reset_order, SDF_OT_select)
+            SDF_OT_add_operation, SDF_OT_inherit_color, SDF_OT_move_operand, SDF_OT_reset_order, SDF_OT_select,
+            SDF_OT_select_pick)
+
+# Click and Shift+click on an SDF surface in the 3D view (before Blender's own select, which
+# sees only the empties)
+_keymap_items: list = []
+
+
+def _register_keymap() -> None:
+    keyconfig = bpy.context.window_manager.keyconfigs.addon
+    if keyconfig is None:  # background mode: no key configurations
+        return
+    km = keyconfig.keymaps.new(name="3D View", space_type="VIEW_3D")
+    for shift in (False, True):
+        item = km.keymap_items.new(SDF_OT_select_pick.bl_idname, "LEFTMOUSE", "CLICK", shift=shift)
+        item.properties.extend = shift
+        _keymap_items.append((km, item))
 
 
 def register() -> None:
     for c in _classes:
         bpy.utils.register_class(c)
     bpy.types.TOPBAR_MT_render.append(_render_menu)
+    _register_keymap()
 
 
 def unregister() -> None:
+    for km, item in _keymap_items:
+        km.keymap_items.remove(item)
+    _keymap_items.clear()
     bpy.types.TOPBAR_MT_render.remove(_render_menu)
     for c in reversed(_classes):
         bpy.utils.unregister_class(c)

@@ -125,6 +125,7 @@ class Program:
     origin: np.ndarray = field(default_factory=lambda: np.zeros(3))  # the world point the folded values are relative to
     scene_data: Rebasable | None = None  # the SceneData slots (data programs: the texels), re-based per view
     texture: Rebasable | None = None  # generated programs' scene_data texels (instance tables), or None
+    id_names: tuple[str, ...] | None = None  # SDF_ID_OUT: the albedo output's alpha is a pick id naming id_names[id - 1]
 
     @property
     def uniform_values(self) -> np.ndarray:
@@ -175,6 +176,11 @@ CULL_LEAF = 2
 # combine distances. A value dN has vec4 cN (albedo, specular) and float rN
 # (roughness).
 _ALBEDO_MARK = "/*albedo*/"
+# Marks the lines only sceneId() keeps: the pick id of every value, taken
+# from the operand of the larger weight (the colours' weights, so the id is
+# that of the surface whose colour dominates). A value dN has float iN, the
+# 1-based index of a top-level leaf or instance in Program.id_names.
+_ID_MARK = "/*id*/"
 
 
 class _Emitter:
@@ -183,9 +189,13 @@ class _Emitter:
     scene's surfaces differ), the surface lines of sceneSurface() among
     map()'s (marked)."""
 
-    def __init__(self, entry: str, cull: bool = True, spatial: bool = True, colors: bool = False) -> None:
+    def __init__(self, entry: str, cull: bool = True, spatial: bool = True, colors: bool = False,
+                 ids: bool = False) -> None:
         self.entry = entry
         self.colors = colors
+        self.ids = ids
+        self.id_of: dict[str, str] = {}  # distance variable dN -> the N of its pick id iN
+        self.id_names: list[str] = []  # the nodes the pick ids 1, 2, ... name
         self.color_of: dict[str, str] = {}  # distance variable dN -> N, its surface's cN and rN
         self.inherited = [DEFAULT_SURFACE]
         self.lines: list[str] = []
@@ -217,8 +227,28 @@ class _Emitter:
     def albedo_line(self, text: str) -> None:
         self.lines.append(f"  {_ALBEDO_MARK}{text}")
 
+    def id_line(self, text: str) -> None:
+        self.lines.append(f"  {_ID_MARK}{text}")
+
+    def tracks_ids(self) -> bool:
+        """Pick ids are those of map()'s own values: an assembly's function
+        is shared by its instances, which carry one id each."""
+        return self.ids and not self.local
+
+    def own_id(self, node: Node, d: str | None) -> None:
+        """Give ``d`` the pick id of ``node`` (a top-level leaf or instance)."""
+        if d is not None and self.tracks_ids():
+            self.id_names.append(node.name)
+            self.id_line(f"float i{d[1:]} = {len(self.id_names)}.0;")
+            self.id_of[d] = d[1:]
+
+    def id_var(self, d: str) -> str:
+        return f"i{self.id_of[d]}" if d in self.id_of else "0.0"
+
     def leaf_color(self, node: Node, d: str | None) -> str | None:
-        """Give the leaf's distance variable ``d`` its surface (own or inherited)."""
+        """Give the leaf's distance variable ``d`` its surface (own or
+        inherited) and its pick id."""
+        self.own_id(node, d)
         if self.colors and d is not None:
             r, g, b, specular, roughness = _own_surface(node, self.inherited[-1])
             k = self.slot((r, g, b, specular))
@@ -231,6 +261,11 @@ class _Emitter:
         """``fn(a, b extra)`` as a new variable, its surface combined alike:
         mixed by the operation's weight of ``b`` (glsl/color_blend.glsl)."""
         d = self.var(f"{fn}({a}, {b}{extra})")
+        if self.tracks_ids():
+            self.files.add("color_blend.glsl")
+            self.id_line(f"float i{d[1:]} = {fn.replace('op', 'weight', 1)}({a}, {b}{extra}) < 0.5 ? "
+                         f"{self.id_var(a)} : {self.id_var(b)};")
+            self.id_of[d] = d[1:]
         if self.colors:
             self.files.add("color_blend.glsl")
             n, x, y = d[1:], self.color_of[a], self.color_of[b]
@@ -240,10 +275,19 @@ class _Emitter:
         return d
 
     def surface_of(self, d: str, into: str) -> None:
-        """A marked line making ``into``'s surface that of ``d`` where ``d``
-        is the nearer (a union's running minimum taking it)."""
-        a, b = self.color_of[d], self.color_of[into]
-        self.albedo_line(f"if ({d} < d{b}) {{ c{b} = c{a}; r{b} = r{a}; }}")
+        """Marked lines making ``into``'s surface and pick id those of ``d``
+        where ``d`` is the nearer (a union's running minimum taking it)."""
+        if self.tracks_ids():
+            self.id_line(f"if ({d} < {into}) {{ i{into[1:]} = {self.id_var(d)}; }}")
+        if self.colors:
+            a, b = self.color_of[d], self.color_of[into]
+            self.albedo_line(f"if ({d} < d{b}) {{ c{b} = c{a}; r{b} = r{a}; }}")
+
+    def empty_id(self, acc: str) -> None:
+        """A marked line declaring the pick id of a running minimum."""
+        if self.tracks_ids():
+            self.id_line(f"float i{acc[1:]} = 0.0;")
+            self.id_of[acc] = acc[1:]
 
     def empty_surface(self, acc: str) -> None:
         """A marked line declaring the surface of a running minimum."""
@@ -377,6 +421,7 @@ class _Emitter:
         for out in (self.lines, self.ray_lines):
             out += [f"  float {acc} = {EMPTY_DISTANCE:.1e};", f"  float {cut} = {EMPTY_DISTANCE:.1e};"]
         self.empty_surface(acc)
+        self.empty_id(acc)
         self.group([(n, b) for n, b in placed if b is not None], acc, cut)
         return self.fold(free + [acc], "opUnion")
 
@@ -401,8 +446,7 @@ class _Emitter:
             for n, _ in items:
                 d = self.node(n)
                 if d is not None:
-                    if self.colors:
-                        self.surface_of(d, acc)
+                    self.surface_of(d, acc)
                     for out in (self.lines, self.ray_lines):
                         out.append(f"  {acc} = min({acc}, {d});")
             return
@@ -494,7 +538,7 @@ class _Emitter:
             self.assemblies[key] = None
             return None
         name = self.assemblies[key] = f"asm{len(self.functions)}"
-        lines = [line for line in body if _ALBEDO_MARK not in line]
+        lines = [line for line in body if _ALBEDO_MARK not in line and _ID_MARK not in line]
         head: list[str] = []
         if not self.spatial:
             # uniform programs: the assembly's values are copied once per map() into a private
@@ -514,7 +558,8 @@ class _Emitter:
         if self.colors:
             k = self.color_of[ret]
             src += [f"void {name}Surface(vec3 p, out vec4 c, out float r)", "{",
-                    *[line.replace(_ALBEDO_MARK, "") for line in body], f"  c = c{k};", f"  r = r{k};", "}"]
+                    *[line.replace(_ALBEDO_MARK, "") for line in body if _ID_MARK not in line],
+                    f"  c = c{k};", f"  r = r{k};", "}"]
         self.functions.append("\n".join(src) + "\n")
         return name
 
@@ -533,8 +578,11 @@ class _Emitter:
         k = self.slot((sigma, 0.0, 0.0, 0.0))
         q = f"opTransform(p, scene.v[{base}], scene.v[{base + 1}], scene.v[{base + 2}])"
         if inst.modifier is not None:
-            return self.modified(inst, fn, q, k)
+            d = self.modified(inst, fn, q, k)
+            self.own_id(inst, d)
+            return d
         d = self.var(f"{fn}({q}) * scene.v[{k}].x")
+        self.own_id(inst, d)
         if self.colors:
             self.albedo_line(f"vec4 c{d[1:]}; float r{d[1:]}; {fn}Surface({q}, c{d[1:]}, r{d[1:]});")
             self.color_of[d] = d[1:]
@@ -692,8 +740,12 @@ class _Emitter:
                 continue
             b = bound(inst)
             centre, radius = (b[0], b[1]) if b is not None else (inst.matrix[:3, 3], UNBOUNDED_RADIUS)
+            pick = 0.0
+            if self.tracks_ids():
+                self.id_names.append(inst.name)
+                pick = float(len(self.id_names))
             records.append((np.asarray(centre, dtype=np.float64), float(radius), inv, sigma,
-                            b is not None and radius < UNBOUNDED_RADIUS and _has_surface(inst)))
+                            b is not None and radius < UNBOUNDED_RADIUS and _has_surface(inst), pick))
         if not records:
             return None
         groups = _spatial_groups(records, INSTANCE_GROUP)
@@ -713,14 +765,14 @@ class _Emitter:
             self.table.append((*centre, radius))
             self.table.append((float(at), float(len(g)), float(any(records[i][4] for i in g)), 0.0))
             at += INSTANCE_TEXELS * len(g)
-        for g in groups:  # instance records: its sphere, the rows of its inverse placement, sigma_min
+        for g in groups:  # instance records: its sphere, the rows of its inverse placement, sigma_min and pick id
             for i in g:
-                centre, radius, inv, sigma, _ = records[i]
+                centre, radius, inv, sigma, _, pick = records[i]
                 self.table_points.append(len(self.table))
                 self.table.append((*centre, radius))
                 self.table_rows += [len(self.table), len(self.table) + 1, len(self.table) + 2]
                 self.table += [tuple(row) for row in inv[:3]]
-                self.table.append((sigma, 0.0, 0.0, 0.0))
+                self.table.append((sigma, pick, 0.0, 0.0))
         acc = f"d{self.counter}"
         n = self.counter
         self.counter += 1
@@ -744,8 +796,11 @@ class _Emitter:
                 f"      float e{n} = {fn}({q}) * dataFetch(k + 4).x;"]
         tail = [f"      {acc} = min({acc}, e{n});", "    }", "  }"]
         self.empty_surface(acc)
+        self.empty_id(acc)
         for out in (self.lines, self.ray_lines):
             out += head
+        if self.tracks_ids():
+            self.id_line(f"  if (e{n} < {acc}) {{ i{acc[1:]} = dataFetch(k + 4).y; }}")
         if self.colors:
             self.albedo_line(f"  if (e{n} < {acc}) {{ {fn}Surface({q}, c{acc[1:]}, r{acc[1:]}); }}")
         for out in (self.lines, self.ray_lines):
@@ -1009,7 +1064,7 @@ _DATA_FILES = (["op_transform.glsl"] + [f for f, _ in _PRIMITIVE_GLSL.values()]
 
 def _header(shadows: bool, entry: str, alg_n: int, method: str, algebraic: bool = False,
             shared_start: bool = False, normal_method: str = normals.DEFAULT_NORMAL_METHOD,
-            albedo_out: bool = False, ao: bool = False, lamps: frozenset = ALL_LAMPS) -> str:
+            albedo_out: bool = False, ao: bool = False, lamps: frozenset = ALL_LAMPS, ids: bool = False) -> str:
     stencil = normals.glsl_define(normal_method, float_literal) if entry == "trace" else ""
     stencil += _lamp_defines(lamps) if entry == "trace" else ""
     return ("// Generated constants.\n"
@@ -1020,7 +1075,8 @@ def _header(shadows: bool, entry: str, alg_n: int, method: str, algebraic: bool 
             f"#define SDF_FIRST_APART {int(not algebraic)}\n"
             f"#define SDF_ISOTROPIC {int(not algebraic)}  // map() bounds the distance to the nearest surface\n"
             f"#define SDF_SHARED_START {int(shared_start and not algebraic and entry == 'trace')}\n"
-            f"#define SDF_ALBEDO_OUT {int(albedo_out and entry == 'trace')}\n" + stencil)
+            f"#define SDF_ALBEDO_OUT {int(albedo_out and entry == 'trace')}\n"
+            f"#define SDF_ID_OUT {int(ids and albedo_out and entry == 'trace')}\n" + stencil)
 
 
 def default_surface() -> str:
@@ -1039,11 +1095,13 @@ def _typedef(slots: int) -> str:
 
 def _generate_data(tree: SceneTree, entry: str, shadows: bool, step_method: str, cull: bool,
                    shared_start: bool, normal_method: str, albedo_out: bool, ao: bool = False,
-                   lamps: frozenset = ALL_LAMPS) -> Program:
+                   lamps: frozenset = ALL_LAMPS, ids: bool = False) -> Program:
     """The data-driven program: a fixed source, the tree in its texels
     (instances placed copy by copy: the interpreter's code is data anyway)."""
     if has_modifiers(tree):
         raise tree_data.DataError("the data-driven evaluator holds no modifiers (mirror, array, round ...)")
+    if ids:
+        raise tree_data.DataError("the data-driven evaluator gives no object ids (picking, the Object Index pass)")
     # a read's tree is encoded once however many programs draw it (the viewport's preview and
     # full passes: at 10,000 objects each encoding took over a second)
     encoded = tree.__dict__.setdefault("_encoded", {})
@@ -1077,7 +1135,7 @@ def generate(tree: SceneTree, entry: str = "trace", shadows: bool = False, value
              step_method: str = DEFAULT_STEP_METHOD, cull: bool = False, frame: np.ndarray | None = None,
              shared_start: bool = False, normal_method: str = normals.DEFAULT_NORMAL_METHOD,
              albedo_out: bool = False, ao: bool = False, origin=(0.0, 0.0, 0.0),
-             lamps: frozenset = ALL_LAMPS) -> Program:
+             lamps: frozenset = ALL_LAMPS, ids: bool = False) -> Program:
     """Generate the shader for a tree. ``entry`` is ``'trace'`` (the renderer)
     or ``'probe'`` (evaluates map at points, for tests and diagnostics);
     ``shadows`` adds the Sun lamps' shadows (a structural choice);
@@ -1099,7 +1157,10 @@ def generate(tree: SceneTree, entry: str = "trace", shadows: bool = False, value
     (core/rebase.py: the camera's position), which only constant programs
     fold: the others re-base their values per view; ``lamps`` the lamp
     kinds the shader lights with (ALL_LAMPS; core/frame.py Lighting.kinds):
-    the others' code is left out."""
+    the others' code is left out; ``ids`` (with ``albedo_out``) makes the
+    albedo output's alpha the pick id of the pixel centre's surface: the
+    top-level leaf or instance whose weight dominates there, 1-based in
+    Program.id_names, 0 on a miss (click-to-select, the Object Index pass)."""
     if entry not in ("trace", "probe"):
         raise ValueError(f"unknown shader entry {entry!r}")
     if values not in VALUE_VARIANTS:
@@ -1108,13 +1169,15 @@ def generate(tree: SceneTree, entry: str = "trace", shadows: bool = False, value
         raise ValueError(f"unknown normal method {normal_method!r}")
     if values == "data":  # one fixed source for every view: nothing folded
         return _generate_data(tree, entry, shadows, step_method, cull, shared_start, normal_method, albedo_out, ao,
-                              lamps)
+                              lamps, ids)
     tree = shareable(tree)
     origin = np.asarray(origin, dtype=np.float64).reshape(3) if values == "constant" else np.zeros(3)
     # grouping by position would make moving an object a structural change:
     # uniform programs group in tree order, so a drag never recompiles
     surfaces = sorted(set(resolved_surfaces(tree)))
-    em = _Emitter(entry, cull=cull, spatial=values == "constant", colors=entry == "trace" and len(surfaces) > 1)
+    ids = ids and albedo_out and entry == "trace"
+    em = _Emitter(entry, cull=cull, spatial=values == "constant", colors=entry == "trace" and len(surfaces) > 1,
+                  ids=ids)
     em.origin = origin
     effective_step_method(False, step_method)  # refuses an unknown method before any work
     ret = em.union(tree.roots) or f"{EMPTY_DISTANCE:.1e}"
@@ -1136,13 +1199,13 @@ def generate(tree: SceneTree, entry: str = "trace", shadows: bool = False, value
     map_src = "\n".join(
         ["// Generated scene distance bound (see addon/core/codegen.py).",
          "float map(vec3 p)", "{"]
-        + em.asm_loads + [line for line in em.lines if _ALBEDO_MARK not in line]
+        + em.asm_loads + [line for line in em.lines if _ALBEDO_MARK not in line and _ID_MARK not in line]
         + [f"  return {ret};", "}", ""]
     )
     if entry == "trace":
         if em.colors and ret in em.color_of:
             k = em.color_of[ret]
-            surface_body = ([line.replace(_ALBEDO_MARK, "") for line in em.lines]
+            surface_body = ([line.replace(_ALBEDO_MARK, "") for line in em.lines if _ID_MARK not in line]
                             + [f"  return Surface(c{k}.rgb, c{k}.a, r{k});"])
         elif single is not None:
             surface_body = [f"  return Surface(scene.v[{single}].rgb, scene.v[{single}].a, scene.v[{single + 1}].x);"]
@@ -1151,6 +1214,12 @@ def generate(tree: SceneTree, entry: str = "trace", shadows: bool = False, value
         map_src += "\n".join([
             "// Generated surface at a point: albedo and material, blended as the distances are (see",
             "// addon/core/codegen.py).", "Surface sceneSurface(vec3 p)", "{", *surface_body, "}", ""])
+        if ids:
+            id_body = em.asm_loads + [line.replace(_ID_MARK, "") for line in em.lines if _ALBEDO_MARK not in line]
+            map_src += "\n".join([
+                "// Generated pick id at a point: the top-level part whose weight dominates (see",
+                "// addon/core/codegen.py).", "float sceneId(vec3 p)", "{", *id_body,
+                f"  return {em.id_var(ret)};", "}", ""])
         # mapRay(p, v): the step along direction v; equal to map(p) unless
         # algebraic surfaces step with their directional estimators
         if em.algebraic:
@@ -1181,7 +1250,7 @@ def generate(tree: SceneTree, entry: str = "trace", shadows: bool = False, value
     parts += [f"// ---- {name}\n{read_glsl(name)}" for name in tail]
     method = effective_step_method(bool(em.algebraic), step_method)
     parts.insert(0, _header(shadows, entry, alg_n_used, method, bool(em.algebraic), shared_start, normal_method,
-                            albedo_out, ao, lamps))
+                            albedo_out, ao, lamps, ids))
     fragment = "\n".join(parts)
     if values == "constant":
         fragment = fold_constants(fragment, values_array)
@@ -1199,7 +1268,7 @@ def generate(tree: SceneTree, entry: str = "trace", shadows: bool = False, value
     return Program(entry, typedef, fragment, vertex, includes + tuple(tail), values_array, key, values,
                    method if entry == "trace" else "", folded,
                    shared_start and entry == "trace" and not em.algebraic, albedo_out and entry == "trace",
-                   origin.copy(), scene_data, texture)
+                   origin.copy(), scene_data, texture, tuple(em.id_names) if ids else None)
 
 
 def shareable(tree: SceneTree) -> SceneTree:

@@ -244,3 +244,18 @@ def pack_frame(
     # GLSL matrices are column-major: upload the transpose's rows.
     parts = [m.T.reshape(-1) for m in mats] + [np.asarray(v, dtype=np.float64) for v in vecs]
     return np.concatenate(parts).astype(np.float32)
+
+
+def pick_projection(projection, width: int, height: int, x: float, y: float) -> np.ndarray:
+    """The projection that draws the pixel at ``(x, y)`` of a ``width`` x
+    ``height`` view (pixels from the bottom left) as a whole 1 x 1 view: its
+    centre's ray is that pixel centre's, and a pixel's footprint is unchanged.
+    (The clip-space scale and shift of a pick matrix, applied after the
+    projection so that it holds for perspective and orthographic views.)"""
+    cx = 2.0 * (x + 0.5) / width - 1.0
+    cy = 2.0 * (y + 0.5) / height - 1.0
+    pick = np.array([[width, 0.0, 0.0, -width * cx],
+                     [0.0, height, 0.0, -height * cy],
+                     [0.0, 0.0, 1.0, 0.0],
+                     [0.0, 0.0, 0.0, 1.0]])
+    return pick @ np.asarray(projection, dtype=np.float64)

@@ -63,6 +63,8 @@ class RenderResult:
     variant: str = ""  # the program's value variant (codegen.choose_variant)
     block_steps: Optional[np.ndarray] = None  # each pixel's share of its block ray's steps (bakes)
     albedo: Optional[np.ndarray] = None  # the pixel centre's albedo, (H, W, 3), zero on a miss (bakes)
+    ids: Optional[np.ndarray] = None  # the pixel centre's pick id, (H, W) int32, 0 on a miss (Program.id_names)
+    object_index: Optional[np.ndarray] = None  # Cycles' Object Index pass: the hit object's pass_index (bakes)
 
     def mean_steps(self) -> float:
         """Field evaluations per pixel of the pixel-centre rays, block rays included."""
@@ -440,6 +442,7 @@ class Renderer:
             variant=program.variant,
             block_steps=stats[..., 1],
             albedo=out[3][..., :3] if program.albedo_out else None,
+            ids=np.rint(out[3][..., 3]).astype(np.int32) if program.id_names is not None else None,
         )
 
     def accumulate(self, framebuffer, size: tuple[int, int], source: gpu.types.GPUTexture, scale: float,
