@@ -107,6 +107,31 @@ def test_object_index_pass_names_the_surface_hit(builder, ext_mod):
         bpy.data.collections.remove(coll)
 
 
+def test_object_index_through_culled_groups(builder, ext_mod):
+    """24 balls in one union, culled by bounding spheres (each group keeps
+    the id of the nearest of its members): the Object Index pass against
+    the oracle, with culling on, as with it off."""
+    parts = []
+    for i in range(24):
+        x, y = i % 6, i // 6
+        ball = builder.empty(f"Grid ball {i}", "PRIMITIVE", location=(0.8 * x - 2.0, 0.8 * y - 1.2, 0.1 * (i % 3)),
+                             primitive="SPHERE", radius=0.3 + 0.03 * (i % 4))
+        ball.pass_index = 40 + i
+        parts.append((ball, None))
+    builder.camera((0.6, -5.0, 4.5), scenes_ref.look_at((0.6, -5.0, 4.5), (0, 0, 0)), lens=45, width=160, height=120)
+    builder.update()
+    parts = [(o, scenes_ref.prim(o)) for o, _ in parts]
+    tree = ref.Op("UNION", [p for _, p in parts])
+    expected, decidable = _expected(builder, tree, parts, 160, 120)
+    render_scene = ext_mod("addon.blender.bake").render_scene
+    for culling in (True, False):
+        builder.scene.sdf.culling = culling
+        result, _ = render_scene(builder.scene, samples=1, object_index=True)
+        assert len(np.unique(expected[decidable & (expected > 0)])) == 24
+        wrong = decidable & (result.object_index != expected)
+        assert wrong.sum() == 0, (culling, wrong.sum())  # measured 0 both ways
+
+
 def test_pick_selects_the_object_under_the_pixel(builder, ext_mod):
     """pick() at pixels of the scene camera's view names the part the
     oracle says is there, and nothing on the sky; select_object selects it

@@ -295,3 +295,32 @@ def test_the_sdf_engine_has_its_passes_panel_and_blenders_shared_panels(builder,
     finally:
         engine.register()
     render.engine = "SDF_RENDER"
+
+
+def test_gizmo_drags_blend_and_radius_along_the_object(builder, ext_mod):
+    """The gizmo group is registered; its arrow (the gizmo's Z axis) runs
+    along the object's X axis from its origin: for an operation's Blend
+    in world units (scale ignored), for a primitive's Radius in the
+    object's own (so a sphere's arrow of length Radius ends on its
+    surface); objects with neither get none."""
+    from mathutils import Vector
+
+    gizmos = ext_mod("addon.blender.gizmos")
+    assert "bl_rna" in gizmos.SDF_GGT_values.__dict__  # registered
+    op = builder.empty("Giz op", "OPERATION", location=(1, 2, 3), rotation=(0, 0, 0.5), scale=(2, 2, 2),
+                       operation="UNION", blend=0.3)
+    ball = builder.empty("Giz ball", "PRIMITIVE", location=(-1, 0, 0), rotation=(0.3, 0, 0), scale=(1.5, 1.5, 1.5),
+                         primitive="SPHERE", radius=0.8)
+    box = builder.empty("Giz box", "PRIMITIVE", primitive="BOX")
+    builder.update()
+    prop, m = gizmos.gizmo_target(op)
+    assert prop == "blend"
+    tip = m @ Vector((0, 0, op.sdf.blend))
+    expected = np.array(op.matrix_world.translation) + op.sdf.blend * np.array([np.cos(0.5), np.sin(0.5), 0.0])
+    np.testing.assert_allclose(np.array(tip), expected, atol=1e-6)
+    prop, m = gizmos.gizmo_target(ball)
+    assert prop == "radius"
+    tip = np.array(m @ Vector((0, 0, ball.sdf.radius)))
+    # on the sphere's surface: 1.5 * 0.8 from its centre, along its X axis (world X, rotated about X)
+    np.testing.assert_allclose(tip, [-1 + 1.5 * 0.8, 0, 0], atol=1e-6)
+    assert gizmos.gizmo_target(box) is None and gizmos.gizmo_target(None) is None

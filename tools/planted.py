@@ -443,4 +443,18 @@ MUTATIONS = [
       "        v = self.slot((float(mod.amount), extent, 1.0, float(int(mod.axis))))", ("core/test_modifiers.py",)),
     M("assembly-values-not-copied", "addon/core/codegen.py", "        + em.asm_loads + [line for line in em.lines",
       "        + [line for line in em.lines", ("core/test_generated_code.py",)),
+    # object ids: the Object Index pass and click-to-select (tests/test_pick.py)
+    M("pick-id-of-the-lighter-operand", "addon/core/codegen.py",
+      "{fn.replace('op', 'weight', 1)}({a}, {b}{extra}) < 0.5 ? \"", "{fn.replace('op', 'weight', 1)}({a}, {b}{extra}) >= 0.5 ? \"",
+      ("test_pick.py",)),
+    M("pick-running-minimum-keeps-first-id", "addon/core/codegen.py",
+      '            self.id_line(f"if ({d} < {into}) {{ i{into[1:]} = {self.id_var(d)}; }}")', "            pass",
+      ("test_pick.py",)),
+    M("pick-instance-ids-not-in-table", "addon/core/codegen.py", "                self.table.append((sigma, pick, 0.0, 0.0))",
+      "                self.table.append((sigma, 0.0, 0.0, 0.0))", ("test_pick.py",)),
+    M("pick-projection-shifted-the-wrong-way", "addon/core/frame.py", "    pick = np.array([[width, 0.0, 0.0, -width * cx],",
+      "    pick = np.array([[width, 0.0, 0.0, width * cx],", ("test_pick.py",)),
+    M("pass-index-lookup-off-by-one", "addon/blender/bake.py", "        out[i + 1] = obj.pass_index if obj is not None else 0",
+      "        out[i] = obj.pass_index if obj is not None else 0", ("test_pick.py",)),
+    M("select-extend-ignored", "addon/blender/pick.py", "    if extend:\n", "    if False:\n", ("test_pick.py",)),
 ]
