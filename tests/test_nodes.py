@@ -711,3 +711,133 @@ def test_modifier_objects_give_their_node_twins_field(builder, ext_mod):
         assert lonely.sdf.kind == "MODIFIER"
     finally:
         bpy.data.node_groups.remove(tree)
+
+
+def _float_input(tree, name, default):
+    item = tree.interface.new_socket(name, in_out="INPUT", socket_type="NodeSocketFloat")
+    item.default_value = default
+    return item
+
+
+def test_group_inputs_set_values_per_use(builder, ext_mod):
+    """A group tree with Float inputs (its interface, read by a Group
+    Input node) feeding a sphere's radius and a union's blend: each Group
+    node using it gives its own values (the node's sockets follow the
+    interface), nested groups pass them on, and the field is the
+    reference's with those values. Uses with equal values share one
+    assembly's code; different values make one each."""
+    ball_tree, ball_out = _new_tree("Ball part")
+    pair_tree, pair_out = _new_tree("Ball pair")
+    top, top_out = _new_tree("Ball top")
+    try:
+        r_item = _float_input(ball_tree, "R", 0.4)
+        gi = ball_tree.nodes.new("NodeGroupInput")
+        ball = ball_tree.nodes.new("SDFNodeSphere")
+        ball.radius = 9.0  # overridden by the link
+        ball_tree.links.new(gi.outputs["R"], ball.inputs["Radius"])
+        ball_tree.links.new(ball.outputs[0], ball_out.inputs[0])
+
+        # the pair: two balls of one size, passed on from its own input, and a soft union of them
+        size_item = _float_input(pair_tree, "Size", 0.3)
+        blend_item = _float_input(pair_tree, "Blend", 0.1)
+        pgi = pair_tree.nodes.new("NodeGroupInput")
+        union = pair_tree.nodes.new("SDFNodeUnion")
+        pair_tree.links.new(pgi.outputs["Blend"], union.inputs["Blend"])
+        uses = []
+        for x in (-0.6, 0.6):
+            g = pair_tree.nodes.new("SDFNodeGroup")
+            g.node_tree = ball_tree
+            assert [s.name for s in g.inputs] == ["R"]  # the node follows the interface
+            pair_tree.links.new(pgi.outputs["Size"], g.inputs["R"])
+            xf = pair_tree.nodes.new("SDFNodeTransform")
+            xf.translation = (x, 0.0, 0.0)
+            pair_tree.links.new(g.outputs[0], xf.inputs[0])
+            uses.append(xf)
+        _link_in_order(pair_tree, uses, union.inputs[0])
+        pair_tree.links.new(union.outputs[0], pair_out.inputs[0])
+
+        top_union = top.nodes.new("SDFNodeUnion")
+        placed = []
+        for y, size, blend in ((-2.0, 0.5, 0.2), (2.0, 0.7, 0.0)):
+            g = top.nodes.new("SDFNodeGroup")
+            g.node_tree = pair_tree
+            g.inputs["Size"].default_value, g.inputs["Blend"].default_value = size, blend
+            xf = top.nodes.new("SDFNodeTransform")
+            xf.translation = (0.0, y, 0.0)
+            top.links.new(g.outputs[0], xf.inputs[0])
+            placed.append(xf)
+        single = top.nodes.new("SDFNodeGroup")  # the ball on its own: the interface's default radius
+        single.node_tree = ball_tree
+        lift = top.nodes.new("SDFNodeTransform")
+        lift.translation = (0.0, 0.0, 2.0)
+        top.links.new(single.outputs[0], lift.inputs[0])
+        _link_in_order(top, placed + [lift], top_union.inputs[0])
+        top.links.new(top_union.outputs[0], top_out.inputs[0])
+        owner = builder.empty("owner", "NODES")
+        owner.sdf.node_tree = top
+        read = _read(builder, ext_mod)
+        assert not read.problems, [str(p) for p in read.problems]
+        cpu, program = _map_cpu(ext_mod, read)
+
+        def pair_ref(y, size, blend):
+            balls = [ref.Prim("SPHERE", dict(radius=size), _trs((x, y, 0.0), (0, 0, 0), (1, 1, 1)))
+                     for x in (-0.6, 0.6)]
+            return ref.Op("UNION", balls, blend)
+
+        expected = ref.Op("UNION", [pair_ref(-2.0, 0.5, 0.2), pair_ref(2.0, 0.7, 0.0),
+                                    ref.Prim("SPHERE", dict(radius=0.4), _trs((0, 0, 2.0), (0, 0, 0), (1, 1, 1)))])
+        pts = np.random.default_rng(4).uniform(-3.0, 3.0, size=(40, 3))
+        np.testing.assert_allclose([cpu.call("map", p) for p in pts], ref.scene_eval(expected, pts)[0],
+                                   rtol=1e-5, atol=1e-5)
+        # three radii (0.5, 0.7, 0.4): three ball assemblies, each used where its value is, two
+        # pairs, and the top tree the object draws
+        assert program.fragment_source.count("// Generated: an assembly") == 3 + 2 + 1
+        placed_groups = [n for n in top.nodes if n.bl_idname == "SDFNodeGroup" and n.node_tree == pair_tree]
+        placed_groups[1].inputs["Size"].default_value = 0.5
+        placed_groups[1].inputs["Blend"].default_value = 0.2
+        _, program = _map_cpu(ext_mod, _read(builder, ext_mod))
+        assert program.fragment_source.count("// Generated: an assembly") == 2 + 1 + 1  # equal values: shared
+
+        # an input removed from the interface leaves the nodes using the tree
+        pair_tree.interface.remove(blend_item)
+        assert [s.name for s in placed_groups[0].inputs] == ["Size"]
+        # a value linked from anything but a Group Input is reported on the node, and its own value used
+        other = ball_tree.nodes.new("SDFNodeSphere")
+        for link in list(ball.inputs["Radius"].links):
+            ball_tree.links.remove(link)
+        ball_tree.links.new(other.outputs[0], ball.inputs["Radius"])
+        read = _read(builder, ext_mod)
+        assert any("Radius: only a Group Input can set a value" in str(p) for p in read.problems)
+    finally:
+        for t in (top, pair_tree, ball_tree):
+            bpy.data.node_groups.remove(t)
+
+
+def test_group_input_values_animate(builder, ext_mod):
+    """A keyframed value on a Group node's input changes the part with the
+    frame, as any node value does."""
+    part, part_out = _new_tree("Anim part")
+    top, top_out = _new_tree("Anim top")
+    try:
+        _float_input(part, "R", 0.5)
+        gi = part.nodes.new("NodeGroupInput")
+        ball = part.nodes.new("SDFNodeSphere")
+        part.links.new(gi.outputs["R"], ball.inputs["Radius"])
+        part.links.new(ball.outputs[0], part_out.inputs[0])
+        g = top.nodes.new("SDFNodeGroup")
+        g.node_tree = part
+        top.links.new(g.outputs[0], top_out.inputs[0])
+        socket = g.inputs["R"]
+        socket.default_value = 0.5
+        socket.keyframe_insert("default_value", frame=1)
+        socket.default_value = 1.25
+        socket.keyframe_insert("default_value", frame=9)
+        owner = builder.empty("owner", "NODES")
+        owner.sdf.node_tree = top
+        for frame, radius in ((1, 0.5), (9, 1.25)):
+            builder.scene.frame_set(frame)
+            cpu, _ = _map_cpu(ext_mod, _read(builder, ext_mod))
+            assert abs(cpu.call("map", np.array([0.0, 0.0, 3.0])) - (3.0 - radius)) < 1e-5
+    finally:
+        for t in (top, part):
+            bpy.data.node_groups.remove(t)

@@ -457,4 +457,15 @@ MUTATIONS = [
     M("pass-index-lookup-off-by-one", "addon/blender/bake.py", "        out[i + 1] = obj.pass_index if obj is not None else 0",
       "        out[i] = obj.pass_index if obj is not None else 0", ("test_pick.py",)),
     M("select-extend-ignored", "addon/blender/pick.py", "    if extend:\n", "    if False:\n", ("test_pick.py",)),
+    # group inputs (tests/test_nodes.py)
+    M("group-uses-share-code-whatever-their-values", "addon/blender/read_nodes.py",
+      '        key = (sub.name, self.label if uses_objects(sub) else "", tuple(sorted(values.items())))',
+      '        key = (sub.name, self.label if uses_objects(sub) else "")', ("test_nodes.py",)),
+    M("group-input-link-ignored", "addon/blender/read_nodes.py", "        if socket is not None and socket.is_linked:\n",
+      "        if False:\n", ("test_nodes.py",)),
+    M("group-nodes-miss-interface-changes", "addon/blender/nodes.py",
+      "        _sync_users(self)  # the interface", "        pass  # the interface", ("test_nodes.py",)),
+    M("nested-group-value-not-passed-on", "addon/blender/read_nodes.py",
+      "            fed = self.fed(node, socket) if socket.is_linked else None", "            fed = None",
+      ("test_nodes.py",)),
 ]

@@ -20,6 +20,12 @@ TREE = "SDFNodeTree"
 # a node's surface (Node.color is Blender's own: the node's background)
 SURFACE_NAMES = ("surface_color", "specular", "roughness")
 SOCKET = "SDFSocketShape"
+# A value a link can set: a Float input socket beside the node's property
+# (its identifier the property's name), which a Group Input feeds
+VALUE_SOCKET = "NodeSocketFloat"
+# the values of this kind on any node: every scalar length or factor
+LINKABLE = ("radius", "minor_radius", "height", "rounding", "blend", "amount", "scale", "power", "bailout",
+            "lipschitz", "bound_radius")
 
 # problems of the last read, by (tree name, node name): drawn on the node
 _problems: dict[tuple[str, str], list[str]] = {}
@@ -37,6 +43,51 @@ def node_problems(tree_name: str, node_name: str) -> list[str]:
     return _problems.get((tree_name, node_name), [])
 
 
+def value_socket(node, name: str):
+    """The input socket through which a link sets the value ``name``, or None."""
+    for socket in node.inputs:
+        if socket.identifier == name and socket.bl_idname.startswith(VALUE_SOCKET):
+            return socket
+    return None
+
+
+def group_inputs(tree) -> list:
+    """A tree's interface inputs (the Group Input node's sockets), in order."""
+    return [item for item in tree.interface.items_tree
+            if item.item_type == "SOCKET" and item.in_out == "INPUT"]
+
+
+def sync_group_sockets(node) -> None:
+    """Give a Group node one input per input of its tree's interface (by
+    identifier, in the interface's order); a new one starts at the
+    interface's default. Changes nothing where they already agree."""
+    tree = node.node_tree
+    wanted = [item for item in group_inputs(tree) if item.socket_type.startswith(VALUE_SOCKET)] \
+        if tree is not None else []
+    ids = [item.identifier for item in wanted]
+    for socket in [s for s in node.inputs if s.identifier not in ids]:
+        node.inputs.remove(socket)
+    for i, item in enumerate(wanted):
+        socket = next((s for s in node.inputs if s.identifier == item.identifier), None)
+        if socket is None:
+            socket = node.inputs.new(VALUE_SOCKET, item.name, identifier=item.identifier)
+            socket.default_value = item.default_value
+        elif socket.name != item.name:
+            socket.name = item.name
+        at = list(node.inputs).index(socket)
+        if at != i:
+            node.inputs.move(at, i)
+
+
+def _sync_users(tree) -> None:
+    for other in bpy.data.node_groups:
+        if other.bl_idname != TREE:
+            continue
+        for node in other.nodes:
+            if node.bl_idname == "SDFNodeGroup" and node.node_tree == tree:
+                sync_group_sockets(node)
+
+
 class SDFNodeTree(bpy.types.NodeTree):
     """A signed distance field built from nodes"""
 
@@ -44,7 +95,13 @@ class SDFNodeTree(bpy.types.NodeTree):
     bl_label = "SDF Node Editor"
     bl_icon = "MESH_UVSPHERE"
 
+    @classmethod
+    def valid_socket_type(cls, idname: str) -> bool:
+        """Group inputs are numbers (a shape enters a group through its nodes)."""
+        return idname.startswith(VALUE_SOCKET)
+
     def update(self) -> None:
+        _sync_users(self)  # the interface may have changed: the Group nodes using this tree follow
         _redraw(self, bpy.context)
 
 
@@ -75,15 +132,31 @@ class _SDFNode:
         for message in node_problems(tree.name, self.name):
             layout.label(text=message, icon="ERROR")
 
+    def draw_value(self, layout, name: str) -> None:
+        """A value's field, or where a link sets it, what feeds it."""
+        socket = value_socket(self, name)
+        if socket is not None and socket.is_linked:
+            source = socket.links[0].from_socket if socket.links else None
+            layout.label(text=f"{socket.name}: {source.name if source is not None else 'linked'}", icon="LINKED")
+        else:
+            layout.prop(self, name)
+
+    def init_values(self) -> None:
+        """The input sockets through which links set this node's values."""
+        for name in self.value_names:
+            if name in LINKABLE:
+                socket = self.inputs.new(VALUE_SOCKET, self.bl_rna.properties[name].name, identifier=name)
+                socket.hide_value = True  # the node's own field shows the value
+
     def draw_buttons(self, context, layout) -> None:
         for name in self.value_names:
-            layout.prop(self, name)
+            self.draw_value(layout, name)
         self.draw_problems(layout)
 
     def draw_buttons_ext(self, context, layout) -> None:
         """The sidebar: the values, then the surface where the node has one."""
         for name in self.value_names:
-            layout.prop(self, name)
+            self.draw_value(layout, name)
         for name in SURFACE_NAMES:
             if hasattr(self, name):
                 layout.prop(self, name)
@@ -139,6 +212,7 @@ def _primitive_class(shape: str, label: str, tip: str) -> type:
 
     def init(self, context) -> None:
         self.outputs.new(SOCKET, "Shape")
+        self.init_values()
 
     d["init"] = init
     _surface_props(d)
@@ -161,6 +235,7 @@ def _operation_class(op: str, label: str, tip: str) -> type:
     def init(self, context) -> None:
         self.inputs.new(SOCKET, "Shapes", use_multi_input=True)
         self.outputs.new(SOCKET, "Shape")
+        self.init_values()
 
     d["init"] = init
     _surface_props(d)
@@ -176,6 +251,7 @@ def _leaf_class(idname: str, label: str, tip: str, annotations: dict, values: tu
 
     def init(self, context) -> None:
         self.outputs.new(SOCKET, "Shape")
+        self.init_values()
 
     d["init"] = init
     _surface_props(d)
@@ -231,6 +307,7 @@ def _modifier_class(idname: str, label: str, kind: str, tip: str, annotations: d
     def init(self, context) -> None:
         self.inputs.new(SOCKET, "Shapes", use_multi_input=True)
         self.outputs.new(SOCKET, "Shape")
+        self.init_values()
 
     d["init"] = init
     return type(idname, (_SDFNode, bpy.types.Node), d)
@@ -338,15 +415,23 @@ def _other_sdf_tree(self, tree) -> bool:
     return tree.bl_idname == TREE and tree != self.id_data
 
 
+def _group_tree_changed(self, context) -> None:
+    sync_group_sockets(self)
+    _redraw(self, context)
+
+
 class SDFNodeGroup(_SDFNode, bpy.types.Node):
-    """Another SDF node tree, used as one part: however often it is used, its code is made once"""
+    """Another SDF node tree, used as one part, with values for its Group Input: however often it is used with
+    the same values, its code is made once"""
 
     bl_idname = "SDFNodeGroup"
     bl_label = "Group"
     value_names = ("node_tree",)
 
-    node_tree: PointerProperty(name="Node Tree", type=bpy.types.NodeTree, poll=_other_sdf_tree, update=_redraw,
-                               description="The SDF node tree this node draws, in this tree's coordinates")
+    node_tree: PointerProperty(name="Node Tree", type=bpy.types.NodeTree, poll=_other_sdf_tree,
+                               update=_group_tree_changed,
+                               description="The SDF node tree this node draws, in this tree's coordinates; its "
+                                           "Group Input's values are this node's inputs")
 
     def draw_label(self) -> str:
         return self.node_tree.name if self.node_tree is not None else "Group"
@@ -377,7 +462,7 @@ _CATEGORIES = [
     _Category("SDF_OPERATIONS", "Operations", items=[NodeItem(c.bl_idname) for c in OPERATION_NODES]),
     _Category("SDF_MODIFIERS", "Modifiers", items=[NodeItem(c.bl_idname) for c in MODIFIER_NODES]),
     _Category("SDF_PLACEMENT", "Placement", items=[NodeItem("SDFNodeTransform"), NodeItem("SDFNodeObjectInfo")]),
-    _Category("SDF_GROUP", "Group", items=[NodeItem("SDFNodeGroup")]),
+    _Category("SDF_GROUP", "Group", items=[NodeItem("SDFNodeGroup"), NodeItem("NodeGroupInput")]),
     _Category("SDF_OUTPUT", "Output", items=[NodeItem("SDFNodeOutput")]),
 ]
 

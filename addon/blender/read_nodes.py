@@ -4,7 +4,9 @@ tree's own coordinates, which each object drawing the tree places at its
 transform (an Instance), so many objects share one tree's code.
 
 Operands are the links into an operation's Shapes socket, top to bottom as
-the editor draws them; names never order anything. A Transform or Object
+the editor draws them; names never order anything. A value whose socket a
+Group Input feeds takes the value the Group node using the tree gives it
+(the interface's default in the tree an object draws). A Transform or Object
 Info node places what feeds it, so its matrix is carried down to the
 leaves. Reroutes pass through; a muted node passes its first input through
 (a muted primitive draws nothing), as Blender's own node trees do.
@@ -57,8 +59,12 @@ class TreeReader:
     Info nodes are relative to)."""
 
     def __init__(self, tree, owner_matrix: np.ndarray, depsgraph, label: str, parent: "TreeReader | None" = None,
-                 assemblies: Optional[dict] = None) -> None:
+                 assemblies: Optional[dict] = None, inputs: Optional[dict[str, float]] = None) -> None:
         self.tree = tree
+        # the Group Input's values, by interface identifier: the Group node's, else the defaults
+        self.inputs = {item.identifier: float(item.default_value) for item in sdf_nodes.group_inputs(tree)
+                       if hasattr(item, "default_value") and isinstance(item.default_value, (int, float))}
+        self.inputs.update(inputs or {})
         self.owner_inv = np.linalg.inv(owner_matrix) if abs(np.linalg.det(owner_matrix[:3, :3])) > 1e-30 \
             else np.eye(4)
         self.dg = depsgraph
@@ -80,6 +86,34 @@ class TreeReader:
     def report(self, node, message: str, fatal: bool = False) -> None:
         self.node_messages.setdefault(node.name, []).append(message)
         self.problems.append(Problem(f"{self.label} > {self.tree.name} > {node.name}", message, fatal))
+
+    def value(self, node, name: str) -> float:
+        """A node's value: what feeds its socket, else its property."""
+        socket = sdf_nodes.value_socket(node, name)
+        if socket is not None and socket.is_linked:
+            fed = self.fed(node, socket)
+            if fed is not None:
+                return fed
+        return float(getattr(node, name))
+
+    def fed(self, node, socket) -> Optional[float]:
+        """The number a link into ``socket`` gives (through reroutes): a
+        Group Input's value; None (reported) from anything else."""
+        link = next((k for k in socket.links if k.is_valid and not k.is_muted), None)
+        while link is not None and link.from_node.bl_idname == "NodeReroute":
+            link = next((k for k in link.from_node.inputs[0].links if k.is_valid and not k.is_muted), None)
+        if link is None:
+            return None
+        if link.from_node.bl_idname == "NodeGroupInput":
+            value = self.inputs.get(link.from_socket.identifier)
+            if value is not None and math.isfinite(value):
+                return value
+            self.report(node, f"{socket.name}: the group input it is linked to is not a number; the node's own "
+                              "value is used")
+            return None
+        self.report(node, f"{socket.name}: only a Group Input can set a value (linked from "
+                          f"{link.from_node.name}); the node's own value is used")
+        return None
 
     def roots(self) -> list[Node]:
         out = output_node(self.tree)
@@ -122,9 +156,10 @@ class TreeReader:
             return [] if shape is not None or not node.inputs else self.input(node, node.inputs[0], m)
         name = f"{self.tree.name} > {node.name}"
         if shape is not None:
-            prim = Primitive(name, shape, m, radius=float(getattr(node, "radius", 1.0)),
-                             size=tuple(float(v) for v in node.size), rounding=float(node.rounding),
-                             minor_radius=float(node.minor_radius), height=float(node.height), **_surface(node))
+            prim = Primitive(name, shape, m, radius=self.value(node, "radius"),
+                             size=tuple(float(v) for v in node.size), rounding=self.value(node, "rounding"),
+                             minor_radius=self.value(node, "minor_radius"), height=self.value(node, "height"),
+                             **_surface(node))
             problem = value_range_problem(prim)
             if problem is not None:
                 self.report(node, problem.message, fatal=True)
@@ -141,7 +176,7 @@ class TreeReader:
             if not kids:
                 self.report(node, f"{op.lower()} has no shapes linked into it")
                 return []
-            made = Operation(name, op, max(float(node.blend), 0.0), kids, **_surface(node))
+            made = Operation(name, op, max(self.value(node, "blend"), 0.0), kids, **_surface(node))
             for p in blend_problems(made):
                 self.report(node, p.message)
             return [made]
@@ -183,12 +218,13 @@ class TreeReader:
             self.report(node, "algebraic surfaces cannot be modified (their estimators take world points); "
                               "it draws nothing", fatal=True)
             return []
-        values = SimpleNamespace(modifier=kind, modifier_amount=getattr(node, "amount", 0.0),
+        amount = self.value(node, "amount") if hasattr(node, "amount") else 0.0
+        values = SimpleNamespace(modifier=kind, modifier_amount=amount,
                                  modifier_axes=getattr(node, "axes", (True, False, False)),
                                  modifier_size=getattr(node, "size", (0.0, 0.0, 0.0)),
                                  modifier_count=getattr(node, "count", 1),
-                                 modifier_scale=getattr(node, "scale", 1.0),
-                                 modifier_rate=getattr(node, "amount", 0.0),
+                                 modifier_scale=self.value(node, "scale") if hasattr(node, "scale") else 1.0,
+                                 modifier_rate=amount,
                                  modifier_axis=getattr(node, "axis", "Z"),
                                  modifier_offset=getattr(node, "offset", (0.0, 0.0, 0.0)))
         try:
@@ -198,9 +234,31 @@ class TreeReader:
             return []
         return [Instance(name, m, Assembly(name, kids), modifier=modifier)]
 
+    def group_values(self, node, sub) -> dict[str, float]:
+        """The values a Group node gives its tree's Group Input, by
+        interface identifier: each input's link (from this tree's own Group
+        Input), else the node's field, else the interface's default."""
+        out = {}
+        for item in sdf_nodes.group_inputs(sub):
+            if not item.socket_type.startswith(sdf_nodes.VALUE_SOCKET):
+                self.report(node, f"group input '{item.name}' is not a number: SDF groups take Float inputs; it "
+                                  "is left at its default")
+                continue
+            socket = next((s for s in node.inputs if s.identifier == item.identifier), None)
+            if socket is None:
+                continue  # not synced yet: the interface's default
+            fed = self.fed(node, socket) if socket.is_linked else None
+            value = fed if fed is not None else float(socket.default_value)
+            if not math.isfinite(value):
+                self.report(node, f"{socket.name}: not a finite number; the default is used")
+                continue
+            out[item.identifier] = value
+        return out
+
     def group(self, node, name: str, m: np.ndarray) -> list[Node]:
-        """A group node: its tree as an Assembly (read once per read, however
-        often it is used), placed by the transforms above it."""
+        """A group node: its tree as an Assembly (read once per read and
+        set of input values, however often it is used), placed by the
+        transforms above it."""
         sub = node.node_tree
         if sub is None:
             self.report(node, "no node tree: choose the tree the group draws")
@@ -209,9 +267,10 @@ class TreeReader:
             chain = " > ".join(self.stack[self.stack.index(sub.name):] + [sub.name])
             self.report(node, f"a cycle through groups ({chain}): it draws nothing")
             return []
-        key = (sub.name, self.label if uses_objects(sub) else "")
+        values = self.group_values(node, sub)
+        key = (sub.name, self.label if uses_objects(sub) else "", tuple(sorted(values.items())))
         if key not in self.assemblies:
-            reader = TreeReader(sub, self.owner_matrix, self.dg, self.label, parent=self)
+            reader = TreeReader(sub, self.owner_matrix, self.dg, self.label, parent=self, inputs=values)
             roots = reader.roots()
             self.assemblies[key] = Assembly(f"node tree {sub.name}", roots) if roots else None
         assembly = self.assemblies[key]
@@ -226,15 +285,16 @@ def _algebraic(reader: TreeReader, node, name: str, m: np.ndarray) -> Optional[A
     except PolynomialError as exc:
         reader.report(node, f"polynomial: {exc}", fatal=True)
         return None
-    return Algebraic(name, m, poly, bound_radius=float(node.bound_radius), mode=node.mode, estimator=node.estimator,
+    return Algebraic(name, m, poly, bound_radius=reader.value(node, "bound_radius"), mode=node.mode,
+                     estimator=node.estimator,
                      taylor_lambda=float(node.taylor_lambda), taylor_r0=float(node.taylor_r0),
                      taylor_iterations=int(node.taylor_iterations), **_surface(node))
 
 
 def _mandelbulb(reader: TreeReader, node, name: str, m: np.ndarray) -> Optional[Fractal]:
     try:
-        return Fractal(name, m, "MANDELBULB", power=float(node.power), iterations=int(node.iterations),
-                       bailout=float(node.bailout), **_surface(node))
+        return Fractal(name, m, "MANDELBULB", power=reader.value(node, "power"), iterations=int(node.iterations),
+                       bailout=reader.value(node, "bailout"), **_surface(node))
     except ValueError as exc:  # values set from Python past the properties' limits
         reader.report(node, str(exc).split(": ", 1)[-1], fatal=True)
         return None
@@ -242,7 +302,7 @@ def _mandelbulb(reader: TreeReader, node, name: str, m: np.ndarray) -> Optional[
 
 def _custom(reader: TreeReader, node, name: str, m: np.ndarray) -> Optional[Custom]:
     found: list[Problem] = []
-    made = read_scene.user_code_leaf(name, node.text, float(node.lipschitz), m, _surface(node), found)
+    made = read_scene.user_code_leaf(name, node.text, reader.value(node, "lipschitz"), m, _surface(node), found)
     reader.leaf_problems(node, found)
     return made
 
