@@ -97,7 +97,7 @@ def test_object_index_pass_names_the_surface_hit(builder, ext_mod):
         for inst in [o for o, _ in parts if o.instance_type == "COLLECTION"]:
             assert (result.object_index == inst.pass_index).sum() > 300, inst.name  # measured 362 to 432
         channels = ext_mod("addon.blender.bake").exr_channels(result)
-        np.testing.assert_array_equal(channels["IndexOB"], result.object_index)  # the EXR's channel
+        np.testing.assert_array_equal(channels["id"], result.object_index)  # the EXR's channel
         plain, _ = render_scene(builder.scene, samples=1, object_index=False)
         assert plain.object_index is None
         # the id walk changes no other output
@@ -130,6 +130,25 @@ def test_object_index_through_culled_groups(builder, ext_mod):
         assert len(np.unique(expected[decidable & (expected > 0)])) == 24
         wrong = decidable & (result.object_index != expected)
         assert wrong.sum() == 0, (culling, wrong.sum())  # measured 0 both ways
+
+
+def test_object_index_on_a_meta_surface_is_the_largest_weight(builder, ext_mod):
+    """The paper's meta-surface (five operands, the ground among them): a
+    pixel's object is the operand of the largest kernel weight, the
+    nearest one at the oracle's hit, wherever the two nearest differ by
+    more than 0.02."""
+    tree, _ = scenes_ref.build_meta(builder)
+    parts = [(o, scenes_ref.prim(o)) for o in builder.objects if o.sdf.kind == "PRIMITIVE"]
+    for i, (o, _) in enumerate(parts):
+        o.pass_index = 10 + i
+    w, h = 240, 180
+    expected, decidable = _expected(builder, tree, parts, w, h)
+    result, _ = ext_mod("addon.blender.bake").render_scene(builder.scene, samples=1, object_index=True)
+    assert len(np.unique(expected[decidable & (expected > 0)])) == 5
+    assert (decidable & (expected > 0)).sum() > 40000  # measured 41,474 of 43,200
+    wrong = decidable & (result.object_index != expected)
+    # measured 0 (921 with the pairwise weights the colours use, the running sum against the next)
+    assert wrong.sum() == 0, f"{wrong.sum()} pixels name another operand"
 
 
 def test_pick_selects_the_object_under_the_pixel(builder, ext_mod):

@@ -468,4 +468,7 @@ MUTATIONS = [
     M("nested-group-value-not-passed-on", "addon/blender/read_nodes.py",
       "            fed = self.fed(node, socket) if socket.is_linked else None", "            fed = None",
       ("test_nodes.py",)),
+    M("pick-meta-keeps-the-farthest", "addon/core/codegen.py",
+      '                self.id_line(f"if ({d} < m{n}) {{ m{n} = {d}; i{n} = {self.id_var(d)}; }}")',
+      '                self.id_line(f"if ({d} > m{n}) {{ m{n} = {d}; i{n} = {self.id_var(d)}; }}")', ("test_pick.py",)),
 ]

@@ -151,7 +151,7 @@ def exr_channels(result: RenderResult) -> dict[str, np.ndarray]:
         "N.X": n[..., 0], "N.Y": n[..., 1], "N.Z": n[..., 2],
         "steps": result.steps,
         **({f"albedo.{c}": result.albedo[..., i] for i, c in enumerate("RGB")} if result.albedo is not None else {}),
-        **({"IndexOB": result.object_index} if result.object_index is not None else {}),
+        **({"id": result.object_index} if result.object_index is not None else {}),
     }
 
 

@@ -257,11 +257,13 @@ class _Emitter:
             self.color_of[d] = d[1:]
         return d
 
-    def combined(self, fn: str, a: str, b: str, extra: str = "") -> str:
+    def combined(self, fn: str, a: str, b: str, extra: str = "", ids: bool = True) -> str:
         """``fn(a, b extra)`` as a new variable, its surface combined alike:
-        mixed by the operation's weight of ``b`` (glsl/color_blend.glsl)."""
+        mixed by the operation's weight of ``b`` (glsl/color_blend.glsl);
+        its pick id that of the operand of the larger weight (``ids``
+        False: the caller makes it)."""
         d = self.var(f"{fn}({a}, {b}{extra})")
-        if self.tracks_ids():
+        if ids and self.tracks_ids():
             self.files.add("color_blend.glsl")
             self.id_line(f"float i{d[1:]} = {fn.replace('op', 'weight', 1)}({a}, {b}{extra}) < 0.5 ? "
                          f"{self.id_var(a)} : {self.id_var(b)};")
@@ -510,9 +512,18 @@ class _Emitter:
         else:
             self.files.add("op_boolean.glsl")
             fn, extra = _HARD_OPS[op.op], ""
+        meta = op.op == "META" and op.blend > 0.0
         acc = operands[0]
         for d in operands[1:]:
-            acc = self.combined(fn, acc, d, extra)
+            acc = self.combined(fn, acc, d, extra, ids=not meta)
+        if meta and len(operands) > 1 and self.tracks_ids():
+            # the largest kernel weight exp(-d_i / r) is the nearest operand's: the pairwise
+            # weights (the running sum's against the next) would not give it past two operands
+            n = acc[1:]
+            self.id_line(f"float m{n} = {operands[0]}; float i{n} = {self.id_var(operands[0])};")
+            for d in operands[1:]:
+                self.id_line(f"if ({d} < m{n}) {{ m{n} = {d}; i{n} = {self.id_var(d)}; }}")
+            self.id_of[acc] = n
         return acc
 
     def assembly_function(self, assembly: Assembly) -> str | None:
