@@ -41,8 +41,9 @@ MUTATIONS = [
     M("transform-rows-swapped", "glsl/op_transform.glsl", "dot(r1, h), dot(r2, h)", "dot(r2, h), dot(r1, h)",
       ("test_primitives.py",)),
     M("difference-only-two-operands", "addon/core/codegen.py",
-      "            fn, extra = _HARD_OPS[op.op], \"\"\n        acc = operands[0]\n        for d in operands[1:]:",
-      "            fn, extra = _HARD_OPS[op.op], \"\"\n        acc = operands[0]\n        for d in operands[1:2]:", ("test_operations.py",)),
+      "            fn, extra = _HARD_OPS[op.op], \"\"\n        meta = op.op == \"META\" and op.blend > 0.0\n        acc = operands[0]\n        for d in operands[1:]:",
+      "            fn, extra = _HARD_OPS[op.op], \"\"\n        meta = op.op == \"META\" and op.blend > 0.0\n        acc = operands[0]\n        for d in operands[1:2]:",
+      ("test_operations.py",)),
     M("no-sigma-scale", "addon/core/codegen.py", 'scale = f" * scene.v[{base + 4}].x"',
       'scale = ""', ("test_primitives.py",)),
     # camera and tracer
