@@ -58,8 +58,9 @@ def _scene(builder):
     return tree, parts, coll
 
 
-def _expected(builder, tree, parts, w, h):
-    """Each pixel's expected Pass Index (0 on a miss) and where it is
+def _expected(builder, tree, parts, w, h, labels=None):
+    """Each pixel's expected Pass Index (``labels``' value where given; 0
+    on a miss) and where it is
     decidable: off silhouettes and id edges, and not where two parts' own
     distances at the hit are within 0.02 (a soft seam)."""
     o, d = scenes_ref.camera_rays(builder.scene, w, h)
@@ -68,7 +69,7 @@ def _expected(builder, tree, parts, w, h):
     for i, (_, prim) in enumerate(parts):
         dist[i, hit] = np.abs(ref.prim_eval(prim.kind, prim.params, prim.matrix, p[hit])[0])
     order = np.sort(dist, axis=0)
-    index = np.array([obj.pass_index for obj, _ in parts], dtype=np.float64)
+    index = np.array(labels if labels is not None else [obj.pass_index for obj, _ in parts], dtype=np.float64)
     expected = np.where(hit, index[np.argmin(dist, axis=0)], 0.0).reshape(h, w)
     clear = (~hit | (order[1] - order[0] > 0.02)).reshape(h, w)
     edges = scenes_ref.silhouette_band(expected > 0)
@@ -247,3 +248,65 @@ def test_click_and_shift_click_are_bound_in_the_3d_view(ext):
     items = [i for i in km.keymap_items if i.idname == "sdf.select_pick"]
     assert sorted((i.type, i.value, bool(i.shift), bool(i.properties.extend)) for i in items) == [
         ("LEFTMOUSE", "CLICK", False, False), ("LEFTMOUSE", "CLICK", True, True)]
+
+
+def test_pick_node_names_the_node_of_a_node_tree_object(builder, ext_mod):
+    """On a node-tree object, the click also names the node of its tree
+    whose part is under the pixel: a shape node, or the Group node holding
+    a group's part. Against the oracle's nearest part at 20 pixels."""
+    from mathutils import Euler, Matrix, Vector
+
+    part = bpy.data.node_groups.new("Pick part", "SDFNodeTree")
+    tree = bpy.data.node_groups.new("Pick tree", "SDFNodeTree")
+    try:
+        p_out = part.nodes.new("SDFNodeOutput")
+        torus = part.nodes.new("SDFNodeTorus")
+        torus.radius, torus.minor_radius = 0.6, 0.2
+        part.links.new(torus.outputs[0], p_out.inputs[0])
+        out = tree.nodes.new("SDFNodeOutput")
+        union = tree.nodes.new("SDFNodeUnion")
+        ball = tree.nodes.new("SDFNodeSphere")
+        ball.name, ball.radius = "Ball", 0.7
+        box = tree.nodes.new("SDFNodeBox")
+        box.name, box.size = "Block", (0.5, 0.5, 0.5)
+        group = tree.nodes.new("SDFNodeGroup")
+        group.name, group.node_tree = "Ring", part
+        placed = []
+        for node, at in ((ball, (-1.4, 0.0, 0.0)), (box, (0.0, 0.0, 0.0)), (group, (1.4, 0.0, 0.3))):
+            xf = tree.nodes.new("SDFNodeTransform")
+            xf.translation = at
+            tree.links.new(node.outputs[0], xf.inputs[0])
+            placed.append(xf)
+        for xf in placed:
+            tree.links.new(xf.outputs[0], union.inputs[0])
+        tree.links.new(union.outputs[0], out.inputs[0])
+        owner = builder.empty("Pick owner", "NODES", location=(0.2, 0.5, 0.0), rotation=(0.0, 0.0, 0.3))
+        owner.sdf.node_tree = tree
+        builder.camera((0.0, -6.0, 2.5), scenes_ref.look_at((0.0, -6.0, 2.5), (0, 0, 0)), lens=40, width=160,
+                       height=120)
+        builder.update()
+        m = scenes_ref.matrix(owner)
+
+        def at(loc):
+            return m @ np.array(Matrix.Translation(Vector(loc)))
+
+        prims = [ref.Prim("SPHERE", dict(radius=0.7), at((-1.4, 0, 0))),
+                 ref.Prim("BOX", dict(size=(0.5, 0.5, 0.5), rounding=0.0), at((0, 0, 0))),
+                 ref.Prim("TORUS", dict(radius=0.6, minor_radius=0.2), at((1.4, 0, 0.3)))]
+        names = ["Ball", "Block", "Ring"]
+        parts = [(None, p) for p in prims]
+        expected, decidable = _expected(builder, ref.Op("UNION", prims), parts, 160, 120, labels=[1, 2, 3])
+        pick = ext_mod("addon.blender.pick")
+        vm, pm = camera_matrices(builder.scene, 160, 120)
+        rng = np.random.default_rng(3)
+        for label in (1, 2, 3):
+            rows, cols = np.nonzero(decidable & (expected == label))
+            assert len(rows) > 100  # each part is well in view
+            for k in rng.choice(len(rows), 7, replace=False):
+                x, y = int(cols[k]), int(120 - 1 - rows[k])
+                assert pick.pick(builder.scene, vm, pm, 160, 120, x, y) == "Pick owner"
+                assert pick.pick_node(builder.scene, owner, vm, pm, 160, 120, x, y) == names[label - 1]
+        assert pick.select_node(tree, "Block") and tree.nodes.active == box and box.select and not ball.select
+    finally:
+        bpy.data.node_groups.remove(tree)
+        bpy.data.node_groups.remove(part)

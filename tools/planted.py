@@ -472,4 +472,9 @@ MUTATIONS = [
     M("pick-meta-keeps-the-farthest", "addon/core/codegen.py",
       '                self.id_line(f"if ({d} < m{n}) {{ m{n} = {d}; i{n} = {self.id_var(d)}; }}")',
       '                self.id_line(f"if ({d} > m{n}) {{ m{n} = {d}; i{n} = {self.id_var(d)}; }}")', ("test_pick.py",)),
+    M("pick-node-ignores-the-object-placement", "addon/blender/pick.py",
+      "    own = SceneTree([transformed(r, inst.matrix) for r in inst.assembly.roots])",
+      "    own = SceneTree(list(inst.assembly.roots))", ("test_pick.py",)),
+    M("select-node-keeps-others-selected", "addon/blender/pick.py", "        other.select = other == node",
+      "        other.select = other.select or other == node", ("test_pick.py",)),
 ]

@@ -294,6 +294,16 @@ class SDF_OT_select_pick(bpy.types.Operator):
         obj = bpy.data.objects.get(name) if name is not None else None
         if obj is None or not pick.select_object(context.view_layer, obj, self.extend):
             return {"PASS_THROUGH"}  # Blender's own click select takes it
+        if obj.sdf.kind == "NODES" and obj.sdf.node_tree is not None:
+            # the node whose part it is, selected in the tree (the node editor shows it)
+            try:
+                node = pick.pick_node(context.scene, obj, rv3d.view_matrix, rv3d.window_matrix, region.width,
+                                      region.height, event.mouse_region_x, event.mouse_region_y)
+            except Exception as exc:
+                print(f"SDF: selecting the node failed: {exc}")
+                node = None
+            if node is not None:
+                pick.select_node(obj.sdf.node_tree, node)
         return {"FINISHED"}
 
 

@@ -17,12 +17,25 @@ import numpy as np
 
 from ..core.codegen import generate_chosen
 from ..core.frame import View, pick_projection
+from ..core.ir import Instance, Operation, SceneTree, transformed
 from ..core.rebase import focus_point
 from ..gpu.renderer import get_renderer
 from . import overlay, read_scene
 
-# The pick program of each scene's last viewport read (by session_uid): (read, program).
-_programs: dict[int, tuple] = {}
+# The pick programs of each scene's last viewport read, by (session_uid, what they
+# draw: "" the scene, else a node-tree object's name): (read, program).
+_programs: dict[tuple, tuple] = {}
+
+
+def _program(scene, prep, part: str, tree: SceneTree):
+    cached = _programs.get((scene.session_uid, part))
+    if cached is None or cached[0] is not prep:
+        settings = scene.sdf
+        program = generate_chosen(tree, interactive=True, shared_start=False, albedo_out=True, ids=True,
+                                  step_method=settings.step_method, cull=settings.culling,
+                                  normal_method=settings.normal_method, lamps=frozenset())
+        cached = _programs[(scene.session_uid, part)] = (prep, program)
+    return cached[1]
 
 
 def pick(scene: bpy.types.Scene, view_matrix, projection_matrix, width: int, height: int,
@@ -33,14 +46,44 @@ def pick(scene: bpy.types.Scene, view_matrix, projection_matrix, width: int, hei
     prep = overlay.prepare(scene, dg)
     if prep.full is None:
         return None
-    cached = _programs.get(scene.session_uid)
-    if cached is None or cached[0] is not prep:
-        settings = scene.sdf
-        program = generate_chosen(prep.tree, interactive=True, shared_start=False, albedo_out=True, ids=True,
-                                  step_method=settings.step_method, cull=settings.culling,
-                                  normal_method=settings.normal_method, lamps=frozenset())
-        cached = _programs[scene.session_uid] = (prep, program)
-    program = cached[1]
+    return _trace(scene, dg, prep, _program(scene, prep, "", prep.tree), view_matrix, projection_matrix, width,
+                  height, x, y)
+
+
+def _instance(nodes, name: str) -> Optional[Instance]:
+    for n in nodes:
+        if isinstance(n, Instance) and n.name == name:
+            return n
+        if isinstance(n, Operation):
+            found = _instance(n.children, name)
+            if found is not None:
+                return found
+    return None
+
+
+def pick_node(scene: bpy.types.Scene, obj, view_matrix, projection_matrix, width: int, height: int,
+              x: int, y: int) -> Optional[str]:
+    """For a node-tree object, the name of the node of its tree whose part
+    the pixel shows: a shape node, or the Group or modifier node holding
+    it (the node the object's own tree shows); None elsewhere."""
+    tree = obj.sdf.node_tree if obj.sdf.kind == "NODES" else None
+    if tree is None:
+        return None
+    dg = read_scene.depsgraph_for(scene)
+    prep = overlay.prepare(scene, dg)
+    inst = _instance(prep.tree.roots, obj.name)
+    if inst is None or inst.modifier is not None:
+        return None
+    # the tree's own nodes as parts: its roots placed by the object, groups and modifiers kept whole
+    own = SceneTree([transformed(r, inst.matrix) for r in inst.assembly.roots])
+    name = _trace(scene, dg, prep, _program(scene, prep, obj.name, own), view_matrix, projection_matrix, width,
+                  height, x, y)
+    prefix = f"{tree.name} > "
+    return name[len(prefix):] if name is not None and name.startswith(prefix) else None
+
+
+def _trace(scene, dg, prep, program, view_matrix, projection_matrix, width: int, height: int,
+           x: int, y: int) -> Optional[str]:
     vm = np.array([list(r) for r in view_matrix], dtype=np.float64)
     pm = np.array([list(r) for r in projection_matrix], dtype=np.float64)
     c2w = np.linalg.inv(vm)
@@ -59,7 +102,7 @@ def select_object(view_layer, obj, extend: bool = False) -> bool:
     with ``extend`` toggled into the selection (active when selected).
     False where it cannot be selected (not in the view layer, hidden or
     unselectable)."""
-    if obj is None or view_layer.objects.get(obj.name) is not obj or obj.hide_select \
+    if obj is None or view_layer.objects.get(obj.name) != obj or obj.hide_select \
             or not obj.visible_get(view_layer=view_layer):
         return False
     if extend:
@@ -68,10 +111,22 @@ def select_object(view_layer, obj, extend: bool = False) -> bool:
             view_layer.objects.active = obj
         return True
     for other in view_layer.objects:
-        if other is not obj and other.select_get(view_layer=view_layer):
+        if other != obj and other.select_get(view_layer=view_layer):
             other.select_set(False, view_layer=view_layer)
     obj.select_set(True, view_layer=view_layer)
     view_layer.objects.active = obj
+    return True
+
+
+def select_node(tree, name: str) -> bool:
+    """Make the node ``name`` of ``tree`` the selected, active one (as a
+    click in the node editor does)."""
+    node = tree.nodes.get(name)
+    if node is None:
+        return False
+    for other in tree.nodes:
+        other.select = other == node
+    tree.nodes.active = node
     return True
 
 
