@@ -3,6 +3,7 @@
 object panel's per-kind fields, and the N-panel tree with its problems."""
 from __future__ import annotations
 
+import math
 import types
 
 import bpy
@@ -297,30 +298,90 @@ def test_the_sdf_engine_has_its_passes_panel_and_blenders_shared_panels(builder,
     render.engine = "SDF_RENDER"
 
 
-def test_gizmo_drags_blend_and_radius_along_the_object(builder, ext_mod):
-    """The gizmo group is registered; its arrow (the gizmo's Z axis) runs
-    along the object's X axis from its origin: for an operation's Blend
-    in world units (scale ignored), for a primitive's Radius in the
-    object's own (so a sphere's arrow of length Radius ends on its
-    surface); objects with neither get none."""
+def _tips(targets):
+    """Where each arrow's head is: its matrix applied to (0, 0, value)."""
     from mathutils import Vector
+
+    out = []
+    for t in targets:
+        value = t.get() if t.get is not None else getattr(t.data, t.prop)
+        value = value[t.index] if t.index >= 0 else value
+        out.append((t.prop, t.index, np.array(t.matrix @ Vector((0.0, 0.0, value)))))
+    return out
+
+
+def test_gizmos_end_where_their_values_reach(builder, ext_mod):
+    """The gizmo group is registered; each arrow's head lands where its
+    value reaches: an operation's Blend from the seam of its first two
+    operands along its X axis (world units), a sphere's Radius on its
+    surface, a box's half sizes on its faces and its Rounding down from the
+    top, a torus' Minor Radius out from the ring, an Array modifier's Offset
+    at the first copy and its Count at the last's reach (dragging sets whole
+    copies), and a node's Radius placed by the Transform nodes above it."""
+    from mathutils import Euler, Matrix, Vector
 
     gizmos = ext_mod("addon.blender.gizmos")
     assert "bl_rna" in gizmos.SDF_GGT_values.__dict__  # registered
     op = builder.empty("Giz op", "OPERATION", location=(1, 2, 3), rotation=(0, 0, 0.5), scale=(2, 2, 2),
                        operation="UNION", blend=0.3)
+    builder.empty("Giz op.1", "PRIMITIVE", location=(-0.5, 0, 0), parent=op, primitive="SPHERE")
+    builder.empty("Giz op.2", "PRIMITIVE", location=(1.5, 0, 0), parent=op, primitive="SPHERE")
     ball = builder.empty("Giz ball", "PRIMITIVE", location=(-1, 0, 0), rotation=(0.3, 0, 0), scale=(1.5, 1.5, 1.5),
                          primitive="SPHERE", radius=0.8)
-    box = builder.empty("Giz box", "PRIMITIVE", primitive="BOX")
+    box = builder.empty("Giz box", "PRIMITIVE", location=(0, 3, 0), primitive="BOX", size=(0.5, 0.7, 0.9),
+                        rounding=0.1)
+    ring = builder.empty("Giz ring", "PRIMITIVE", location=(0, -3, 0), primitive="TORUS", radius=1.0,
+                         minor_radius=0.25)
+    arr = builder.empty("Giz array", "MODIFIER", location=(0, 0, 5), modifier="ARRAY", modifier_count=4,
+                        modifier_offset=(0.0, 1.5, 0.0))
+    plane = builder.empty("Giz plane", "PRIMITIVE", primitive="PLANE")
     builder.update()
-    prop, m = gizmos.gizmo_target(op)
+    ((prop, _, tip),) = _tips(gizmos.gizmo_targets(op))
+    seam = np.array(op.matrix_world @ Vector((0.5, 0.0, 0.0)))  # midway between its operands' origins
     assert prop == "blend"
-    tip = m @ Vector((0, 0, op.sdf.blend))
-    expected = np.array(op.matrix_world.translation) + op.sdf.blend * np.array([np.cos(0.5), np.sin(0.5), 0.0])
-    np.testing.assert_allclose(np.array(tip), expected, atol=1e-6)
-    prop, m = gizmos.gizmo_target(ball)
+    np.testing.assert_allclose(tip, seam + 0.3 * np.array([np.cos(0.5), np.sin(0.5), 0.0]), atol=1e-6)
+    ((prop, _, tip),) = _tips(gizmos.gizmo_targets(ball))
     assert prop == "radius"
-    tip = np.array(m @ Vector((0, 0, ball.sdf.radius)))
-    # on the sphere's surface: 1.5 * 0.8 from its centre, along its X axis (world X, rotated about X)
-    np.testing.assert_allclose(tip, [-1 + 1.5 * 0.8, 0, 0], atol=1e-6)
-    assert gizmos.gizmo_target(box) is None and gizmos.gizmo_target(None) is None
+    np.testing.assert_allclose(tip, [-1 + 1.5 * 0.8, 0, 0], atol=1e-6)  # on the surface
+    got = {(p, i): t for p, i, t in _tips(gizmos.gizmo_targets(box))}
+    for i, face in enumerate(([0.5, 3, 0], [0, 3.7, 0], [0, 3, 0.9])):
+        np.testing.assert_allclose(got[("size", i)], face, atol=1e-6)
+    np.testing.assert_allclose(got[("rounding", -1)], [0, 3, 0.8], atol=1e-6)
+    got = {p: t for p, _, t in _tips(gizmos.gizmo_targets(ring))}
+    np.testing.assert_allclose(got["minor_radius"], [1.25, -3, 0], atol=1e-6)
+    targets = gizmos.gizmo_targets(arr)
+    got = {p: t for p, _, t in _tips(targets)}
+    np.testing.assert_allclose(got["modifier_offset"], [0, 1.5, 5], atol=1e-6)
+    np.testing.assert_allclose(got["modifier_count"], [0, 6.0, 5], atol=1e-6)
+    count = next(t for t in targets if t.prop == "modifier_count")
+    count.set(2.6 * 1.5)
+    assert arr.sdf.modifier_count == 3  # the nearest whole copy
+    offset = next(t for t in targets if t.prop == "modifier_offset")
+    offset.set(1.0)
+    np.testing.assert_allclose(arr.sdf.modifier_offset, (0.0, 1.0, 0.0), atol=1e-6)
+    assert gizmos.gizmo_targets(plane) == [] and gizmos.gizmo_targets(None) == []
+
+    tree = bpy.data.node_groups.new("Giz tree", "SDFNodeTree")
+    try:
+        out = tree.nodes.new("SDFNodeOutput")
+        node = tree.nodes.new("SDFNodeSphere")
+        node.radius = 0.4
+        inner, outer = tree.nodes.new("SDFNodeTransform"), tree.nodes.new("SDFNodeTransform")
+        inner.translation = (1.0, 0.0, 0.0)
+        outer.rotation, outer.scale = (0.0, 0.0, math.pi / 2), (2.0, 2.0, 2.0)
+        tree.links.new(node.outputs[0], inner.inputs[0])
+        tree.links.new(inner.outputs[0], outer.inputs[0])
+        tree.links.new(outer.outputs[0], out.inputs[0])
+        owner = builder.empty("Giz owner", "NODES", location=(0, 0, -2))
+        owner.sdf.node_tree = tree
+        tree.nodes.active = node
+        builder.update()
+        ((prop, _, tip),) = _tips(gizmos.gizmo_targets(owner))
+        # the ball's centre: turned a quarter about Z and doubled, (0, 2, 0); its radius 0.8 in the world,
+        # along the turned X axis (world Y)
+        assert prop == "radius"
+        np.testing.assert_allclose(tip, [0, 2 + 0.8, -2], atol=1e-6)
+        tree.nodes.active = out
+        assert gizmos.gizmo_targets(owner) == []
+    finally:
+        bpy.data.node_groups.remove(tree)

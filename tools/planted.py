@@ -477,4 +477,12 @@ MUTATIONS = [
       "    own = SceneTree(list(inst.assembly.roots))", ("test_pick.py",)),
     M("select-node-keeps-others-selected", "addon/blender/pick.py", "        other.select = other == node",
       "        other.select = other.select or other == node", ("test_pick.py",)),
+    # gizmos (tests/test_ui.py)
+    M("gizmo-node-transforms-in-the-wrong-order", "addon/blender/gizmos.py", "    for t in reversed(chain):",
+      "    for t in chain:", ("test_ui.py",)),
+    M("gizmo-array-count-truncates", "addon/blender/gizmos.py",
+      "            setattr(data, count_prop, max(1, int(round(value / step))))",
+      "            setattr(data, count_prop, max(1, int(value / step)))", ("test_ui.py",)),
+    M("gizmo-blend-at-the-origin", "addon/blender/gizmos.py", "        seam = _seam(obj)\n", "        seam = None\n",
+      ("test_ui.py",)),
 ]
