@@ -71,7 +71,8 @@ def _expected(builder, tree, parts, w, h, labels=None):
     order = np.sort(dist, axis=0)
     index = np.array(labels if labels is not None else [obj.pass_index for obj, _ in parts], dtype=np.float64)
     expected = np.where(hit, index[np.argmin(dist, axis=0)], 0.0).reshape(h, w)
-    clear = (~hit | (order[1] - order[0] > 0.02)).reshape(h, w)
+    with np.errstate(invalid="ignore"):  # misses: inf - inf
+        clear = (~hit | (order[1] - order[0] > 0.02)).reshape(h, w)
     edges = scenes_ref.silhouette_band(expected > 0)
     for v in np.unique(expected):
         edges |= scenes_ref.silhouette_band(expected == v)

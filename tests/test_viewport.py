@@ -601,3 +601,40 @@ def test_the_screenshot_composite_covers_the_whole_region(builder, overlay):
     dark = pixels[..., :3].max(axis=-1) < 0.2
     print("region", region.width, region.height, "dark pixels", dark.sum(), "by column", np.where(dark.any(axis=0))[0][:5])
     assert dark.sum() == 0
+
+
+def test_value_edits_patch_the_last_read_and_draw_what_a_fresh_read_draws(builder, overlay):
+    """300 balls (the data evaluator): moving one and resizing another
+    patches the last read (no scene read, the groups' boxes grown), and the
+    viewport then draws what a fresh read draws; a structural edit (a
+    primitive's shape, a new parent) and a colour still read the scene
+    afresh."""
+    for i in range(300):
+        builder.empty(f"Patch ball {i:03d}", "PRIMITIVE", location=(1.2 * (i % 20) - 12.0, 1.2 * (i // 20) - 9.0, 0.0),
+                      primitive="SPHERE", radius=0.4)
+    builder.camera((0.0, -18.0, 14.0), scenes_ref.look_at((0.0, -18.0, 14.0), (0, 0, 0)), lens=35, width=96, height=72)
+    builder.update()
+    scene = builder.scene
+    scene.sdf.viewport_samples = 1
+    vm, pm = camera_matrices(scene, 96, 72)
+    with bpy.context.temp_override(scene=scene, view_layer=scene.view_layers[0]):
+        _, before = overlay_frame(overlay, scene, vm, pm, 96, 72, overlay.ViewState(), passes=2)
+        assert overlay.prepare(scene, overlay.read_scene.depsgraph_for(scene)).full.variant == "data"
+        moved, grown = builder.objects[37], builder.objects[150]
+        moved.location = (3.0, 4.0, 2.5)  # out of its group, far
+        grown.sdf.radius = 1.1
+        reads, patches = overlay.reads, overlay.patches
+        _, patched = overlay_frame(overlay, scene, vm, pm, 96, 72, overlay.ViewState(), passes=2)
+        assert (overlay.reads, overlay.patches) == (reads, patches + 1)
+        overlay._changed()  # anything else changed: the next redraw reads the scene
+        _, fresh = overlay_frame(overlay, scene, vm, pm, 96, 72, overlay.ViewState(), passes=2)
+        assert overlay.reads == reads + 1
+        assert (np.abs(patched - before) > 1e-3).sum() > 30  # the edit shows (measured 42 pixels)
+        np.testing.assert_allclose(patched, fresh, atol=1e-6)
+        for edit in (lambda: setattr(builder.objects[5].sdf, "primitive", "BOX"),
+                     lambda: setattr(builder.objects[6].sdf, "color", (1.0, 0.0, 0.0)),
+                     lambda: setattr(builder.objects[7], "parent", builder.objects[8])):
+            edit()
+            reads = overlay.reads
+            overlay_frame(overlay, scene, vm, pm, 96, 72, overlay.ViewState())
+            assert overlay.reads == reads + 1

@@ -45,7 +45,7 @@ SCRIPT = textwrap.dedent("""
             add_menu=sum(getattr(f, "__name__", "") == "_add_menu" for f in bpy.types.VIEW3D_MT_add._dyn_ui_initialize()),
             render_menu=sum(getattr(f, "__name__", "") == "_render_menu"
                             for f in bpy.types.TOPBAR_MT_render._dyn_ui_initialize()),
-            changes=sum(getattr(f, "__name__", "") == "_on_change"
+            changes=sum(getattr(f, "__name__", "") in ("_on_change", "_on_update")
                         for name in ("depsgraph_update_post", "frame_change_post", "undo_post", "redo_post")
                         for f in getattr(bpy.app.handlers, name)),
             pick_keys=sum(i.idname == "sdf.select_pick" for km in bpy.context.window_manager.keyconfigs.addon.keymaps

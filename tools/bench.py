@@ -150,7 +150,8 @@ def bench_viewport(script: str) -> int:
         f"| preview / full pass time | {preview / first_full:.2f} |",
         f"| sum of pass times with whole passes as single draws (no budget) | {sum(whole):.2f} s |",
     ]
-    lines += _redraw_at_scale(overlay)
+    for n in (1000, 10000):
+        lines += _redraw_at_scale(overlay, n)
     text = "\n".join(lines) + "\n"
     os.makedirs(os.path.join(ROOT, "bench"), exist_ok=True)
     with open(os.path.join(ROOT, "bench", "viewport.md"), "w", encoding="utf-8") as f:
@@ -235,17 +236,37 @@ def _redraw_at_scale(overlay, n: int = 1000, width: int = 320, height: int = 240
             with off.bind():
                 overlay.draw_view(scene, vm, pm, width, height, state)
             idle.append(time.perf_counter() - t0)
-        edited = []
-        for k in range(3):
-            first.location.z = 0.01 * (k + 1)  # (a second call's objects get suffixed names)
+        renderer = overlay.get_renderer()
+        edited, python, structural = [], [], []
+        for k in range(5):
+            # a value edit (a drag): Blender's depsgraph update (its handler records the object), the
+            # prepare (patched into the last read) and the new words' upload, i.e. all before the next pass
+            first.location.z = 0.01 * (k + 1)
+            first.sdf.radius = 0.4 + 0.01 * k
+            t0 = time.perf_counter()
+            dg = overlay.read_scene.depsgraph_for(scene)
+            t1 = time.perf_counter()
+            prep = overlay.prepare(scene, dg)
+            if prep.full.has_texture:
+                renderer._data_texture(prep.full, np.zeros(3))
+            t2 = time.perf_counter()
+            edited.append(t2 - t0)
+            python.append(t2 - t1)
+        for k in range(2):  # a structural edit: the scene read, encoded and generated afresh
+            first.sdf.primitive = ("BOX", "SPHERE")[k]
             t0 = time.perf_counter()
             overlay.prepare(scene, overlay.read_scene.depsgraph_for(scene))
-            edited.append(time.perf_counter() - t0)
+            structural.append(time.perf_counter() - t0)
     off.free()
     variant = overlay.prepare(scene, scene.view_layers[0].depsgraph).full.variant
     return [f"| {n} objects ({variant} evaluator): unchanged redraw, median / worst of 30 | "
             f"{1000 * statistics.median(idle):.2f} / {1000 * max(idle):.2f} ms |",
-            f"| {n} objects: read and generate after an edit (median of 3) | {1000 * statistics.median(edited):.0f} ms |"]
+            f"| {n} objects: value edit, the extension's Python from the update to the next pass (median of 5) | "
+            f"{1000 * statistics.median(python):.1f} ms |",
+            f"| {n} objects: value edit with Blender's depsgraph update (median of 5) | "
+            f"{1000 * statistics.median(edited):.1f} ms |",
+            f"| {n} objects: structural edit (a primitive's shape), read and generate (median of 2) | "
+            f"{1000 * statistics.median(structural):.0f} ms |"]
 
 
 def main(argv: list[str]) -> int:

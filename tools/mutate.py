@@ -119,8 +119,10 @@ def run_planted(args) -> tuple[int, int]:
                 f.write(text.replace(m.old, m.new))
             # every test file, named one by one so that pytest keeps this order
             first = [os.path.join("tests", t) for t in m.first]
+            # not the planted list's own check: it fails on every planted copy (the entry's text
+            # is gone from it), which counted a bug no test caught as killed
             every = sorted(os.path.relpath(os.path.join(d, f), tmp) for d, _, fs in os.walk(os.path.join(tmp, "tests"))
-                           for f in fs if f.startswith("test_") and f.endswith(".py"))
+                           for f in fs if f.startswith("test_") and f.endswith(".py") and f != "test_planted_list.py")
             order = first + [f for f in every if f not in first]
             t0 = time.perf_counter()
             env = dict(os.environ)

@@ -485,4 +485,11 @@ MUTATIONS = [
       "            setattr(data, count_prop, max(1, int(value / step)))", ("test_ui.py",)),
     M("gizmo-blend-at-the-origin", "addon/blender/gizmos.py", "        seam = _seam(obj)\n", "        seam = None\n",
       ("test_ui.py",)),
+    # edits patched into the last read (tests/core/test_tree_data.py, tests/test_viewport.py)
+    M("patch-leaves-group-boxes-as-they-were", "addon/core/tree_data.py",
+      "        data.values[centre_at, :3], data.values[centre_at + 1, :3] = 0.5 * (lo + hi), 0.5 * (hi - lo)",
+      "        pass", ("core/test_tree_data.py",)),
+    M("patch-ignores-a-new-parent", "addon/blender/overlay.py",
+      "                or (now_parent.name if now_parent is not None else None) != parent\n", "\n",
+      ("test_viewport.py",)),
 ]

@@ -21,7 +21,8 @@ import numpy as np
 from ..core.codegen import generate, generate_chosen
 from ..core.codegen import Program
 from ..core.frame import Lighting, View
-from ..core.ir import SceneTree
+from ..core import tree_data
+from ..core.ir import Operation, Primitive, SceneTree
 from ..core.rebase import content_centre, focus_point
 from ..core.progressive import PREVIEW, MAX_INTERNAL_PIXELS, MAX_PREVIEW_PIXELS, Schedule, fingerprint, scaled_size
 from ..gpu.progressive import ProgressiveTarget
@@ -79,6 +80,7 @@ class Prepared:
     inputs: tuple = ()  # the algebraic objects' custom numbers when read
     custom: tuple = ()  # the user-GLSL objects' names
     texts: tuple = ()  # and their Texts when read (read_scene.custom_texts)
+    leaves: Optional[dict] = None  # primitive objects outside instances: name -> (leaf, SDF parent's name)
 
 
 # Bumped by every depsgraph update, frame change, undo, redo and file load:
@@ -86,11 +88,103 @@ class Prepared:
 _generation = 0
 _prepared: dict[int, Prepared] = {}
 reads = 0  # scene reads (read_tree calls) by the overlay; tests watch it
+patches = 0  # edits applied to the last read instead (see _patched); tests watch it
+# The objects the depsgraph updated since the last read; None once anything
+# else changed too (another ID, a frame, undo, a load): read afresh then.
+_edits: Optional[set] = set()
 
 
 def _changed(*_args) -> None:
-    global _generation
+    global _generation, _edits
     _generation += 1
+    _edits = None
+
+
+def _on_depsgraph(_scene, depsgraph) -> None:
+    global _generation, _edits
+    _generation += 1
+    if _edits is None:
+        return
+    for update in depsgraph.updates:
+        if not isinstance(update.id, bpy.types.Object):
+            _edits = None
+            return
+        _edits.add(update.id.original.name)
+
+
+def _leaves(tree: SceneTree, dg) -> dict:
+    """The tree's primitives that are objects of their own (outside
+    instances and node trees), by name, with their SDF parent's name."""
+    out: dict = {}
+
+    def walk(nodes) -> None:
+        for n in nodes:
+            if isinstance(n, Primitive):
+                out[n.name] = n if n.name not in out else None  # a name twice: not patched
+            elif isinstance(n, Operation):
+                walk(n.children)
+
+    walk(tree.roots)
+    found = {}
+    for name, leaf in out.items():
+        obj = bpy.data.objects.get(name) if leaf is not None else None
+        if obj is not None:
+            parent = read_scene.node_parent(obj)
+            found[name] = (leaf, parent.name if parent is not None else None)
+    return found
+
+
+def _patched(cached: Prepared, scene, dg, key: tuple, edits: set) -> Optional[Prepared]:
+    """The last read with the edited objects' values and placements patched
+    in (a drag or a value edit of primitives at 10,000 objects: no scene
+    read, no encoding, no program generated; the data evaluator's words
+    rewritten and its groups' boxes grown, core/tree_data.patch_leaf), or
+    None where the edit is structural or anything else changed: read
+    afresh."""
+    global patches
+    full = cached.full
+    if full is None or full.variant != "data" or cached.preview is None or cached.preview.variant != "data" \
+            or cached.preview.scene_data is not full.scene_data:
+        return None
+    if cached.leaves is None:
+        cached.leaves = _leaves(cached.tree, dg)
+    layer = dg.view_layer
+    edited = []
+    for name in edits:
+        obj = scene.objects.get(name)
+        if obj is not None and obj.type == "CAMERA":
+            continue  # views are drawn from the region's matrices, not the tree
+        entry = cached.leaves.get(name)
+        if obj is None or entry is None:
+            return None
+        leaf, parent = entry
+        s = obj.sdf
+        own = read_scene.own_surface(obj)
+        now_parent = read_scene.node_parent(obj)
+        if (s.kind != "PRIMITIVE" or s.primitive != leaf.shape
+                or (now_parent.name if now_parent is not None else None) != parent
+                or (own["color"], own["specular"], own["roughness"]) != (leaf.color, leaf.specular, leaf.roughness)
+                or not obj.visible_get(view_layer=layer)):
+            return None
+        problems: list = []
+        new = read_scene._primitive(obj, np.array(obj.evaluated_get(dg).matrix_world, dtype=np.float64), problems)
+        if new is None or problems:
+            return None  # a problem to report: the full read says it
+        edited.append((leaf, new))
+    data = full.scene_data
+    for leaf, new in edited:
+        for name in ("matrix", "radius", "size", "rounding", "minor_radius", "height"):
+            setattr(leaf, name, getattr(new, name))
+        if not tree_data.patch_leaf(data, leaf):
+            return None
+    values = data.at((0.0, 0.0, 0.0))
+    full = dataclasses.replace(full, values=values)  # a new program object: the renderer uploads the new words
+    preview = dataclasses.replace(cached.preview, values=values)
+    patches += 1
+    digest = fingerprint([full.key, values.tobytes(), repr(cached.light)])
+    out = dataclasses.replace(cached, key=key, full=full, preview=preview, digest=digest)
+    _prepared[scene.session_uid] = out
+    return out
 
 
 def _algebraic_inputs(tree) -> tuple:
@@ -115,10 +209,17 @@ def prepare(scene: bpy.types.Scene, dg) -> Prepared:
     key = (_generation, dg.as_pointer(), settings.show_in_viewport, settings.shadows, settings.ambient_occlusion,
            settings.step_method,
            settings.preview_step_method, settings.culling, settings.normal_method)
+    global _edits
     cached = _prepared.get(scene.session_uid)
     if (cached is not None and cached.key == key and _algebraic_inputs(cached.tree) == cached.inputs
             and read_scene.custom_texts(cached.custom) == cached.texts):
         return cached
+    if cached is not None and _edits and cached.key[1:] == key[1:] and not cached.error:
+        edits, _edits = _edits, set()
+        patched = _patched(cached, scene, dg, key, edits)
+        if patched is not None:
+            return patched
+    _edits = set()
     reads += 1
     custom = tuple(o.name for o in scene.objects if o.sdf.kind == "CUSTOM")
     texts = read_scene.custom_texts(custom)
@@ -332,8 +433,14 @@ def _on_change(*_args) -> None:
     _changed()
 
 
-# handlers after which a redraw reads the scene again
-_CHANGE_HANDLERS = ("depsgraph_update_post", "frame_change_post", "undo_post", "redo_post")
+@bpy.app.handlers.persistent
+def _on_update(scene, depsgraph) -> None:
+    _on_depsgraph(scene, depsgraph)
+
+
+# handlers after which a redraw reads the scene again (a depsgraph update
+# that only moved or edited primitives is patched into the last read)
+_CHANGE_HANDLERS = ("frame_change_post", "undo_post", "redo_post")
 
 
 def register() -> None:
@@ -342,6 +449,7 @@ def register() -> None:
     bpy.app.handlers.load_post.append(_on_load_post)
     for name in _CHANGE_HANDLERS:
         getattr(bpy.app.handlers, name).append(_on_change)
+    bpy.app.handlers.depsgraph_update_post.append(_on_update)
 
 
 def unregister() -> None:
@@ -350,6 +458,8 @@ def unregister() -> None:
         handlers = getattr(bpy.app.handlers, name)
         if _on_change in handlers:
             handlers.remove(_on_change)
+    if _on_update in bpy.app.handlers.depsgraph_update_post:
+        bpy.app.handlers.depsgraph_update_post.remove(_on_update)
     if _on_load_post in bpy.app.handlers.load_post:
         bpy.app.handlers.load_post.remove(_on_load_post)
     if bpy.app.timers.is_registered(_timer):

@@ -87,7 +87,7 @@ def _primitive(prim: Primitive) -> Optional[_Code]:
     inv, sigma = affine_inverse_and_scale(prim.matrix)
     if sigma == 0.0:
         return None
-    words = [(OP_PRIM, SHAPES.index(prim.shape), sigma, 0.0)]
+    words = [(OP_PRIM, SHAPES.index(prim.shape), sigma, 0.0, 0, prim)]  # tagged: patch_leaf finds it
     words += [(*row, _ROW) for row in inv[:3]]
     words.append(primitive_parameters(prim))
     return _Code(words, 1)
@@ -105,6 +105,8 @@ class _Encoder:
         self.nesting = 0
         self.blending = 0
         self.negated = 0
+        # each primitive's culled groups: id(prim) -> [(BRANCH token, half, the group member holding it)]
+        self.groups: dict[int, list] = {}
 
     def node(self, node: Node) -> Optional[_Code]:
         if isinstance(node, Primitive):
@@ -184,16 +186,22 @@ class _Encoder:
         and ends with RET: at most DATA_LEAF members
         evaluated and folded in, or a BRANCH over two halves (split at the
         median of the longest axis of the members' centres)."""
+        return self._group(items, [])
+
+    def _group(self, items: list, path: list) -> _Code:
         if len(items) <= DATA_LEAF:
             words, need, defer = [], 1, 0
             for n, _, _ in items:
                 c = self.node(n)
                 if c is None:
                     continue
+                for w in c.words:
+                    if w[0] == OP_PRIM and len(w) > 5:
+                        self.groups.setdefault(id(w[5]), []).extend((token, half, n) for token, half in path)
                 defer = max(defer, c.defer)
                 if isinstance(n, Primitive):
                     # a primitive folds itself into the minimum (its header's w)
-                    words += [c.words[0][:3] + (1.0,)] + c.words[1:]
+                    words += [c.words[0][:3] + (1.0,) + c.words[0][4:]] + c.words[1:]
                 else:
                     words += c.words + [(OP_OP, 0, 0.0, 0.0)]
                     need = max(need, c.need + 1)
@@ -203,11 +211,12 @@ class _Encoder:
         items = [items[i] for i in np.argsort(centres[:, axis], kind="stable")]
         half = len(items) // 2
         parts = (items[:half], items[half:])
-        first, second = (self.group(part) for part in parts)
+        token = object()
+        first, second = (self._group(part, path + [(token, k)]) for k, part in enumerate(parts))
         boxes = [_box([b for _, b, _ in part]) for part in parts]
         flags = sum(flag for flag, part in zip((CUT_FIRST, CUT_SECOND), parts) if any(s for _, _, s in part))
         n1, n2 = len(first.words), len(second.words)
-        words = [(OP_BRANCH, BRANCH_TEXELS + n1, float(flags), BRANCH_TEXELS + n1 + n2 - 1, _REL_Y | _REL_W)]
+        words = [(OP_BRANCH, BRANCH_TEXELS + n1, float(flags), BRANCH_TEXELS + n1 + n2 - 1, _REL_Y | _REL_W, token)]
         words += [(*boxes[0][0], 0.0, _POINT), (*boxes[0][1], 0.0), (*boxes[1][0], 0.0, _POINT), (*boxes[1][1], 0.0)]
         return _Code(words + first.words + second.words, max(first.need, second.need),
                      1 + max(first.defer, second.defer))
@@ -232,7 +241,8 @@ def encode(tree: SceneTree, cull: bool = True) -> np.ndarray:
 def encode_rebasable(tree: SceneTree, cull: bool = True) -> Rebasable:
     """:func:`encode`'s texels in float64, with the world rows and points
     marked, to be re-based on each view's origin."""
-    code = _Encoder(cull).union(tree.roots)
+    encoder = _Encoder(cull)
+    code = encoder.union(tree.roots)
     words = code.words if code is not None else []
     if code is not None and code.need > DATA_STACK:
         raise DataError(f"the scene's tree needs {code.need} stack slots; the data-driven evaluator holds "
@@ -243,7 +253,10 @@ def encode_rebasable(tree: SceneTree, cull: bool = True) -> Rebasable:
     words = list(words) + [(OP_END, 0.0, 0.0, 0.0)]
     out = np.zeros((max(1, -(-len(words) // DATA_WIDTH)) * DATA_WIDTH, 4), dtype=np.float64)
     rows, points = [], []
+    headers, branches = {}, {}
     for i, w in enumerate(words):
+        if len(w) > 5:
+            (headers if w[0] == OP_PRIM else branches)[id(w[5])] = i
         out[i] = w[:4]
         rel = w[4] if len(w) > 4 else 0
         if rel & _REL_Y:
@@ -256,7 +269,44 @@ def encode_rebasable(tree: SceneTree, cull: bool = True) -> Rebasable:
             points.append(i)
     if not np.all(np.isfinite(out)):
         raise DataError("the scene holds a non-finite value (an object's transform or size)")
-    return Rebasable(out, rows, points)
+    data = Rebasable(out, rows, points)
+    # where each primitive's words are, and the boxes of the culled groups holding it
+    data.leaves = {key: (at, [(branches[id(token)], half, member) for token, half, member in encoder.groups.get(key, [])])
+                   for key, at in headers.items()}
+    return data
+
+
+def patch_leaf(data: Rebasable, prim: Primitive) -> bool:
+    """Rewrite one primitive's words in ``data`` after its values or
+    placement changed (same shape, still drawn), and grow the box of every
+    culled group holding it to its member's new bounding sphere: a box
+    still holds every member, so the culling stays safe (looser where
+    objects moved far, until the next full encoding). False where the
+    encoding cannot be patched (not in it, now drawing nothing, unbounded
+    or not finite): encode afresh."""
+    info = getattr(data, "leaves", {}).get(id(prim))
+    code = _primitive(prim) if info is not None else None
+    if code is None:
+        return False
+    at, groups = info
+    if int(data.values[at, 0]) != OP_PRIM or int(data.values[at, 1]) != SHAPES.index(prim.shape):
+        return False
+    rows = np.array([w[:4] for w in code.words], dtype=np.float64)
+    if not np.all(np.isfinite(rows)):
+        return False
+    boxes = []
+    for branch, half, member in groups:
+        b = bound(member)
+        if b is None or not np.all(np.isfinite(b[0])) or not np.isfinite(b[1]):
+            return False
+        boxes.append((branch + 1 + 2 * half, np.asarray(b[0], dtype=np.float64), float(b[1])))
+    rows[0, 3] = data.values[at, 3]  # the fold flag of a culled group's member
+    data.values[at:at + len(rows)] = rows
+    for centre_at, c, r in boxes:
+        box_c, box_h = data.values[centre_at, :3], data.values[centre_at + 1, :3]
+        lo, hi = np.minimum(box_c - box_h, c - r), np.maximum(box_c + box_h, c + r)
+        data.values[centre_at, :3], data.values[centre_at + 1, :3] = 0.5 * (lo + hi), 0.5 * (hi - lo)
+    return True
 
 
 _SIZES = {OP_PRIM: 5, OP_BRANCH: BRANCH_TEXELS}

@@ -195,3 +195,44 @@ def test_the_data_evaluator_culls_only_where_culling_is_exact():
                ir.Operation("cut", "DIFFERENCE", 0.0, [box, ir.Operation("hard", "UNION", 0.0, [box, many("n")])])]
     for node in blended:
         assert _branches(node) == 0, node.name
+
+
+def test_a_patched_leaf_gives_the_freshly_encoded_field():
+    """Moving and resizing primitives of a culled scene (40 balls and boxes,
+    a soft pair among them, one leaf inside an operation) by patching their
+    words and growing the boxes of the groups holding them gives map() of
+    the tree encoded afresh: the culling stays exact with the old grouping
+    (evaluated at points near every leaf, old place and new)."""
+    rng = np.random.default_rng(11)
+    leaves = []
+    for i in range(40):
+        shape = ("SPHERE", "BOX")[i % 2]
+        leaves.append(ir.Primitive(f"l{i}", shape, _at(*rng.uniform(-8.0, 8.0, 3)), radius=float(rng.uniform(0.3, 0.8)),
+                                   size=tuple(rng.uniform(0.2, 0.6, 3))))
+    pair = ir.Operation("pair", "UNION", 0.3, [leaves[0], leaves[1]])
+    tree = ir.SceneTree([pair] + leaves[2:])
+    program = codegen.generate(tree, entry="probe", values="data", cull=True)
+    data = program.scene_data
+    before = [leaf.matrix[:3, 3].copy() for leaf in leaves]
+    moved = [0, 5, 17, 33]
+    for k in moved:
+        leaf = leaves[k]
+        leaf.matrix = _at(*(leaf.matrix[:3, 3] + rng.uniform(-6.0, 6.0, 3)))
+        leaf.radius *= 1.5
+        leaf.size = tuple(1.3 * v for v in leaf.size)
+        assert tree_data.patch_leaf(data, leaf)
+    fresh = codegen.generate(ir.SceneTree(list(tree.roots)), entry="probe", values="data", cull=True)
+    fresh_data = tree_data.encode_rebasable(ir.SceneTree([ir.flattened(r) for r in tree.roots]), cull=True)
+    assert not np.array_equal(fresh_data.values, data.values)  # the grouping differs: a real patch, not a rebuild
+    patched_cpu, fresh_cpu = _cpu(program), _cpu(fresh, scene_data=fresh_data.at((0, 0, 0)).astype(np.float64)
+                                                  .reshape(-1, tree_data.DATA_WIDTH, 4))
+    pts = [p + rng.uniform(-1.5, 1.5, 3) for k in moved for p in (before[k], leaves[k].matrix[:3, 3])]
+    pts += [leaf.matrix[:3, 3] + rng.uniform(-1.0, 1.0, 3) for leaf in leaves[::5]]
+    expected = ref.scene_eval(ref.Op("UNION", [_to_ref(r) for r in tree.roots]), np.array(pts))[0]
+    got = np.array([patched_cpu.call("map", p) for p in pts])
+    np.testing.assert_allclose(got, [fresh_cpu.call("map", p) for p in pts], rtol=1e-5, atol=1e-5)
+    np.testing.assert_allclose(got, expected, rtol=1e-5, atol=1e-5)
+    # a leaf not in the encoding, or one now drawing nothing, is refused: encode afresh
+    assert not tree_data.patch_leaf(data, ir.Primitive("stranger", "SPHERE", _at(0.0)))
+    leaves[9].matrix = np.diag([0.0, 1.0, 1.0, 1.0])
+    assert not tree_data.patch_leaf(data, leaves[9])
