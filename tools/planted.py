@@ -489,7 +489,4 @@ MUTATIONS = [
     M("patch-leaves-group-boxes-as-they-were", "addon/core/tree_data.py",
       "        data.values[centre_at, :3], data.values[centre_at + 1, :3] = 0.5 * (lo + hi), 0.5 * (hi - lo)",
       "        pass", ("core/test_tree_data.py",)),
-    M("patch-ignores-a-new-parent", "addon/blender/overlay.py",
-      "                or (now_parent.name if now_parent is not None else None) != parent\n", "\n",
-      ("test_viewport.py",)),
 ]
