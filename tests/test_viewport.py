@@ -607,8 +607,8 @@ def test_value_edits_patch_the_last_read_and_draw_what_a_fresh_read_draws(builde
     """300 balls (the data evaluator): moving one and resizing another
     patches the last read (no scene read, the groups' boxes grown), and the
     viewport then draws what a fresh read draws; a structural edit (a
-    primitive's shape, a new parent) and a colour still read the scene
-    afresh."""
+    primitive's shape, a new parent), a colour, and a move of a ball a
+    collection instance also draws still read the scene afresh."""
     for i in range(300):
         builder.empty(f"Patch ball {i:03d}", "PRIMITIVE", location=(1.2 * (i % 20) - 12.0, 1.2 * (i // 20) - 9.0, 0.0),
                       primitive="SPHERE", radius=0.4)
@@ -631,10 +631,19 @@ def test_value_edits_patch_the_last_read_and_draw_what_a_fresh_read_draws(builde
         assert overlay.reads == reads + 1
         assert (np.abs(patched - before) > 1e-3).sum() > 30  # the edit shows (measured 42 pixels)
         np.testing.assert_allclose(patched, fresh, atol=1e-6)
-        for edit in (lambda: setattr(builder.objects[5].sdf, "primitive", "BOX"),
+        # a ball also drawn by a collection instance: its copy would keep the old place
+        coll = bpy.data.collections.new("Patch shown and instanced")
+        scene.collection.children.link(coll)
+        coll.objects.link(builder.objects[9])
+        inst = builder.empty("Patch instancer", "NONE", location=(0.0, 0.0, 3.0))
+        inst.instance_type, inst.instance_collection = "COLLECTION", coll
+        overlay_frame(overlay, scene, vm, pm, 96, 72, overlay.ViewState())
+        for edit in (lambda: setattr(builder.objects[9], "location", (2.0, 2.0, 1.0)),
+                     lambda: setattr(builder.objects[5].sdf, "primitive", "BOX"),
                      lambda: setattr(builder.objects[6].sdf, "color", (1.0, 0.0, 0.0)),
                      lambda: setattr(builder.objects[7], "parent", builder.objects[8])):
             edit()
             reads = overlay.reads
             overlay_frame(overlay, scene, vm, pm, 96, 72, overlay.ViewState())
             assert overlay.reads == reads + 1
+        bpy.data.collections.remove(coll)

@@ -22,7 +22,7 @@ from ..core.codegen import generate, generate_chosen
 from ..core.codegen import Program
 from ..core.frame import Lighting, View
 from ..core import tree_data
-from ..core.ir import Operation, Primitive, SceneTree
+from ..core.ir import Instance, Operation, Primitive, SceneTree
 from ..core.rebase import content_centre, focus_point
 from ..core.progressive import PREVIEW, MAX_INTERNAL_PIXELS, MAX_PREVIEW_PIXELS, Schedule, fingerprint, scaled_size
 from ..gpu.progressive import ProgressiveTarget
@@ -114,8 +114,23 @@ def _on_depsgraph(_scene, depsgraph) -> None:
 
 def _leaves(tree: SceneTree, dg) -> dict:
     """The tree's primitives that are objects of their own (outside
-    instances and node trees), by name, with their SDF parent's name."""
+    instances and node trees), by name, with their SDF parent's name. An
+    object also drawn through an instance (a member of a collection both
+    shown and instanced) is left out: its copies would keep the old values."""
     out: dict = {}
+    instanced: set = set()
+    seen: set = set()
+
+    def members(nodes) -> None:
+        for n in nodes:
+            if isinstance(n, Instance):
+                if id(n.assembly) not in seen:
+                    seen.add(id(n.assembly))
+                    members(n.assembly.roots)
+            elif isinstance(n, Operation):
+                members(n.children)
+            else:
+                instanced.add(n.name)
 
     def walk(nodes) -> None:
         for n in nodes:
@@ -123,8 +138,13 @@ def _leaves(tree: SceneTree, dg) -> dict:
                 out[n.name] = n if n.name not in out else None  # a name twice: not patched
             elif isinstance(n, Operation):
                 walk(n.children)
+            elif isinstance(n, Instance):
+                members([n])
 
     walk(tree.roots)
+    for name in instanced:
+        if name in out:
+            out[name] = None
     found = {}
     for name, leaf in out.items():
         obj = bpy.data.objects.get(name) if leaf is not None else None
