@@ -261,8 +261,9 @@ def _redraw_at_scale(overlay, n: int = 1000, width: int = 320, height: int = 240
     variant = overlay.prepare(scene, scene.view_layers[0].depsgraph).full.variant
     return [f"| {n} objects ({variant} evaluator): unchanged redraw, median / worst of 30 | "
             f"{1000 * statistics.median(idle):.2f} / {1000 * max(idle):.2f} ms |",
-            f"| {n} objects: value edit, the extension's Python from the update to the next pass (median of 5) | "
-            f"{1000 * statistics.median(python):.1f} ms |",
+            f"| {n} objects: value edit, the extension's Python from the update to the next pass (median of 5; "
+            f"the first after a read, which indexes the objects) | "
+            f"{1000 * statistics.median(python):.1f} ms ({1000 * python[0]:.1f} ms) |",
             f"| {n} objects: value edit with Blender's depsgraph update (median of 5) | "
             f"{1000 * statistics.median(edited):.1f} ms |",
             f"| {n} objects: structural edit (a primitive's shape), read and generate (median of 2) | "

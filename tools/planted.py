@@ -455,8 +455,8 @@ MUTATIONS = [
       "                self.table.append((sigma, 0.0, 0.0, 0.0))", ("test_pick.py",)),
     M("pick-projection-shifted-the-wrong-way", "addon/core/frame.py", "    pick = np.array([[width, 0.0, 0.0, -width * cx],",
       "    pick = np.array([[width, 0.0, 0.0, width * cx],", ("test_pick.py",)),
-    M("pass-index-lookup-off-by-one", "addon/blender/bake.py", "        out[i + 1] = obj.pass_index if obj is not None else 0",
-      "        out[i] = obj.pass_index if obj is not None else 0", ("test_pick.py",)),
+    M("pass-index-lookup-off-by-one", "addon/blender/bake.py", "    out[1:] = [index.get(name, 0) for name in id_names]",
+      "    out[:-1] = [index.get(name, 0) for name in id_names]", ("test_pick.py",)),
     M("select-extend-ignored", "addon/blender/pick.py", "    if extend:\n", "    if False:\n", ("test_pick.py",)),
     # group inputs (tests/test_nodes.py)
     M("group-uses-share-code-whatever-their-values", "addon/blender/read_nodes.py",

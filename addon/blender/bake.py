@@ -110,10 +110,10 @@ def pass_indices(id_names) -> np.ndarray:
     as Cycles' Object Index pass holds it; 0 for id 0, a miss. A top-level
     leaf is its own object, an instance (collection instance, node-tree
     object) the object that places it."""
+    # one pass over the objects: a lookup by name walks the collection (0.5 ms each at 10,000 objects)
+    index = {obj.name: obj.pass_index for obj in bpy.data.objects} if id_names else {}
     out = np.zeros(len(id_names) + 1, dtype=np.float32)
-    for i, name in enumerate(id_names):
-        obj = bpy.data.objects.get(name)
-        out[i + 1] = obj.pass_index if obj is not None else 0
+    out[1:] = [index.get(name, 0) for name in id_names]
     return out
 
 

@@ -80,7 +80,7 @@ class Prepared:
     inputs: tuple = ()  # the algebraic objects' custom numbers when read
     custom: tuple = ()  # the user-GLSL objects' names
     texts: tuple = ()  # and their Texts when read (read_scene.custom_texts)
-    leaves: Optional[dict] = None  # primitive objects outside instances: name -> (leaf, SDF parent's name)
+    leaves: Optional[dict] = None  # primitive objects outside instances: name -> (leaf, SDF parent's name, object)
 
 
 # Bumped by every depsgraph update, frame change, undo, redo and file load:
@@ -112,11 +112,12 @@ def _on_depsgraph(_scene, depsgraph) -> None:
         _edits.add(update.id.original.name)
 
 
-def _leaves(tree: SceneTree, dg) -> dict:
+def _leaves(tree: SceneTree, scene) -> dict:
     """The tree's primitives that are objects of their own (outside
-    instances and node trees), by name, with their SDF parent's name. An
-    object also drawn through an instance (a member of a collection both
-    shown and instanced) is left out: its copies would keep the old values."""
+    instances and node trees), by name, with their SDF parent's name and
+    the object. An object also drawn through an instance (a member of a
+    collection both shown and instanced) is left out: its copies would keep
+    the old values."""
     out: dict = {}
     instanced: set = set()
     seen: set = set()
@@ -146,11 +147,12 @@ def _leaves(tree: SceneTree, dg) -> dict:
         if name in out:
             out[name] = None
     found = {}
-    for name, leaf in out.items():
-        obj = bpy.data.objects.get(name) if leaf is not None else None
-        if obj is not None:
+    # one pass over the objects: a lookup by name walks the collection (5.6 s for 10,000 objects)
+    for obj in scene.objects:
+        leaf = out.get(obj.name)
+        if leaf is not None:
             parent = read_scene.node_parent(obj)
-            found[name] = (leaf, parent.name if parent is not None else None)
+            found[obj.name] = (leaf, parent.name if parent is not None else None, obj)
     return found
 
 
@@ -167,17 +169,22 @@ def _patched(cached: Prepared, scene, dg, key: tuple, edits: set) -> Optional[Pr
             or cached.preview.scene_data is not full.scene_data:
         return None
     if cached.leaves is None:
-        cached.leaves = _leaves(cached.tree, dg)
+        cached.leaves = _leaves(cached.tree, scene)
     layer = dg.view_layer
     edited = []
     for name in edits:
-        obj = scene.objects.get(name)
-        if obj is not None and obj.type == "CAMERA":
-            continue  # views are drawn from the region's matrices, not the tree
         entry = cached.leaves.get(name)
-        if obj is None or entry is None:
+        if entry is None:
+            obj = scene.objects.get(name)
+            if obj is not None and obj.type == "CAMERA":
+                continue  # views are drawn from the region's matrices, not the tree
             return None
-        leaf, parent = entry
+        leaf, parent, obj = entry
+        try:
+            if obj.name != name:
+                return None
+        except ReferenceError:  # removed since the read
+            return None
         s = obj.sdf
         own = read_scene.own_surface(obj)
         now_parent = read_scene.node_parent(obj)
