@@ -10,6 +10,7 @@ object, the object that places it.
 """
 from __future__ import annotations
 
+import dataclasses
 from typing import Optional
 
 import bpy
@@ -88,8 +89,7 @@ def _trace(scene, dg, prep, program, view_matrix, projection_matrix, width: int,
     pm = np.array([list(r) for r in projection_matrix], dtype=np.float64)
     c2w = np.linalg.inv(vm)
     view = View(c2w, pick_projection(pm, width, height, x, y), 1, 1, focus_point(c2w, prep.centre))
-    lighting = read_scene.lighting(scene, dg)
-    lighting.lamps = ()
+    lighting = dataclasses.replace(prep.light, lamps=())  # the read's World; no lamps: the id needs no light
     result = get_renderer().render(program, view, read_scene.trace_settings(scene), lighting)
     pick_id = int(result.ids[0, 0])
     if pick_id <= 0 or pick_id > len(program.id_names):
