@@ -47,7 +47,7 @@ def pick(scene: bpy.types.Scene, view_matrix, projection_matrix, width: int, hei
     prep = overlay.prepare(scene, dg)
     if prep.full is None:
         return None
-    return _trace(scene, dg, prep, _program(scene, prep, "", prep.tree), view_matrix, projection_matrix, width,
+    return _trace(scene, prep, _program(scene, prep, "", prep.tree), view_matrix, projection_matrix, width,
                   height, x, y)
 
 
@@ -77,13 +77,13 @@ def pick_node(scene: bpy.types.Scene, obj, view_matrix, projection_matrix, width
         return None
     # the tree's own nodes as parts: its roots placed by the object, groups and modifiers kept whole
     own = SceneTree([transformed(r, inst.matrix) for r in inst.assembly.roots])
-    name = _trace(scene, dg, prep, _program(scene, prep, obj.name, own), view_matrix, projection_matrix, width,
+    name = _trace(scene, prep, _program(scene, prep, obj.name, own), view_matrix, projection_matrix, width,
                   height, x, y)
     prefix = f"{tree.name} > "
     return name[len(prefix):] if name is not None and name.startswith(prefix) else None
 
 
-def _trace(scene, dg, prep, program, view_matrix, projection_matrix, width: int, height: int,
+def _trace(scene, prep, program, view_matrix, projection_matrix, width: int, height: int,
            x: int, y: int) -> Optional[str]:
     vm = np.array([list(r) for r in view_matrix], dtype=np.float64)
     pm = np.array([list(r) for r in projection_matrix], dtype=np.float64)
