@@ -39,10 +39,11 @@ vec2 squareSpread(vec2 corner, float size, vec3 ro, vec3 rd)
 // block pass): its colour and coverage added in; returns the parameter up
 // to which every ray of the square is clear of surfaces (sample 0 with
 // SDF_SHARED_START only, else t_start). Sample 0 (``first``) also refines its
-// depth and writes depth, normal and steps. Where the scene's field is
-// isotropic (SDF_FIRST_APART, a generated constant: no algebraic surfaces),
-// main() calls it with literal arguments, so the compiler keeps the
-// refinement out of the loop over the other samples.
+// depth and writes depth, normal and steps. With SDF_FIRST_APART (bakes
+// whose frames repay a second copy's compile: codegen.first_apart), main()
+// calls it with literal arguments, so the compiler keeps the refinement out
+// of the loop over the other samples; otherwise one inlined copy serves
+// every sample, compiled once.
 float traceSample(vec2 pixel, float size, int index, bool first, bool long_steps, float t_start, bool transparent,
                   inout vec3 color, inout float coverage)
 {
@@ -118,20 +119,20 @@ void main()
   // start their samples there, read from that pass's stats (block_start,
   // by pixel), without tracing the centre again.
   float t_start = 0.0;
-  int rest = 0;
-  if (frame.options.w > 1.5) {
+  bool centre = frame.options.w < 1.5;
+  float block = frame.options.y;
+  bool block_pass = frame.options.z > 0.5;
+  vec2 corner = pixel;
+  float size = 1.0;
+  float t0 = 0.0;
+  float block_steps = 0.0;
+  if (!centre) {
     t_start = texelFetch(block_start, ivec2(pixel), 0).w;
     out_geometry = vec4(1e10, 0.0, 0.0, 0.0);
     out_stats = vec4(0.0, 0.0, 1.0, t_start);
     gl_FragDepth = 1.0;
   }
   else {
-    float block = frame.options.y;
-    bool block_pass = frame.options.z > 0.5;
-    vec2 corner = pixel;
-    float size = 1.0;
-    float t0 = 0.0;
-    float block_steps = 0.0;
     // blocks lie on the whole image's grid, so a tiled render equals an
     // untiled one; a tile's block pass covers the blocks its pixels touch
     vec2 first_block = floor(frame.viewport.zw / max(block, 1.0));
@@ -144,6 +145,10 @@ void main()
       t0 = b.x;
       block_steps = b.y / (block * block);
     }
+  }
+#if SDF_FIRST_APART
+  int rest = 0;
+  if (centre) {
     vec3 centre_color = vec3(0.0);
     float centre_coverage = 0.0;
     t_start = traceSample(corner, size, 0, true, true, t0, transparent, centre_color, centre_coverage);
@@ -162,6 +167,31 @@ void main()
   for (int s = rest; s < samples; s++) {
     traceSample(pixel, 1.0, base + s, false, false, t_start, transparent, color, coverage);
   }
+#else
+  // one inlined copy of the tracer: the centre is the loop's iteration -1
+  for (int s = centre ? -1 : 0; s < samples; s++) {
+    bool at_centre = s < 0;
+    vec3 sample_color = vec3(0.0);
+    float sample_coverage = 0.0;
+    float t = traceSample(at_centre ? corner : pixel, at_centre ? size : 1.0, at_centre ? 0 : base + s, at_centre,
+                          at_centre, at_centre ? t0 : t_start, transparent, sample_color, sample_coverage);
+    if (at_centre) {
+      t_start = t;
+      if (block_pass) {
+        out_color = vec4(t_start, out_stats.x, 0.0, 1.0);
+        return;
+      }
+      out_stats.y = block_steps;
+      out_stats.w = t_start;
+      if (base != 0) {
+        continue;  // the centre's colour counts in the draw that holds sample 0
+      }
+      s = 0;  // the centre is sample 0: the loop goes on at sample 1
+    }
+    color += sample_color;
+    coverage += sample_coverage;
+  }
+#endif
 #elif SDF_FIRST_APART
   int rest = 0;
   if (base == 0) {

@@ -239,6 +239,25 @@ def test_block_and_shared_starts_keep_the_image_and_save_steps(builder, ext_mod)
     assert np.abs(diff).mean() <= 3e-4 and abs(diff.mean()) <= 1e-4
 
 
+
+@pytest.mark.parametrize("shared_start", [False, True])
+def test_one_inlined_copy_of_the_tracer_draws_what_two_draw(builder, ext_mod, monkeypatch, shared_start):
+    """The viewport's and small bakes' programs trace every sample with one
+    inlined copy of the tracer (codegen.first_apart): the same image, depth,
+    normals, step counts and block starts as two copies, over draws that
+    hold sample 0 and draws that do not, with shadows."""
+    scenes_ref.build_csg(builder)
+    scene = builder.scene
+    scene.sdf.shadows = True
+    renderer_mod = ext_mod("addon.gpu.renderer")
+    w, h = ext_mod("addon.blender.read_scene").render_size(scene, None, None)
+    monkeypatch.setattr(renderer_mod, "RAYS_PER_DRAW", 2 * w * h)  # 5 samples: draws of 2, 2 and 1
+    one, two = (_render_variant(ext_mod, scene, "constant", samples=5, shared_start=shared_start, first_apart=apart)
+                for apart in (False, True))
+    assert (one.depth < 1e9).mean() > 0.3 and (one.steps > 1).mean() > 0.5
+    for name in ("color", "depth", "normal", "steps"):
+        np.testing.assert_array_equal(getattr(one, name), getattr(two, name), err_msg=name)
+
 def test_a_program_folded_for_one_view_refuses_another(builder, ext_mod):
     """A bake's program carries its camera and settings as constants: drawn
     for another view or budget it refuses instead of drawing the wrong

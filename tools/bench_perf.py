@@ -211,9 +211,11 @@ def worker_scale(n: int, variant: str, cull: bool = True) -> dict:
                       "source_kb": len(program.fragment_source) / 1024, "mean_steps": float(res.steps.mean())}]}
 
 
-def worker_instances(n: int, variant: str) -> dict:
+def worker_instances(n: int, variant: str, copies: str = "one") -> dict:
     """The ten-primitive assembly: its primitives placed once (n = 0) or
-    instanced n times; the program's generation, compile and frame time."""
+    instanced n times; the program's generation, compile and frame time,
+    with one inlined copy of the tracer (the viewport's, small bakes') or
+    two (``copies`` "two": long bakes, codegen.first_apart)."""
     os.environ["SDF_BENCH_INSTANCES"] = str(n)
     mod = _setup(INSTANCES_SCENE)
     import bpy
@@ -222,10 +224,10 @@ def worker_instances(n: int, variant: str) -> dict:
     rs, codegen = mod(".addon.blender.read_scene"), mod(".addon.core.codegen")
     tree = rs.read_tree(scene, rs.depsgraph_for(scene), for_render=True)
     t0 = time.perf_counter()
-    program = codegen.generate(tree, values=variant)
+    program = codegen.generate(tree, values=variant, first_apart=copies == "two")
     generate_s = time.perf_counter() - t0
     res, frame, compile_s = _timed_render(mod, program, scene, 320, 240, repeats=1, compiles=3)
-    return {"rows": [{"n": n, "variant": variant, "frame_ms": 1000 * frame, "compile_s": compile_s,
+    return {"rows": [{"n": n, "variant": variant, "copies": copies, "frame_ms": 1000 * frame, "compile_s": compile_s,
                       "generate_ms": 1000 * generate_s, "source_kb": len(program.fragment_source) / 1024,
                       "hit": float((res.depth < 1e9).mean())}]}
 
@@ -276,7 +278,7 @@ def worker(argv: list[str]) -> int:
     elif kind == "variants":
         out = worker_variants(argv[1])
     elif kind == "instances":
-        out = worker_instances(int(argv[1]), argv[2])
+        out = worker_instances(int(argv[1]), argv[2], *argv[3:4])
     else:
         out = worker_scale(int(argv[1]), argv[2], len(argv) < 4 or argv[3] != "nocull")
     print("RESULT " + json.dumps(out))
@@ -444,21 +446,29 @@ def run() -> int:
 
     md += ["", "## Instances", "", "A ten-primitive assembly (tools/bench_scenes/instances.py): its primitives "
            "placed once in the scene, and instanced 1 and 1,000 times (a collection instance each); 320x240, 1 "
-           "sample. Instances share the assembly's code: a thousand compile as fast as its ten primitives.", "",
-           "| placements | variant | generate (ms) | source (KiB) | compile (s) | frame (ms) |",
-           "|---|---|---:|---:|---:|---:|"]
+           "sample. Instances share the assembly's code, so compile time does not grow with their number; "
+           "each call of the field holds their loop, which costs more to compile than ten straight-line "
+           "primitives. Tracer copies: one (the viewport, small bakes) or two (long bakes; "
+           "codegen.first_apart).", "",
+           "| placements | variant | tracer copies | generate (ms) | source (KiB) | compile (s) | "
+           "compile / 10 primitives' | frame (ms) |",
+           "|---|---|---|---:|---:|---:|---:|---:|"]
     for variant in ("constant", "uniform"):
-        for n in INSTANCE_N:
-            r = _run_worker("instances", str(n), variant)
-            label = "10 primitives" if n == 0 else f"{n} instance{'s' if n > 1 else ''}"
-            if isinstance(r, str):
-                md.append(f"| {label} | {variant} | {r} | | | |")
-                continue
-            row = r["rows"][0]
-            rows.append({"section": "instances", **row})
-            md.append(f"| {label} | {variant} | {row['generate_ms']:.0f} | {row['source_kb']:.1f} | "
-                      f"{row['compile_s']:.3f} | {row['frame_ms']:.0f} |")
-            print(f"instances {label} {variant}: compile {row['compile_s']:.3f} s", flush=True)
+        for copies in ("one", "two"):
+            base_compile = None
+            for n in INSTANCE_N:
+                r = _run_worker("instances", str(n), variant, copies)
+                label = "10 primitives" if n == 0 else f"{n} instance{'s' if n > 1 else ''}"
+                if isinstance(r, str):
+                    md.append(f"| {label} | {variant} | {copies} | {r} | | | | |")
+                    continue
+                row = r["rows"][0]
+                rows.append({"section": "instances", **row})
+                base_compile = row["compile_s"] if n == 0 else base_compile
+                ratio = f"{row['compile_s'] / base_compile:.2f}" if base_compile else ""
+                md.append(f"| {label} | {variant} | {copies} | {row['generate_ms']:.0f} | {row['source_kb']:.1f} | "
+                          f"{row['compile_s']:.3f} | {ratio} | {row['frame_ms']:.0f} |")
+                print(f"instances {label} {variant} {copies}: compile {row['compile_s']:.3f} s", flush=True)
 
     # whole bakes at scale, as a user runs them: the variant the bake chooses
     md += ["", "## Bakes at scale", "", "`./sdf bake` whole-process wall time (Blender's start included), 320x240, "

@@ -485,6 +485,15 @@ MUTATIONS = [
       "            setattr(data, count_prop, max(1, int(value / step)))", ("test_ui.py",)),
     M("gizmo-blend-at-the-origin", "addon/blender/gizmos.py", "        seam = _seam(obj)\n", "        seam = None\n",
       ("test_ui.py",)),
+    # one inlined copy of the tracer (tests/test_render_basics.py, tests/core/test_tree_data.py)
+    M("one-tracer-counts-the-centre-twice", "glsl/main_trace.glsl",
+      "      s = 0;  // the centre is sample 0", "      // the centre is sample 0", ("test_render_basics.py",)),
+    M("one-tracer-counts-the-centre-in-every-draw", "glsl/main_trace.glsl",
+      "        continue;  // the centre's colour counts", "        // the centre's colour counts",
+      ("test_render_basics.py",)),
+    M("second-tracer-copy-always-in-bakes", "addon/core/codegen.py",
+      "    if interactive or algebraic:\n        return False\n", "    if interactive or algebraic:\n        return False\n    return True\n",
+      ("core/test_tree_data.py",)),
     # edits patched into the last read (tests/core/test_tree_data.py, tests/test_viewport.py)
     M("patch-leaves-group-boxes-as-they-were", "addon/core/tree_data.py",
       "        data.values[centre_at, :3], data.values[centre_at + 1, :3] = 0.5 * (lo + hi), 0.5 * (hi - lo)",

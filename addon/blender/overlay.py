@@ -267,7 +267,7 @@ def prepare(scene: bpy.types.Scene, dg) -> Prepared:
                 options["step_method"] = settings.preview_step_method
             # (the data evaluator culls, as generate_chosen has it, so both draw one encoded tree)
             options["cull"] = options["cull"] or full.variant == "data"
-            preview = generate(tree, shadows=False, values=full.variant, **options)
+            preview = generate(tree, shadows=False, values=full.variant, first_apart=full.first_apart, **options)
             digest = fingerprint([full.key, full.values.tobytes(), repr(light)])
         except ValueError as exc:  # values the generator refuses: shown in the panel, nothing drawn
             full = preview = None

@@ -126,6 +126,7 @@ class Program:
     scene_data: Rebasable | None = None  # the SceneData slots (data programs: the texels), re-based per view
     texture: Rebasable | None = None  # generated programs' scene_data texels (instance tables), or None
     id_names: tuple[str, ...] | None = None  # SDF_ID_OUT: the albedo output's alpha is a pick id naming id_names[id - 1]
+    first_apart: bool = False  # SDF_FIRST_APART: a second inlined copy of the tracer for the pixel centre
 
     @property
     def uniform_values(self) -> np.ndarray:
@@ -935,13 +936,42 @@ def _leaf_counts(tree: SceneTree, cull: bool = False) -> tuple[int, int, bool]:
     return len(leaves), slots, algebraic
 
 
-def estimated_seconds(variant: str, leaves: int, rays: float) -> float:
-    """The cost model's bake time (compile and trace) of ``rays`` camera rays."""
+def estimated_parts(variant: str, leaves: int, rays: float) -> tuple[float, float]:
+    """The cost model's (compile, trace) seconds of a bake of ``rays`` camera rays."""
     n = max(leaves, 1)
     if variant == "data":
-        return _DATA_COMPILE_S + rays * 1e-6 * (_DATA_RAY_US[0] + _DATA_RAY_US[1] * max(np.log2(n / 16.0), 0.0))
+        return _DATA_COMPILE_S, rays * 1e-6 * (_DATA_RAY_US[0] + _DATA_RAY_US[1] * max(np.log2(n / 16.0), 0.0))
     a, b, c = _COMPILE_S
-    return a + b * n ** c + rays * 1e-6 * _RAY_US[0] * max(n / 16.0, 1.0) ** _RAY_US[1]
+    return a + b * n ** c, rays * 1e-6 * _RAY_US[0] * max(n / 16.0, 1.0) ** _RAY_US[1]
+
+
+def estimated_seconds(variant: str, leaves: int, rays: float) -> float:
+    """The cost model's bake time (compile and trace) of ``rays`` camera rays."""
+    return sum(estimated_parts(variant, leaves, rays))
+
+
+# A second inlined copy of the tracer (SDF_FIRST_APART) keeps the pixel
+# centre's refinement and long steps out of the loop over the other samples,
+# and doubles every call of the field the compiler sees. Measured on
+# llvmpipe (A/B in one process, 4 samples): two copies draw frames 5-12 %
+# faster (tools/bench_scenes/csg5.py at 480x270, 63 against 72 ms); one copy
+# compiles in 0.6x the time (the ten primitives of bench_scenes/instances.py
+# 0.71 against 1.21 s, their 1,000 instances 0.93 against 1.47 s).
+_APART_FRAME_SAVING = 0.08
+_APART_COMPILE_SHARE = 0.4
+
+
+def first_apart(tree: SceneTree, interactive: bool, rays: float, variant: str, cull: bool = False) -> bool:
+    """Whether a program keeps the tracer's second copy: only in a bake
+    whose trace time it shortens by more than its compile costs. The
+    viewport never does (a structural edit waits for the compile; its
+    frames are progressive), nor do algebraic programs (their steps are
+    large to compile twice)."""
+    leaves, _, algebraic = _leaf_counts(tree, cull)
+    if interactive or algebraic:
+        return False
+    compile_s, trace_s = estimated_parts(variant, leaves, rays)
+    return _APART_FRAME_SAVING * trace_s > _APART_COMPILE_SHARE * compile_s
 
 
 def choose_variant(tree: SceneTree, interactive: bool, rays: float = 320 * 240, cull: bool = False) -> str:
@@ -977,6 +1007,7 @@ def generate_chosen(tree: SceneTree, interactive: bool, rays: float = 320 * 240,
     # samples start where the pixel centre proved them clear: in bakes within
     # a draw, in the viewport from the first full pass's kept starts
     options.setdefault("shared_start", True)
+    options.setdefault("first_apart", first_apart(tree, interactive, rays, variant, options.get("cull", False)))
     try:
         # the data evaluator always culls: unculled it reads every leaf per evaluation
         return generate(tree, values=variant, **{**options, "cull": options.get("cull", False) or variant == "data"})
@@ -1075,7 +1106,8 @@ _DATA_FILES = (["op_transform.glsl"] + [f for f, _ in _PRIMITIVE_GLSL.values()]
 
 def _header(shadows: bool, entry: str, alg_n: int, method: str, algebraic: bool = False,
             shared_start: bool = False, normal_method: str = normals.DEFAULT_NORMAL_METHOD,
-            albedo_out: bool = False, ao: bool = False, lamps: frozenset = ALL_LAMPS, ids: bool = False) -> str:
+            albedo_out: bool = False, ao: bool = False, lamps: frozenset = ALL_LAMPS, ids: bool = False,
+            first_apart: bool = True) -> str:
     stencil = normals.glsl_define(normal_method, float_literal) if entry == "trace" else ""
     stencil += _lamp_defines(lamps) if entry == "trace" else ""
     return ("// Generated constants.\n"
@@ -1083,7 +1115,7 @@ def _header(shadows: bool, entry: str, alg_n: int, method: str, algebraic: bool 
             f"#define SDF_AO {int(ao and entry == 'trace')}\n"
             f"#define SDF_STEP_METHOD {STEP_METHODS.index(method)}  // {method}\n"
             f"#define SDF_LONG_STEPS {int(method != 'SPHERE')}\n"
-            f"#define SDF_FIRST_APART {int(not algebraic)}\n"
+            f"#define SDF_FIRST_APART {int(first_apart and not algebraic)}\n"
             f"#define SDF_ISOTROPIC {int(not algebraic)}  // map() bounds the distance to the nearest surface\n"
             f"#define SDF_SHARED_START {int(shared_start and not algebraic and entry == 'trace')}\n"
             f"#define SDF_ALBEDO_OUT {int(albedo_out and entry == 'trace')}\n"
@@ -1106,7 +1138,7 @@ def _typedef(slots: int) -> str:
 
 def _generate_data(tree: SceneTree, entry: str, shadows: bool, step_method: str, cull: bool,
                    shared_start: bool, normal_method: str, albedo_out: bool, ao: bool = False,
-                   lamps: frozenset = ALL_LAMPS, ids: bool = False) -> Program:
+                   lamps: frozenset = ALL_LAMPS, ids: bool = False, first_apart: bool = True) -> Program:
     """The data-driven program: a fixed source, the tree in its texels
     (instances placed copy by copy: the interpreter's code is data anyway)."""
     if has_modifiers(tree):
@@ -1128,7 +1160,7 @@ def _generate_data(tree: SceneTree, entry: str, shadows: bool, step_method: str,
     head, tail = (_TRACE_HEAD, _shading_files(shadows, ao) + _TRACE_TAIL) if entry == "trace" else ((), _PROBE_TAIL)
     includes = tuple(head) + tuple(_DATA_FILES)
     parts = [_header(shadows, entry, 2, method, shared_start=shared_start, normal_method=normal_method,
-                     albedo_out=albedo_out, ao=ao, lamps=lamps)]
+                     albedo_out=albedo_out, ao=ao, lamps=lamps, first_apart=first_apart)]
     parts += [f"// ---- {name}\n{read_glsl(name)}" for name in includes]
     if entry == "trace":
         parts.append("// Generated surface (see addon/core/codegen.py).\nSurface sceneSurface(vec3 p)\n{\n"
@@ -1139,14 +1171,14 @@ def _generate_data(tree: SceneTree, entry: str, shadows: bool, step_method: str,
     key = hashlib.sha1("\0".join(("data", entry, typedef, vertex, fragment)).encode()).hexdigest()
     return Program(entry, typedef, fragment, vertex, includes + tuple(tail), texels, key, "data",
                    method if entry == "trace" else "", None, shared_start and entry == "trace",
-                   albedo_out and entry == "trace", np.zeros(3), data)
+                   albedo_out and entry == "trace", np.zeros(3), data, first_apart=first_apart and entry == "trace")
 
 
 def generate(tree: SceneTree, entry: str = "trace", shadows: bool = False, values: str = "uniform",
              step_method: str = DEFAULT_STEP_METHOD, cull: bool = False, frame: np.ndarray | None = None,
              shared_start: bool = False, normal_method: str = normals.DEFAULT_NORMAL_METHOD,
              albedo_out: bool = False, ao: bool = False, origin=(0.0, 0.0, 0.0),
-             lamps: frozenset = ALL_LAMPS, ids: bool = False) -> Program:
+             lamps: frozenset = ALL_LAMPS, ids: bool = False, first_apart: bool = True) -> Program:
     """Generate the shader for a tree. ``entry`` is ``'trace'`` (the renderer)
     or ``'probe'`` (evaluates map at points, for tests and diagnostics);
     ``shadows`` adds the Sun lamps' shadows (a structural choice);
@@ -1171,7 +1203,9 @@ def generate(tree: SceneTree, entry: str = "trace", shadows: bool = False, value
     the others' code is left out; ``ids`` (with ``albedo_out``) makes the
     albedo output's alpha the pick id of the pixel centre's surface: the
     top-level leaf or instance whose weight dominates there, 1-based in
-    Program.id_names, 0 on a miss (click-to-select, the Object Index pass)."""
+    Program.id_names, 0 on a miss (click-to-select, the Object Index pass);
+    ``first_apart`` keeps a second inlined copy of the tracer for the pixel
+    centre (faster frames, twice the field to compile: see first_apart)."""
     if entry not in ("trace", "probe"):
         raise ValueError(f"unknown shader entry {entry!r}")
     if values not in VALUE_VARIANTS:
@@ -1180,7 +1214,7 @@ def generate(tree: SceneTree, entry: str = "trace", shadows: bool = False, value
         raise ValueError(f"unknown normal method {normal_method!r}")
     if values == "data":  # one fixed source for every view: nothing folded
         return _generate_data(tree, entry, shadows, step_method, cull, shared_start, normal_method, albedo_out, ao,
-                              lamps, ids)
+                              lamps, ids, first_apart)
     tree = shareable(tree)
     origin = np.asarray(origin, dtype=np.float64).reshape(3) if values == "constant" else np.zeros(3)
     # grouping by position would make moving an object a structural change:
@@ -1261,7 +1295,7 @@ def generate(tree: SceneTree, entry: str = "trace", shadows: bool = False, value
     parts += [f"// ---- {name}\n{read_glsl(name)}" for name in tail]
     method = effective_step_method(bool(em.algebraic), step_method)
     parts.insert(0, _header(shadows, entry, alg_n_used, method, bool(em.algebraic), shared_start, normal_method,
-                            albedo_out, ao, lamps, ids))
+                            albedo_out, ao, lamps, ids, first_apart))
     fragment = "\n".join(parts)
     if values == "constant":
         fragment = fold_constants(fragment, values_array)
@@ -1279,7 +1313,8 @@ def generate(tree: SceneTree, entry: str = "trace", shadows: bool = False, value
     return Program(entry, typedef, fragment, vertex, includes + tuple(tail), values_array, key, values,
                    method if entry == "trace" else "", folded,
                    shared_start and entry == "trace" and not em.algebraic, albedo_out and entry == "trace",
-                   origin.copy(), scene_data, texture, tuple(em.id_names) if ids else None)
+                   origin.copy(), scene_data, texture, tuple(em.id_names) if ids else None,
+                   first_apart and entry == "trace" and not em.algebraic)
 
 
 def shareable(tree: SceneTree) -> SceneTree:

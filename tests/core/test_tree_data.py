@@ -126,6 +126,30 @@ def test_bakes_take_the_variant_the_cost_model_prefers():
             assert best == codegen.choose_variant(_spheres(n), False, rays) or n * 215 > 256 * 1024
 
 
+
+def test_a_second_copy_of_the_tracer_only_where_a_bake_repays_its_compile():
+    """SDF_FIRST_APART (two inlined tracers, frames up to 12 % faster, twice
+    the field to compile): never in the viewport nor with algebraic
+    surfaces; in a bake only where the cost model's frame saving exceeds
+    the second copy's compile, and the chosen program says so."""
+    from addon.core.polynomial import parse
+    small, large = 320 * 240, 1920 * 1080 * 16
+    assert not codegen.first_apart(_spheres(16), interactive=True, rays=large, variant="uniform")
+    # 16 spheres: 0.06 s of trace at 320x240 repays nothing, 11 s at 1080p x 16 does
+    assert not codegen.first_apart(_spheres(16), interactive=False, rays=small, variant="constant")
+    assert codegen.first_apart(_spheres(16), interactive=False, rays=large, variant="constant")
+    alg = ir.SceneTree([ir.Algebraic("a", np.eye(4), parse("x^2 + y^2 + z^2 - 1"))])
+    assert not codegen.first_apart(alg, interactive=False, rays=large, variant="constant")
+    for n, rays in ((16, small), (16, large), (256, large), (4096, large)):
+        tree = _spheres(n)
+        program = codegen.generate_chosen(tree, interactive=False, rays=rays)
+        compile_s, trace_s = codegen.estimated_parts(program.variant, n, rays)
+        assert program.first_apart == (0.08 * trace_s > 0.4 * compile_s)
+        assert f"#define SDF_FIRST_APART {int(program.first_apart)}" in program.fragment_source
+    viewport = codegen.generate_chosen(_spheres(16), interactive=True)
+    assert not viewport.first_apart and "#define SDF_FIRST_APART 0" in viewport.fragment_source
+    assert "#define SDF_FIRST_APART 1" in codegen.generate(_spheres(16), first_apart=True).fragment_source
+
 def test_algebraic_surfaces_keep_generated_programs():
     from addon.core.polynomial import parse
     alg = ir.Algebraic("a", np.eye(4), parse("x^2 + y^2 + z^2 - 1"))
