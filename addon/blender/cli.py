@@ -1,5 +1,6 @@
 # SPDX-License-Identifier: GPL-3.0-or-later
-"""The ``sdf`` command line: ``blender -b file.blend -c sdf bake --out FILE``.
+"""The ``sdf`` command line: ``blender -b file.blend -c sdf bake --out FILE``
+and ``... -c sdf mesh --out FILE.ply``.
 
 Exit codes: 0 done; 2 bad input (one-line reason on stderr); 3 a frame of a
 ``--frames`` bake failed but others were written (or were already there).
@@ -17,9 +18,11 @@ import bpy
 from ..core.frames import FrameRangeError, frame_path, parse_frames
 from ..output.image_io import OutputError, check_writable
 from .bake import BakeError, bake
+from .meshing import MeshingError
 
 USAGE = ("sdf bake --out FILE [--width W] [--height H] [--samples N] [--scene NAME] "
-         "[--frames RANGE [--overwrite]]")
+         "[--frames RANGE [--overwrite]]\n       sdf mesh --out FILE.ply|.obj|.stl|.glb "
+         "[--voxel H | --resolution N] [--object NAME] [--scene NAME]")
 
 
 class UsageError(Exception):
@@ -52,6 +55,61 @@ def bake_parser(prog: str = "sdf bake") -> argparse.ArgumentParser:
                                     "# in --out is the frame number (#### is zero-padded to 4)")
     p.add_argument("--overwrite", action="store_true", help="with --frames: bake frames whose files exist too")
     return p
+
+
+def _positive_float(text: str) -> float:
+    try:
+        v = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected a positive number, got {text!r}") from None
+    if not v > 0.0 or v == float("inf"):
+        raise argparse.ArgumentTypeError(f"expected a positive number, got {text!r}")
+    return v
+
+
+def mesh_parser(prog: str = "sdf mesh") -> argparse.ArgumentParser:
+    p = _Parser(prog=prog, add_help=False)
+    p.add_argument("--out", required=True, help="output mesh: .ply (with vertex colours), .obj, .stl or .glb")
+    size = p.add_mutually_exclusive_group()
+    size.add_argument("--voxel", type=_positive_float, help="grid spacing in scene units")
+    size.add_argument("--resolution", type=_positive, help="cells along the longest side of the bounds (default 128)")
+    p.add_argument("--object", help="mesh only this SDF root (its top object or node-tree object)")
+    p.add_argument("--scene", help="scene name (default: the active scene)")
+    return p
+
+
+def run_mesh(args: argparse.Namespace) -> int:
+    """Mesh with parsed options; returns the exit code (0, or 2 with a
+    one-line reason and nothing written)."""
+    from ..output.mesh_io import check_mesh_path, write_mesh
+    from .meshing import mesh_scene
+
+    scene = bpy.context.scene
+    if args.scene:
+        scene = bpy.data.scenes.get(args.scene)
+        if scene is None:
+            print(f"sdf mesh: no scene named '{args.scene}'", file=sys.stderr)
+            return 2
+    path = bpy.path.abspath(args.out)
+    start = time.perf_counter()
+    try:
+        check_mesh_path(path)
+        mesh = mesh_scene(scene, args.voxel, args.resolution, args.object,
+                          progress=lambda stage: print(f"sdf mesh: {stage}", file=sys.stderr, flush=True))
+        if len(mesh.triangles) == 0:
+            raise MeshingError(f"no surface at voxel size {mesh.stats['voxel']:g}: the shapes are thinner than a "
+                               "voxel or empty; use a smaller --voxel or a larger --resolution")
+        write_mesh(path, mesh.vertices, mesh.triangles, mesh.colors)
+    except (MeshingError, OutputError) as exc:
+        print(f"sdf mesh: {exc}", file=sys.stderr)
+        return 2
+    st = mesh.stats
+    print(f"sdf mesh: wrote {path} ({len(mesh.vertices)} vertices, {len(mesh.triangles)} triangles, "
+          f"grid {st['grid'][0]}x{st['grid'][1]}x{st['grid'][2]} at voxel {st['voxel']:g}, "
+          f"{time.perf_counter() - start:.2f} s)")
+    for line in mesh.warnings():
+        print(f"sdf mesh: warning: {line}", file=sys.stderr)
+    return 0
 
 
 def parse_bake_args(argv: Sequence[str]) -> argparse.Namespace:
@@ -168,6 +226,13 @@ def main(argv: Sequence[str]) -> int:
     if not argv or argv[0] in ("-h", "--help", "help"):
         print(f"usage: {USAGE}")
         return 0 if argv else 2
+    if argv[0] == "mesh":
+        try:
+            margs = mesh_parser().parse_args(argv[1:])
+        except UsageError as exc:
+            print(f"sdf mesh: {exc}", file=sys.stderr)
+            return 2
+        return run_mesh(margs)
     if argv[0] != "bake":
         print(f"sdf: unknown command '{argv[0]}' (usage: {USAGE})", file=sys.stderr)
         return 2

@@ -98,6 +98,26 @@ def bake_main(argv: list[str]) -> int:
     return cli.run_bake(args)
 
 
+def mesh_main(argv: list[str]) -> int:
+    if not argv or argv[0].startswith("-"):
+        print("sdf mesh: missing scene script (sdf mesh SCENE.py --out FILE ...)", file=sys.stderr)
+        return 2
+    script, options = argv[0], argv[1:]
+    if not os.path.isfile(script):
+        print(f"sdf mesh: scene script {script} does not exist", file=sys.stderr)
+        return 2
+    enable_from_source()
+    cli = importlib.import_module(MODULE + ".addon.blender.cli")
+    try:
+        args = cli.mesh_parser().parse_args(options)
+    except cli.UsageError as exc:
+        print(f"sdf mesh: {exc}", file=sys.stderr)
+        return 2
+    if _run_scene(script):
+        return 1
+    return cli.run_mesh(args)
+
+
 def _run_scene(script: str) -> int:
     """Run a scene script into the empty scene; 1 (with traceback) if it raises."""
     try:
@@ -125,6 +145,8 @@ def main(argv: list[str]) -> int:
         return _usage()
     if argv[0] == "bake":
         return bake_main(argv[1:])
+    if argv[0] == "mesh":
+        return mesh_main(argv[1:])
     if argv[0] == "build":
         return _tool("build").main(argv[1:])
     if argv[0] == "bench":

@@ -1107,7 +1107,7 @@ _DATA_FILES = (["op_transform.glsl"] + [f for f, _ in _PRIMITIVE_GLSL.values()]
 def _header(shadows: bool, entry: str, alg_n: int, method: str, algebraic: bool = False,
             shared_start: bool = False, normal_method: str = normals.DEFAULT_NORMAL_METHOD,
             albedo_out: bool = False, ao: bool = False, lamps: frozenset = ALL_LAMPS, ids: bool = False,
-            first_apart: bool = True) -> str:
+            first_apart: bool = True, probe_surface: bool = False) -> str:
     stencil = normals.glsl_define(normal_method, float_literal) if entry == "trace" else ""
     stencil += _lamp_defines(lamps) if entry == "trace" else ""
     return ("// Generated constants.\n"
@@ -1119,7 +1119,8 @@ def _header(shadows: bool, entry: str, alg_n: int, method: str, algebraic: bool 
             f"#define SDF_ISOTROPIC {int(not algebraic)}  // map() bounds the distance to the nearest surface\n"
             f"#define SDF_SHARED_START {int(shared_start and not algebraic and entry == 'trace')}\n"
             f"#define SDF_ALBEDO_OUT {int(albedo_out and entry == 'trace')}\n"
-            f"#define SDF_ID_OUT {int(ids and albedo_out and entry == 'trace')}\n" + stencil)
+            f"#define SDF_ID_OUT {int(ids and albedo_out and entry == 'trace')}\n"
+            f"#define SDF_PROBE_SURFACE {int(probe_surface and entry == 'probe')}\n" + stencil)
 
 
 def default_surface() -> str:
@@ -1178,7 +1179,8 @@ def generate(tree: SceneTree, entry: str = "trace", shadows: bool = False, value
              step_method: str = DEFAULT_STEP_METHOD, cull: bool = False, frame: np.ndarray | None = None,
              shared_start: bool = False, normal_method: str = normals.DEFAULT_NORMAL_METHOD,
              albedo_out: bool = False, ao: bool = False, origin=(0.0, 0.0, 0.0),
-             lamps: frozenset = ALL_LAMPS, ids: bool = False, first_apart: bool = True) -> Program:
+             lamps: frozenset = ALL_LAMPS, ids: bool = False, first_apart: bool = True,
+             probe_surface: bool = False) -> Program:
     """Generate the shader for a tree. ``entry`` is ``'trace'`` (the renderer)
     or ``'probe'`` (evaluates map at points, for tests and diagnostics);
     ``shadows`` adds the Sun lamps' shadows (a structural choice);
@@ -1205,14 +1207,19 @@ def generate(tree: SceneTree, entry: str = "trace", shadows: bool = False, value
     top-level leaf or instance whose weight dominates there, 1-based in
     Program.id_names, 0 on a miss (click-to-select, the Object Index pass);
     ``first_apart`` keeps a second inlined copy of the tracer for the pixel
-    centre (faster frames, twice the field to compile: see first_apart)."""
+    centre (faster frames, twice the field to compile: see first_apart);
+    ``probe_surface`` (probe entry) also writes the surface's albedo at each
+    point (Renderer.probe_surface: mesh colours)."""
     if entry not in ("trace", "probe"):
         raise ValueError(f"unknown shader entry {entry!r}")
     if values not in VALUE_VARIANTS:
         raise ValueError(f"unknown value variant {values!r}")
     if normal_method not in normals.NORMAL_METHODS:
         raise ValueError(f"unknown normal method {normal_method!r}")
+    probe_surface = probe_surface and entry == "probe"
     if values == "data":  # one fixed source for every view: nothing folded
+        if probe_surface:
+            raise tree_data.DataError("the data-driven evaluator probes no surface colours")
         return _generate_data(tree, entry, shadows, step_method, cull, shared_start, normal_method, albedo_out, ao,
                               lamps, ids, first_apart)
     tree = shareable(tree)
@@ -1221,7 +1228,8 @@ def generate(tree: SceneTree, entry: str = "trace", shadows: bool = False, value
     # uniform programs group in tree order, so a drag never recompiles
     surfaces = sorted(set(resolved_surfaces(tree)))
     ids = ids and albedo_out and entry == "trace"
-    em = _Emitter(entry, cull=cull, spatial=values == "constant", colors=entry == "trace" and len(surfaces) > 1,
+    em = _Emitter(entry, cull=cull, spatial=values == "constant",
+                  colors=(entry == "trace" or probe_surface) and len(surfaces) > 1,
                   ids=ids)
     em.origin = origin
     effective_step_method(False, step_method)  # refuses an unknown method before any work
@@ -1247,7 +1255,7 @@ def generate(tree: SceneTree, entry: str = "trace", shadows: bool = False, value
         + em.asm_loads + [line for line in em.lines if _ALBEDO_MARK not in line and _ID_MARK not in line]
         + [f"  return {ret};", "}", ""]
     )
-    if entry == "trace":
+    if entry == "trace" or probe_surface:
         if em.colors and ret in em.color_of:
             k = em.color_of[ret]
             surface_body = ([line.replace(_ALBEDO_MARK, "") for line in em.lines if _ID_MARK not in line]
@@ -1259,6 +1267,7 @@ def generate(tree: SceneTree, entry: str = "trace", shadows: bool = False, value
         map_src += "\n".join([
             "// Generated surface at a point: albedo and material, blended as the distances are (see",
             "// addon/core/codegen.py).", "Surface sceneSurface(vec3 p)", "{", *surface_body, "}", ""])
+    if entry == "trace":
         if ids:
             id_body = em.asm_loads + [line.replace(_ID_MARK, "") for line in em.lines if _ALBEDO_MARK not in line]
             map_src += "\n".join([
@@ -1276,7 +1285,7 @@ def generate(tree: SceneTree, entry: str = "trace", shadows: bool = False, value
             "float mapRay(vec3 p, vec3 v)", "{", *ray_body, "}", ""])
         head, tail = _TRACE_HEAD, _shading_files(shadows, ao) + _TRACE_TAIL
     else:
-        head, tail = (), _PROBE_TAIL
+        head, tail = ("surface.glsl",) if probe_surface else (), _PROBE_TAIL
     includes = tuple(head) + tuple(_file_order(em.files))
     alg_n_used = max(max((a.poly.working_degree for a in em.algebraic), default=0) + 1, 2)
     parts = [f"// ---- {name}\n{read_glsl(name)}" for name in includes]
@@ -1295,7 +1304,7 @@ def generate(tree: SceneTree, entry: str = "trace", shadows: bool = False, value
     parts += [f"// ---- {name}\n{read_glsl(name)}" for name in tail]
     method = effective_step_method(bool(em.algebraic), step_method)
     parts.insert(0, _header(shadows, entry, alg_n_used, method, bool(em.algebraic), shared_start, normal_method,
-                            albedo_out, ao, lamps, ids, first_apart))
+                            albedo_out, ao, lamps, ids, first_apart, probe_surface))
     fragment = "\n".join(parts)
     if values == "constant":
         fragment = fold_constants(fragment, values_array)

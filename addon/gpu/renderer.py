@@ -531,6 +531,14 @@ class Renderer:
         """Evaluate the program's map() at world points (N, 3); returns (N,).
         With ``origin`` the shader's points are offsets from it (as a view
         around it draws: core/rebase.py), taken in float64."""
+        return self._probe(program, points, origin)[:, 0]
+
+    def probe_surface(self, program: Program, points: np.ndarray, origin=(0.0, 0.0, 0.0)) -> np.ndarray:
+        """The surface albedo (N, 3) at world points, from a probe program
+        generated with ``probe_surface``."""
+        return self._probe(program, points, origin)[:, 1:4]
+
+    def _probe(self, program: Program, points: np.ndarray, origin) -> np.ndarray:
         ensure_gpu()
         origin = np.asarray(origin, dtype=np.float64).reshape(3)
         pts = (np.asarray(points, dtype=np.float64).reshape(-1, 3) - origin).astype(np.float32)
@@ -539,7 +547,7 @@ class Renderer:
         h = (n + w - 1) // w
         data = np.zeros((h * w, 4), dtype=np.float32)
         data[:n, :3] = pts
-        tex = gpu.types.GPUTexture((w, h), format="RGBA32F", data=gpu.types.Buffer("FLOAT", h * w * 4, data.ravel().tolist()))
+        tex = gpu.types.GPUTexture((w, h), format="RGBA32F", data=gpu.types.Buffer("FLOAT", h * w * 4, data.ravel()))
         target = self._target_for(w, h)
         scene_ubo = gpu.types.GPUUniformBuf(np.ascontiguousarray(program.uniform_values_at(origin), dtype=np.float32))
         sh = self.shader(program)
@@ -550,7 +558,7 @@ class Renderer:
             self._bind_blocks(sh, program, None, scene_ubo, origin=origin)
             self._batches[program.key].draw(sh)
             buf = target.framebuffer.read_color(0, 0, w, h, 4, 0, "FLOAT")
-        return buffer_to_array(buf, h, w, 4).reshape(-1, 4)[:n, 0]
+        return buffer_to_array(buf, h, w, 4).reshape(-1, 4)[:n]
 
     def free(self) -> None:
         """Release every GPU object (on unregister and at exit)."""

@@ -58,11 +58,12 @@ def _umask() -> int:
     return mask
 
 
-def check_writable(path: str) -> None:
+def check_writable(path: str, extensions: tuple[str, ...] = SUPPORTED_EXTENSIONS) -> None:
     """Fail early, before rendering, if ``path`` cannot be written."""
     ext = os.path.splitext(path)[1].lower()
-    if ext not in SUPPORTED_EXTENSIONS:
-        raise OutputError(f"unsupported output format {ext or '(none)'!r} for {path}: use .exr or .png")
+    if ext not in extensions:
+        raise OutputError(f"unsupported output format {ext or '(none)'!r} for {path}: use "
+                          + " or ".join(extensions))
     folder = os.path.dirname(os.path.abspath(path))
     if not os.path.isdir(folder):
         above = folder

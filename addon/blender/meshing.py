@@ -1,0 +1,109 @@
+# SPDX-License-Identifier: GPL-3.0-or-later
+"""Convert to Mesh: the scene's field, as the generated program's map()
+evaluates it on the GPU (the probe entry: no second implementation of the
+scene), dual-contoured by core/mesher.py. Used by the Convert to Mesh
+operator and ``sdf mesh``."""
+from __future__ import annotations
+
+from typing import Callable, Optional
+
+import numpy as np
+
+from ..core import mesher
+from ..core.bounds import bound, enclose
+from ..core.codegen import generate
+from ..core.ir import SceneTree
+from ..gpu.renderer import get_renderer
+from . import read_scene
+
+DEFAULT_RESOLUTION = 128
+PROBE_CHUNK = 1 << 20  # points a probe draw evaluates (a 256 x 4,096 target)
+MARGIN_VOXELS = 2  # grid nodes beyond the bounds, so the surface never touches the box
+
+
+class MeshingError(ValueError):
+    """Bad input for meshing: the message names the object or option."""
+
+
+def _roots(scene, object_name: Optional[str]) -> SceneTree:
+    dg = read_scene.depsgraph_for(scene)
+    tree = read_scene.read_tree(scene, dg, for_render=True)
+    fatal = [p for p in tree.problems if p.fatal]
+    if fatal:
+        raise MeshingError(f"object '{fatal[0].name}': {fatal[0].message}")
+    roots = tree.roots
+    if object_name is not None:
+        roots = [r for r in roots if r.name == object_name]
+        if not roots:
+            raise MeshingError(f"object '{object_name}' is not an SDF root drawn in this scene (its top object "
+                               "or a node-tree object)")
+    if not roots:
+        raise MeshingError("nothing to mesh: the scene has no SDF objects that render")
+    return SceneTree(roots, tree.problems)
+
+
+def scene_bounds(tree: SceneTree) -> tuple[np.ndarray, np.ndarray]:
+    """A box around every root's bounding sphere; refuses an unbounded root."""
+    spheres = []
+    for r in tree.roots:
+        b = bound(r)
+        if b is None:
+            raise MeshingError(f"object '{r.name}' is unbounded (a plane, custom GLSL, or a cut of one): "
+                               "mesh another object with --object")
+        spheres.append(b)
+    centre, radius = enclose(spheres)
+    centre = np.asarray(centre, dtype=np.float64)
+    return centre - radius, centre + radius
+
+
+def _chunked(probe, program, origin, width: int):
+    def field(points: np.ndarray) -> np.ndarray:
+        pts = np.asarray(points, dtype=np.float64).reshape(-1, 3)
+        out = np.empty((len(pts), width))
+        for s in range(0, len(pts), PROBE_CHUNK):
+            out[s: s + PROBE_CHUNK] = probe(program, pts[s: s + PROBE_CHUNK], origin).reshape(-1, width)
+        return out[:, 0] if width == 1 else out
+    return field
+
+
+def probe_field(tree: SceneTree, origin) -> Callable[[np.ndarray], np.ndarray]:
+    """The scene's map() at world points, evaluated by the GPU in chunks
+    (float32 offsets from ``origin``, so precision follows the object)."""
+    program = generate(tree, entry="probe", values="constant", origin=origin)
+    return _chunked(get_renderer().probe, program, origin, 1)
+
+
+def probe_colors(tree: SceneTree, origin) -> Callable[[np.ndarray], np.ndarray]:
+    """The scene's albedo (linear RGB) at world points, as the render blends it."""
+    program = generate(tree, entry="probe", values="constant", origin=origin, probe_surface=True)
+    return _chunked(get_renderer().probe_surface, program, origin, 3)
+
+
+def mesh_scene(scene, voxel: Optional[float] = None, resolution: Optional[int] = None,
+               object_name: Optional[str] = None, progress: Optional[Callable[[str], None]] = None) -> mesher.Mesh:
+    """The scene's SDF roots (or the one named) as a closed mesh with the
+    render's albedo at its vertices: ``voxel`` spacing, or ``resolution``
+    cells along the bounds' longest side (DEFAULT_RESOLUTION when neither
+    is given). ``progress`` is told each stage."""
+    if voxel is not None and resolution is not None:
+        raise MeshingError("give a voxel size or a resolution, not both")
+    if voxel is not None and not voxel > 0.0:
+        raise MeshingError(f"the voxel size must be positive, got {voxel}")
+    if resolution is not None and resolution < 2:
+        raise MeshingError(f"the resolution must be at least 2 cells, got {resolution}")
+    tree = _roots(scene, object_name)
+    lo, hi = scene_bounds(tree)
+    if voxel is None:
+        voxel = float((hi - lo).max()) / (resolution or DEFAULT_RESOLUTION)
+    lo, hi = lo - MARGIN_VOXELS * voxel, hi + MARGIN_VOXELS * voxel
+    try:
+        mesher.check_grid(lo, hi, voxel)  # before any compile
+        origin = 0.5 * (lo + hi)
+        mesh = mesher.mesh_grid(probe_field(tree, origin), lo, hi, voxel, progress=progress)
+    except mesher.MeshError as exc:
+        raise MeshingError(f"voxel size {voxel:g}: {exc}") from exc
+    if len(mesh.vertices):
+        if progress:
+            progress("colouring the vertices")
+        mesh.colors = probe_colors(tree, origin)(mesh.vertices)
+    return mesh

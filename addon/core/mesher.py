@@ -1,0 +1,339 @@
+# SPDX-License-Identifier: GPL-3.0-or-later
+"""Dual contouring of a sampled distance bound into a triangle mesh.
+
+The field is sampled on a grid of nodes; every grid edge whose ends differ
+in sign crosses the surface once (as far as the grid resolves it). The
+crossing is placed by regula falsi on the field itself, and the field's
+gradient there (central differences of the same field) is the surface
+normal. Each cell holding crossings gets one vertex, the minimiser of the
+quadratic error sum_i (n_i . (x - p_i))^2 over its crossings (Ju et al.,
+"Dual Contouring of Hermite Data", SIGGRAPH 2002), pulled towards the mean
+crossing where the normals leave directions free, and clamped into the
+cell grown by half a voxel (CLAMP_SLACK), so no triangle strays far from
+the cells it joins. Every crossing edge becomes
+a quad of the four cells around it, wound so the surface faces outwards
+(towards larger field values), and split along the diagonal whose midpoint
+the field puts nearer the surface. Sharp edges and corners survive where the
+normals on either side differ: the minimiser sits on the crease.
+
+
+A cell holding several sheets of the surface (features about a voxel
+apart) gets a vertex for each, the sheets told apart by its faces' sign
+patterns (_component_table), so the mesh stays a 2-manifold there.
+
+Pure numpy: the field is any callable from (N, 3) float64 points to (N,)
+values (the GPU probe of the generated program in the product, float64
+references in the tests).
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from typing import Callable
+
+import numpy as np
+
+Field = Callable[[np.ndarray], np.ndarray]
+
+# bytes a sampled node costs while meshing (indices, samples, signs, edge
+# masks; the field's own copies aside) and a brick in the first pass,
+# measured with tracemalloc (tools/bench_mesh.py): grids beyond what a
+# machine holds are refused (mesh_grid's memory_limit)
+BYTES_PER_NODE = 140
+BYTES_PER_BRICK = 100
+DEFAULT_MEMORY_LIMIT = 4 << 30
+# weight of the mean crossing against the planes (relative to one plane):
+# small enough to leave a crease where two planes meet, large enough to fix
+# the directions the planes leave free
+MASS_WEIGHT = 0.01
+CROSSING_STEPS = 3  # regula falsi steps on each crossing edge
+BRICK = 8  # cells along a brick's edge: the grid is sampled brick by brick near the surface
+# how far (in voxels) a vertex may leave its cell: a crease that crosses a
+# cell none of whose edges change sign has no vertex there, and its
+# neighbours' vertices must reach it; clamped to the cells themselves, the
+# turned box of tests/core/test_mesher.py lost 0.28 voxels along its edges
+# (p99), at half a voxel 0.033 (no further gain beyond)
+CLAMP_SLACK = 0.5
+
+
+def _edge_corners(e: int) -> tuple[int, int]:
+    """The corners (dx + 2 dy + 4 dz) of a cell's edge e = 4 axis + o1 + 2 o2,
+    o1 and o2 its offsets along the next two axes."""
+    ax, o1, o2 = e // 4, e % 2, (e // 2) % 2
+    c = [0, 0, 0]
+    c[(ax + 1) % 3], c[(ax + 2) % 3] = o1, o2
+    lo = c[0] + 2 * c[1] + 4 * c[2]
+    return lo, lo + (1 << ax)
+
+
+def _component_table() -> np.ndarray:
+    """For each of the 256 inside/outside patterns of a cell's corners, the
+    surface sheet (0..3) each crossing edge belongs to, -1 where the edge
+    does not cross. Two crossings on a face of the cell bound one sheet; on
+    a face with four (its inside corners diagonal), each inside corner's
+    two edges pair up, so the rule depends on the face alone and the two
+    cells sharing a face agree: each sheet gets its own vertex, and the
+    mesh stays manifold where sheets come within a cell of each other."""
+    table = -np.ones((256, 12), dtype=np.int8)
+    for config in range(256):
+        inside = [(config >> c) & 1 for c in range(8)]
+        crossing = [e for e in range(12) if inside[_edge_corners(e)[0]] != inside[_edge_corners(e)[1]]]
+        parent = {e: e for e in crossing}
+
+        def find(e):
+            while parent[e] != e:
+                e = parent[e]
+            return e
+
+        for axis in range(3):
+            for side in (0, 1):
+                corners = [c for c in range(8) if (c >> axis) & 1 == side]
+                edges = [e for e in crossing if all(((c >> axis) & 1) == side for c in _edge_corners(e))]
+                if len(edges) == 2:
+                    parent[find(edges[0])] = find(edges[1])
+                elif len(edges) == 4:
+                    for c in corners:
+                        if inside[c]:
+                            pair = [e for e in edges if c in _edge_corners(e)]
+                            parent[find(pair[0])] = find(pair[1])
+        roots = sorted({find(e) for e in crossing})
+        for e in crossing:
+            table[config, e] = roots.index(find(e))
+    return table
+
+
+_COMPONENT = _component_table()
+
+
+class MeshError(ValueError):
+    """A grid that cannot be meshed (too large, empty bounds)."""
+
+
+@dataclass
+class Mesh:
+    vertices: np.ndarray  # (V, 3) float64
+    triangles: np.ndarray  # (T, 3) int64, counter-clockwise seen from outside
+    stats: dict = field(default_factory=dict)
+    colors: np.ndarray | None = None  # (V, 3) linear RGB albedo, or None
+
+    def warnings(self) -> list[str]:
+        """What the mesh does not hold as the field does, one line each."""
+        out = []
+        if self.stats.get("non_manifold_edges"):
+            out.append(f"{self.stats['non_manifold_edges']} edges join more than two triangles: features about a "
+                       "voxel thin meet there (a smaller voxel separates them)")
+        if self.stats.get("open_edges"):
+            out.append(f"{self.stats['open_edges']} edges are open")
+        return out
+
+    def edge_use(self) -> np.ndarray:
+        """How many triangles use each undirected edge (2 everywhere: closed)."""
+        e = np.sort(np.concatenate([self.triangles[:, [0, 1]], self.triangles[:, [1, 2]],
+                                    self.triangles[:, [2, 0]]]), axis=1)
+        _, counts = np.unique(e[:, 0] * np.int64(len(self.vertices)) + e[:, 1], return_counts=True)
+        return counts
+
+    def signed_volume(self) -> float:
+        """The enclosed volume (positive when the faces point outwards)."""
+        a, b, c = (self.vertices[self.triangles[:, i]] for i in range(3))
+        return float(np.einsum("ij,ij->i", a, np.cross(b, c)).sum() / 6.0)
+
+
+def grid_shape(lo, hi, voxel: float) -> tuple[int, int, int]:
+    """Nodes per axis of a grid of ``voxel`` spacing covering [lo, hi]."""
+    extent = np.asarray(hi, dtype=np.float64) - np.asarray(lo, dtype=np.float64)
+    if voxel <= 0.0 or not np.all(extent > 0.0):
+        raise MeshError("the bounds are empty or the voxel size is not positive")
+    return tuple(int(np.ceil(e / voxel)) + 1 for e in extent)
+
+
+def check_grid(lo, hi, voxel: float, memory_limit: int = DEFAULT_MEMORY_LIMIT) -> tuple[int, int, int]:
+    """The grid's shape; MeshError, naming its estimated memory, where even
+    the first pass over its bricks (one value each) would pass
+    ``memory_limit``."""
+    shape = grid_shape(lo, hi, voxel)
+    bricks = int(np.prod([-(-(n - 1) // BRICK) for n in shape], dtype=np.float64))
+    need = bricks * BYTES_PER_BRICK
+    if need > memory_limit:
+        raise MeshError(f"a {shape[0]} x {shape[1]} x {shape[2]} grid's first pass over its {bricks:.3g} bricks "
+                        f"needs about {need / 2**30:.1f} GiB (the limit is {memory_limit / 2**30:.1f} GiB): use a "
+                        "larger voxel size")
+    return shape
+
+
+def _crossings(f: Field, a: np.ndarray, b: np.ndarray, fa: np.ndarray, fb: np.ndarray) -> np.ndarray:
+    """Points where the field changes sign on segments a-b (fa < 0 <= fb or
+    the reverse): regula falsi, Illinois variant (an end kept twice running
+    has its value halved), on the field itself."""
+    def fraction(fa, fb):
+        span = fa - fb
+        return np.clip(np.divide(fa, span, out=np.full_like(fa, 0.5), where=span != 0.0), 0.0, 1.0)
+
+    kept = np.zeros(len(a), dtype=np.int8)  # 1: a was kept last step, -1: b
+    for _ in range(CROSSING_STEPS):
+        t = fraction(fa, fb)
+        x = a + t[:, None] * (b - a)
+        fx = f(x)
+        left = np.signbit(fx) == np.signbit(fa)  # x replaces a; b is kept
+        a = np.where(left[:, None], x, a)
+        b = np.where(left[:, None], b, x)
+        fa_new = np.where(left, fx, fa * np.where(kept == 1, 0.5, 1.0))
+        fb = np.where(left, fb * np.where(kept == -1, 0.5, 1.0), fx)
+        fa = fa_new
+        kept = np.where(left, -1, 1).astype(np.int8)
+    t = fraction(fa, fb)
+    return a + t[:, None] * (b - a)
+
+
+def _gradients(f: Field, p: np.ndarray, h: float) -> np.ndarray:
+    """Unit gradients of the field at p, by central differences of step h."""
+    offsets = np.eye(3) * h
+    pts = np.concatenate([p + o for o in offsets] + [p - o for o in offsets])
+    v = f(pts).reshape(6, len(p))
+    g = (v[:3] - v[3:]).T / (2.0 * h)
+    n = np.linalg.norm(g, axis=1, keepdims=True)
+    return np.where(n > 0.0, g / np.maximum(n, 1e-30), 0.0)
+
+
+def mesh_grid(f: Field, lo, hi, voxel: float, memory_limit: int = DEFAULT_MEMORY_LIMIT,
+              progress: Callable[[str], None] | None = None) -> Mesh:
+    """Dual-contour the surface f = 0 inside the box [lo, hi] at ``voxel``
+    spacing, sampling only the bricks of BRICK^3 cells that the field's bound
+    at their centre does not rule out. The box cuts the surface and closes
+    it. Refuses (MeshError) a grid whose estimated memory passes
+    ``memory_limit``, naming the estimate. ``progress`` is told each stage
+    as it starts."""
+    say = progress or (lambda stage: None)
+    lo = np.asarray(lo, dtype=np.float64)
+    shape = np.asarray(check_grid(lo, hi, voxel, memory_limit))
+    # the grid in bricks of BRICK cells, padded to whole bricks
+    bricks = -(-(shape - 1) // BRICK)
+    nodes_shape = tuple(int(n) for n in bricks * BRICK + 1)
+    cell_shape = tuple(n - 1 for n in nodes_shape)
+    # the field cut by the grid's box, which closes what it cuts; its faces'
+    # nodes lie just outside
+    box_lo, box_hi = lo, np.asarray(hi, dtype=np.float64)
+    surface = f
+
+    def f(p: np.ndarray) -> np.ndarray:
+        box = np.maximum(box_lo - p, p - box_hi).max(axis=1) + 1e-3 * voxel
+        return np.maximum(np.asarray(surface(p), dtype=np.float64), box)
+
+    say(f"finding the surface's bricks among {int(np.prod(bricks))}")
+    # a brick holds no surface where the field's bound at its centre passes
+    # its half diagonal: |f| never exceeds the distance to the surface
+    # (a 1-Lipschitz field with the surface as its zero set)
+    bidx = np.stack(np.meshgrid(*[np.arange(n) for n in bricks], indexing="ij"), axis=-1).reshape(-1, 3)
+    reach = 0.5 * BRICK * voxel * np.sqrt(3.0)
+    centre_values = f(lo + voxel * BRICK * (bidx + 0.5))
+    bidx = bidx[np.abs(centre_values) <= reach * (1.0 + 1e-6) + 1e-12]
+    need = len(bidx) * (BRICK + 1) ** 3 * BYTES_PER_NODE
+    if need > memory_limit:
+        raise MeshError(f"a {nodes_shape[0]} x {nodes_shape[1]} x {nodes_shape[2]} grid's {len(bidx)} bricks near "
+                        f"the surface need about {need / 2**30:.1f} GiB (the limit is {memory_limit / 2**30:.1f} "
+                        "GiB): use a larger voxel size")
+    edge_points, edge_normals, edge_cells, edge_local, quads = [], [], [], [], []
+    if len(bidx):
+        say(f"sampling {len(bidx)} bricks of {BRICK}^3 cells ({len(bidx) * (BRICK + 1) ** 3} nodes)")
+        local = np.stack(np.meshgrid(*[np.arange(BRICK + 1)] * 3, indexing="ij"), axis=-1).reshape(-1, 3)
+        node = (bidx[:, None, :] * BRICK + local[None]).reshape(-1, 3)  # global node indices, (A * (B+1)^3, 3)
+        values = f(lo + voxel * node)
+        values = values.reshape(len(bidx), BRICK + 1, BRICK + 1, BRICK + 1)
+        inside = values < 0.0
+        node = node.reshape(len(bidx), BRICK + 1, BRICK + 1, BRICK + 1, 3)
+        say("finding the surface on the grid's edges")
+    for ax in range(3 if len(bidx) else 0):
+        lo_s = [slice(None)] * 4
+        hi_s = [slice(None)] * 4
+        lo_s[ax + 1], hi_s[ax + 1] = slice(0, -1), slice(1, None)
+        crossing = inside[tuple(lo_s)] != inside[tuple(hi_s)]
+        where = np.argwhere(crossing)  # (brick, i, j, k) of each crossing edge's lower end
+        if len(where) == 0:
+            continue
+        step = np.zeros(4, dtype=np.int64)
+        step[ax + 1] = 1
+        idx = node[tuple(where.T)]
+        # an edge on a face two bricks share is found by both: keep it once
+        _, first = np.unique(np.ravel_multi_index(tuple(idx.T), nodes_shape), return_index=True)
+        where, idx = where[first], idx[first]
+        fa, fb = values[tuple(where.T)], values[tuple((where + step).T)]
+        a = lo + voxel * idx
+        b = a + voxel * step[1:]
+        p = _crossings(f, a, b, fa, fb)
+        edge_points.append(p)
+        edge_normals.append(_gradients(f, p, 0.05 * voxel))
+        # the four cells around the edge, in the order that winds the quad
+        # counter-clockwise about +ax
+        u, v = (ax + 1) % 3, (ax + 2) % 3
+        du, dv = np.zeros(3, dtype=np.int64), np.zeros(3, dtype=np.int64)
+        du[u], dv[v] = 1, 1
+        around = np.stack([idx - du - dv, idx - dv, idx, idx - du], axis=1)  # (E, 4, 3)
+        edge_cells.append(around)
+        edge_local.append(np.broadcast_to(4 * ax + np.array([3, 2, 0, 1]), (len(idx), 4)))
+        quads.append((around, inside[tuple(where.T)]))
+    shape = nodes_shape
+    if not edge_points:
+        return Mesh(np.zeros((0, 3)), np.zeros((0, 3), dtype=np.int64),
+                    {"grid": shape, "voxel": voxel, "cells": 0, "crossings": 0, "open_edges": 0,
+                     "non_manifold_edges": 0})
+    say(f"placing the vertices of {sum(len(e) for e in edge_points)} crossings")
+    points = np.concatenate(edge_points)
+    normals = np.concatenate(edge_normals)
+    cells = np.concatenate(edge_cells)  # (E, 4, 3)
+    # crossings are interior to the box (its faces are outside), so every
+    # edge's four cells exist
+    flat = np.ravel_multi_index(tuple(cells.reshape(-1, 3).T), cell_shape).reshape(-1, 4)
+    # each cell's corner pattern, from its brick's samples (a cell around a
+    # crossing lies in a sampled brick: the crossing is in its closure)
+    cell_ids, cell_of = np.unique(flat, return_inverse=True)
+    cell_idx = np.stack(np.unravel_index(cell_ids, cell_shape), axis=1)
+    brick_keys = np.ravel_multi_index(tuple(bidx.T), tuple(bricks))
+    order = np.argsort(brick_keys)
+    pos = order[np.searchsorted(brick_keys[order], np.ravel_multi_index(tuple((cell_idx // BRICK).T), tuple(bricks)))]
+    li = cell_idx % BRICK
+    config = np.zeros(len(cell_ids), dtype=np.int64)
+    for c in range(8):
+        d = np.array([c & 1, (c >> 1) & 1, (c >> 2) & 1])
+        config |= inside[pos, li[:, 0] + d[0], li[:, 1] + d[1], li[:, 2] + d[2]].astype(np.int64) << c
+    # one vertex per surface sheet of a cell
+    sheet = _COMPONENT[config[cell_of], np.concatenate(edge_local).reshape(-1)].astype(np.int64)
+    assert np.all(sheet >= 0), "a crossing edge its cell's pattern does not cross"
+    used, inverse = np.unique(cell_of * 4 + sheet, return_inverse=True)
+    inverse = inverse.reshape(-1, 4)
+    used_cells = cell_ids[used // 4]
+    m = len(used)
+    nn = (normals[:, :, None] * normals[:, None, :]).reshape(-1, 9)
+    nb = normals * np.einsum("ij,ij->i", normals, points)[:, None]
+    # every crossing adds its plane to the four cells around its edge
+    per = np.concatenate([nn, nb, points, np.ones((len(points), 1))], axis=1)  # (E, 16)
+    sums = np.stack([np.bincount(inverse.ravel(), weights=np.repeat(per[:, c], 4), minlength=m)
+                     for c in range(per.shape[1])], axis=1)
+    ata, atb, mass, count = sums[:, :9].reshape(-1, 3, 3), sums[:, 9:12], sums[:, 12:15], sums[:, 15]
+    mass /= count[:, None]
+    w = np.full(m, MASS_WEIGHT)
+    lhs = ata + w[:, None, None] * np.eye(3)
+    rhs = atb + w[:, None] * mass
+    x = np.linalg.solve(lhs, rhs[:, :, None])[:, :, 0]
+    cell_lo = lo + voxel * np.stack(np.unravel_index(used_cells, cell_shape), axis=1)
+    clamped = np.clip(x, cell_lo - CLAMP_SLACK * voxel, cell_lo + (1 + CLAMP_SLACK) * voxel)
+    moved = int(np.count_nonzero(np.any(np.abs(clamped - x) > 1e-9 * voxel, axis=1)))
+
+    # inside at an edge's lower end, the surface faces +ax there: wind the
+    # quad as listed, else reversed
+    inside_low = np.concatenate([low for _, low in quads])
+    q = np.where(inside_low[:, None], inverse, inverse[:, ::-1])
+    # split each quad along the diagonal whose midpoint lies nearer the
+    # surface: across a crease that is the diagonal along it, and the other
+    # would cut the edge off
+    mid = f(np.concatenate([0.5 * (clamped[q[:, 0]] + clamped[q[:, 2]]),
+                            0.5 * (clamped[q[:, 1]] + clamped[q[:, 3]])])).reshape(2, -1)
+    along = (np.abs(mid[0]) <= np.abs(mid[1]))[:, None]
+    first = np.where(along, q[:, [0, 1, 2]], q[:, [0, 1, 3]])
+    second = np.where(along, q[:, [0, 2, 3]], q[:, [1, 2, 3]])
+    triangles = np.concatenate([first, second])
+    stats = {"grid": shape, "voxel": voxel, "cells": len(cell_ids), "vertices": m, "crossings": len(points),
+             "clamped": moved}
+    mesh = Mesh(clamped, triangles, stats)
+    use = mesh.edge_use()
+    stats["open_edges"] = int(np.count_nonzero(use == 1))
+    stats["non_manifold_edges"] = int(np.count_nonzero(use > 2))
+    return mesh

@@ -1,0 +1,185 @@
+# SPDX-License-Identifier: GPL-3.0-or-later
+"""Dual contouring (addon/core/mesher.py) against exact float64 distance
+functions: closed, outward meshes; vertices on the surface; sharp box edges
+kept; grids refused before they outgrow memory."""
+from __future__ import annotations
+
+import numpy as np
+import pytest
+from hypothesis import given, settings, strategies as st
+
+from addon.core import mesher
+
+
+def _sphere(c, r):
+    c = np.asarray(c, dtype=np.float64)
+    return lambda p: np.linalg.norm(p - c, axis=1) - r
+
+
+def _box(half, rot=np.eye(3)):
+    half = np.asarray(half, dtype=np.float64)
+
+    def f(p):
+        q = np.abs(p @ rot) - half
+        return np.linalg.norm(np.maximum(q, 0.0), axis=1) + np.minimum(q.max(axis=1), 0.0)
+    return f
+
+
+def _rotation(ax, ay):
+    cx, sx, cy, sy = np.cos(ax), np.sin(ax), np.cos(ay), np.sin(ay)
+    return np.array([[1, 0, 0], [0, cx, -sx], [0, sx, cx]]) @ np.array([[cy, 0, sy], [0, 1, 0], [-sy, 0, cy]])
+
+
+def _closest_on_triangles(p: np.ndarray, a: np.ndarray, b: np.ndarray, c: np.ndarray) -> np.ndarray:
+    """Distance from each point to the nearest of the triangles (brute force,
+    by the triangle's regions: Ericson, Real-Time Collision Detection 5.1.5)."""
+    best = np.full(len(p), np.inf)
+    for s in range(0, len(a), 512):
+        A, B, C = a[s:s + 512][None], b[s:s + 512][None], c[s:s + 512][None]
+        P = p[:, None]
+        ab, ac, ap = B - A, C - A, P - A
+        n = np.cross(ab, ac)
+        nn = np.maximum(np.einsum("...i,...i", n, n), 1e-300)
+        # the plane's foot, if it lies inside; otherwise the nearest edge point
+        t = np.einsum("...i,...i", ap, n) / nn
+        foot = P - t[..., None] * n
+        def inside(u, v, w):
+            return np.einsum("...i,...i", np.cross(v - u, foot - u), n) >= 0
+        inner = inside(A, B, foot) & inside(B, C, foot) & inside(C, A, foot)
+        d = np.where(inner, np.abs(t) * np.sqrt(nn), np.inf)
+        for u, v in ((A, B), (B, C), (C, A)):
+            e = v - u
+            k = np.clip(np.einsum("...i,...i", P - u, e) / np.maximum(np.einsum("...i,...i", e, e), 1e-300), 0, 1)
+            d = np.minimum(d, np.linalg.norm(P - (u + k[..., None] * e), axis=-1))
+        best = np.minimum(best, d.min(axis=1))
+    return best
+
+
+def _check_closed(m: mesher.Mesh) -> None:
+    use = m.edge_use()
+    assert len(m.triangles) > 0 and np.all(use == 2), "every edge joins exactly two triangles"
+    assert m.stats["open_edges"] == 0 and m.stats["non_manifold_edges"] == 0
+    # oriented consistently: each directed edge appears once
+    d = np.concatenate([m.triangles[:, [0, 1]], m.triangles[:, [1, 2]], m.triangles[:, [2, 0]]])
+    assert len(np.unique(d, axis=0)) == len(d), "two triangles run an edge the same way"
+
+
+def test_a_sphere_is_closed_outward_and_on_the_surface():
+    h = 0.1
+    f = _sphere((0.03, -0.02, 0.01), 1.0)
+    m = mesher.mesh_grid(f, (-1.3,) * 3, (1.3,) * 3, h)
+    _check_closed(m)
+    # measured: volume 1.0018 of the sphere's; vertices 0.031 voxels off at worst
+    assert abs(m.signed_volume() / (4 / 3 * np.pi) - 1.0) < 0.004
+    assert np.abs(f(m.vertices)).max() < 0.04 * h
+    # two-sided: points on the true sphere to the mesh (measured max 0.021 voxels)
+    rng = np.random.default_rng(1)
+    u = rng.normal(size=(400, 3))
+    on = np.array([0.03, -0.02, 0.01]) + u / np.linalg.norm(u, axis=1, keepdims=True)
+    v, t = m.vertices, m.triangles
+    gap = _closest_on_triangles(on, v[t[:, 0]], v[t[:, 1]], v[t[:, 2]])
+    assert gap.max() < 0.04 * h
+
+
+def test_a_turned_box_keeps_its_sharp_edges():
+    """Dual contouring places a vertex on each crease: points along the true
+    edges of a box turned off the grid axes lie within a few hundredths of a
+    voxel of the mesh (marching cubes would cut them by up to a voxel)."""
+    h = 0.08
+    rot = _rotation(0.4, 0.7)
+    half = np.array([0.7, 0.5, 0.4])
+    f = _box(half, rot)
+    m = mesher.mesh_grid(f, (-1.2,) * 3, (1.2,) * 3, h)
+    _check_closed(m)
+    assert abs(m.signed_volume() / np.prod(2 * half) - 1.0) < 0.01
+    # points along the 12 edges, in the box's frame then turned
+    s = np.linspace(-1, 1, 41)[:, None]
+    pts = []
+    for ax in range(3):
+        others = [i for i in range(3) if i != ax]
+        for sa in (-1, 1):
+            for sb in (-1, 1):
+                q = np.zeros((len(s), 3))
+                q[:, ax] = 0.9 * s[:, 0] * half[ax]  # leave the corners to the corner test below
+                q[:, others[0]], q[:, others[1]] = sa * half[others[0]], sb * half[others[1]]
+                pts.append(q)
+    edge = np.concatenate(pts) @ rot.T
+    v, t = m.vertices, m.triangles
+    gap = _closest_on_triangles(edge, v[t[:, 0]], v[t[:, 1]], v[t[:, 2]])
+    # measured: p99 0.033 voxels, max 0.036 (0.28 and 0.33 with vertices held in their cells)
+    assert np.percentile(gap, 99) < 0.05 * h and gap.max() < 0.06 * h
+    corners = np.array([[x, y, z] for x in (-1, 1) for y in (-1, 1) for z in (-1, 1)]) * half @ rot.T
+    assert _closest_on_triangles(corners, v[t[:, 0]], v[t[:, 1]], v[t[:, 2]]).max() < 0.5 * h
+
+
+def test_a_difference_is_closed_with_the_cut_volume():
+    box, ball = _box((1.0, 1.0, 1.0)), _sphere((0.0, 0.0, 1.0), 0.6)
+    f = lambda p: np.maximum(box(p), -ball(p))  # noqa: E731
+    m = mesher.mesh_grid(f, (-1.25,) * 3, (1.25,) * 3, 0.05)
+    _check_closed(m)
+    exact = 8.0 - 2.0 / 3.0 * np.pi * 0.6 ** 3  # the box less the half ball inside it
+    assert abs(m.signed_volume() / exact - 1.0) < 0.003
+
+
+def test_a_surface_cut_by_the_box_is_closed_there():
+    """A slab wider than the grid: the box's faces close it."""
+    f = lambda p: np.abs(p[:, 2]) - 0.3  # noqa: E731
+    m = mesher.mesh_grid(f, (-1.0,) * 3, (1.0,) * 3, 0.1)
+    _check_closed(m)
+    assert 0.5 < m.signed_volume() / (2 * 2 * 0.6) <= 1.0
+
+
+@settings(max_examples=25, deadline=None)
+@given(st.lists(st.tuples(st.floats(-0.5, 0.5), st.floats(-0.5, 0.5), st.floats(-0.5, 0.5),
+                          st.floats(0.3, 0.6)), min_size=1, max_size=3),
+       st.floats(0.06, 0.12))
+def test_unions_of_balls_give_closed_meshes_with_vertices_in_their_cells(balls, h):
+    fs = [_sphere(b[:3], b[3]) for b in balls]
+    f = lambda p: np.min([g(p) for g in fs], axis=0)  # noqa: E731
+    lo = np.full(3, -1.2)
+    m = mesher.mesh_grid(f, lo, -lo, h)
+    use = m.edge_use()
+    assert np.all(use >= 2) and m.stats["open_edges"] == 0
+    assert m.signed_volume() > 0.0
+    # each vertex lies within half a voxel of its cell (mesher.CLAMP_SLACK), so a
+    # triangle edge, which joins neighbouring cells, spans at most three voxels
+    v, t = m.vertices, m.triangles
+    assert np.all(v >= lo - 0.5 * h - 1e-9) and np.all(v <= -lo + 0.5 * h + 1e-9)
+    span = np.abs(v[t[:, [1, 2, 0]]] - v[t]).max()
+    assert span <= 3 * h + 1e-9
+    assert np.abs(f(v)).max() < 0.5 * h
+
+
+def test_grids_too_large_are_refused_with_their_size():
+    """Only the bricks near the surface are sampled: the memory they need
+    is named when it passes the limit, and a grid whose first pass alone
+    would is refused before any sampling."""
+    ball = _sphere((0, 0, 0), 1.0)
+    with pytest.raises(mesher.MeshError, match=r"201 x 201 x 201 grid's \d+ bricks near the surface need about "
+                                               r"0\.\d GiB \(the limit is 0\.0 GiB\)"):
+        mesher.mesh_grid(ball, (-1,) * 3, (1,) * 3, 0.01, memory_limit=50 << 20)
+    calls = []
+    with pytest.raises(mesher.MeshError, match=r"200001 x 200001 x 200001 grid's first pass over its 1\.56e\+13 "
+                                               r"bricks needs about"):
+        mesher.mesh_grid(lambda p: calls.append(1) or ball(p), (-1,) * 3, (1,) * 3, 1e-5)
+    assert calls == []
+    with pytest.raises(mesher.MeshError, match="voxel size is not positive"):
+        mesher.grid_shape((0, 0, 0), (1, 1, 1), 0.0)
+
+
+def test_only_bricks_near_the_surface_are_sampled():
+    """A ball at 128 cells a side: the field is asked at far fewer points
+    than the grid's nodes, and the mesh is the same closed surface."""
+    ball = _sphere((0.01, 0.02, -0.03), 1.0)
+    asked = []
+    m = mesher.mesh_grid(lambda p: asked.append(len(p)) or ball(p), (-1.2,) * 3, (1.2,) * 3, 2.4 / 128)
+    _check_closed(m)
+    # measured: 966 bricks, 704,214 nodes of 2,146,689 (the field was asked at
+    # 1,297,580 points in all, with the crossings and their normals)
+    assert asked[0] == 16 ** 3 and asked[1] < 0.35 * 129 ** 3 and sum(asked) < 0.65 * 129 ** 3
+    assert abs(m.signed_volume() / (4 / 3 * np.pi) - 1.0) < 1e-3
+
+
+def test_no_surface_gives_no_triangles():
+    m = mesher.mesh_grid(_sphere((5, 5, 5), 0.5), (-1,) * 3, (1,) * 3, 0.1)
+    assert len(m.triangles) == 0 and len(m.vertices) == 0

@@ -1,0 +1,173 @@
+# SPDX-License-Identifier: GPL-3.0-or-later
+"""Convert to Mesh and ``sdf mesh``: the scene's own field (the generated
+program, sampled on the GPU) meshed closed and on the float64 reference
+surface, with the render's colours; files in every format; bad input
+refused with nothing written."""
+from __future__ import annotations
+
+import json
+import os
+import struct
+import subprocess
+import textwrap
+
+import numpy as np
+import pytest
+
+import reference as ref
+import scenes_ref
+
+ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
+
+
+def _closed(mesh) -> None:
+    use = mesh.edge_use()
+    assert len(mesh.triangles) > 0 and np.all(use == 2)
+    d = np.concatenate([mesh.triangles[:, [0, 1]], mesh.triangles[:, [1, 2]], mesh.triangles[:, [2, 0]]])
+    key = d[:, 0] * np.int64(len(mesh.vertices)) + d[:, 1]
+    assert len(np.unique(key)) == len(key), "consistently oriented"
+
+
+def test_the_csg_scene_meshes_closed_on_the_reference_surface(builder, ext_mod):
+    """Thirteen primitives, every operation hard and soft: the mesh is a
+    closed, outward 2-manifold whose vertices lie on the float64 reference
+    surface, and it encloses the reference's volume."""
+    tree, size = scenes_ref.build_csg(builder)
+    meshing = ext_mod("addon.blender.meshing")
+    mesh = meshing.mesh_scene(builder.scene, resolution=96)
+    h = mesh.stats["voxel"]
+    _closed(mesh)
+    d, _ = ref.scene_eval(tree, mesh.vertices)
+    # the GPU's field matches the reference to 3e-6 voxels at the vertices; a
+    # vertex lies off the surface where the surface bends within a voxel (the
+    # ground's 0.05 rounding, soft seams): its planes meet outside it.
+    # Measured: |reference| p99 0.148 voxels, max 0.757
+    assert np.percentile(np.abs(d), 99) < 0.17 * h and np.abs(d).max() < 0.85 * h
+    # the volume against a Monte Carlo count of the reference's inside
+    lo, hi = mesh.vertices.min(axis=0) - h, mesh.vertices.max(axis=0) + h
+    rng = np.random.default_rng(4)
+    pts = lo + (hi - lo) * rng.random((400_000, 3))
+    inside = ref.scene_eval(tree, pts)[0] < 0.0
+    mc = inside.mean() * np.prod(hi - lo)
+    se = np.sqrt(inside.mean() * (1 - inside.mean()) / len(pts)) * np.prod(hi - lo)
+    # measured: 0.2 standard errors apart
+    assert abs(mesh.signed_volume() - mc) < 4 * se + 1e-3 * mc
+
+
+def test_vertices_take_the_colours_the_render_shows(builder, ext_mod):
+    red = builder.empty("Red", "PRIMITIVE", location=(-0.8, 0, 0), primitive="SPHERE", radius=0.6)
+    blue = builder.empty("Blue", "PRIMITIVE", location=(0.8, 0, 0), primitive="BOX", size=(0.5, 0.5, 0.5))
+    red.sdf.use_color, red.sdf.color = True, (0.9, 0.1, 0.1)
+    blue.sdf.use_color, blue.sdf.color = True, (0.1, 0.2, 0.9)
+    builder.update()
+    mesh = ext_mod("addon.blender.meshing").mesh_scene(builder.scene, resolution=48)
+    _closed(mesh)
+    x = mesh.vertices[:, 0]
+    assert (x < -0.4).sum() > 500 and (x > 0.4).sum() > 500
+    assert np.abs(mesh.colors[x < -0.4] - [0.9, 0.1, 0.1]).max() < 1e-6
+    assert np.abs(mesh.colors[x > 0.4] - [0.1, 0.2, 0.9]).max() < 1e-6
+    one = ext_mod("addon.blender.meshing").mesh_scene(builder.scene, resolution=48, object_name="Blue")
+    _closed(one)
+    assert np.abs(one.vertices - [0.8, 0.0, 0.0]).max() < 0.5 + 1e-3  # the box alone, sharp
+
+
+def _read_ply(path):
+    with open(path, "rb") as f:
+        head = b""
+        while not head.endswith(b"end_header\n"):
+            head += f.readline()
+        text = head.decode("ascii").splitlines()
+        nv = int(next(l for l in text if l.startswith("element vertex")).split()[-1])
+        nf = int(next(l for l in text if l.startswith("element face")).split()[-1])
+        colors = "property uchar red" in text
+        vdt = [("xyz", "<f4", (3,))] + ([("rgb", "u1", (3,))] if colors else [])
+        v = np.frombuffer(f.read(np.dtype(vdt).itemsize * nv), dtype=vdt)
+        fc = np.frombuffer(f.read(13 * nf), dtype=[("n", "u1"), ("i", "<i4", (3,))])
+        assert f.read() == b""
+    return v, fc
+
+
+def test_every_format_writes_the_mesh_with_the_users_file_mode(tmp_path, ext_mod):
+    mesh_io = ext_mod("addon.output.mesh_io")
+    v = np.array([[0, 0, 0], [1, 0, 0], [0, 1, 0], [0, 0, 1]], dtype=np.float64)
+    t = np.array([[0, 2, 1], [0, 1, 3], [0, 3, 2], [1, 2, 3]])
+    c = np.array([[1, 0, 0], [0, 1, 0], [0, 0, 1], [0.5, 0.5, 0.5]])
+    umask = os.umask(0o022)
+    os.umask(umask)
+    for ext in (".ply", ".obj", ".stl", ".glb"):
+        path = str(tmp_path / f"m{ext}")
+        mesh_io.write_mesh(path, v, t, c)
+        assert os.stat(path).st_mode & 0o777 == 0o666 & ~umask
+    pv, pf = _read_ply(tmp_path / "m.ply")
+    np.testing.assert_array_equal(pv["xyz"], v)
+    np.testing.assert_array_equal(pv["rgb"], [[255, 0, 0], [0, 255, 0], [0, 0, 255], [128, 128, 128]])
+    np.testing.assert_array_equal(pf["i"], t)
+    lines = (tmp_path / "m.obj").read_text().splitlines()
+    assert [l.split()[0] for l in lines[1:]] == ["v"] * 4 + ["f"] * 4 and lines[-1] == "f 2 3 4"
+    stl = (tmp_path / "m.stl").read_bytes()
+    assert struct.unpack("<I", stl[80:84])[0] == 4 and len(stl) == 84 + 50 * 4
+    n = np.frombuffer(stl[84:], dtype=[("n", "<f4", (3,)), ("v", "<f4", (3, 3)), ("a", "<u2")])["n"]
+    np.testing.assert_allclose(n[3], np.ones(3) / np.sqrt(3), atol=1e-6)  # outward, by the winding
+    glb = (tmp_path / "m.glb").read_bytes()
+    magic, version, length = struct.unpack("<III", glb[:12])
+    jlen = struct.unpack("<I", glb[12:16])[0]
+    doc = json.loads(glb[20:20 + jlen])
+    assert (magic, version, length) == (0x46546C67, 2, len(glb))
+    assert doc["accessors"][0]["count"] == 4 and doc["accessors"][1]["count"] == 12
+    assert "COLOR_0" in doc["meshes"][0]["primitives"][0]["attributes"]
+    with pytest.raises(mesh_io.OutputError, match="unsupported output format '.fbx'"):
+        mesh_io.write_mesh(str(tmp_path / "m.fbx"), v, t)
+    assert sorted(os.listdir(tmp_path)) == ["m.glb", "m.obj", "m.ply", "m.stl"]
+
+
+@pytest.mark.parametrize("case, args, message", [
+    ("empty", [], "nothing to mesh: the scene has no SDF objects"),
+    ("plane", [], "object 'Floor' is unbounded"),
+    ("ball", ["--voxel", "1e-5"], "first pass over its"),
+    ("ball", ["--object", "Nope"], "object 'Nope' is not an SDF root"),
+    ("ball", ["--out-format"], "unrecognized arguments"),
+    ("ball", ["--voxel", "0.1", "--resolution", "8"], "not allowed with argument"),
+    ("ball", ["--resolution", "0"], "expected a positive whole number"),
+])
+def test_bad_mesh_input_exits_2_with_one_line_and_writes_nothing(builder, ext_mod, tmp_path, capsys, case, args,
+                                                                 message):
+    if case == "ball":
+        builder.empty("Ball", "PRIMITIVE", primitive="SPHERE")
+    elif case == "plane":
+        builder.empty("Ball", "PRIMITIVE", primitive="SPHERE")
+        builder.empty("Floor", "PRIMITIVE", primitive="PLANE")
+    cli = ext_mod("addon.blender.cli")
+    code = cli.main(["mesh", "--out", str(tmp_path / "m.ply"), "--scene", builder.scene.name, *args])
+    err = [l for l in capsys.readouterr().err.splitlines() if l.startswith("sdf mesh: ") and "sampling" not in l]
+    assert code == 2 and len(err) == 1 and message in err[0], err
+    assert os.listdir(tmp_path) == []
+
+
+def test_unwritable_and_unknown_outputs_are_refused_before_meshing(builder, ext_mod, tmp_path, capsys):
+    builder.empty("Ball", "PRIMITIVE", primitive="SPHERE")
+    cli = ext_mod("addon.blender.cli")
+    for out, message in ((tmp_path / "no" / "m.ply", "does not exist"), (tmp_path / "m.fbx", "'.fbx'")):
+        assert cli.main(["mesh", "--out", str(out), "--scene", builder.scene.name]) == 2
+        err = capsys.readouterr().err
+        assert message in err and "sampling" not in err
+    assert os.listdir(tmp_path) == []
+
+
+def test_the_launcher_meshes_a_scene_script(tmp_path):
+    scene = tmp_path / "scene.py"
+    scene.write_text(textwrap.dedent("""
+        import bpy
+        s = bpy.data.objects.new("Ball", None)
+        bpy.context.scene.collection.objects.link(s)
+        s.sdf.kind, s.sdf.primitive, s.sdf.radius = "PRIMITIVE", "SPHERE", 1.0
+    """))
+    out = tmp_path / "ball.ply"
+    res = subprocess.run([os.path.join(ROOT, "sdf"), "mesh", str(scene), "--out", str(out), "--resolution", "32"],
+                         capture_output=True, text=True, timeout=300)
+    assert res.returncode == 0, res.stderr
+    assert "sdf mesh: wrote" in res.stdout and "sdf mesh: sampling" in res.stderr
+    v, f = _read_ply(out)
+    r = np.linalg.norm(v["xyz"].astype(np.float64), axis=1)
+    # measured: radius within 0.0007 of 1 (a voxel is 0.0625)
+    assert len(f) > 1000 and np.abs(r - 1.0).max() < 0.005
+    assert sorted(os.listdir(tmp_path)) == ["ball.ply", "scene.py"]
