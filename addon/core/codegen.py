@@ -1107,7 +1107,7 @@ _DATA_FILES = (["op_transform.glsl"] + [f for f, _ in _PRIMITIVE_GLSL.values()]
 def _header(shadows: bool, entry: str, alg_n: int, method: str, algebraic: bool = False,
             shared_start: bool = False, normal_method: str = normals.DEFAULT_NORMAL_METHOD,
             albedo_out: bool = False, ao: bool = False, lamps: frozenset = ALL_LAMPS, ids: bool = False,
-            first_apart: bool = True, probe_surface: bool = False) -> str:
+            first_apart: bool = True) -> str:
     stencil = normals.glsl_define(normal_method, float_literal) if entry == "trace" else ""
     stencil += _lamp_defines(lamps) if entry == "trace" else ""
     return ("// Generated constants.\n"
@@ -1119,8 +1119,7 @@ def _header(shadows: bool, entry: str, alg_n: int, method: str, algebraic: bool 
             f"#define SDF_ISOTROPIC {int(not algebraic)}  // map() bounds the distance to the nearest surface\n"
             f"#define SDF_SHARED_START {int(shared_start and not algebraic and entry == 'trace')}\n"
             f"#define SDF_ALBEDO_OUT {int(albedo_out and entry == 'trace')}\n"
-            f"#define SDF_ID_OUT {int(ids and albedo_out and entry == 'trace')}\n"
-            f"#define SDF_PROBE_SURFACE {int(probe_surface and entry == 'probe')}\n" + stencil)
+            f"#define SDF_ID_OUT {int(ids and albedo_out and entry == 'trace')}\n" + stencil)
 
 
 def default_surface() -> str:
@@ -1285,7 +1284,7 @@ def generate(tree: SceneTree, entry: str = "trace", shadows: bool = False, value
             "float mapRay(vec3 p, vec3 v)", "{", *ray_body, "}", ""])
         head, tail = _TRACE_HEAD, _shading_files(shadows, ao) + _TRACE_TAIL
     else:
-        head, tail = ("surface.glsl",) if probe_surface else (), _PROBE_TAIL
+        head, tail = (("surface.glsl",), ("main_probe_surface.glsl",)) if probe_surface else ((), _PROBE_TAIL)
     includes = tuple(head) + tuple(_file_order(em.files))
     alg_n_used = max(max((a.poly.working_degree for a in em.algebraic), default=0) + 1, 2)
     parts = [f"// ---- {name}\n{read_glsl(name)}" for name in includes]
@@ -1304,7 +1303,7 @@ def generate(tree: SceneTree, entry: str = "trace", shadows: bool = False, value
     parts += [f"// ---- {name}\n{read_glsl(name)}" for name in tail]
     method = effective_step_method(bool(em.algebraic), step_method)
     parts.insert(0, _header(shadows, entry, alg_n_used, method, bool(em.algebraic), shared_start, normal_method,
-                            albedo_out, ao, lamps, ids, first_apart, probe_surface))
+                            albedo_out, ao, lamps, ids, first_apart))
     fragment = "\n".join(parts)
     if values == "constant":
         fragment = fold_constants(fragment, values_array)
