@@ -171,3 +171,50 @@ def test_the_launcher_meshes_a_scene_script(tmp_path):
     # measured: radius within 0.0007 of 1 (a voxel is 0.0625)
     assert len(f) > 1000 and np.abs(r - 1.0).max() < 0.005
     assert sorted(os.listdir(tmp_path)) == ["ball.ply", "scene.py"]
+
+
+def test_convert_to_mesh_makes_a_coloured_mesh_object_of_the_active_tree(builder, ext_mod):
+    """Object ▸ Convert ▸ Convert SDF to Mesh: the active object's tree (its
+    top SDF object) becomes a new, selected mesh object whose colour
+    attribute the material shows; other trees and the SDF objects stay."""
+    import bpy
+
+    scene = builder.scene
+    cut = builder.empty("Cut", "OPERATION", operation="DIFFERENCE")
+    block = builder.empty("Block", "PRIMITIVE", parent=cut, primitive="BOX", size=(0.6, 0.6, 0.6))
+    builder.empty("Hole", "PRIMITIVE", parent=cut, location=(0, 0, 0.6), primitive="SPHERE", radius=0.4)
+    builder.empty("Far", "PRIMITIVE", location=(5, 0, 0), primitive="SPHERE")
+    block.sdf.use_color, block.sdf.color = True, (0.2, 0.6, 0.3)
+    builder.update()
+    layer = scene.view_layers[0]
+    with bpy.context.temp_override(scene=scene, view_layer=layer, collection=scene.collection,
+                                   active_object=block, object=block):
+        layer.objects.active = block
+        assert bpy.ops.sdf.convert_to_mesh(resolution=40) == {"FINISHED"}
+        obj = layer.objects.active
+    builder.objects.append(obj)
+    assert obj.type == "MESH" and obj.name == "Cut Mesh" and obj.select_get(view_layer=layer)
+    me = obj.data
+    v = np.empty(3 * len(me.vertices))
+    me.vertices.foreach_get("co", v)
+    v = v.reshape(-1, 3)
+    assert np.abs(v).max() < 0.6 + 1e-3, "only the active tree, not 'Far'"
+    assert len(me.polygons) > 500 and all(len(p.vertices) == 3 for p in me.polygons[:50])
+    rgba = np.empty(4 * len(me.vertices))
+    me.color_attributes["SDF Color"].data.foreach_get("color", rgba)
+    rgb = rgba.reshape(-1, 4)[:, :3]
+    # the block's colour on its faces, the cutter's (the default clay) on the cut, as the render shows them
+    to_hole = np.linalg.norm(v - [0, 0, 0.6], axis=1)
+    clay = ext_mod("addon.core.ir").DEFAULT_SURFACE[:3]
+    bowl = (np.abs(to_hole - 0.4) < 0.01) & (v[:, 2] < 0.5)  # the cut face, away from its rim
+    assert (to_hole > 0.45).sum() > 300 and bowl.sum() > 50
+    assert np.abs(rgb[to_hole > 0.45] - [0.2, 0.6, 0.3]).max() < 1e-6
+    assert np.abs(rgb[bowl] - clay).max() < 1e-6
+    mat = me.materials[0]
+    link = next(l for l in mat.node_tree.links if l.to_socket.name == "Base Color")
+    assert link.from_node.type == "VERTEX_COLOR" and link.from_node.layer_name == "SDF Color"
+    assert scene.objects.get("Block") is not None and scene.objects.get("Far") is not None
+    bpy.data.materials.remove(mat)
+    ops = ext_mod("addon.blender.operators")
+    assert ops._object_convert_menu in bpy.types.VIEW3D_MT_object_convert._dyn_ui_initialize()
+    assert ops._node_menu in bpy.types.NODE_MT_node._dyn_ui_initialize()

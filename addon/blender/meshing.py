@@ -7,6 +7,7 @@ from __future__ import annotations
 
 from typing import Callable, Optional
 
+import bpy
 import numpy as np
 
 from ..core import mesher
@@ -107,3 +108,57 @@ def mesh_scene(scene, voxel: Optional[float] = None, resolution: Optional[int] =
             progress("colouring the vertices")
         mesh.colors = probe_colors(tree, origin)(mesh.vertices)
     return mesh
+
+
+COLOR_ATTRIBUTE = "SDF Color"
+
+
+def root_name(obj) -> Optional[str]:
+    """The SDF root an object belongs to (its top SDF ancestor, or itself
+    when it draws a node tree), or None for an object outside SDF trees."""
+    if obj is None or obj.sdf.kind == "NONE":
+        return None
+    while read_scene.is_node(obj) and read_scene.node_parent(obj) is not None:
+        obj = read_scene.node_parent(obj)
+    return obj.name
+
+
+def _color_material():
+    """A material that shows the mesh's colour attribute in EEVEE and Cycles."""
+    mat = bpy.data.materials.get("SDF Mesh Colors")
+    if mat is not None:
+        return mat
+    mat = bpy.data.materials.new("SDF Mesh Colors")
+    if mat.node_tree is None:  # 4.5: a material has nodes once asked (5.0 always has them)
+        mat.use_nodes = True
+    nodes = mat.node_tree.nodes
+    bsdf = next(n for n in nodes if n.type == "BSDF_PRINCIPLED")
+    attr = nodes.new("ShaderNodeVertexColor")
+    attr.layer_name = COLOR_ATTRIBUTE
+    attr.location = (bsdf.location.x - 300.0, bsdf.location.y)
+    mat.node_tree.links.new(attr.outputs["Color"], bsdf.inputs["Base Color"])
+    return mat
+
+
+def mesh_object(mesh: mesher.Mesh, name: str, collection, smooth: bool = True):
+    """A new object holding ``mesh`` (world coordinates, so at the identity),
+    its colours as the point colour attribute SDF_COLOR, shown by a material."""
+    me = bpy.data.meshes.new(name)
+    v, t = mesh.vertices, mesh.triangles
+    me.vertices.add(len(v))
+    me.vertices.foreach_set("co", v.astype(np.float32).ravel())
+    me.loops.add(3 * len(t))
+    me.loops.foreach_set("vertex_index", t.astype(np.int32).ravel())
+    me.polygons.add(len(t))
+    me.polygons.foreach_set("loop_start", np.arange(0, 3 * len(t), 3, dtype=np.int32))
+    me.update(calc_edges=True)
+    me.polygons.foreach_set("use_smooth", np.full(len(t), smooth, dtype=bool))
+    if mesh.colors is not None:
+        attr = me.color_attributes.new(COLOR_ATTRIBUTE, "FLOAT_COLOR", "POINT")
+        rgba = np.ones((len(v), 4), dtype=np.float32)
+        rgba[:, :3] = mesh.colors
+        attr.data.foreach_set("color", rgba.ravel())
+        me.materials.append(_color_material())
+    obj = bpy.data.objects.new(name, me)
+    collection.objects.link(obj)
+    return obj

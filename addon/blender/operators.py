@@ -3,7 +3,7 @@
 from __future__ import annotations
 
 import bpy
-from bpy.props import BoolProperty, EnumProperty, IntProperty, StringProperty
+from bpy.props import BoolProperty, EnumProperty, FloatProperty, IntProperty, StringProperty
 
 from ..core.naming import natural_key, reordered
 from .bake import BakeError, bake
@@ -418,7 +418,88 @@ class SDF_OT_convert_to_nodes(bpy.types.Operator):
         return {"FINISHED"}
 
 
-_classes = (SDF_OT_convert_to_nodes, SDF_OT_new_node_tree, SDF_OT_bake, SDF_OT_add_primitive, SDF_OT_add_algebraic, SDF_OT_add_fractal, SDF_OT_add_custom,
+class SDF_OT_convert_to_mesh(bpy.types.Operator):
+    """Mesh the active SDF object's tree (or, with none active, the whole SDF scene) into a new mesh object with the SDF colours as a colour attribute; the SDF objects stay"""
+
+    bl_idname = "sdf.convert_to_mesh"
+    bl_label = "Convert SDF to Mesh"
+    bl_options = {"REGISTER", "UNDO"}
+
+    target: EnumProperty(name="Mesh", items=(
+        ("ACTIVE", "Active Tree", "The tree of the active SDF object: its top SDF object, or the node-tree object"),
+        ("SCENE", "Whole Scene", "Every SDF object that renders")), default="ACTIVE",
+        description="What to mesh")
+    size_mode: EnumProperty(name="Size", items=(
+        ("RESOLUTION", "Resolution", "Cells along the longest side of the bounds"),
+        ("VOXEL", "Voxel Size", "The grid's spacing in scene units")), default="RESOLUTION",
+        description="How the grid's spacing is given")
+    resolution: IntProperty(name="Resolution", default=128, min=8, soft_max=512, max=2048,
+                            description="Cells along the longest side of the meshed shapes' bounds")
+    voxel_size: FloatProperty(name="Voxel Size", default=0.05, min=1e-5, soft_min=0.001, subtype="DISTANCE",
+                              description="Spacing of the grid the surface is found on")
+    smooth: BoolProperty(name="Shade Smooth", default=False,
+                         description="Smooth shading (flat keeps the sharp edges the mesher finds crisp)")
+
+    @classmethod
+    def poll(cls, context):
+        return context.mode == "OBJECT"
+
+    def invoke(self, context, event):
+        from .meshing import root_name
+
+        if root_name(context.object) is None:
+            self.target = "SCENE"
+        return self.execute(context)
+
+    def execute(self, context):
+        from .meshing import MeshingError, mesh_object, mesh_scene, root_name
+
+        name = root_name(context.object) if self.target == "ACTIVE" else None
+        if self.target == "ACTIVE" and name is None:
+            self.report({"ERROR"}, "Convert SDF to Mesh: the active object is not an SDF object (choose Whole Scene)")
+            return {"CANCELLED"}
+        wm = context.window_manager
+        stages = ["bricks", "sampling", "surface", "placing", "colouring"]
+        wm.progress_begin(0, len(stages))
+
+        def progress(stage: str) -> None:
+            wm.progress_update(next((i for i, s in enumerate(stages) if s in stage), 0))
+
+        try:
+            mesh = mesh_scene(context.scene, voxel=self.voxel_size if self.size_mode == "VOXEL" else None,
+                              resolution=self.resolution if self.size_mode == "RESOLUTION" else None,
+                              object_name=name, progress=progress)
+        except MeshingError as exc:
+            self.report({"ERROR"}, f"Convert SDF to Mesh: {exc}")
+            return {"CANCELLED"}
+        finally:
+            wm.progress_end()
+        if len(mesh.triangles) == 0:
+            self.report({"ERROR"}, f"Convert SDF to Mesh: no surface at voxel size {mesh.stats['voxel']:g}; use a "
+                                   "finer grid")
+            return {"CANCELLED"}
+        obj = mesh_object(mesh, f"{name or context.scene.name} Mesh", context.collection, self.smooth)
+        for o in list(context.view_layer.objects.selected):
+            o.select_set(False)
+        obj.select_set(True)
+        context.view_layer.objects.active = obj
+        for line in mesh.warnings():
+            self.report({"WARNING"}, line)
+        self.report({"INFO"}, f"'{obj.name}': {len(mesh.triangles)} triangles at voxel size {mesh.stats['voxel']:g}")
+        return {"FINISHED"}
+
+
+def _object_convert_menu(self, context):
+    self.layout.operator(SDF_OT_convert_to_mesh.bl_idname, icon="MESH_DATA")
+
+
+def _node_menu(self, context):
+    if getattr(context.space_data, "tree_type", "") == "SDFNodeTree":
+        self.layout.separator()
+        self.layout.operator(SDF_OT_convert_to_mesh.bl_idname, icon="MESH_DATA")
+
+
+_classes = (SDF_OT_convert_to_mesh, SDF_OT_convert_to_nodes, SDF_OT_new_node_tree, SDF_OT_bake, SDF_OT_add_primitive, SDF_OT_add_algebraic, SDF_OT_add_fractal, SDF_OT_add_custom,
             SDF_OT_add_operation, SDF_OT_inherit_color, SDF_OT_move_operand, SDF_OT_reset_order, SDF_OT_select,
             SDF_OT_select_pick)
 
@@ -442,6 +523,8 @@ def register() -> None:
     for c in _classes:
         bpy.utils.register_class(c)
     bpy.types.TOPBAR_MT_render.append(_render_menu)
+    bpy.types.VIEW3D_MT_object_convert.append(_object_convert_menu)
+    bpy.types.NODE_MT_node.append(_node_menu)
     _register_keymap()
 
 
@@ -449,6 +532,8 @@ def unregister() -> None:
     for km, item in _keymap_items:
         km.keymap_items.remove(item)
     _keymap_items.clear()
+    bpy.types.NODE_MT_node.remove(_node_menu)
+    bpy.types.VIEW3D_MT_object_convert.remove(_object_convert_menu)
     bpy.types.TOPBAR_MT_render.remove(_render_menu)
     for c in reversed(_classes):
         bpy.utils.unregister_class(c)

@@ -117,6 +117,8 @@ def draw_object_settings(layout, obj) -> None:
         draw_operands(layout, obj)
     if s.kind in ("PRIMITIVE", "OPERATION"):
         layout.operator("sdf.convert_to_nodes", icon="NODETREE")
+    if s.kind != "NONE":
+        layout.operator("sdf.convert_to_mesh", icon="MESH_DATA")
 
 
 def draw_operands(layout, obj) -> None:

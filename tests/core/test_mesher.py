@@ -183,3 +183,19 @@ def test_only_bricks_near_the_surface_are_sampled():
 def test_no_surface_gives_no_triangles():
     m = mesher.mesh_grid(_sphere((5, 5, 5), 0.5), (-1,) * 3, (1,) * 3, 0.1)
     assert len(m.triangles) == 0 and len(m.vertices) == 0
+
+
+def test_a_cell_with_two_sheets_gets_two_vertices():
+    """Corners 0 and 3 inside, diagonal on the face z = 0 (ambiguous there):
+    the two corners' surfaces are separate sheets, each corner's three
+    crossing edges one sheet; a single inside corner is one sheet."""
+    corners = mesher._edge_corners
+    table = mesher._COMPONENT
+    sheets = {}
+    for e in range(12):
+        if table[0b1001, e] >= 0:
+            inside_end = [c for c in corners(e) if c in (0, 3)]
+            sheets.setdefault(inside_end[0], set()).add(int(table[0b1001, e]))
+    assert sorted(sheets) == [0, 3] and all(len(s) == 1 for s in sheets.values())
+    assert sheets[0] != sheets[3]
+    assert sorted(set(table[0b1].tolist()) - {-1}) == [0]
