@@ -165,7 +165,7 @@ def test_unknown_benchmark():
     res = sdf("bench", "frobnicate")
     assert res.returncode == 2
     ours = [l for l in errors(res) if not l.startswith("sdf: installing matplotlib")]  # a fresh venv's first bench
-    assert ours == ["sdf bench: unknown benchmark 'frobnicate' (available: demo, viewport, algebraic, perf, normals)"]
+    assert ours == ["sdf bench: unknown benchmark 'frobnicate' (available: demo, viewport, algebraic, perf, normals, mesh)"]
 
 
 def test_bad_polynomial_exits_2_naming_the_object(scene_file, tmp_path):

@@ -1,12 +1,12 @@
 # SPDX-License-Identifier: GPL-3.0-or-later
-"""``./sdf bench [demo|viewport|algebraic|perf|normals]``: the benches (dev tools, not
+"""``./sdf bench [demo|viewport|algebraic|perf|normals|mesh]``: the benches (dev tools, not
 shipped with the extension), run by addon/blender/standalone.py under the
 bpy wheel's Python.
 
 - demo: frame time and steps per pixel of every demo scene;
 - viewport: the overlay's progressive passes (docs/viewport.png, bench/viewport.md);
 - algebraic: tools/bench_algebraic.py; perf: tools/bench_perf.py;
-- normals: tools/bench_normals.py.
+- normals: tools/bench_normals.py; mesh: tools/bench_mesh.py.
 """
 from __future__ import annotations
 
@@ -283,11 +283,14 @@ def main(argv: list[str]) -> int:
     if argv and argv[0] == "normals":
         standalone.enable_from_source()
         return standalone._tool("bench_normals").run(ROOT, standalone.MODULE)
+    if argv and argv[0] == "mesh":
+        standalone.enable_from_source()
+        return standalone._tool("bench_mesh").run(ROOT, standalone.MODULE)
     if argv and argv[0] == "algebraic":
         standalone.enable_from_source()
         return standalone._tool("bench_algebraic").run(ROOT, standalone.MODULE)
     if argv and argv[0] not in ("demo",):
-        print(f"sdf bench: unknown benchmark '{argv[0]}' (available: demo, viewport, algebraic, perf, normals)",
+        print(f"sdf bench: unknown benchmark '{argv[0]}' (available: demo, viewport, algebraic, perf, normals, mesh)",
               file=sys.stderr)
         return 2
     width, height, repeats = 640, 480, 5

@@ -195,13 +195,14 @@ def _gradients(f: Field, p: np.ndarray, h: float) -> np.ndarray:
 
 
 def mesh_grid(f: Field, lo, hi, voxel: float, memory_limit: int = DEFAULT_MEMORY_LIMIT,
-              progress: Callable[[str], None] | None = None) -> Mesh:
+              progress: Callable[[str], None] | None = None, sharp: bool = True) -> Mesh:
     """Dual-contour the surface f = 0 inside the box [lo, hi] at ``voxel``
     spacing, sampling only the bricks of BRICK^3 cells that the field's bound
     at their centre does not rule out. The box cuts the surface and closes
     it. Refuses (MeshError) a grid whose estimated memory passes
     ``memory_limit``, naming the estimate. ``progress`` is told each stage
-    as it starts."""
+    as it starts. ``sharp`` False places each vertex at its crossings' mean
+    instead (surface nets: no creases; tools/bench_mesh.py compares)."""
     say = progress or (lambda stage: None)
     lo = np.asarray(lo, dtype=np.float64)
     shape = np.asarray(check_grid(lo, hi, voxel, memory_limit))
@@ -312,7 +313,7 @@ def mesh_grid(f: Field, lo, hi, voxel: float, memory_limit: int = DEFAULT_MEMORY
     w = np.full(m, MASS_WEIGHT)
     lhs = ata + w[:, None, None] * np.eye(3)
     rhs = atb + w[:, None] * mass
-    x = np.linalg.solve(lhs, rhs[:, :, None])[:, :, 0]
+    x = np.linalg.solve(lhs, rhs[:, :, None])[:, :, 0] if sharp else mass
     cell_lo = lo + voxel * np.stack(np.unravel_index(used_cells, cell_shape), axis=1)
     clamped = np.clip(x, cell_lo - CLAMP_SLACK * voxel, cell_lo + (1 + CLAMP_SLACK) * voxel)
     moved = int(np.count_nonzero(np.any(np.abs(clamped - x) > 1e-9 * voxel, axis=1)))

@@ -1,0 +1,237 @@
+# SPDX-License-Identifier: GPL-3.0-or-later
+"""``./sdf bench mesh``: Convert to Mesh against the float64 reference
+surfaces, in voxel units, against resolution.
+
+- Reference shapes meshed from their exact float64 distance (the mesher
+  alone, core/mesher.py): a ball, a box turned off the grid's axes and a
+  box less a ball. Dual contouring (the product) and surface nets (each
+  vertex at its crossings' mean: what a mesher without sharp features
+  gives) side by side.
+- Errors: mesh to surface (the exact distance at points spread over every
+  triangle: p99, max) and surface to mesh (2,000 points on the true surface
+  to the nearest triangle within 4 voxels: p99, max), their larger being the two-sided
+  Hausdorff distance; along the turned box's true edges (p99, max).
+- Cost: triangles, seconds (and triangles a second), peak Python memory
+  (tracemalloc), and the field evaluations against the dense grid's nodes
+  (the bricks skipped by the bound).
+- The CSG scene of the tests (tests/scenes_ref.build_csg) through the GPU
+  probe (addon/blender/meshing.py), the product's path: seconds and
+  triangles.
+
+Writes bench/mesh.md and bench/mesh.csv.
+"""
+from __future__ import annotations
+
+import csv
+import importlib
+import os
+import platform
+import subprocess
+import sys
+import time
+import tracemalloc
+
+import numpy as np
+
+RESOLUTIONS = (32, 64, 128, 256)
+
+
+def _turn(ax, ay):
+    cx, sx, cy, sy = np.cos(ax), np.sin(ax), np.cos(ay), np.sin(ay)
+    return np.array([[1, 0, 0], [0, cx, -sx], [0, sx, cx]]) @ np.array([[cy, 0, sy], [0, 1, 0], [-sy, 0, cy]])
+
+
+ROT = _turn(0.4, 0.7)
+HALF = np.array([0.7, 0.5, 0.4])
+
+
+def _box(p, half=HALF, rot=ROT):
+    q = np.abs(p @ rot) - half
+    return np.linalg.norm(np.maximum(q, 0.0), axis=1) + np.minimum(q.max(axis=1), 0.0)
+
+
+def _ball(p, c=(0.0, 0.0, 0.0), r=1.0):
+    return np.linalg.norm(p - np.asarray(c), axis=1) - r
+
+
+def _cut(p):
+    return np.maximum(_box(p, np.array([0.8, 0.8, 0.8]), np.eye(3)), -_ball(p, (0.3, 0.1, 0.8), 0.6))
+
+
+def _box_surface(n, half=HALF, rot=ROT, rng=None):
+    """Points on the turned box's faces, area-weighted."""
+    rng = rng or np.random.default_rng(0)
+    areas = np.array([half[1] * half[2], half[0] * half[2], half[0] * half[1]])
+    ax = rng.choice(3, size=n, p=areas / areas.sum())
+    q = (2 * rng.random((n, 3)) - 1) * half
+    q[np.arange(n), ax] = np.where(rng.random(n) < 0.5, -1, 1) * half[ax]
+    return q @ rot.T
+
+
+def _ball_surface(n, rng=None):
+    rng = rng or np.random.default_rng(0)
+    u = rng.normal(size=(n, 3))
+    return u / np.linalg.norm(u, axis=1, keepdims=True)
+
+
+def _cut_surface(n, rng=None):
+    """Rejection: points on the box faces outside the ball and on the ball inside the box."""
+    rng = rng or np.random.default_rng(0)
+    pts = np.concatenate([_box_surface(4 * n, np.array([0.8, 0.8, 0.8]), np.eye(3), rng),
+                          np.array([0.3, 0.1, 0.8]) + 0.6 * _ball_surface(2 * n, rng)])
+    keep = np.abs(_cut(pts)) < 1e-9
+    return pts[keep][:n]
+
+
+def _box_edges():
+    s = np.linspace(-1, 1, 81)
+    pts = []
+    for ax in range(3):
+        o = [i for i in range(3) if i != ax]
+        for a in (-1, 1):
+            for b in (-1, 1):
+                q = np.zeros((len(s), 3))
+                q[:, ax] = s * HALF[ax]
+                q[:, o[0]], q[:, o[1]] = a * HALF[o[0]], b * HALF[o[1]]
+                pts.append(q)
+    return np.concatenate(pts) @ ROT.T
+
+
+def _to_triangles(p, v, t, reach: float):
+    """Distance from points to the nearest triangle whose centroid lies within
+    ``reach`` (per axis) of the point, by the triangle's regions; inf where
+    none does."""
+    a, b, c = v[t[:, 0]], v[t[:, 1]], v[t[:, 2]]
+    centroid = (a + b + c) / 3.0
+    best = np.full(len(p), np.inf)
+    for i in range(len(p)):
+        P = p[i:i + 1, None]
+        near = np.flatnonzero(np.all(np.abs(centroid - p[i]) < reach, axis=1))
+        for s in range(0, len(near), 8192):
+            pick = near[s:s + 8192]
+            A, B, C = a[None, pick], b[None, pick], c[None, pick]
+            n = np.cross(B - A, C - A)
+            nn = np.maximum(np.einsum("...i,...i", n, n), 1e-300)
+            t_ = np.einsum("...i,...i", P - A, n) / nn
+            foot = P - t_[..., None] * n
+
+            def side(u, w):
+                return np.einsum("...i,...i", np.cross(w - u, foot - u), n) >= 0
+
+            d = np.where(side(A, B) & side(B, C) & side(C, A), np.abs(t_) * np.sqrt(nn), np.inf)
+            for u, w in ((A, B), (B, C), (C, A)):
+                e = w - u
+                k = np.clip(np.einsum("...i,...i", P - u, e) / np.maximum(np.einsum("...i,...i", e, e), 1e-300), 0, 1)
+                d = np.minimum(d, np.linalg.norm(P - (u + k[..., None] * e), axis=-1))
+            best[i:i + 1] = np.minimum(best[i:i + 1], d.min(axis=1))
+    return best
+
+
+def _on_triangles(v, t, per: int = 3):
+    """Points spread over every triangle (its centroid and points towards its corners)."""
+    a, b, c = v[t[:, 0]], v[t[:, 1]], v[t[:, 2]]
+    pts = [(a + b + c) / 3.0]
+    for w in ((0.6, 0.2, 0.2), (0.2, 0.6, 0.2), (0.2, 0.2, 0.6))[:per]:
+        pts.append(w[0] * a + w[1] * b + w[2] * c)
+    return np.concatenate(pts)
+
+
+def _measure(mesher, name, f, surface, n, sharp):
+    lo, hi = np.full(3, -1.3), np.full(3, 1.3)
+    h = (hi - lo).max() / n
+    asked = []
+    tracemalloc.start()
+    t0 = time.perf_counter()
+    m = mesher.mesh_grid(lambda p: asked.append(len(p)) or f(p), lo, hi, h, sharp=sharp)
+    seconds = time.perf_counter() - t0
+    _, peak = tracemalloc.get_traced_memory()
+    tracemalloc.stop()
+    use = m.edge_use()
+    to_surface = np.abs(f(_on_triangles(m.vertices, m.triangles))) / h
+    samples = surface(2000)
+    from_surface = _to_triangles(samples, m.vertices, m.triangles, 4 * h) / h
+    row = {"shape": name, "mesher": "dual contouring" if sharp else "surface nets", "resolution": n,
+           "triangles": len(m.triangles), "seconds": seconds, "tri_per_s": len(m.triangles) / seconds,
+           "peak_mb": peak / 1e6, "evaluations": sum(asked), "dense_nodes": int(np.prod(m.stats["grid"])),
+           "closed": bool(np.all(use == 2)),
+           "to_surface_p99": float(np.percentile(to_surface, 99)), "to_surface_max": float(to_surface.max()),
+           "from_surface_p99": float(np.percentile(from_surface, 99)), "from_surface_max": float(from_surface.max())}
+    row["hausdorff_max"] = max(row["to_surface_max"], row["from_surface_max"])
+    if name == "turned box":
+        e = _to_triangles(_box_edges(), m.vertices, m.triangles, 4 * h) / h
+        row["edge_p99"], row["edge_max"] = float(np.percentile(e, 99)), float(e.max())
+    return row
+
+
+def _scene_rows(root: str, module: str) -> list[dict]:
+    sys.path.insert(0, os.path.join(root, "tests"))
+    import scenes_ref
+    from conftest import SceneBuilder
+
+    meshing = importlib.import_module(module + ".addon.blender.meshing")
+    rows = []
+    for n in (64, 128, 256):
+        b = SceneBuilder(f"bench mesh csg {n}")
+        try:
+            scenes_ref.build_csg(b)
+            meshing.mesh_scene(b.scene, resolution=16)  # compiles the probe programs
+            t0 = time.perf_counter()
+            m = meshing.mesh_scene(b.scene, resolution=n)
+            seconds = time.perf_counter() - t0
+            rows.append({"shape": "CSG scene (GPU probe)", "mesher": "dual contouring", "resolution": n,
+                         "triangles": len(m.triangles), "seconds": seconds, "tri_per_s": len(m.triangles) / seconds,
+                         "closed": bool(np.all(m.edge_use() == 2)), "warnings": "; ".join(m.warnings())})
+        finally:
+            b.remove()
+    return rows
+
+
+def run(root: str, module: str) -> int:
+    import gpu
+
+    mesher = importlib.import_module(module + ".addon.core.mesher")
+    rows = []
+    shapes = (("ball", _ball, _ball_surface), ("turned box", _box, _box_surface), ("box less a ball", _cut, _cut_surface))
+    for name, f, surface in shapes:
+        for sharp in (True, False):
+            for n in RESOLUTIONS:
+                row = _measure(mesher, name, f, surface, n, sharp)
+                rows.append(row)
+                print(f"mesh {name} {row['mesher']} {n}: {row['triangles']} triangles, {row['seconds']:.2f} s, "
+                      f"Hausdorff max {row['hausdorff_max']:.3f} voxels", flush=True)
+    rows += _scene_rows(root, module)
+    out = os.path.join(root, "bench")
+    os.makedirs(out, exist_ok=True)
+    keys = sorted({k for r in rows for k in r})
+    with open(os.path.join(out, "mesh.csv"), "w", newline="") as fh:
+        w = csv.DictWriter(fh, fieldnames=keys)
+        w.writeheader()
+        w.writerows(rows)
+    commit = subprocess.run(["git", "-C", root, "rev-parse", "--short", "HEAD"], capture_output=True,
+                            text=True).stdout.strip()
+    md = ["# Convert to Mesh", "",
+          f"{time.strftime('%Y-%m-%d %H:%M')}, commit {commit}, {platform.machine()} with {os.cpu_count()} cores, "
+          f"GL renderer {gpu.platform.renderer_get()}. `./sdf bench mesh` (tools/bench_mesh.py). Errors in voxels "
+          "against the exact float64 surface; memory is Python's peak (tracemalloc).", "",
+          "| shape | mesher | N | triangles | s | triangles/s | peak MB | field evaluations / grid nodes | closed | "
+          "mesh→surface p99 / max | surface→mesh p99 / max | edges p99 / max |",
+          "|---|---|---:|---:|---:|---:|---:|---:|---|---|---|---|"]
+    for r in rows:
+        if "to_surface_p99" not in r:
+            continue
+        edge = f"{r['edge_p99']:.3f} / {r['edge_max']:.3f}" if "edge_p99" in r else ""
+        md.append(f"| {r['shape']} | {r['mesher']} | {r['resolution']} | {r['triangles']} | {r['seconds']:.2f} | "
+                  f"{r['tri_per_s']:,.0f} | {r['peak_mb']:.0f} | {r['evaluations'] / r['dense_nodes']:.2f} | "
+                  f"{'yes' if r['closed'] else 'NO'} | {r['to_surface_p99']:.3f} / {r['to_surface_max']:.3f} | "
+                  f"{r['from_surface_p99']:.3f} / {r['from_surface_max']:.3f} | {edge} |")
+    md += ["", "The product's path (the generated program sampled by the GPU probe), compiles excluded:", "",
+           "| scene | N | triangles | s | triangles/s | closed | warnings |", "|---|---:|---:|---:|---:|---|---|"]
+    for r in rows:
+        if "to_surface_p99" in r:
+            continue
+        md.append(f"| {r['shape']} | {r['resolution']} | {r['triangles']} | {r['seconds']:.2f} | "
+                  f"{r['tri_per_s']:,.0f} | {'yes' if r['closed'] else 'NO'} | {r['warnings']} |")
+    with open(os.path.join(out, "mesh.md"), "w") as fh:
+        fh.write("\n".join(md) + "\n")
+    print("\n".join(md))
+    return 0
