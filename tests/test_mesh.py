@@ -128,6 +128,7 @@ def test_every_format_writes_the_mesh_with_the_users_file_mode(tmp_path, ext_mod
     ("ball", ["--out-format"], "unrecognized arguments"),
     ("ball", ["--voxel", "0.1", "--resolution", "8"], "not allowed with argument"),
     ("ball", ["--resolution", "0"], "expected a positive whole number"),
+    ("ball", ["--bounds", "1", "0", "0", "0", "1", "1"], "are not a box"),
 ])
 def test_bad_mesh_input_exits_2_with_one_line_and_writes_nothing(builder, ext_mod, tmp_path, capsys, case, args,
                                                                  message):
@@ -218,3 +219,57 @@ def test_convert_to_mesh_makes_a_coloured_mesh_object_of_the_active_tree(builder
     ops = ext_mod("addon.blender.operators")
     assert ops._object_convert_menu in bpy.types.VIEW3D_MT_object_convert._dyn_ui_initialize()
     assert ops._node_menu in bpy.types.NODE_MT_node._dyn_ui_initialize()
+
+
+def test_given_bounds_clip_and_close_an_unbounded_floor(builder, ext_mod):
+    """A ball on a plane, meshed in a given box: the floor becomes the box's
+    lower half, closed, with the ball on it."""
+    builder.empty("Ball", "PRIMITIVE", location=(0, 0, 0.5), primitive="SPHERE", radius=0.5)
+    builder.empty("Floor", "PRIMITIVE", primitive="PLANE")
+    builder.update()
+    mesh = ext_mod("addon.blender.meshing").mesh_scene(builder.scene, resolution=40, bounds=(-1, -1, -1, 1, 1, 1.5))
+    _closed(mesh)
+    v = mesh.vertices
+    assert v.min(axis=0) == pytest.approx([-1, -1, -1], abs=1e-3) and v[:, 2].max() == pytest.approx(1.0, abs=0.01)
+    # the floor block (2 x 2 x 1) and the ball resting on it (measured 4.5265 against 4.5236)
+    assert mesh.signed_volume() == pytest.approx(4.0 + 4 / 3 * np.pi * 0.125, rel=0.002)
+
+
+def test_parts_thinner_than_a_voxel_are_named(builder, ext_mod, tmp_path, capsys):
+    builder.empty("Ball", "PRIMITIVE", primitive="SPHERE", radius=1.0)
+    builder.empty("Wire", "PRIMITIVE", location=(0, 0, 1.2), rotation=(0, 1.5708, 0), primitive="CYLINDER",
+                  radius=0.01, height=1.0)
+    cli = ext_mod("addon.blender.cli")
+    out = tmp_path / "m.obj"
+    assert cli.main(["mesh", "--out", str(out), "--scene", builder.scene.name, "--resolution", "24"]) == 0
+    err = capsys.readouterr().err
+    assert "sdf mesh: warning: 'Wire' is 0.02 thick, thinner than the voxel size" in err and "'Ball'" not in err
+    assert out.is_file()
+
+
+def test_large_scenes_are_sampled_by_the_data_evaluator(builder, ext_mod, monkeypatch):
+    """300 balls: the cost model picks the data-driven evaluator for the
+    probe (its compile does not grow with the scene), and the mesh lies on
+    the balls."""
+    rng = np.random.default_rng(3)
+    centres = rng.uniform(-3, 3, (300, 3))
+    for i, c in enumerate(centres):
+        builder.empty(f"B{i:03d}", "PRIMITIVE", location=tuple(c), primitive="SPHERE", radius=0.3)
+    builder.update()
+    meshing = ext_mod("addon.blender.meshing")
+    variants = []
+    real = meshing.generate
+    monkeypatch.setattr(meshing, "generate", lambda *a, **k: variants.append(k.get("values")) or real(*a, **k))
+    mesh = meshing.mesh_scene(builder.scene, resolution=96)
+    assert variants == ["data"]  # one colour: no colour program
+    # closed; three of its 108,147 edges join four triangles, where two balls
+    # meet inside a cell whose faces do not tell their sheets apart (the
+    # interior ambiguity), and the warnings say so
+    use = mesh.edge_use()
+    assert np.all(use >= 2) and np.count_nonzero(use > 2) <= 5
+    assert any("join more than two triangles" in w for w in mesh.warnings())
+    d = np.min(np.linalg.norm(mesh.vertices[:, None, :] - centres[None], axis=2), axis=1) - 0.3
+    h = mesh.stats["voxel"]
+    # measured: p99 0.125 voxels, max 1.07, where balls of 2.7 voxels' radius
+    # meet at shallow angles: the crossings' planes there meet off the crease
+    assert np.percentile(np.abs(d), 99) < 0.15 * h and np.abs(d).max() < 1.2 * h

@@ -268,10 +268,8 @@ MUTATIONS = [
     M("primitive-children-dropped", "addon/blender/read_scene.py",
       'return Operation(o.name, "UNION", 0.0, [leaf, *kids], color=leaf.color,',
       'return Operation(o.name, "UNION", 0.0, [leaf], color=leaf.color,', ("test_blender_glue.py",)),
-    M("scene-option-ignored", "addon/blender/cli.py",
-      "        scene = bpy.data.scenes.get(args.scene)\n        if scene is None:\n            print(f\"sdf bake:",
-      "        scene = bpy.data.scenes.get(args.scene) and bpy.context.scene\n        if scene is None:\n"
-      "            print(f\"sdf bake:", ("test_blender_glue.py",)),
+    M("scene-option-ignored", "addon/blender/cli.py", "    scene = bpy.data.scenes.get(name)\n",
+      "    scene = bpy.data.scenes.get(name) and bpy.context.scene\n", ("test_blender_glue.py",)),
     M("touch-fallback-at-the-far-end", "glsl/alg_exact.glsl", "  return simple >= 0.0 ? simple : lo;",
       "  return simple >= 0.0 ? simple : hi;", ("test_algebraic_suite.py",)),
     M("callback-not-srgb", "addon/blender/overlay.py", "state_for(region.as_pointer()), srgb_target=True)",

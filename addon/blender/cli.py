@@ -22,7 +22,7 @@ from .meshing import MeshingError
 
 USAGE = ("sdf bake --out FILE [--width W] [--height H] [--samples N] [--scene NAME] "
          "[--frames RANGE [--overwrite]]\n       sdf mesh --out FILE.ply|.obj|.stl|.glb "
-         "[--voxel H | --resolution N] [--object NAME] [--scene NAME]")
+         "[--voxel H | --resolution N] [--object NAME] [--bounds X0 Y0 Z0 X1 Y1 Z1] [--scene NAME]")
 
 
 class UsageError(Exception):
@@ -57,6 +57,17 @@ def bake_parser(prog: str = "sdf bake") -> argparse.ArgumentParser:
     return p
 
 
+def scene_named(name, command: str):
+    """The scene ``--scene`` names (the active one without it), or None
+    after saying there is none of that name."""
+    if not name:
+        return bpy.context.scene
+    scene = bpy.data.scenes.get(name)
+    if scene is None:
+        print(f"sdf {command}: no scene named '{name}'", file=sys.stderr)
+    return scene
+
+
 def _positive_float(text: str) -> float:
     try:
         v = float(text)
@@ -74,6 +85,8 @@ def mesh_parser(prog: str = "sdf mesh") -> argparse.ArgumentParser:
     size.add_argument("--voxel", type=_positive_float, help="grid spacing in scene units")
     size.add_argument("--resolution", type=_positive, help="cells along the longest side of the bounds (default 128)")
     p.add_argument("--object", help="mesh only this SDF root (its top object or node-tree object)")
+    p.add_argument("--bounds", type=float, nargs=6, metavar=("X0", "Y0", "Z0", "X1", "Y1", "Z1"),
+                   help="the box to mesh (default: around the shapes); needed for planes and custom GLSL")
     p.add_argument("--scene", help="scene name (default: the active scene)")
     return p
 
@@ -84,18 +97,16 @@ def run_mesh(args: argparse.Namespace) -> int:
     from ..output.mesh_io import check_mesh_path, write_mesh
     from .meshing import mesh_scene
 
-    scene = bpy.context.scene
-    if args.scene:
-        scene = bpy.data.scenes.get(args.scene)
-        if scene is None:
-            print(f"sdf mesh: no scene named '{args.scene}'", file=sys.stderr)
-            return 2
+    scene = scene_named(args.scene, "mesh")
+    if scene is None:
+        return 2
     path = bpy.path.abspath(args.out)
     start = time.perf_counter()
     try:
         check_mesh_path(path)
         mesh = mesh_scene(scene, args.voxel, args.resolution, args.object,
-                          progress=lambda stage: print(f"sdf mesh: {stage}", file=sys.stderr, flush=True))
+                          progress=lambda stage: print(f"sdf mesh: {stage}", file=sys.stderr, flush=True),
+                          bounds=args.bounds)
         if len(mesh.triangles) == 0:
             raise MeshingError(f"no surface at voxel size {mesh.stats['voxel']:g}: the shapes are thinner than a "
                                "voxel or empty; use a smaller --voxel or a larger --resolution")
@@ -142,12 +153,9 @@ class TerminalProgress:
 
 def run_bake(args: argparse.Namespace) -> int:
     """Bake with parsed options; returns the exit code and prints the outcome."""
-    scene = bpy.context.scene
-    if args.scene:
-        scene = bpy.data.scenes.get(args.scene)
-        if scene is None:
-            print(f"sdf bake: no scene named '{args.scene}'", file=sys.stderr)
-            return 2
+    scene = scene_named(args.scene, "bake")
+    if scene is None:
+        return 2
     if args.frames is not None:
         return run_frames(scene, args)
     if args.overwrite:

@@ -10,10 +10,10 @@ from typing import Callable, Optional
 import bpy
 import numpy as np
 
-from ..core import mesher
-from ..core.bounds import bound, enclose
-from ..core.codegen import generate
-from ..core.ir import SceneTree
+from ..core import mesher, tree_data
+from ..core.bounds import bound, enclose, thin_leaves
+from ..core.codegen import choose_variant, generate
+from ..core.ir import SceneTree, resolved_surfaces
 from ..gpu.renderer import get_renderer
 from . import read_scene
 
@@ -50,7 +50,7 @@ def scene_bounds(tree: SceneTree) -> tuple[np.ndarray, np.ndarray]:
         b = bound(r)
         if b is None:
             raise MeshingError(f"object '{r.name}' is unbounded (a plane, custom GLSL, or a cut of one): "
-                               "mesh another object with --object")
+                               "give the box to mesh (--bounds), or mesh another object with --object")
         spheres.append(b)
     centre, radius = enclose(spheres)
     centre = np.asarray(centre, dtype=np.float64)
@@ -67,25 +67,42 @@ def _chunked(probe, program, origin, width: int):
     return field
 
 
-def probe_field(tree: SceneTree, origin) -> Callable[[np.ndarray], np.ndarray]:
+def probe_field(tree: SceneTree, origin, points: float = 1e6) -> Callable[[np.ndarray], np.ndarray]:
     """The scene's map() at world points, evaluated by the GPU in chunks
-    (float32 offsets from ``origin``, so precision follows the object)."""
-    program = generate(tree, entry="probe", values="constant", origin=origin)
+    (float32 offsets from ``origin``, so precision follows the object). The
+    program is the one the cost model picks for that many ``points``, as a
+    bake picks it for its rays: the constant-folded one, or the data-driven
+    evaluator for large scenes, whose compile does not grow with them."""
+    variant = choose_variant(tree, interactive=False, rays=points, cull=True)
+    try:
+        program = generate(tree, entry="probe", values=variant, origin=origin, cull=variant == "data")
+    except tree_data.DataError:
+        program = generate(tree, entry="probe", values="constant", origin=origin)
     return _chunked(get_renderer().probe, program, origin, 1)
 
 
 def probe_colors(tree: SceneTree, origin) -> Callable[[np.ndarray], np.ndarray]:
-    """The scene's albedo (linear RGB) at world points, as the render blends it."""
+    """The scene's albedo (linear RGB) at world points, as the render blends
+    it; one colour everywhere (the default clay, or the scene's one colour)
+    needs no program."""
+    surfaces = set(resolved_surfaces(tree))
+    if len(surfaces) == 1:
+        albedo = np.asarray(next(iter(surfaces))[:3], dtype=np.float64)
+        return lambda points: np.broadcast_to(albedo, (len(points), 3)).copy()
     program = generate(tree, entry="probe", values="constant", origin=origin, probe_surface=True)
     return _chunked(get_renderer().probe_surface, program, origin, 3)
 
 
 def mesh_scene(scene, voxel: Optional[float] = None, resolution: Optional[int] = None,
-               object_name: Optional[str] = None, progress: Optional[Callable[[str], None]] = None) -> mesher.Mesh:
+               object_name: Optional[str] = None, progress: Optional[Callable[[str], None]] = None,
+               bounds: Optional[tuple] = None) -> mesher.Mesh:
     """The scene's SDF roots (or the one named) as a closed mesh with the
     render's albedo at its vertices: ``voxel`` spacing, or ``resolution``
     cells along the bounds' longest side (DEFAULT_RESOLUTION when neither
-    is given). ``progress`` is told each stage."""
+    is given). ``bounds`` (x0, y0, z0, x1, y1, z1) gives the box to mesh,
+    which cuts and closes what crosses it (unbounded roots need one).
+    ``progress`` is told each stage. The mesh's ``thin`` lists the
+    primitives thinner than a voxel, which the grid may lose."""
     if voxel is not None and resolution is not None:
         raise MeshingError("give a voxel size or a resolution, not both")
     if voxel is not None and not voxel > 0.0:
@@ -93,20 +110,31 @@ def mesh_scene(scene, voxel: Optional[float] = None, resolution: Optional[int] =
     if resolution is not None and resolution < 2:
         raise MeshingError(f"the resolution must be at least 2 cells, got {resolution}")
     tree = _roots(scene, object_name)
-    lo, hi = scene_bounds(tree)
+    if bounds is not None:
+        lo, hi = np.asarray(bounds[:3], dtype=np.float64), np.asarray(bounds[3:], dtype=np.float64)
+        if not np.all(np.isfinite(lo)) or not np.all(np.isfinite(hi)) or not np.all(hi > lo):
+            raise MeshingError(f"the bounds {tuple(float(x) for x in bounds)} are not a box: give x0 y0 z0 x1 y1 z1 "
+                               "with each upper value above its lower one")
+    else:
+        lo, hi = scene_bounds(tree)
     if voxel is None:
         voxel = float((hi - lo).max()) / (resolution or DEFAULT_RESOLUTION)
-    lo, hi = lo - MARGIN_VOXELS * voxel, hi + MARGIN_VOXELS * voxel
+    if bounds is None:
+        lo, hi = lo - MARGIN_VOXELS * voxel, hi + MARGIN_VOXELS * voxel
     try:
         mesher.check_grid(lo, hi, voxel)  # before any compile
         origin = 0.5 * (lo + hi)
-        mesh = mesher.mesh_grid(probe_field(tree, origin), lo, hi, voxel, progress=progress)
+        shape = mesher.grid_shape(lo, hi, voxel)
+        # about the nodes of the bricks near the surface: a tenth of the grid at 128 a side
+        points = max(float(np.prod(shape, dtype=np.float64)) * 0.1, 1e5)
+        mesh = mesher.mesh_grid(probe_field(tree, origin, points), lo, hi, voxel, progress=progress)
     except mesher.MeshError as exc:
         raise MeshingError(f"voxel size {voxel:g}: {exc}") from exc
     if len(mesh.vertices):
         if progress:
             progress("colouring the vertices")
         mesh.colors = probe_colors(tree, origin)(mesh.vertices)
+    mesh.thin = thin_leaves(tree.roots, voxel)
     return mesh
 
 

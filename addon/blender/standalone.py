@@ -78,44 +78,34 @@ def _usage() -> int:
     return 2
 
 
-def bake_main(argv: list[str]) -> int:
+def _scene_command(command: str, argv: list[str], parse, run) -> int:
+    """``sdf COMMAND SCENE.py OPTIONS``: the options parsed (``parse(cli,
+    options)``) before the scene script runs, then ``run(cli, args)``."""
     if not argv or argv[0].startswith("-"):
-        print("sdf bake: missing scene script (sdf bake SCENE.py --out FILE ...)", file=sys.stderr)
+        print(f"sdf {command}: missing scene script (sdf {command} SCENE.py --out FILE ...)", file=sys.stderr)
         return 2
     script, options = argv[0], argv[1:]
     if not os.path.isfile(script):
-        print(f"sdf bake: scene script {script} does not exist", file=sys.stderr)
+        print(f"sdf {command}: scene script {script} does not exist", file=sys.stderr)
         return 2
     enable_from_source()
     cli = importlib.import_module(MODULE + ".addon.blender.cli")
     try:
-        args = cli.parse_bake_args(options)
+        args = parse(cli, options)
     except cli.UsageError as exc:
-        print(f"sdf bake: {exc}", file=sys.stderr)
+        print(f"sdf {command}: {exc}", file=sys.stderr)
         return 2
     if _run_scene(script):
         return 1
-    return cli.run_bake(args)
+    return run(cli, args)
+
+
+def bake_main(argv: list[str]) -> int:
+    return _scene_command("bake", argv, lambda cli, o: cli.parse_bake_args(o), lambda cli, a: cli.run_bake(a))
 
 
 def mesh_main(argv: list[str]) -> int:
-    if not argv or argv[0].startswith("-"):
-        print("sdf mesh: missing scene script (sdf mesh SCENE.py --out FILE ...)", file=sys.stderr)
-        return 2
-    script, options = argv[0], argv[1:]
-    if not os.path.isfile(script):
-        print(f"sdf mesh: scene script {script} does not exist", file=sys.stderr)
-        return 2
-    enable_from_source()
-    cli = importlib.import_module(MODULE + ".addon.blender.cli")
-    try:
-        args = cli.mesh_parser().parse_args(options)
-    except cli.UsageError as exc:
-        print(f"sdf mesh: {exc}", file=sys.stderr)
-        return 2
-    if _run_scene(script):
-        return 1
-    return cli.run_mesh(args)
+    return _scene_command("mesh", argv, lambda cli, o: cli.mesh_parser().parse_args(o), lambda cli, a: cli.run_mesh(a))
 
 
 def _run_scene(script: str) -> int:

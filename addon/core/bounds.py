@@ -217,3 +217,48 @@ def beyond_reach(roots: list[Node], eye: np.ndarray, max_distance: float) -> lis
             out.append(Problem(root.name, f"lies {gap:.3g} units from the camera, beyond the max distance "
                                           f"({max_distance:.3g}): it is not drawn; raise Max Distance"))
     return out
+
+
+def _thickness(prim: Primitive) -> Optional[float]:
+    """The primitive's thinnest local extent (None for a plane)."""
+    if prim.shape == "SPHERE":
+        return 2.0 * abs(prim.radius)
+    if prim.shape == "BOX":
+        return 2.0 * float(np.min(np.abs(prim.size)))
+    if prim.shape == "TORUS":
+        return 2.0 * abs(prim.minor_radius)
+    if prim.shape == "CYLINDER":
+        return min(2.0 * abs(prim.radius), abs(prim.height))
+    if prim.shape == "CAPSULE":
+        return 2.0 * abs(prim.radius)
+    return None
+
+
+def thin_leaves(roots: list[Node], size: float) -> list[tuple[str, float]]:
+    """The primitives thinner than ``size`` in the world (their thinnest
+    local extent times their placement's smallest singular value), with
+    that thickness: what a grid of that spacing may lose (Convert to Mesh
+    names them)."""
+    from .ir import affine_inverse_and_scale, flattened
+
+    out = []
+    todo = [flattened(r) for r in roots]
+    while todo:
+        n = todo.pop()
+        if isinstance(n, Operation):
+            todo += n.children
+        elif isinstance(n, Instance):  # a modified assembly: its own leaves, placed
+            todo += [_placed_in(c, n.matrix) for c in n.assembly.roots]
+        elif isinstance(n, Primitive):
+            t = _thickness(n)
+            if t is not None:
+                t *= affine_inverse_and_scale(n.matrix)[1]
+                if t < size:
+                    out.append((n.name, t))
+    return sorted(out)
+
+
+def _placed_in(node: Node, m: np.ndarray) -> Node:
+    from .ir import transformed
+
+    return transformed(node, m)

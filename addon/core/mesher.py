@@ -114,10 +114,12 @@ class Mesh:
     triangles: np.ndarray  # (T, 3) int64, counter-clockwise seen from outside
     stats: dict = field(default_factory=dict)
     colors: np.ndarray | None = None  # (V, 3) linear RGB albedo, or None
+    thin: list = field(default_factory=list)  # (name, thickness) of parts thinner than a voxel
 
     def warnings(self) -> list[str]:
         """What the mesh does not hold as the field does, one line each."""
-        out = []
+        out = [f"'{name}' is {t:.3g} thick, thinner than the voxel size {self.stats.get('voxel', 0.0):.3g}: the mesh "
+               "may lose or thicken it" for name, t in self.thin]
         if self.stats.get("non_manifold_edges"):
             out.append(f"{self.stats['non_manifold_edges']} edges join more than two triangles: features about a "
                        "voxel thin meet there (a smaller voxel separates them)")
