@@ -237,8 +237,8 @@ def test_given_bounds_clip_and_close_an_unbounded_floor(builder, ext_mod):
 
 def test_parts_thinner_than_a_voxel_are_named(builder, ext_mod, tmp_path, capsys):
     builder.empty("Ball", "PRIMITIVE", primitive="SPHERE", radius=1.0)
-    builder.empty("Wire", "PRIMITIVE", location=(0, 0, 1.2), rotation=(0, 1.5708, 0), primitive="CYLINDER",
-                  radius=0.01, height=1.0)
+    builder.empty("Wire", "PRIMITIVE", location=(0, 0, 1.2), rotation=(0, 1.5708, 0), scale=(0.5, 0.5, 0.5),
+                  primitive="CYLINDER", radius=0.02, height=2.0)  # 0.02 thick in the world
     cli = ext_mod("addon.blender.cli")
     out = tmp_path / "m.obj"
     assert cli.main(["mesh", "--out", str(out), "--scene", builder.scene.name, "--resolution", "24"]) == 0

@@ -520,6 +520,13 @@ MUTATIONS = [
     M("mesh-ply-colours-unscaled", "addon/output/mesh_io.py",
       "        verts[\"rgb\"] = np.clip(np.round(np.asarray(colors)[:, :3] * 255.0), 0, 255)",
       "        verts[\"rgb\"] = np.clip(np.round(np.asarray(colors)[:, :3]), 0, 255)", ("test_mesh.py",)),
+    M("mesh-thin-parts-ignore-their-scale", "addon/core/bounds.py",
+      "                t *= affine_inverse_and_scale(n.matrix)[1]\n", "", ("test_mesh.py",)),
+    M("mesh-given-bounds-ignored", "addon/blender/meshing.py", "    if bounds is not None:\n        lo, hi =",
+      "    if False:\n        lo, hi =", ("test_mesh.py",)),
+    M("mesh-probe-always-constant", "addon/blender/meshing.py",
+      "    variant = choose_variant(tree, interactive=False, rays=points, cull=True)",
+      "    variant = \"constant\"", ("test_mesh.py",)),
     # edits patched into the last read (tests/core/test_tree_data.py, tests/test_viewport.py)
     M("patch-leaves-group-boxes-as-they-were", "addon/core/tree_data.py",
       "        data.values[centre_at, :3], data.values[centre_at + 1, :3] = 0.5 * (lo + hi), 0.5 * (hi - lo)",
