@@ -273,3 +273,53 @@ def test_large_scenes_are_sampled_by_the_data_evaluator(builder, ext_mod, monkey
     # measured: p99 0.125 voxels, max 1.07, where balls of 2.7 voxels' radius
     # meet at shallow angles: the crossings' planes there meet off the crease
     assert np.percentile(np.abs(d), 99) < 0.15 * h and np.abs(d).max() < 1.2 * h
+
+
+def test_the_live_proxy_follows_edits_in_short_steps_and_ignores_its_own(builder, ext_mod):
+    """scene.sdf.mesh_proxy: a mesh object of the SDF scene that a timer
+    re-meshes in ticks of a few milliseconds after each edit; an update that
+    leaves the field as it was (the proxy's own, a selection) re-meshes
+    nothing; switched off, the proxy is gone."""
+    import bpy
+
+    proxy = ext_mod("addon.blender.proxy")
+    scene = builder.scene
+    ball = builder.empty("Ball", "PRIMITIVE", primitive="SPHERE", radius=1.0)
+    builder.update()
+
+    def settle() -> int:
+        ticks = 0
+        while proxy.tick() is not None:
+            ticks += 1
+            assert ticks < 500
+        return ticks
+
+    scene.sdf.proxy_resolution = 32
+    scene.sdf.mesh_proxy = True
+    assert settle() >= 3, "the re-mesh is spread over several ticks"
+    obj = proxy.proxy_object(scene)
+    assert obj is not None and obj.type == "MESH" and obj.hide_select
+    builder.objects.append(obj)
+
+    def vertices():
+        v = np.empty(3 * len(obj.data.vertices))
+        obj.data.vertices.foreach_get("co", v)
+        return v.reshape(-1, 3)
+
+    r = np.linalg.norm(vertices(), axis=1)
+    assert len(r) > 500 and np.abs(r - 1.0).max() < 0.01
+    ball.location.x = 2.0
+    builder.update()
+    proxy.request(scene)
+    settle()
+    assert obj.name in scene.objects and np.abs(np.linalg.norm(vertices() - [2, 0, 0], axis=1) - 1.0).max() < 0.01
+    data = obj.data
+    proxy.request(scene)  # nothing changed: the read finds the same field
+    settle()
+    assert obj.data == data
+    proxy.on_update(scene, type("Depsgraph", (), {"updates": [type("Update", (), {"id": obj})()]})())
+    assert scene.name not in proxy._dirty, "the proxy's own update is no edit"
+    meshes = len(bpy.data.meshes)
+    scene.sdf.mesh_proxy = False
+    builder.objects.remove(obj)
+    assert proxy.proxy_object(scene) is None and len(bpy.data.meshes) == meshes - 1

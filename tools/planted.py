@@ -527,6 +527,13 @@ MUTATIONS = [
     M("mesh-probe-always-constant", "addon/blender/meshing.py",
       "    variant = choose_variant(tree, interactive=False, rays=points, cull=True)",
       "    variant = \"constant\"", ("test_mesh.py",)),
+    M("proxy-remeshes-on-its-own-updates", "addon/blender/proxy.py",
+      "    return isinstance(idb, (bpy.types.Object, bpy.types.Mesh)) and bool(idb.get(PROXY_KEY))",
+      "    return False", ("test_mesh.py",)),
+    M("proxy-fingerprint-ignores-values", "addon/blender/meshing.py",
+      "    digest.update(np.ascontiguousarray(program.values).tobytes())\n", "", ("test_mesh.py",)),
+    M("proxy-remesh-in-one-tick", "addon/blender/proxy.py",
+      "                if time.perf_counter() > end:\n                    break\n", "", ("test_mesh.py",)),
     # edits patched into the last read (tests/core/test_tree_data.py, tests/test_viewport.py)
     M("patch-leaves-group-boxes-as-they-were", "addon/core/tree_data.py",
       "        data.values[centre_at, :3], data.values[centre_at + 1, :3] = 0.5 * (lo + hi), 0.5 * (hi - lo)",

@@ -7,10 +7,10 @@ from __future__ import annotations
 
 import bpy
 
-from . import cli, engine, gizmos, nodes, operators, overlay, pick, prefs, props, ui
+from . import cli, engine, gizmos, nodes, operators, overlay, pick, prefs, props, proxy, ui
 from ..gpu.renderer import free_renderer
 
-_modules = (prefs, props, nodes, operators, ui, gizmos, overlay, engine)
+_modules = (prefs, props, nodes, operators, ui, gizmos, overlay, proxy, engine)
 
 
 def register() -> None:

@@ -5,6 +5,7 @@ scene), dual-contoured by core/mesher.py. Used by the Convert to Mesh
 operator and ``sdf mesh``."""
 from __future__ import annotations
 
+import hashlib
 from typing import Callable, Optional
 
 import bpy
@@ -96,13 +97,36 @@ def probe_colors(tree: SceneTree, origin) -> Callable[[np.ndarray], np.ndarray]:
 def mesh_scene(scene, voxel: Optional[float] = None, resolution: Optional[int] = None,
                object_name: Optional[str] = None, progress: Optional[Callable[[str], None]] = None,
                bounds: Optional[tuple] = None) -> mesher.Mesh:
+    """The scene's SDF roots (or the one named) as a closed mesh: see
+    mesh_scene_steps, run to its end, telling ``progress`` each stage."""
+    return mesher.drive(mesh_scene_steps(scene, voxel, resolution, object_name, bounds), progress)
+
+
+def fingerprint(tree: SceneTree) -> str:
+    """A digest of everything the tree's field depends on: its program's
+    structural key and its values (the live proxy re-meshes only when it
+    changes)."""
+    program = generate(tree, entry="probe", values="uniform")
+    digest = hashlib.sha1(program.key.encode())
+    digest.update(np.ascontiguousarray(program.values).tobytes())
+    texels = program.texels_at((0.0, 0.0, 0.0))
+    if texels is not None:
+        digest.update(np.ascontiguousarray(texels).tobytes())
+    return digest.hexdigest()
+
+
+def mesh_scene_steps(scene, voxel: Optional[float] = None, resolution: Optional[int] = None,
+                     object_name: Optional[str] = None, bounds: Optional[tuple] = None,
+                     unless: Optional[str] = None):
     """The scene's SDF roots (or the one named) as a closed mesh with the
     render's albedo at its vertices: ``voxel`` spacing, or ``resolution``
     cells along the bounds' longest side (DEFAULT_RESOLUTION when neither
     is given). ``bounds`` (x0, y0, z0, x1, y1, z1) gives the box to mesh,
     which cuts and closes what crosses it (unbounded roots need one).
-    ``progress`` is told each stage. The mesh's ``thin`` lists the
-    primitives thinner than a voxel, which the grid may lose."""
+    The mesh's ``thin`` lists the primitives thinner than a voxel, which the
+    grid may lose. A generator (mesher.mesh_steps): the scene is read at its
+    first step, the Mesh is its return value: None where the scene's
+    fingerprint (in the mesh's stats) equals ``unless``."""
     if voxel is not None and resolution is not None:
         raise MeshingError("give a voxel size or a resolution, not both")
     if voxel is not None and not voxel > 0.0:
@@ -110,6 +134,9 @@ def mesh_scene(scene, voxel: Optional[float] = None, resolution: Optional[int] =
     if resolution is not None and resolution < 2:
         raise MeshingError(f"the resolution must be at least 2 cells, got {resolution}")
     tree = _roots(scene, object_name)
+    key = fingerprint(tree) if unless is not None else None
+    if key is not None and key == unless:
+        return None
     if bounds is not None:
         lo, hi = np.asarray(bounds[:3], dtype=np.float64), np.asarray(bounds[3:], dtype=np.float64)
         if not np.all(np.isfinite(lo)) or not np.all(np.isfinite(hi)) or not np.all(hi > lo):
@@ -127,14 +154,15 @@ def mesh_scene(scene, voxel: Optional[float] = None, resolution: Optional[int] =
         shape = mesher.grid_shape(lo, hi, voxel)
         # about the nodes of the bricks near the surface: a tenth of the grid at 128 a side
         points = max(float(np.prod(shape, dtype=np.float64)) * 0.1, 1e5)
-        mesh = mesher.mesh_grid(probe_field(tree, origin, points), lo, hi, voxel, progress=progress)
+        steps = mesher.mesh_steps(probe_field(tree, origin, points), lo, hi, voxel)
+        mesh = yield from steps
     except mesher.MeshError as exc:
         raise MeshingError(f"voxel size {voxel:g}: {exc}") from exc
     if len(mesh.vertices):
-        if progress:
-            progress("colouring the vertices")
+        yield "colouring the vertices"
         mesh.colors = probe_colors(tree, origin)(mesh.vertices)
     mesh.thin = thin_leaves(tree.roots, voxel)
+    mesh.stats["fingerprint"] = key
     return mesh
 
 

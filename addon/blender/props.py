@@ -235,6 +235,12 @@ NORMAL_METHOD_ITEMS = [
 ]
 
 
+def _proxy_toggled(settings, context) -> None:
+    from . import proxy
+
+    proxy.on_toggle(settings, context)
+
+
 class SDF_PG_scene(bpy.types.PropertyGroup):
     """How the scene's SDF objects are traced and baked."""
 
@@ -297,6 +303,13 @@ class SDF_PG_scene(bpy.types.PropertyGroup):
     viewport_samples: IntProperty(name="Viewport Samples", default=0, min=0, soft_max=256, update=_redraw,
                                   description="Samples a still viewport accumulates before it stops refining; "
                                               "0 uses the extension preference")
+    mesh_proxy: BoolProperty(name="Live Mesh Proxy", default=False, update=_proxy_toggled,
+                             description="Keep a low-resolution mesh of the SDF scene that follows edits, so the "
+                                         "shapes show in Solid view, EEVEE and Cycles")
+    proxy_resolution: IntProperty(name="Proxy Resolution", default=48, min=8, max=256,
+                                  update=_proxy_toggled,
+                                  description="Cells along the longest side of the SDF shapes' bounds for the live "
+                                              "mesh proxy")
     tile_size: IntProperty(name="Tile Size", update=_redraw, default=512, min=16, soft_max=4096,
                            description="Edge in pixels of the tiles a bake is drawn in; a draw traces up to 4 million "
                                        "ray samples of a tile (16 samples of 512 x 512). Smaller tiles keep each "

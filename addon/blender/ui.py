@@ -6,7 +6,7 @@ from __future__ import annotations
 import bpy
 
 from ..core.ir import Algebraic, Custom, Fractal, Operation, Primitive
-from . import overlay, read_scene
+from . import overlay, proxy, read_scene
 from .props import NEW_META_RADIUS, OPERATION_ITEMS, PRIMITIVE_ITEMS
 
 _PRIMITIVE_ICONS = {"SPHERE": "MESH_UVSPHERE", "BOX": "MESH_CUBE", "TORUS": "MESH_TORUS",
@@ -192,6 +192,12 @@ class SCENE_PT_sdf(bpy.types.Panel):
         col.separator()
         col.prop(s, "show_in_viewport")
         col.prop(s, "viewport_samples")
+        col.prop(s, "mesh_proxy")
+        sub = col.column()
+        sub.active = s.mesh_proxy
+        sub.prop(s, "proxy_resolution")
+        if s.mesh_proxy and context.scene.name in proxy.problems:
+            col.label(text=proxy.problems[context.scene.name], icon="ERROR")
         col.operator("sdf.bake", icon="RENDER_STILL")
 
 

@@ -28,7 +28,7 @@ references in the tests).
 from __future__ import annotations
 
 from dataclasses import dataclass, field
-from typing import Callable
+from typing import Callable, Generator, Iterator
 
 import numpy as np
 
@@ -205,7 +205,27 @@ def mesh_grid(f: Field, lo, hi, voxel: float, memory_limit: int = DEFAULT_MEMORY
     ``memory_limit``, naming the estimate. ``progress`` is told each stage
     as it starts. ``sharp`` False places each vertex at its crossings' mean
     instead (surface nets: no creases; tools/bench_mesh.py compares)."""
-    say = progress or (lambda stage: None)
+    return drive(mesh_steps(f, lo, hi, voxel, memory_limit, sharp), progress)
+
+
+def drive(steps: Iterator, progress: Callable[[str], None] | None = None):
+    """Run a stepwise job (a generator yielding stage names, or None between
+    steps) to its end, telling ``progress`` each stage; returns its result."""
+    while True:
+        try:
+            stage = next(steps)
+        except StopIteration as done:
+            return done.value
+        if stage is not None and progress is not None:
+            progress(stage)
+
+
+def mesh_steps(f: Field, lo, hi, voxel: float, memory_limit: int = DEFAULT_MEMORY_LIMIT,
+               sharp: bool = True) -> Generator[str | None, None, Mesh]:
+    """mesh_grid in steps, for work that must not hold the interface (the
+    live proxy): each ``next`` does one stage, or one axis of the crossings,
+    and yields its name (None between an axis's steps); the Mesh is the
+    generator's return value."""
     lo = np.asarray(lo, dtype=np.float64)
     shape = np.asarray(check_grid(lo, hi, voxel, memory_limit))
     # the grid in bricks of BRICK cells, padded to whole bricks
@@ -221,7 +241,7 @@ def mesh_grid(f: Field, lo, hi, voxel: float, memory_limit: int = DEFAULT_MEMORY
         box = np.maximum(box_lo - p, p - box_hi).max(axis=1) + 1e-3 * voxel
         return np.maximum(np.asarray(surface(p), dtype=np.float64), box)
 
-    say(f"finding the surface's bricks among {int(np.prod(bricks))}")
+    yield f"finding the surface's bricks among {int(np.prod(bricks))}"
     # a brick holds no surface where the field's bound at its centre passes
     # its half diagonal: |f| never exceeds the distance to the surface
     # (a 1-Lipschitz field with the surface as its zero set)
@@ -236,14 +256,14 @@ def mesh_grid(f: Field, lo, hi, voxel: float, memory_limit: int = DEFAULT_MEMORY
                         "GiB): use a larger voxel size")
     edge_points, edge_normals, edge_cells, edge_local, quads = [], [], [], [], []
     if len(bidx):
-        say(f"sampling {len(bidx)} bricks of {BRICK}^3 cells ({len(bidx) * (BRICK + 1) ** 3} nodes)")
+        yield f"sampling {len(bidx)} bricks of {BRICK}^3 cells ({len(bidx) * (BRICK + 1) ** 3} nodes)"
         local = np.stack(np.meshgrid(*[np.arange(BRICK + 1)] * 3, indexing="ij"), axis=-1).reshape(-1, 3)
         node = (bidx[:, None, :] * BRICK + local[None]).reshape(-1, 3)  # global node indices, (A * (B+1)^3, 3)
         values = f(lo + voxel * node)
         values = values.reshape(len(bidx), BRICK + 1, BRICK + 1, BRICK + 1)
         inside = values < 0.0
         node = node.reshape(len(bidx), BRICK + 1, BRICK + 1, BRICK + 1, 3)
-        say("finding the surface on the grid's edges")
+        yield "finding the surface on the grid's edges"
     for ax in range(3 if len(bidx) else 0):
         lo_s = [slice(None)] * 4
         hi_s = [slice(None)] * 4
@@ -273,12 +293,13 @@ def mesh_grid(f: Field, lo, hi, voxel: float, memory_limit: int = DEFAULT_MEMORY
         edge_cells.append(around)
         edge_local.append(np.broadcast_to(4 * ax + np.array([3, 2, 0, 1]), (len(idx), 4)))
         quads.append((around, inside[tuple(where.T)]))
+        yield None
     shape = nodes_shape
     if not edge_points:
         return Mesh(np.zeros((0, 3)), np.zeros((0, 3), dtype=np.int64),
                     {"grid": shape, "voxel": voxel, "cells": 0, "crossings": 0, "open_edges": 0,
                      "non_manifold_edges": 0})
-    say(f"placing the vertices of {sum(len(e) for e in edge_points)} crossings")
+    yield f"placing the vertices of {sum(len(e) for e in edge_points)} crossings"
     points = np.concatenate(edge_points)
     normals = np.concatenate(edge_normals)
     cells = np.concatenate(edge_cells)  # (E, 4, 3)
