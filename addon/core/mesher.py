@@ -4,8 +4,8 @@
 The field is sampled on a grid of nodes; every grid edge whose ends differ
 in sign crosses the surface once (as far as the grid resolves it). The
 crossing is placed by regula falsi on the field itself, and the field's
-gradient there (the renderer's tetrahedron stencil on the same field) is
-the surface normal. Each cell holding crossings gets one vertex, the minimiser of the
+gradient there (central differences of the same field) is the surface
+normal. Each cell holding crossings gets one vertex, the minimiser of the
 quadratic error sum_i (n_i . (x - p_i))^2 over its crossings (Ju et al.,
 "Dual Contouring of Hermite Data", SIGGRAPH 2002), pulled towards the mean
 crossing where the normals leave directions free, and clamped into the
@@ -186,15 +186,12 @@ def _crossings(f: Field, a: np.ndarray, b: np.ndarray, fa: np.ndarray, fb: np.nd
     return a + t[:, None] * (b - a)
 
 
-_TETRAHEDRON = np.array([[1.0, -1.0, -1.0], [-1.0, -1.0, 1.0], [-1.0, 1.0, -1.0], [1.0, 1.0, 1.0]])
-
-
 def _gradients(f: Field, p: np.ndarray, h: float) -> np.ndarray:
-    """Unit gradients of the field at p by the tetrahedron stencil the
-    renderer's normals default to (sum_i k_i f(p + h k_i), four evaluations
-    where central differences take six)."""
-    v = f(np.concatenate([p + h * k for k in _TETRAHEDRON])).reshape(4, len(p))
-    g = np.einsum("ki,kj->ij", v, _TETRAHEDRON)
+    """Unit gradients of the field at p, by central differences of step h."""
+    offsets = np.eye(3) * h
+    pts = np.concatenate([p + o for o in offsets] + [p - o for o in offsets])
+    v = f(pts).reshape(6, len(p))
+    g = (v[:3] - v[3:]).T / (2.0 * h)
     n = np.linalg.norm(g, axis=1, keepdims=True)
     return np.where(n > 0.0, g / np.maximum(n, 1e-30), 0.0)
 

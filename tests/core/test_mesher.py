@@ -175,7 +175,7 @@ def test_only_bricks_near_the_surface_are_sampled():
     m = mesher.mesh_grid(lambda p: asked.append(len(p)) or ball(p), (-1.2,) * 3, (1.2,) * 3, 2.4 / 128)
     _check_closed(m)
     # measured: 966 bricks, 704,214 nodes of 2,146,689 (the field was asked at
-    # 1,190,440 points in all, with the crossings and their normals)
+    # 1,297,580 points in all, with the crossings and their normals)
     assert asked[0] == 16 ** 3 and asked[1] < 0.35 * 129 ** 3 and sum(asked) < 0.65 * 129 ** 3
     assert abs(m.signed_volume() / (4 / 3 * np.pi) - 1.0) < 1e-3
 
