@@ -275,7 +275,7 @@ def test_large_scenes_are_sampled_by_the_data_evaluator(builder, ext_mod, monkey
     assert np.percentile(np.abs(d), 99) < 0.15 * h and np.abs(d).max() < 1.2 * h
 
 
-def test_the_live_proxy_follows_edits_in_short_steps_and_ignores_its_own(builder, ext_mod):
+def test_the_live_proxy_follows_edits_in_short_steps_and_ignores_its_own(builder, ext_mod, monkeypatch):
     """scene.sdf.mesh_proxy: a mesh object of the SDF scene that a timer
     re-meshes in ticks of a few milliseconds after each edit; an update that
     leaves the field as it was (the proxy's own, a selection) re-meshes
@@ -294,9 +294,11 @@ def test_the_live_proxy_follows_edits_in_short_steps_and_ignores_its_own(builder
             assert ticks < 500
         return ticks
 
+    monkeypatch.setattr(proxy, "TICK_SECONDS", 0.0)  # a tick does one step: the steps are counted
     scene.sdf.proxy_resolution = 32
     scene.sdf.mesh_proxy = True
-    assert settle() >= 3, "the re-mesh is spread over several ticks"
+    # read, bricks, sampling, three axes of crossings, vertices, colours
+    assert settle() >= 7, "the re-mesh is spread over several ticks"
     obj = proxy.proxy_object(scene)
     assert obj is not None and obj.type == "MESH" and obj.hide_select
     builder.objects.append(obj)
@@ -317,6 +319,10 @@ def test_the_live_proxy_follows_edits_in_short_steps_and_ignores_its_own(builder
     proxy.request(scene)  # nothing changed: the read finds the same field
     settle()
     assert obj.data == data
+    before = len(obj.data.vertices)
+    scene.sdf.proxy_resolution = 24  # a new resolution meshes again, whatever the field
+    settle()
+    assert len(obj.data.vertices) < 0.7 * before
     proxy.on_update(scene, type("Depsgraph", (), {"updates": [type("Update", (), {"id": obj})()]})())
     assert scene.name not in proxy._dirty, "the proxy's own update is no edit"
     meshes = len(bpy.data.meshes)

@@ -116,9 +116,11 @@ def tick():
 
 
 def on_toggle(settings, context) -> None:
-    """scene.sdf.mesh_proxy switched: make the proxy, or remove it."""
+    """scene.sdf.mesh_proxy switched or its resolution changed: make the
+    proxy again, or remove it."""
     scene = settings.id_data
     if settings.mesh_proxy:
+        _applied.pop(scene.name, None)  # switched on, or a new resolution: mesh again whatever the field
         request(scene)
     else:
         _jobs.pop(scene.name, None)
