@@ -120,11 +120,13 @@ class Mesh:
         """What the mesh does not hold as the field does, one line each."""
         out = [f"'{name}' is {t:.3g} thick, thinner than the voxel size {self.stats.get('voxel', 0.0):.3g}: the mesh "
                "may lose or thicken it" for name, t in self.thin]
-        if self.stats.get("non_manifold_edges"):
-            out.append(f"{self.stats['non_manifold_edges']} edges join more than two triangles: features about a "
-                       "voxel thin meet there (a smaller voxel separates them)")
-        if self.stats.get("open_edges"):
-            out.append(f"{self.stats['open_edges']} edges are open")
+        n = self.stats.get("non_manifold_edges", 0)
+        if n:
+            out.append(f"{n} edge{'s join' if n > 1 else ' joins'} more than two triangles: features about a voxel "
+                       "thin meet there (a smaller voxel separates them)")
+        n = self.stats.get("open_edges", 0)
+        if n:
+            out.append(f"{n} edge{'s are' if n > 1 else ' is'} open")
         return out
 
     def edge_use(self) -> np.ndarray:
