@@ -488,6 +488,43 @@ def min_sample_distance(points, samples, chunk=2048):
     return out.reshape(_pts(points).shape[:-1])
 
 
+
+def distance_to_triangles(points, vertices, triangles, reach=None):
+    """Distance from each point (N, 3) to the nearest triangle of a mesh,
+    by the triangle's regions (Ericson, Real-Time Collision Detection
+    5.1.5): the plane's foot where it lies inside, else the nearest edge
+    point. With ``reach``, only triangles whose centroid lies within it of
+    the point (per axis) are tried, inf where none does."""
+    p = _pts(points).reshape(-1, 3)
+    v = np.asarray(vertices, dtype=np.float64)
+    t = np.asarray(triangles)
+    a, b, c = v[t[:, 0]], v[t[:, 1]], v[t[:, 2]]
+    centroid = (a + b + c) / 3.0
+    best = np.full(len(p), np.inf)
+    rows = [np.arange(len(p))] if reach is None else [np.array([i]) for i in range(len(p))]
+    for r in rows:
+        near = np.arange(len(a)) if reach is None else np.flatnonzero(np.all(np.abs(centroid - p[r[0]]) < reach, axis=1))
+        P = p[r][:, None]
+        for s in range(0, len(near), 512 if reach is None else 8192):
+            pick = near[s:s + (512 if reach is None else 8192)]
+            A, B, C = a[None, pick], b[None, pick], c[None, pick]
+            n = np.cross(B - A, C - A)
+            nn = np.maximum(np.einsum("...i,...i", n, n), 1e-300)
+            h = np.einsum("...i,...i", P - A, n) / nn
+            foot = P - h[..., None] * n
+
+            def left(u, w):
+                return np.einsum("...i,...i", np.cross(w - u, foot - u), n) >= 0
+
+            d = np.where(left(A, B) & left(B, C) & left(C, A), np.abs(h) * np.sqrt(nn), np.inf)
+            for u, w in ((A, B), (B, C), (C, A)):
+                e = w - u
+                k = np.clip(np.einsum("...i,...i", P - u, e) / np.maximum(np.einsum("...i,...i", e, e), 1e-300), 0, 1)
+                d = np.minimum(d, np.linalg.norm(P - (u + k[..., None] * e), axis=-1))
+            best[r] = np.minimum(best[r], d.min(axis=1))
+    return best
+
+
 # ------------------------------------------------------------------ camera
 def _cam_frame(cam_matrix_world):
     M = np.asarray(cam_matrix_world, dtype=np.float64)

@@ -33,6 +33,9 @@ import tracemalloc
 
 import numpy as np
 
+sys.path.insert(0, os.path.join(os.path.dirname(os.path.dirname(os.path.abspath(__file__))), "tests"))
+from reference import distance_to_triangles  # noqa: E402  (the tests' float64 reference)
+
 RESOLUTIONS = (32, 64, 128, 256)
 
 
@@ -97,36 +100,6 @@ def _box_edges():
     return np.concatenate(pts) @ ROT.T
 
 
-def _to_triangles(p, v, t, reach: float):
-    """Distance from points to the nearest triangle whose centroid lies within
-    ``reach`` (per axis) of the point, by the triangle's regions; inf where
-    none does."""
-    a, b, c = v[t[:, 0]], v[t[:, 1]], v[t[:, 2]]
-    centroid = (a + b + c) / 3.0
-    best = np.full(len(p), np.inf)
-    for i in range(len(p)):
-        P = p[i:i + 1, None]
-        near = np.flatnonzero(np.all(np.abs(centroid - p[i]) < reach, axis=1))
-        for s in range(0, len(near), 8192):
-            pick = near[s:s + 8192]
-            A, B, C = a[None, pick], b[None, pick], c[None, pick]
-            n = np.cross(B - A, C - A)
-            nn = np.maximum(np.einsum("...i,...i", n, n), 1e-300)
-            t_ = np.einsum("...i,...i", P - A, n) / nn
-            foot = P - t_[..., None] * n
-
-            def side(u, w):
-                return np.einsum("...i,...i", np.cross(w - u, foot - u), n) >= 0
-
-            d = np.where(side(A, B) & side(B, C) & side(C, A), np.abs(t_) * np.sqrt(nn), np.inf)
-            for u, w in ((A, B), (B, C), (C, A)):
-                e = w - u
-                k = np.clip(np.einsum("...i,...i", P - u, e) / np.maximum(np.einsum("...i,...i", e, e), 1e-300), 0, 1)
-                d = np.minimum(d, np.linalg.norm(P - (u + k[..., None] * e), axis=-1))
-            best[i:i + 1] = np.minimum(best[i:i + 1], d.min(axis=1))
-    return best
-
-
 def _on_triangles(v, t, per: int = 3):
     """Points spread over every triangle (its centroid and points towards its corners)."""
     a, b, c = v[t[:, 0]], v[t[:, 1]], v[t[:, 2]]
@@ -149,7 +122,7 @@ def _measure(mesher, name, f, surface, n, sharp):
     use = m.edge_use()
     to_surface = np.abs(f(_on_triangles(m.vertices, m.triangles))) / h
     samples = surface(2000)
-    from_surface = _to_triangles(samples, m.vertices, m.triangles, 4 * h) / h
+    from_surface = distance_to_triangles(samples, m.vertices, m.triangles, 4 * h) / h
     row = {"shape": name, "mesher": "dual contouring" if sharp else "surface nets", "resolution": n,
            "triangles": len(m.triangles), "seconds": seconds, "tri_per_s": len(m.triangles) / seconds,
            "peak_mb": peak / 1e6, "evaluations": sum(asked), "dense_nodes": int(np.prod(m.stats["grid"])),
@@ -158,7 +131,7 @@ def _measure(mesher, name, f, surface, n, sharp):
            "from_surface_p99": float(np.percentile(from_surface, 99)), "from_surface_max": float(from_surface.max())}
     row["hausdorff_max"] = max(row["to_surface_max"], row["from_surface_max"])
     if name == "turned box":
-        e = _to_triangles(_box_edges(), m.vertices, m.triangles, 4 * h) / h
+        e = distance_to_triangles(_box_edges(), m.vertices, m.triangles, 4 * h) / h
         row["edge_p99"], row["edge_max"] = float(np.percentile(e, 99)), float(e.max())
     return row
 

@@ -197,8 +197,16 @@ def _color_material():
 
 
 def mesh_object(mesh: mesher.Mesh, name: str, collection, smooth: bool = True):
-    """A new object holding ``mesh`` (world coordinates, so at the identity),
-    its colours as the point colour attribute SDF_COLOR, shown by a material."""
+    """A new object holding ``mesh`` (world coordinates, so at the identity)
+    as mesh_data makes it, linked into ``collection``."""
+    obj = bpy.data.objects.new(name, mesh_data(mesh, name, smooth))
+    collection.objects.link(obj)
+    return obj
+
+
+def mesh_data(mesh: mesher.Mesh, name: str, smooth: bool = True):
+    """A new Blender mesh of ``mesh``, its colours as the point colour
+    attribute SDF Color, shown by a material."""
     me = bpy.data.meshes.new(name)
     v, t = mesh.vertices, mesh.triangles
     me.vertices.add(len(v))
@@ -215,6 +223,4 @@ def mesh_object(mesh: mesher.Mesh, name: str, collection, smooth: bool = True):
         rgba[:, :3] = mesh.colors
         attr.data.foreach_set("color", rgba.ravel())
         me.materials.append(_color_material())
-    obj = bpy.data.objects.new(name, me)
-    collection.objects.link(obj)
-    return obj
+    return me

@@ -55,16 +55,17 @@ def _apply(scene, mesh) -> None:
         if obj is not None:
             remove(scene)
         return
-    new = meshing.mesh_object(mesh, f"{scene.name} SDF Proxy", scene.collection, smooth=False)
-    new.data[PROXY_KEY] = True
+    data = meshing.mesh_data(mesh, f"{scene.name} SDF Proxy", smooth=False)
+    data[PROXY_KEY] = True
     if obj is None:
-        new[PROXY_KEY] = True
-        new.hide_select = True  # clicks go to the SDF objects it shows
+        obj = bpy.data.objects.new(data.name, data)
+        scene.collection.objects.link(obj)
+        obj[PROXY_KEY] = True
+        obj.hide_select = True  # clicks go to the SDF objects it shows
         return
     # keep the object (its name, visibility and any edits to it); swap its mesh
     old = obj.data
-    obj.data = new.data
-    bpy.data.objects.remove(new)
+    obj.data = data
     if old.users == 0:
         bpy.data.meshes.remove(old)
 

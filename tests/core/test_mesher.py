@@ -9,6 +9,7 @@ import pytest
 from hypothesis import given, settings, strategies as st
 
 from addon.core import mesher
+from reference import distance_to_triangles
 
 
 def _sphere(c, r):
@@ -28,31 +29,6 @@ def _box(half, rot=np.eye(3)):
 def _rotation(ax, ay):
     cx, sx, cy, sy = np.cos(ax), np.sin(ax), np.cos(ay), np.sin(ay)
     return np.array([[1, 0, 0], [0, cx, -sx], [0, sx, cx]]) @ np.array([[cy, 0, sy], [0, 1, 0], [-sy, 0, cy]])
-
-
-def _closest_on_triangles(p: np.ndarray, a: np.ndarray, b: np.ndarray, c: np.ndarray) -> np.ndarray:
-    """Distance from each point to the nearest of the triangles (brute force,
-    by the triangle's regions: Ericson, Real-Time Collision Detection 5.1.5)."""
-    best = np.full(len(p), np.inf)
-    for s in range(0, len(a), 512):
-        A, B, C = a[s:s + 512][None], b[s:s + 512][None], c[s:s + 512][None]
-        P = p[:, None]
-        ab, ac, ap = B - A, C - A, P - A
-        n = np.cross(ab, ac)
-        nn = np.maximum(np.einsum("...i,...i", n, n), 1e-300)
-        # the plane's foot, if it lies inside; otherwise the nearest edge point
-        t = np.einsum("...i,...i", ap, n) / nn
-        foot = P - t[..., None] * n
-        def inside(u, v, w):
-            return np.einsum("...i,...i", np.cross(v - u, foot - u), n) >= 0
-        inner = inside(A, B, foot) & inside(B, C, foot) & inside(C, A, foot)
-        d = np.where(inner, np.abs(t) * np.sqrt(nn), np.inf)
-        for u, v in ((A, B), (B, C), (C, A)):
-            e = v - u
-            k = np.clip(np.einsum("...i,...i", P - u, e) / np.maximum(np.einsum("...i,...i", e, e), 1e-300), 0, 1)
-            d = np.minimum(d, np.linalg.norm(P - (u + k[..., None] * e), axis=-1))
-        best = np.minimum(best, d.min(axis=1))
-    return best
 
 
 def _check_closed(m: mesher.Mesh) -> None:
@@ -77,7 +53,7 @@ def test_a_sphere_is_closed_outward_and_on_the_surface():
     u = rng.normal(size=(400, 3))
     on = np.array([0.03, -0.02, 0.01]) + u / np.linalg.norm(u, axis=1, keepdims=True)
     v, t = m.vertices, m.triangles
-    gap = _closest_on_triangles(on, v[t[:, 0]], v[t[:, 1]], v[t[:, 2]])
+    gap = distance_to_triangles(on, v, t)
     assert gap.max() < 0.04 * h
 
 
@@ -105,11 +81,11 @@ def test_a_turned_box_keeps_its_sharp_edges():
                 pts.append(q)
     edge = np.concatenate(pts) @ rot.T
     v, t = m.vertices, m.triangles
-    gap = _closest_on_triangles(edge, v[t[:, 0]], v[t[:, 1]], v[t[:, 2]])
+    gap = distance_to_triangles(edge, v, t)
     # measured: p99 0.033 voxels, max 0.036 (0.28 and 0.33 with vertices held in their cells)
     assert np.percentile(gap, 99) < 0.05 * h and gap.max() < 0.06 * h
     corners = np.array([[x, y, z] for x in (-1, 1) for y in (-1, 1) for z in (-1, 1)]) * half @ rot.T
-    assert _closest_on_triangles(corners, v[t[:, 0]], v[t[:, 1]], v[t[:, 2]]).max() < 0.5 * h
+    assert distance_to_triangles(corners, v, t).max() < 0.5 * h
 
 
 def test_a_difference_is_closed_with_the_cut_volume():
