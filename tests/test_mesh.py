@@ -52,6 +52,25 @@ def test_the_csg_scene_meshes_closed_on_the_reference_surface(builder, ext_mod):
     se = np.sqrt(inside.mean() * (1 - inside.mean()) / len(pts)) * np.prod(hi - lo)
     # measured: 0.2 standard errors apart
     assert abs(mesh.signed_volume() - mc) < 4 * se + 1e-3 * mc
+    # adaptivity: fewer triangles, still closed, within half a voxel more of the
+    # reference at points all over the triangles
+    coarse = meshing.mesh_scene(builder.scene, resolution=96, adaptivity=1.0)
+    _closed(coarse)
+    rng = np.random.default_rng(5)
+
+    def off(m):
+        bc = rng.dirichlet((1.0, 1.0, 1.0), size=len(m.triangles))
+        return np.abs(ref.scene_eval(tree, np.einsum("tc,tcj->tj", bc, m.vertices[m.triangles]))[0]) / h
+    # measured: 23,900 triangles to 872; max 0.46 voxels off against the dense mesh's 0.56
+    assert coarse.stats["triangles_before_adaptivity"] == len(mesh.triangles)
+    assert len(coarse.triangles) < len(mesh.triangles) / 10
+    assert off(coarse).max() < off(mesh).max() + 0.5
+    # no point moves by more than about the tolerance (half a voxel at 1), so the
+    # volume changes by at most that over the area; chords of convex parts
+    # shrink it (measured: by 0.24 of the bound, 5 % of the volume)
+    a, b, c = (mesh.vertices[mesh.triangles[:, i]] for i in range(3))
+    area = 0.5 * np.linalg.norm(np.cross(b - a, c - a), axis=1).sum()
+    assert 0.0 < mesh.signed_volume() - coarse.signed_volume() < 0.35 * area * 0.5 * h
 
 
 def test_vertices_take_the_colours_the_render_shows(builder, ext_mod):
@@ -128,6 +147,7 @@ def test_every_format_writes_the_mesh_with_the_users_file_mode(tmp_path, ext_mod
     ("ball", ["--out-format"], "unrecognized arguments"),
     ("ball", ["--voxel", "0.1", "--resolution", "8"], "not allowed with argument"),
     ("ball", ["--resolution", "0"], "expected a positive whole number"),
+    ("ball", ["--adaptivity", "1.5"], "expected a number from 0 to 1"),
     ("ball", ["--bounds", "1", "0", "0", "0", "1", "1"], "are not a box"),
 ])
 def test_bad_mesh_input_exits_2_with_one_line_and_writes_nothing(builder, ext_mod, tmp_path, capsys, case, args,
@@ -142,6 +162,19 @@ def test_bad_mesh_input_exits_2_with_one_line_and_writes_nothing(builder, ext_mo
     err = [l for l in capsys.readouterr().err.splitlines() if l.startswith("sdf mesh: ") and "sampling" not in l]
     assert code == 2 and len(err) == 1 and message in err[0], err
     assert os.listdir(tmp_path) == []
+
+
+def test_adaptivity_on_the_command_line_merges_a_boxs_faces(builder, ext_mod, tmp_path):
+    builder.empty("Block", "PRIMITIVE", rotation=(0.3, 0.2, 0.1), primitive="BOX", size=(0.8, 0.6, 0.5))
+    cli = ext_mod("addon.blender.cli")
+    counts = []
+    for extra in ([], ["--adaptivity", "1"]):
+        out = tmp_path / f"m{len(counts)}.ply"
+        assert cli.main(["mesh", "--out", str(out), "--scene", builder.scene.name, "--resolution", "32",
+                         *extra]) == 0
+        counts.append(len(_read_ply(out)[1]))
+    # measured: 5,092 triangles to 48
+    assert counts[1] < counts[0] / 20
 
 
 def test_unwritable_and_unknown_outputs_are_refused_before_meshing(builder, ext_mod, tmp_path, capsys):
@@ -215,6 +248,14 @@ def test_convert_to_mesh_makes_a_coloured_mesh_object_of_the_active_tree(builder
     link = next(l for l in mat.node_tree.links if l.to_socket.name == "Base Color")
     assert link.from_node.type == "VERTEX_COLOR" and link.from_node.layer_name == "SDF Color"
     assert scene.objects.get("Block") is not None and scene.objects.get("Far") is not None
+    # Adaptivity in the redo panel: the block's flat faces merge (measured 7,100 triangles to 124)
+    with bpy.context.temp_override(scene=scene, view_layer=layer, collection=scene.collection,
+                                   active_object=block, object=block):
+        layer.objects.active = block
+        assert bpy.ops.sdf.convert_to_mesh(resolution=40, adaptivity=1.0) == {"FINISHED"}
+        coarse = layer.objects.active
+    builder.objects.append(coarse)
+    assert coarse.name == "Cut Mesh.001" and len(coarse.data.polygons) < len(me.polygons) / 20
     bpy.data.materials.remove(mat)
     ops = ext_mod("addon.blender.operators")
     assert ops._object_convert_menu in bpy.types.VIEW3D_MT_object_convert._dyn_ui_initialize()

@@ -11,6 +11,8 @@ surfaces, in voxel units, against resolution.
   triangle: p99, max) and surface to mesh (2,000 points on the true surface
   to the nearest triangle within 4 voxels: p99, max), their larger being the two-sided
   Hausdorff distance; along the turned box's true edges (p99, max).
+- Adaptivity (core/simplify.py) at 128 cells: triangles and errors against
+  the dense mesh's.
 - Cost: triangles, seconds (and triangles a second), peak Python memory
   (tracemalloc), and the field evaluations against the dense grid's nodes
   (the bricks skipped by the bound).
@@ -37,6 +39,7 @@ sys.path.insert(0, os.path.join(os.path.dirname(os.path.dirname(os.path.abspath(
 from reference import distance_to_triangles  # noqa: E402  (the tests' float64 reference)
 
 RESOLUTIONS = (32, 64, 128, 256)
+ADAPTIVITIES = (0.25, 0.5, 1.0)  # at 128 cells a side
 
 
 def _turn(ax, ay):
@@ -109,13 +112,13 @@ def _on_triangles(v, t, per: int = 3):
     return np.concatenate(pts)
 
 
-def _measure(mesher, name, f, surface, n, sharp):
+def _measure(mesher, name, f, surface, n, sharp, adaptivity=0.0):
     lo, hi = np.full(3, -1.3), np.full(3, 1.3)
     h = (hi - lo).max() / n
     asked = []
     tracemalloc.start()
     t0 = time.perf_counter()
-    m = mesher.mesh_grid(lambda p: asked.append(len(p)) or f(p), lo, hi, h, sharp=sharp)
+    m = mesher.mesh_grid(lambda p: asked.append(len(p)) or f(p), lo, hi, h, sharp=sharp, adaptivity=adaptivity)
     seconds = time.perf_counter() - t0
     _, peak = tracemalloc.get_traced_memory()
     tracemalloc.stop()
@@ -123,7 +126,8 @@ def _measure(mesher, name, f, surface, n, sharp):
     to_surface = np.abs(f(_on_triangles(m.vertices, m.triangles))) / h
     samples = surface(2000)
     from_surface = distance_to_triangles(samples, m.vertices, m.triangles, 4 * h) / h
-    row = {"shape": name, "mesher": "dual contouring" if sharp else "surface nets", "resolution": n,
+    kind = ("dual contouring" if sharp else "surface nets") + (f", adaptivity {adaptivity:g}" if adaptivity else "")
+    row = {"shape": name, "mesher": kind, "resolution": n,
            "triangles": len(m.triangles), "seconds": seconds, "tri_per_s": len(m.triangles) / seconds,
            "peak_mb": peak / 1e6, "evaluations": sum(asked), "dense_nodes": int(np.prod(m.stats["grid"])),
            "closed": bool(np.all(use == 2)),
@@ -172,6 +176,11 @@ def run(root: str, module: str) -> int:
                 rows.append(row)
                 print(f"mesh {name} {row['mesher']} {n}: {row['triangles']} triangles, {row['seconds']:.2f} s, "
                       f"Hausdorff max {row['hausdorff_max']:.3f} voxels", flush=True)
+        for adaptivity in ADAPTIVITIES:
+            row = _measure(mesher, name, f, surface, 128, True, adaptivity)
+            rows.append(row)
+            print(f"mesh {name} {row['mesher']} 128: {row['triangles']} triangles, {row['seconds']:.2f} s, "
+                  f"Hausdorff max {row['hausdorff_max']:.3f} voxels", flush=True)
     rows += _scene_rows(root, module)
     out = os.path.join(root, "bench")
     os.makedirs(out, exist_ok=True)

@@ -22,7 +22,7 @@ from .meshing import MeshingError
 
 USAGE = ("sdf bake --out FILE [--width W] [--height H] [--samples N] [--scene NAME] "
          "[--frames RANGE [--overwrite]]\n       sdf mesh --out FILE.ply|.obj|.stl|.glb "
-         "[--voxel H | --resolution N] [--object NAME] [--bounds X0 Y0 Z0 X1 Y1 Z1] [--scene NAME]")
+         "[--voxel H | --resolution N] [--adaptivity A] [--object NAME] [--bounds X0 Y0 Z0 X1 Y1 Z1] [--scene NAME]")
 
 
 class UsageError(Exception):
@@ -78,12 +78,25 @@ def _positive_float(text: str) -> float:
     return v
 
 
+def _fraction(text: str) -> float:
+    try:
+        v = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected a number from 0 to 1, got {text!r}") from None
+    if not 0.0 <= v <= 1.0:
+        raise argparse.ArgumentTypeError(f"expected a number from 0 to 1, got {text!r}")
+    return v
+
+
 def mesh_parser(prog: str = "sdf mesh") -> argparse.ArgumentParser:
     p = _Parser(prog=prog, add_help=False)
     p.add_argument("--out", required=True, help="output mesh: .ply (with vertex colours), .obj, .stl or .glb")
     size = p.add_mutually_exclusive_group()
     size.add_argument("--voxel", type=_positive_float, help="grid spacing in scene units")
     size.add_argument("--resolution", type=_positive, help="cells along the longest side of the bounds (default 128)")
+    p.add_argument("--adaptivity", type=_fraction, default=0.0,
+                   help="0 to 1: fewer triangles on flat areas, the surface moving by up to half a voxel at 1 "
+                        "(default 0)")
     p.add_argument("--object", help="mesh only this SDF root (its top object or node-tree object)")
     p.add_argument("--bounds", type=float, nargs=6, metavar=("X0", "Y0", "Z0", "X1", "Y1", "Z1"),
                    help="the box to mesh (default: around the shapes); needed for planes and custom GLSL")
@@ -106,7 +119,7 @@ def run_mesh(args: argparse.Namespace) -> int:
         check_mesh_path(path)
         mesh = mesh_scene(scene, args.voxel, args.resolution, args.object,
                           progress=lambda stage: print(f"sdf mesh: {stage}", file=sys.stderr, flush=True),
-                          bounds=args.bounds)
+                          bounds=args.bounds, adaptivity=args.adaptivity)
         if len(mesh.triangles) == 0:
             raise MeshingError(f"no surface at voxel size {mesh.stats['voxel']:g}: the shapes are thinner than a "
                                "voxel or empty; use a smaller --voxel or a larger --resolution")
@@ -117,6 +130,8 @@ def run_mesh(args: argparse.Namespace) -> int:
     st = mesh.stats
     print(f"sdf mesh: wrote {path} ({len(mesh.vertices)} vertices, {len(mesh.triangles)} triangles, "
           f"grid {st['grid'][0]}x{st['grid'][1]}x{st['grid'][2]} at voxel {st['voxel']:g}, "
+          + (f"merged from {st['triangles_before_adaptivity']} triangles, " if "triangles_before_adaptivity" in st
+             else "") +
           f"{time.perf_counter() - start:.2f} s)")
     for line in mesh.warnings():
         print(f"sdf mesh: warning: {line}", file=sys.stderr)

@@ -96,10 +96,11 @@ def probe_colors(tree: SceneTree, origin) -> Callable[[np.ndarray], np.ndarray]:
 
 def mesh_scene(scene, voxel: Optional[float] = None, resolution: Optional[int] = None,
                object_name: Optional[str] = None, progress: Optional[Callable[[str], None]] = None,
-               bounds: Optional[tuple] = None) -> mesher.Mesh:
+               bounds: Optional[tuple] = None, adaptivity: float = 0.0) -> mesher.Mesh:
     """The scene's SDF roots (or the one named) as a closed mesh: see
     mesh_scene_steps, run to its end, telling ``progress`` each stage."""
-    return mesher.drive(mesh_scene_steps(scene, voxel, resolution, object_name, bounds), progress)
+    return mesher.drive(mesh_scene_steps(scene, voxel, resolution, object_name, bounds,
+                                         adaptivity=adaptivity), progress)
 
 
 def fingerprint(tree: SceneTree) -> str:
@@ -117,14 +118,15 @@ def fingerprint(tree: SceneTree) -> str:
 
 def mesh_scene_steps(scene, voxel: Optional[float] = None, resolution: Optional[int] = None,
                      object_name: Optional[str] = None, bounds: Optional[tuple] = None,
-                     unless: Optional[str] = None):
+                     unless: Optional[str] = None, adaptivity: float = 0.0):
     """The scene's SDF roots (or the one named) as a closed mesh with the
     render's albedo at its vertices: ``voxel`` spacing, or ``resolution``
     cells along the bounds' longest side (DEFAULT_RESOLUTION when neither
     is given). ``bounds`` (x0, y0, z0, x1, y1, z1) gives the box to mesh,
     which cuts and closes what crosses it (unbounded roots need one).
     The mesh's ``thin`` lists the primitives thinner than a voxel, which the
-    grid may lose. A generator (mesher.mesh_steps): the scene is read at its
+    grid may lose. ``adaptivity`` (0 to 1) merges triangles on flat areas
+    (mesher.mesh_grid). A generator (mesher.mesh_steps): the scene is read at its
     first step, the Mesh is its return value: None where the scene's
     fingerprint (in the mesh's stats) equals ``unless``."""
     if voxel is not None and resolution is not None:
@@ -133,6 +135,8 @@ def mesh_scene_steps(scene, voxel: Optional[float] = None, resolution: Optional[
         raise MeshingError(f"the voxel size must be positive, got {voxel}")
     if resolution is not None and resolution < 2:
         raise MeshingError(f"the resolution must be at least 2 cells, got {resolution}")
+    if not 0.0 <= adaptivity <= 1.0:
+        raise MeshingError(f"the adaptivity must lie between 0 and 1, got {adaptivity:g}")
     tree = _roots(scene, object_name)
     key = fingerprint(tree) if unless is not None else None
     if key is not None and key == unless:
@@ -154,7 +158,7 @@ def mesh_scene_steps(scene, voxel: Optional[float] = None, resolution: Optional[
         shape = mesher.grid_shape(lo, hi, voxel)
         # about the nodes of the bricks near the surface: a tenth of the grid at 128 a side
         points = max(float(np.prod(shape, dtype=np.float64)) * 0.1, 1e5)
-        steps = mesher.mesh_steps(probe_field(tree, origin, points), lo, hi, voxel)
+        steps = mesher.mesh_steps(probe_field(tree, origin, points), lo, hi, voxel, adaptivity=adaptivity)
         mesh = yield from steps
     except mesher.MeshError as exc:
         raise MeshingError(f"voxel size {voxel:g}: {exc}") from exc

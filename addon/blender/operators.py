@@ -437,6 +437,9 @@ class SDF_OT_convert_to_mesh(bpy.types.Operator):
                             description="Cells along the longest side of the meshed shapes' bounds")
     voxel_size: FloatProperty(name="Voxel Size", default=0.05, min=1e-5, soft_min=0.001, subtype="DISTANCE",
                               description="Spacing of the grid the surface is found on")
+    adaptivity: FloatProperty(name="Adaptivity", default=0.0, min=0.0, max=1.0, subtype="FACTOR",
+                              description="Fewer triangles on flat areas: at 1 the surface may move by up to half a "
+                                          "voxel; creases keep their vertices")
     smooth: BoolProperty(name="Shade Smooth", default=False,
                          description="Smooth shading (flat keeps the sharp edges the mesher finds crisp)")
 
@@ -459,7 +462,7 @@ class SDF_OT_convert_to_mesh(bpy.types.Operator):
             self.report({"ERROR"}, "Convert SDF to Mesh: the active object is not an SDF object (choose Whole Scene)")
             return {"CANCELLED"}
         wm = context.window_manager
-        stages = ["bricks", "sampling", "surface", "placing", "colouring"]
+        stages = ["bricks", "sampling", "surface", "placing", "merging", "colouring"]
         wm.progress_begin(0, len(stages))
 
         def progress(stage: str) -> None:
@@ -468,7 +471,7 @@ class SDF_OT_convert_to_mesh(bpy.types.Operator):
         try:
             mesh = mesh_scene(context.scene, voxel=self.voxel_size if self.size_mode == "VOXEL" else None,
                               resolution=self.resolution if self.size_mode == "RESOLUTION" else None,
-                              object_name=name, progress=progress)
+                              object_name=name, progress=progress, adaptivity=self.adaptivity)
         except MeshingError as exc:
             self.report({"ERROR"}, f"Convert SDF to Mesh: {exc}")
             return {"CANCELLED"}
@@ -485,7 +488,9 @@ class SDF_OT_convert_to_mesh(bpy.types.Operator):
         context.view_layer.objects.active = obj
         for line in mesh.warnings():
             self.report({"WARNING"}, line)
-        self.report({"INFO"}, f"'{obj.name}': {len(mesh.triangles)} triangles at voxel size {mesh.stats['voxel']:g}")
+        merged = mesh.stats.get("triangles_before_adaptivity")
+        self.report({"INFO"}, f"'{obj.name}': {len(mesh.triangles)} triangles at voxel size {mesh.stats['voxel']:g}"
+                              + (f" (merged from {merged})" if merged else ""))
         return {"FINISHED"}
 
 

@@ -32,6 +32,8 @@ from typing import Callable, Generator, Iterator
 
 import numpy as np
 
+from . import simplify
+
 Field = Callable[[np.ndarray], np.ndarray]
 
 # bytes a sampled node costs while meshing (indices, samples, signs, edge
@@ -131,15 +133,19 @@ class Mesh:
 
     def edge_use(self) -> np.ndarray:
         """How many triangles use each undirected edge (2 everywhere: closed)."""
-        e = np.sort(np.concatenate([self.triangles[:, [0, 1]], self.triangles[:, [1, 2]],
-                                    self.triangles[:, [2, 0]]]), axis=1)
-        _, counts = np.unique(e[:, 0] * np.int64(len(self.vertices)) + e[:, 1], return_counts=True)
-        return counts
+        return _edge_use(self.triangles, len(self.vertices))
 
     def signed_volume(self) -> float:
         """The enclosed volume (positive when the faces point outwards)."""
         a, b, c = (self.vertices[self.triangles[:, i]] for i in range(3))
         return float(np.einsum("ij,ij->i", a, np.cross(b, c)).sum() / 6.0)
+
+
+def _edge_use(triangles: np.ndarray, n: int) -> np.ndarray:
+    """How many of ``triangles`` (over n vertices) use each undirected edge."""
+    e = np.sort(np.concatenate([triangles[:, [0, 1]], triangles[:, [1, 2]], triangles[:, [2, 0]]]), axis=1)
+    _, counts = np.unique(e[:, 0] * np.int64(n) + e[:, 1], return_counts=True)
+    return counts
 
 
 def grid_shape(lo, hi, voxel: float) -> tuple[int, int, int]:
@@ -199,15 +205,18 @@ def _gradients(f: Field, p: np.ndarray, h: float) -> np.ndarray:
 
 
 def mesh_grid(f: Field, lo, hi, voxel: float, memory_limit: int = DEFAULT_MEMORY_LIMIT,
-              progress: Callable[[str], None] | None = None, sharp: bool = True) -> Mesh:
+              progress: Callable[[str], None] | None = None, sharp: bool = True,
+              adaptivity: float = 0.0) -> Mesh:
     """Dual-contour the surface f = 0 inside the box [lo, hi] at ``voxel``
     spacing, sampling only the bricks of BRICK^3 cells that the field's bound
     at their centre does not rule out. The box cuts the surface and closes
     it. Refuses (MeshError) a grid whose estimated memory passes
     ``memory_limit``, naming the estimate. ``progress`` is told each stage
     as it starts. ``sharp`` False places each vertex at its crossings' mean
-    instead (surface nets: no creases; tools/bench_mesh.py compares)."""
-    return drive(mesh_steps(f, lo, hi, voxel, memory_limit, sharp), progress)
+    instead (surface nets: no creases; tools/bench_mesh.py compares).
+    ``adaptivity`` (0 to 1) merges triangles on flat areas while the field
+    puts the merged surface within simplify.tolerance of the true one."""
+    return drive(mesh_steps(f, lo, hi, voxel, memory_limit, sharp, adaptivity), progress)
 
 
 def drive(steps: Iterator, progress: Callable[[str], None] | None = None):
@@ -223,11 +232,13 @@ def drive(steps: Iterator, progress: Callable[[str], None] | None = None):
 
 
 def mesh_steps(f: Field, lo, hi, voxel: float, memory_limit: int = DEFAULT_MEMORY_LIMIT,
-               sharp: bool = True) -> Generator[str | None, None, Mesh]:
+               sharp: bool = True, adaptivity: float = 0.0) -> Generator[str | None, None, Mesh]:
     """mesh_grid in steps, for work that must not hold the interface (the
     live proxy): each ``next`` does one stage, or one axis of the crossings,
     and yields its name (None between an axis's steps); the Mesh is the
     generator's return value."""
+    if not 0.0 <= adaptivity <= 1.0:
+        raise MeshError(f"the adaptivity must lie between 0 and 1, got {adaptivity:g}")
     lo = np.asarray(lo, dtype=np.float64)
     shape = np.asarray(check_grid(lo, hi, voxel, memory_limit))
     # the grid in bricks of BRICK cells, padded to whole bricks
@@ -358,6 +369,12 @@ def mesh_steps(f: Field, lo, hi, voxel: float, memory_limit: int = DEFAULT_MEMOR
     triangles = np.concatenate([first, second])
     stats = {"grid": shape, "voxel": voxel, "cells": len(cell_ids), "vertices": m, "crossings": len(points),
              "clamped": moved}
+    if adaptivity > 0.0:
+        yield f"merging flat areas of {len(triangles)} triangles"
+        stats["triangles_before_adaptivity"] = len(triangles)
+        clamped, triangles = yield from simplify.simplify_steps(clamped, triangles, f,
+                                                                simplify.tolerance(adaptivity, voxel))
+        stats["vertices"] = len(clamped)
     mesh = Mesh(clamped, triangles, stats)
     use = mesh.edge_use()
     stats["open_edges"] = int(np.count_nonzero(use == 1))

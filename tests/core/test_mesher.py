@@ -175,3 +175,171 @@ def test_a_cell_with_two_sheets_gets_two_vertices():
     assert sorted(sheets) == [0, 3] and all(len(s) == 1 for s in sheets.values())
     assert sheets[0] != sheets[3]
     assert sorted(set(table[0b1].tolist()) - {-1}) == [0]
+
+
+def _mesh_points(m: mesher.Mesh, per: int = 4, seed: int = 0) -> np.ndarray:
+    """Random points over every triangle of m."""
+    rng = np.random.default_rng(seed)
+    bc = rng.dirichlet((1.0, 1.0, 1.0), size=(len(m.triangles), per))
+    return np.einsum("tkc,tcj->tkj", bc, m.vertices[m.triangles]).reshape(-1, 3)
+
+
+def _box_edge_points(half, rot, n=41):
+    s = np.linspace(-0.9, 0.9, n)
+    pts = []
+    for ax in range(3):
+        others = [i for i in range(3) if i != ax]
+        for sa in (-1, 1):
+            for sb in (-1, 1):
+                q = np.zeros((n, 3))
+                q[:, ax] = s * half[ax]
+                q[:, others[0]], q[:, others[1]] = sa * half[others[0]], sb * half[others[1]]
+                pts.append(q)
+    return np.concatenate(pts) @ rot.T
+
+
+def test_adaptivity_merges_a_boxs_faces_and_keeps_its_edges():
+    """A turned box has six flat faces: adaptivity 1 leaves a few hundred of
+    its thousands of triangles, closed, on the surface, with points along
+    its true edges still on the mesh."""
+    h = 0.08
+    rot = _rotation(0.4, 0.7)
+    half = np.array([0.7, 0.5, 0.4])
+    f = _box(half, rot)
+    dense = mesher.mesh_grid(f, (-1.2,) * 3, (1.2,) * 3, h)
+    m = mesher.mesh_grid(f, (-1.2,) * 3, (1.2,) * 3, h, adaptivity=1.0)
+    _check_closed(m)
+    # measured: 3,004 triangles to 54; volume within 1e-3
+    assert m.stats["triangles_before_adaptivity"] == len(dense.triangles)
+    assert len(m.triangles) < len(dense.triangles) / 20
+    assert abs(m.signed_volume() / np.prod(2 * half) - 1.0) < 0.002
+    # the mesh on the surface (measured max 0.07 voxels; the tolerance is 0.5)
+    assert np.abs(f(_mesh_points(m))).max() < 0.5 * h
+    # the edges kept: true edge points to the mesh (measured p95 0.008, max 0.029 voxels)
+    gap = distance_to_triangles(_box_edge_points(half, rot), m.vertices, m.triangles) / h
+    assert np.percentile(gap, 95) < 0.05 and gap.max() < 0.06
+    # no degenerate triangles (measured: the smallest has 0.003 square voxels)
+    a, b, c = (m.vertices[m.triangles[:, i]] for i in range(3))
+    assert np.linalg.norm(np.cross(b - a, c - a), axis=1).min() > 1e-4 * h * h
+
+
+@pytest.mark.parametrize("adaptivity", [0.25, 1.0])
+def test_adaptivity_keeps_a_ball_within_its_tolerance_both_ways(adaptivity):
+    """A curved surface merges only as far as the tolerance lets it: points
+    on the mesh lie within it of the sphere, and points on the sphere within
+    it of the mesh."""
+    h = 0.05
+    f = _sphere((0.03, -0.02, 0.01), 1.0)
+    dense = mesher.mesh_grid(f, (-1.3,) * 3, (1.3,) * 3, h)
+    m = mesher.mesh_grid(f, (-1.3,) * 3, (1.3,) * 3, h, adaptivity=adaptivity)
+    _check_closed(m)
+    tol = 0.5 * adaptivity * h
+    off = np.abs(f(_mesh_points(m)))
+    # measured (0.25 / 1.0): max 0.126 / 0.505 voxels off, p99 0.094 / 0.414, where the
+    # tolerance is 0.125 / 0.5 (the field checks the merged triangles at points, not everywhere)
+    assert off.max() < 1.05 * tol and np.percentile(off, 99) < 0.9 * tol
+    rng = np.random.default_rng(3)
+    u = rng.normal(size=(600, 3))
+    on = np.array([0.03, -0.02, 0.01]) + u / np.linalg.norm(u, axis=1, keepdims=True)
+    # measured 0.118 / 0.456 voxels
+    assert distance_to_triangles(on, m.vertices, m.triangles).max() < 1.05 * tol
+    # fewer triangles the larger the tolerance (measured 15,112 to 2,112 / 586)
+    assert len(m.triangles) < len(dense.triangles) / (5 if adaptivity < 0.5 else 20)
+
+
+@settings(max_examples=15, deadline=None)
+@given(st.lists(st.tuples(st.floats(-0.5, 0.5), st.floats(-0.5, 0.5), st.floats(-0.5, 0.5),
+                          st.floats(0.3, 0.6)), min_size=1, max_size=3),
+       st.floats(0.07, 0.12), st.floats(0.05, 1.0))
+def test_adaptive_meshes_of_balls_stay_closed_and_within_tolerance(balls, h, adaptivity):
+    fs = [_sphere(b[:3], b[3]) for b in balls]
+    f = lambda p: np.min([g(p) for g in fs], axis=0)  # noqa: E731
+    dense = mesher.mesh_grid(f, (-1.2,) * 3, (1.2,) * 3, h)
+    m = mesher.mesh_grid(f, (-1.2,) * 3, (1.2,) * 3, h, adaptivity=adaptivity)
+    dense_bad = dense.stats["non_manifold_edges"]
+    use = m.edge_use()
+    assert np.all(use >= 2) and m.stats["open_edges"] == 0 and dense_bad == np.count_nonzero(use > 2)
+    d = np.concatenate([m.triangles[:, [0, 1]], m.triangles[:, [1, 2]], m.triangles[:, [2, 0]]])
+    assert dense_bad or len(np.unique(d, axis=0)) == len(d)
+    assert m.signed_volume() > 0.0
+    # the merged surface strays from the dense one's own error by at most the
+    # tolerance, measured at sampled points (concave creases between balls put
+    # the dense mesh itself up to a tenth of a voxel off)
+    dense_off = np.abs(f(_mesh_points(dense, per=2))).max()
+    assert np.abs(f(_mesh_points(m, per=2))).max() <= dense_off + 1.05 * 0.5 * adaptivity * h
+
+
+def _pillow(n: int, x0: float) -> tuple[np.ndarray, np.ndarray]:
+    """A closed, flat, two-sided square of n x n cells on each side (its rim
+    vertices shared), at x from x0 to x0 + 1."""
+    g = np.linspace(0.0, 1.0, n + 1)
+    xx, yy = np.meshgrid(g + x0, g, indexing="ij")
+    top = np.stack([xx, yy, np.full_like(xx, 0.01)], -1).reshape(-1, 3)
+    bottom = top * [1, 1, -1]
+    rim = (xx == x0) | (xx == x0 + 1) | (yy == 0) | (yy == 1)
+    index_bottom = np.where(rim.ravel(), np.arange(top.shape[0]), top.shape[0] + np.arange(top.shape[0]))
+    idx = np.arange((n + 1) ** 2).reshape(n + 1, n + 1)
+    quads = np.stack([idx[:-1, :-1], idx[1:, :-1], idx[1:, 1:], idx[:-1, 1:]], -1).reshape(-1, 4)
+    # split along a diagonal that is not between two rim vertices (which the
+    # two sides would share)
+    other = rim.ravel()[quads[:, 0]] & rim.ravel()[quads[:, 2]]
+    up = np.concatenate([np.where(other[:, None], quads[:, [0, 1, 3]], quads[:, [0, 1, 2]]),
+                         np.where(other[:, None], quads[:, [1, 2, 3]], quads[:, [0, 2, 3]])])
+    down = index_bottom[up[:, ::-1]]
+    return np.concatenate([top, bottom]), np.concatenate([up, down])
+
+
+def test_adaptivity_leaves_edges_shared_by_more_than_two_triangles_alone():
+    """Two closed pillows glued along one rim edge: that edge joins four
+    triangles. Merging (with a field that allows anything) leaves it and
+    its neighbourhood as they were, and closes everything else."""
+    from addon.core import simplify
+    va, ta = _pillow(8, 0.0)
+    vb, tb = _pillow(8, 1.0)
+    # glue b's rim vertices at x = 1 (its first row) onto a's at x = 1 (a's last row)
+    n1 = 9
+    glue = {i: (n1 - 1) * n1 + i for i in range(n1)}
+    remap = np.arange(len(vb)) + len(va)
+    for i, j in glue.items():
+        remap[i] = j
+    assert np.all(mesher.Mesh(va, ta).edge_use() == 2)
+    v = np.concatenate([va, vb])
+    t = np.concatenate([ta, remap[tb]])
+    before = mesher.Mesh(v, t).edge_use()
+    assert np.count_nonzero(before > 2) == 8  # the glued rim: 8 edges of 4 triangles
+    nv, nt = simplify.simplify(v, t, lambda p: np.zeros(len(p)), 1.0)
+    after = mesher.Mesh(nv, nt)
+    use = after.edge_use()
+    assert np.count_nonzero(use > 2) == 8 and np.all(use >= 2)
+    assert len(nt) < len(t) / 2
+    # the vertices within two edges of the glued rim are all still there
+    near = {(n1 - 1) * n1 + i for i in range(n1)}
+    for _ in range(2):
+        near |= {int(x) for tri in t for x in tri if near & set(tri.tolist())}
+    kept = v[sorted(near)]
+    assert len(kept) > 3 * n1
+    assert np.all(np.min(np.linalg.norm(nv[None] - kept[:, None], axis=2), axis=1) == 0.0)
+
+
+def _torus(p):
+    q = np.stack([np.linalg.norm(p[:, :2], axis=1) - 0.7, p[:, 2]], axis=1)
+    return np.linalg.norm(q, axis=1) - 0.25
+
+
+@pytest.mark.parametrize("f, euler", [(_sphere((0, 0, 0), 1.0), 2), (_torus, 0)], ids=["ball", "torus"])
+def test_merging_all_a_field_allows_keeps_topology_and_orientation(f, euler):
+    """With a field that lets every collapse through, only the link
+    condition and the fold check stand: the ball and the torus shrink to a
+    few triangles and stay closed, oriented outwards, of their genus
+    (V - E + F = 2 and 0)."""
+    from addon.core import simplify
+    dense = mesher.mesh_grid(f, (-1.3,) * 3, (1.3,) * 3, 0.1)
+    v, t = simplify.simplify(dense.vertices, dense.triangles, lambda p: np.zeros(len(p)), 10.0)
+    m = mesher.Mesh(v, t)
+    use = m.edge_use()
+    assert np.all(use == 2)
+    d = np.concatenate([t[:, [0, 1]], t[:, [1, 2]], t[:, [2, 0]]])
+    assert len(np.unique(d, axis=0)) == len(d)
+    assert len(v) - len(use) + len(t) == euler
+    # measured: 3,660 triangles to 4 (ball), 2,016 to 22 (torus), both of positive volume
+    assert len(t) < len(dense.triangles) / 50 and m.signed_volume() > 0.0
