@@ -112,7 +112,7 @@ def _on_triangles(v, t, per: int = 3):
     return np.concatenate(pts)
 
 
-def _measure(mesher, name, f, surface, n, sharp, adaptivity=0.0):
+def _measure(mesher, name, f, surface, n, sharp, adaptivity=0.0, errors=True):
     lo, hi = np.full(3, -1.3), np.full(3, 1.3)
     h = (hi - lo).max() / n
     asked = []
@@ -123,19 +123,23 @@ def _measure(mesher, name, f, surface, n, sharp, adaptivity=0.0):
     _, peak = tracemalloc.get_traced_memory()
     tracemalloc.stop()
     use = m.edge_use()
+    kind = ("dual contouring" if sharp else "surface nets") + (f", adaptivity {adaptivity:g}" if adaptivity else "")
+    row = {"shape": name, "mesher": kind, "resolution": n, "triangles": len(m.triangles),
+           "seconds": seconds, "tri_per_s": len(m.triangles) / seconds, "peak_mb": peak / 1e6,
+           "evaluations": sum(asked), "dense_nodes": int(np.prod(m.stats["grid"])), "closed": bool(np.all(use == 2))}
+    if not errors:
+        return row
     to_surface = np.abs(f(_on_triangles(m.vertices, m.triangles))) / h
     samples = surface(2000)
-    from_surface = distance_to_triangles(samples, m.vertices, m.triangles, 4 * h) / h
-    kind = ("dual contouring" if sharp else "surface nets") + (f", adaptivity {adaptivity:g}" if adaptivity else "")
-    row = {"shape": name, "mesher": kind, "resolution": n,
-           "triangles": len(m.triangles), "seconds": seconds, "tri_per_s": len(m.triangles) / seconds,
-           "peak_mb": peak / 1e6, "evaluations": sum(asked), "dense_nodes": int(np.prod(m.stats["grid"])),
-           "closed": bool(np.all(use == 2)),
-           "to_surface_p99": float(np.percentile(to_surface, 99)), "to_surface_max": float(to_surface.max()),
-           "from_surface_p99": float(np.percentile(from_surface, 99)), "from_surface_max": float(from_surface.max())}
+    # merged triangles span many voxels: their centroids may lie beyond any reach
+    reach = None if adaptivity else 4 * h
+    from_surface = distance_to_triangles(samples, m.vertices, m.triangles, reach) / h
+    row.update({"to_surface_p99": float(np.percentile(to_surface, 99)), "to_surface_max": float(to_surface.max()),
+                "from_surface_p99": float(np.percentile(from_surface, 99)),
+                "from_surface_max": float(from_surface.max())})
     row["hausdorff_max"] = max(row["to_surface_max"], row["from_surface_max"])
     if name == "turned box":
-        e = distance_to_triangles(_box_edges(), m.vertices, m.triangles, 4 * h) / h
+        e = distance_to_triangles(_box_edges(), m.vertices, m.triangles, reach) / h
         row["edge_p99"], row["edge_max"] = float(np.percentile(e, 99)), float(e.max())
     return row
 
@@ -181,6 +185,11 @@ def run(root: str, module: str) -> int:
             rows.append(row)
             print(f"mesh {name} {row['mesher']} 128: {row['triangles']} triangles, {row['seconds']:.2f} s, "
                   f"Hausdorff max {row['hausdorff_max']:.3f} voxels", flush=True)
+    # an effective 1024^3 grid: time and memory (its errors would take minutes to measure)
+    row = _measure(mesher, "ball", _ball, _ball_surface, 1024, True, errors=False)
+    rows.append(row)
+    print(f"mesh ball 1024: {row['triangles']} triangles, {row['seconds']:.2f} s, peak {row['peak_mb']:.0f} MB",
+          flush=True)
     rows += _scene_rows(root, module)
     out = os.path.join(root, "bench")
     os.makedirs(out, exist_ok=True)
@@ -199,17 +208,19 @@ def run(root: str, module: str) -> int:
           "mesh→surface p99 / max | surface→mesh p99 / max | edges p99 / max |",
           "|---|---|---:|---:|---:|---:|---:|---:|---|---|---|---|"]
     for r in rows:
-        if "to_surface_p99" not in r:
+        if "evaluations" not in r:
             continue
         edge = f"{r['edge_p99']:.3f} / {r['edge_max']:.3f}" if "edge_p99" in r else ""
+        errors = (f"{r['to_surface_p99']:.3f} / {r['to_surface_max']:.3f} | "
+                  f"{r['from_surface_p99']:.3f} / {r['from_surface_max']:.3f}") if "to_surface_p99" in r else \
+            "not measured | not measured"
         md.append(f"| {r['shape']} | {r['mesher']} | {r['resolution']} | {r['triangles']} | {r['seconds']:.2f} | "
                   f"{r['tri_per_s']:,.0f} | {r['peak_mb']:.0f} | {r['evaluations'] / r['dense_nodes']:.2f} | "
-                  f"{'yes' if r['closed'] else 'NO'} | {r['to_surface_p99']:.3f} / {r['to_surface_max']:.3f} | "
-                  f"{r['from_surface_p99']:.3f} / {r['from_surface_max']:.3f} | {edge} |")
+                  f"{'yes' if r['closed'] else 'NO'} | {errors} | {edge} |")
     md += ["", "The product's path (the generated program sampled by the GPU probe), compiles excluded:", "",
            "| scene | N | triangles | s | triangles/s | closed | warnings |", "|---|---:|---:|---:|---:|---|---|"]
     for r in rows:
-        if "to_surface_p99" in r:
+        if "evaluations" in r:
             continue
         md.append(f"| {r['shape']} | {r['resolution']} | {r['triangles']} | {r['seconds']:.2f} | "
                   f"{r['tri_per_s']:,.0f} | {'yes' if r['closed'] else 'NO'} | {r['warnings']} |")

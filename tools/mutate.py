@@ -62,6 +62,8 @@ def run_core(args) -> tuple[int, int]:
         copy_tree(tmp)
         with open(os.path.join(tmp, "setup.cfg"), "w", encoding="utf-8") as f:
             f.write(MUTMUT_CFG)
+            if args.module:
+                f.write("only_mutate=\n" + "".join(f"    addon/core/{m}.py\n" for m in args.module))
         t0 = time.perf_counter()
         env = dict(os.environ)
         env.pop("PYTHONDONTWRITEBYTECODE", None)  # pytest's rewritten test modules are cached across mutants
@@ -148,6 +150,8 @@ def main(argv: list[str]) -> int:
     p.add_argument("stage", nargs="?", choices=("core", "planted", "all"), default="all")
     p.add_argument("--only", nargs="*", default=[], help="planted bugs to run, by id")
     p.add_argument("--limit", type=int, default=0, help="run at most this many planted bugs")
+    p.add_argument("--module", nargs="*", default=[],
+                   help="core modules to mutate, by name (mesher simplify ...; default: all of addon/core)")
     p.add_argument("--list-survivors", action="store_true", help="name every surviving core mutant")
     p.add_argument("--jobs", type=int, default=os.cpu_count() or 2, help="mutmut worker processes")
     p.add_argument("--keep", action="store_true", help="keep mutmut's folder, to inspect survivors")

@@ -36,12 +36,15 @@ from . import simplify
 
 Field = Callable[[np.ndarray], np.ndarray]
 
-# bytes a sampled node costs while meshing (indices, samples, signs, edge
-# masks; the field's own copies aside) and a brick in the first pass,
-# measured with tracemalloc (tools/bench_mesh.py): grids beyond what a
-# machine holds are refused (mesh_grid's memory_limit)
+# bytes a sampled node costs while its chunk is meshed (indices, samples,
+# signs, edge masks; the field's own copies aside), a brick in the first
+# pass, and a brick near the surface for the crossings and vertices it
+# leaves (measured with tracemalloc, tools/bench_mesh.py): grids beyond what
+# a machine holds are refused (mesh_grid's memory_limit)
 BYTES_PER_NODE = 140
 BYTES_PER_BRICK = 100
+BYTES_PER_NEAR_BRICK = 40_000
+CHUNK_NODES = 1 << 21  # nodes sampled at once
 DEFAULT_MEMORY_LIMIT = 4 << 30
 # weight of the mean crossing against the planes (relative to one plane):
 # small enough to leave a crease where two planes meet, large enough to fix
@@ -143,9 +146,13 @@ class Mesh:
 
 def _edge_use(triangles: np.ndarray, n: int) -> np.ndarray:
     """How many of ``triangles`` (over n vertices) use each undirected edge."""
-    e = np.sort(np.concatenate([triangles[:, [0, 1]], triangles[:, [1, 2]], triangles[:, [2, 0]]]), axis=1)
-    _, counts = np.unique(e[:, 0] * np.int64(n) + e[:, 1], return_counts=True)
-    return counts
+    a, b = triangles.astype(np.int64), np.roll(triangles, -1, axis=1).astype(np.int64)
+    key = np.minimum(a, b) * np.int64(n) + np.maximum(a, b)
+    del a, b
+    key = key.ravel()
+    key.sort()
+    starts = np.flatnonzero(np.concatenate([[True], key[1:] != key[:-1]]))
+    return np.diff(np.append(starts, len(key)))
 
 
 def grid_shape(lo, hi, voxel: float) -> tuple[int, int, int]:
@@ -168,6 +175,13 @@ def check_grid(lo, hi, voxel: float, memory_limit: int = DEFAULT_MEMORY_LIMIT) -
                         f"needs about {need / 2**30:.1f} GiB (the limit is {memory_limit / 2**30:.1f} GiB): use a "
                         "larger voxel size")
     return shape
+
+
+def estimate_bytes(near_bricks: int, chunk_nodes: int = CHUNK_NODES) -> int:
+    """Peak memory of meshing ``near_bricks`` bricks near the surface: one
+    chunk's samples and every brick's crossings and vertices."""
+    nodes = min(near_bricks * (BRICK + 1) ** 3, max(chunk_nodes, (BRICK + 1) ** 3))
+    return int(nodes * BYTES_PER_NODE + near_bricks * BYTES_PER_NEAR_BRICK)
 
 
 def _crossings(f: Field, a: np.ndarray, b: np.ndarray, fa: np.ndarray, fb: np.ndarray) -> np.ndarray:
@@ -206,7 +220,7 @@ def _gradients(f: Field, p: np.ndarray, h: float) -> np.ndarray:
 
 def mesh_grid(f: Field, lo, hi, voxel: float, memory_limit: int = DEFAULT_MEMORY_LIMIT,
               progress: Callable[[str], None] | None = None, sharp: bool = True,
-              adaptivity: float = 0.0) -> Mesh:
+              adaptivity: float = 0.0, chunk_nodes: int = CHUNK_NODES) -> Mesh:
     """Dual-contour the surface f = 0 inside the box [lo, hi] at ``voxel``
     spacing, sampling only the bricks of BRICK^3 cells that the field's bound
     at their centre does not rule out. The box cuts the surface and closes
@@ -216,7 +230,7 @@ def mesh_grid(f: Field, lo, hi, voxel: float, memory_limit: int = DEFAULT_MEMORY
     instead (surface nets: no creases; tools/bench_mesh.py compares).
     ``adaptivity`` (0 to 1) merges triangles on flat areas while the field
     puts the merged surface within simplify.tolerance of the true one."""
-    return drive(mesh_steps(f, lo, hi, voxel, memory_limit, sharp, adaptivity), progress)
+    return drive(mesh_steps(f, lo, hi, voxel, memory_limit, sharp, adaptivity, chunk_nodes), progress)
 
 
 def drive(steps: Iterator, progress: Callable[[str], None] | None = None):
@@ -232,11 +246,13 @@ def drive(steps: Iterator, progress: Callable[[str], None] | None = None):
 
 
 def mesh_steps(f: Field, lo, hi, voxel: float, memory_limit: int = DEFAULT_MEMORY_LIMIT,
-               sharp: bool = True, adaptivity: float = 0.0) -> Generator[str | None, None, Mesh]:
+               sharp: bool = True, adaptivity: float = 0.0,
+               chunk_nodes: int = CHUNK_NODES) -> Generator[str | None, None, Mesh]:
     """mesh_grid in steps, for work that must not hold the interface (the
     live proxy): each ``next`` does one stage, or one axis of the crossings,
-    and yields its name (None between an axis's steps); the Mesh is the
-    generator's return value."""
+    and yields its name (None between a chunk's samples, of ``chunk_nodes``
+    nodes, and each axis of its crossings);
+    the Mesh is the generator's return value."""
     if not 0.0 <= adaptivity <= 1.0:
         raise MeshError(f"the adaptivity must lie between 0 and 1, got {adaptivity:g}")
     lo = np.asarray(lo, dtype=np.float64)
@@ -262,51 +278,63 @@ def mesh_steps(f: Field, lo, hi, voxel: float, memory_limit: int = DEFAULT_MEMOR
     reach = 0.5 * BRICK * voxel * np.sqrt(3.0)
     centre_values = f(lo + voxel * BRICK * (bidx + 0.5))
     bidx = bidx[np.abs(centre_values) <= reach * (1.0 + 1e-6) + 1e-12]
-    need = len(bidx) * (BRICK + 1) ** 3 * BYTES_PER_NODE
+    need = estimate_bytes(len(bidx), chunk_nodes)
     if need > memory_limit:
         raise MeshError(f"a {nodes_shape[0]} x {nodes_shape[1]} x {nodes_shape[2]} grid's {len(bidx)} bricks near "
                         f"the surface need about {need / 2**30:.1f} GiB (the limit is {memory_limit / 2**30:.1f} "
                         "GiB): use a larger voxel size")
-    edge_points, edge_normals, edge_cells, edge_local, quads = [], [], [], [], []
+    # the bricks in chunks of CHUNK_NODES nodes, so the samples of a chunk
+    # are all a grid's nodes ever hold at once; what a chunk leaves behind is
+    # its crossings and the corner patterns of its cells the surface crosses
+    edge_points, edge_normals, edge_lower, edge_axis, edge_inside = [], [], [], [], []
+    mixed_ids, mixed_config = [], []
+    local = np.stack(np.meshgrid(*[np.arange(BRICK + 1)] * 3, indexing="ij"), axis=-1).reshape(-1, 3)
+    per_chunk = max(1, chunk_nodes // (BRICK + 1) ** 3)
     if len(bidx):
         yield f"sampling {len(bidx)} bricks of {BRICK}^3 cells ({len(bidx) * (BRICK + 1) ** 3} nodes)"
-        local = np.stack(np.meshgrid(*[np.arange(BRICK + 1)] * 3, indexing="ij"), axis=-1).reshape(-1, 3)
-        node = (bidx[:, None, :] * BRICK + local[None]).reshape(-1, 3)  # global node indices, (A * (B+1)^3, 3)
-        values = f(lo + voxel * node)
-        values = values.reshape(len(bidx), BRICK + 1, BRICK + 1, BRICK + 1)
+    for first in range(0, len(bidx), per_chunk):
+        chunk = bidx[first:first + per_chunk]
+        node = (chunk[:, None, :] * BRICK + local[None]).reshape(-1, 3)  # global node indices
+        values = f(lo + voxel * node).reshape(len(chunk), BRICK + 1, BRICK + 1, BRICK + 1)
         inside = values < 0.0
-        node = node.reshape(len(bidx), BRICK + 1, BRICK + 1, BRICK + 1, 3)
-        yield "finding the surface on the grid's edges"
-    for ax in range(3 if len(bidx) else 0):
-        lo_s = [slice(None)] * 4
-        hi_s = [slice(None)] * 4
-        lo_s[ax + 1], hi_s[ax + 1] = slice(0, -1), slice(1, None)
-        crossing = inside[tuple(lo_s)] != inside[tuple(hi_s)]
-        where = np.argwhere(crossing)  # (brick, i, j, k) of each crossing edge's lower end
-        if len(where) == 0:
-            continue
-        step = np.zeros(4, dtype=np.int64)
-        step[ax + 1] = 1
-        idx = node[tuple(where.T)]
-        # an edge on a face two bricks share is found by both: keep it once
-        _, first = np.unique(np.ravel_multi_index(tuple(idx.T), nodes_shape), return_index=True)
-        where, idx = where[first], idx[first]
-        fa, fb = values[tuple(where.T)], values[tuple((where + step).T)]
-        a = lo + voxel * idx
-        b = a + voxel * step[1:]
-        p = _crossings(f, a, b, fa, fb)
-        edge_points.append(p)
-        edge_normals.append(_gradients(f, p, 0.05 * voxel))
-        # the four cells around the edge, in the order that winds the quad
-        # counter-clockwise about +ax
-        u, v = (ax + 1) % 3, (ax + 2) % 3
-        du, dv = np.zeros(3, dtype=np.int64), np.zeros(3, dtype=np.int64)
-        du[u], dv[v] = 1, 1
-        around = np.stack([idx - du - dv, idx - dv, idx, idx - du], axis=1)  # (E, 4, 3)
-        edge_cells.append(around)
-        edge_local.append(np.broadcast_to(4 * ax + np.array([3, 2, 0, 1]), (len(idx), 4)))
-        quads.append((around, inside[tuple(where.T)]))
+        # each cell's corner pattern, kept where the surface crosses the cell
+        config = np.zeros((len(chunk), BRICK, BRICK, BRICK), dtype=np.uint8)
+        for c in range(8):
+            dx, dy, dz = c & 1, (c >> 1) & 1, (c >> 2) & 1
+            config |= inside[:, dx:dx + BRICK, dy:dy + BRICK, dz:dz + BRICK].astype(np.uint8) << c
+        at = np.argwhere((config != 0) & (config != 255))
+        mixed_ids.append(np.ravel_multi_index(tuple((chunk[at[:, 0]] * BRICK + at[:, 1:]).T), cell_shape))
+        mixed_config.append(config[tuple(at.T)])
         yield None
+        for ax in range(3):
+            lo_s = [slice(None)] * 4
+            hi_s = [slice(None)] * 4
+            lo_s[ax + 1], hi_s[ax + 1] = slice(0, -1), slice(1, None)
+            crossing = inside[tuple(lo_s)] != inside[tuple(hi_s)]
+            # a brick owns the edges from its nodes below its upper faces: an
+            # edge on a face two bricks share is found once (the other brick
+            # is sampled too: the surface touches its closed box)
+            for other in (ax + 1) % 3, (ax + 2) % 3:
+                top = [slice(None)] * 4
+                top[other + 1] = BRICK
+                crossing[tuple(top)] = False
+            where = np.argwhere(crossing)  # (brick, i, j, k) of each crossing edge's lower end
+            if len(where) == 0:
+                yield None
+                continue
+            step = np.zeros(4, dtype=np.int64)
+            step[ax + 1] = 1
+            idx = chunk[where[:, 0]] * BRICK + where[:, 1:]
+            fa, fb = values[tuple(where.T)], values[tuple((where + step).T)]
+            a = lo + voxel * idx
+            b = a + voxel * step[1:]
+            p = _crossings(f, a, b, fa, fb)
+            edge_points.append(p)
+            edge_normals.append(_gradients(f, p, 0.05 * voxel))
+            edge_lower.append(idx)
+            edge_axis.append(np.full(len(idx), ax, dtype=np.int8))
+            edge_inside.append(inside[tuple(where.T)])
+            yield None
     shape = nodes_shape
     if not edge_points:
         return Mesh(np.zeros((0, 3)), np.zeros((0, 3), dtype=np.int64),
@@ -315,35 +343,45 @@ def mesh_steps(f: Field, lo, hi, voxel: float, memory_limit: int = DEFAULT_MEMOR
     yield f"placing the vertices of {sum(len(e) for e in edge_points)} crossings"
     points = np.concatenate(edge_points)
     normals = np.concatenate(edge_normals)
-    cells = np.concatenate(edge_cells)  # (E, 4, 3)
+    idx = np.concatenate(edge_lower)
+    axis = np.concatenate(edge_axis).astype(np.int64)
+    inside_low = np.concatenate(edge_inside)
+    del edge_points, edge_normals, edge_lower, edge_axis, edge_inside
+    # the four cells around each edge, in the order that winds the quad
+    # counter-clockwise about +axis
+    du = np.eye(3, dtype=np.int64)[(axis + 1) % 3]
+    dv = np.eye(3, dtype=np.int64)[(axis + 2) % 3]
+    cells = np.stack([idx - du - dv, idx - dv, idx, idx - du], axis=1)  # (E, 4, 3)
+    edge_local = 4 * axis[:, None] + np.array([3, 2, 0, 1])
     # crossings are interior to the box (its faces are outside), so every
     # edge's four cells exist
     flat = np.ravel_multi_index(tuple(cells.reshape(-1, 3).T), cell_shape).reshape(-1, 4)
-    # each cell's corner pattern, from its brick's samples (a cell around a
-    # crossing lies in a sampled brick: the crossing is in its closure)
+    del cells
+    # each cell's corner pattern, from its chunk (a cell around a crossing
+    # lies in a sampled brick: the crossing is in its closure)
     cell_ids, cell_of = np.unique(flat, return_inverse=True)
-    cell_idx = np.stack(np.unravel_index(cell_ids, cell_shape), axis=1)
-    brick_keys = np.ravel_multi_index(tuple(bidx.T), tuple(bricks))
-    order = np.argsort(brick_keys)
-    pos = order[np.searchsorted(brick_keys[order], np.ravel_multi_index(tuple((cell_idx // BRICK).T), tuple(bricks)))]
-    li = cell_idx % BRICK
-    config = np.zeros(len(cell_ids), dtype=np.int64)
-    for c in range(8):
-        d = np.array([c & 1, (c >> 1) & 1, (c >> 2) & 1])
-        config |= inside[pos, li[:, 0] + d[0], li[:, 1] + d[1], li[:, 2] + d[2]].astype(np.int64) << c
+    mixed = np.concatenate(mixed_ids)
+    mixed_order = np.argsort(mixed)
+    found = mixed_order[np.minimum(np.searchsorted(mixed[mixed_order], cell_ids), len(mixed) - 1)]
+    assert np.all(mixed[found] == cell_ids), "a crossing's cell the surface does not cross"
+    config = np.concatenate(mixed_config)[found].astype(np.int64)
+    del mixed, mixed_order, mixed_ids, mixed_config
     # one vertex per surface sheet of a cell
-    sheet = _COMPONENT[config[cell_of], np.concatenate(edge_local).reshape(-1)].astype(np.int64)
+    sheet = _COMPONENT[config[cell_of], edge_local.reshape(-1)].astype(np.int64)
     assert np.all(sheet >= 0), "a crossing edge its cell's pattern does not cross"
     used, inverse = np.unique(cell_of * 4 + sheet, return_inverse=True)
     inverse = inverse.reshape(-1, 4)
     used_cells = cell_ids[used // 4]
     m = len(used)
+    n_cells, n_crossings = len(cell_ids), len(points)
+    del flat, cell_of, sheet, cell_ids, config, edge_local, used
     nn = (normals[:, :, None] * normals[:, None, :]).reshape(-1, 9)
     nb = normals * np.einsum("ij,ij->i", normals, points)[:, None]
     # every crossing adds its plane to the four cells around its edge
     per = np.concatenate([nn, nb, points, np.ones((len(points), 1))], axis=1)  # (E, 16)
     sums = np.stack([np.bincount(inverse.ravel(), weights=np.repeat(per[:, c], 4), minlength=m)
                      for c in range(per.shape[1])], axis=1)
+    del nn, nb, per, points, normals, idx, axis
     ata, atb, mass, count = sums[:, :9].reshape(-1, 3, 3), sums[:, 9:12], sums[:, 12:15], sums[:, 15]
     mass /= count[:, None]
     w = np.full(m, MASS_WEIGHT)
@@ -356,7 +394,6 @@ def mesh_steps(f: Field, lo, hi, voxel: float, memory_limit: int = DEFAULT_MEMOR
 
     # inside at an edge's lower end, the surface faces +ax there: wind the
     # quad as listed, else reversed
-    inside_low = np.concatenate([low for _, low in quads])
     q = np.where(inside_low[:, None], inverse, inverse[:, ::-1])
     # split each quad along the diagonal whose midpoint lies nearer the
     # surface: across a crease that is the diagonal along it, and the other
@@ -367,7 +404,8 @@ def mesh_steps(f: Field, lo, hi, voxel: float, memory_limit: int = DEFAULT_MEMOR
     first = np.where(along, q[:, [0, 1, 2]], q[:, [0, 1, 3]])
     second = np.where(along, q[:, [0, 2, 3]], q[:, [1, 2, 3]])
     triangles = np.concatenate([first, second])
-    stats = {"grid": shape, "voxel": voxel, "cells": len(cell_ids), "vertices": m, "crossings": len(points),
+    del q, mid, along, first, second, inverse, x
+    stats = {"grid": shape, "voxel": voxel, "cells": n_cells, "vertices": m, "crossings": n_crossings,
              "clamped": moved}
     if adaptivity > 0.0:
         yield f"merging flat areas of {len(triangles)} triangles"

@@ -12,8 +12,8 @@ other triangles take u in its place. A collapse is made only when
   than three neighbours; vertices within two edges of an edge that joins
   other than two triangles are left alone;
 - no new triangle folds over (its normal stays within 60 degrees of the
-  one it replaces) or degenerates (its shape quality stays above
-  MIN_QUALITY);
+  first normal of the triangle whose place it takes) or degenerates (its
+  shape quality stays above MIN_QUALITY);
 - the field itself puts the new triangles' centres and edge midpoints
   within ``tolerance`` of the surface. Flat areas pass; a collapse across
   a crease moves the triangles off the surface there and is refused, so
@@ -81,12 +81,16 @@ def simplify_steps(vertices: np.ndarray, triangles: np.ndarray, f: Field, tol: f
     n = len(v)
     frozen = np.zeros(n, dtype=bool)  # checked and refused since its neighbourhood last changed
     fixed = _near_open_or_shared_edges(t, n)
+    # each triangle's normal where the mesh began: a triangle that inherits
+    # a place keeps its normal, so turns cannot add up to a fold
+    first_normal = _normals(v, t)[0]
     for _ in range(MAX_ROUNDS if tol > 0.0 and len(t) else 0):
-        accepted = _round(v, t, f, tol, frozen, fixed)
+        accepted = _round(v, t, f, tol, frozen, fixed, first_normal)
         if accepted is None:
             break
+        kept, first_normal = accepted
         # drop the vertices collapsed away, so each round costs what is left
-        used, t = np.unique(accepted, return_inverse=True)
+        used, t = np.unique(t[kept] if kept is not None else t, return_inverse=True)
         v, frozen, fixed, t = v[used], frozen[used], fixed[used], t.reshape(-1, 3)
         yield None
     return v, t
@@ -118,10 +122,11 @@ def simplify(vertices, triangles, f: Field, tol: float) -> tuple[np.ndarray, np.
             return done.value
 
 
-def _round(v: np.ndarray, t: np.ndarray, f: Field, tol: float, frozen: np.ndarray,
-           fixed: np.ndarray) -> np.ndarray | None:
-    """One round of collapses on the closed mesh (v, t); the new triangles,
-    or None where no vertex is left to try. Updates ``frozen``."""
+def _round(v: np.ndarray, t: np.ndarray, f: Field, tol: float, frozen: np.ndarray, fixed: np.ndarray,
+           first_normal: np.ndarray) -> tuple[np.ndarray | None, np.ndarray] | None:
+    """One round of collapses on the closed mesh (v, t), changing t in
+    place: the rows of t left (None: all) and their first normals, or None
+    where no vertex is left to try. Updates ``frozen``."""
     n = len(v)
     # half-edges a -> b; on a closed mesh each undirected edge is two of them
     ha, hb = t.ravel(), t[:, [1, 2, 0]].ravel()
@@ -181,7 +186,7 @@ def _round(v: np.ndarray, t: np.ndarray, f: Field, tol: float, frozen: np.ndarra
     keeps_u = np.any(tri == pu[pair][:, None], axis=1)
     moved = np.where(tri == pv[pair][:, None], pu[pair][:, None], tri)
     new_normal, quality = _normals(v, moved)
-    turn_ok = keeps_u | ((np.einsum("ij,ij->i", new_normal, normal[faces]) >= MIN_COS_TURN)
+    turn_ok = keeps_u | ((np.einsum("ij,ij->i", new_normal, first_normal[faces]) >= MIN_COS_TURN)
                          & (quality >= MIN_QUALITY))
     cost = np.abs(np.einsum("ij,ij->i", normal[faces], v[pu[pair]] - v[pv[pair]]))
     seg = np.concatenate([[0], np.cumsum(reps)])
@@ -206,15 +211,15 @@ def _round(v: np.ndarray, t: np.ndarray, f: Field, tol: float, frozen: np.ndarra
     good = sel[worst[sel] <= tol]
     frozen[cv] = True  # refused, until a collapse nearby changes them
     if len(good) == 0:
-        return t
+        return None, first_normal
     remap = np.arange(n)
     remap[pv[good]] = pu[good]
-    out = remap[t]
-    out = out[(out[:, 0] != out[:, 1]) & (out[:, 1] != out[:, 2]) & (out[:, 2] != out[:, 0])]
+    t[:] = remap[t]
+    kept = (t[:, 0] != t[:, 1]) & (t[:, 1] != t[:, 2]) & (t[:, 2] != t[:, 0])
     touched = np.zeros(n, dtype=bool)
     touched[pv[good]] = True
     frozen &= ~ring_any(ring_any(touched))
-    return out
+    return kept, first_normal[kept]
 
 
 def _ranges(starts: np.ndarray, counts: np.ndarray) -> np.ndarray:

@@ -209,16 +209,16 @@ def test_adaptivity_merges_a_boxs_faces_and_keeps_its_edges():
     dense = mesher.mesh_grid(f, (-1.2,) * 3, (1.2,) * 3, h)
     m = mesher.mesh_grid(f, (-1.2,) * 3, (1.2,) * 3, h, adaptivity=1.0)
     _check_closed(m)
-    # measured: 3,004 triangles to 54; volume within 1e-3
+    # measured: 3,004 triangles to 36; volume within 1.4e-3
     assert m.stats["triangles_before_adaptivity"] == len(dense.triangles)
     assert len(m.triangles) < len(dense.triangles) / 20
     assert abs(m.signed_volume() / np.prod(2 * half) - 1.0) < 0.002
-    # the mesh on the surface (measured max 0.07 voxels; the tolerance is 0.5)
-    assert np.abs(f(_mesh_points(m))).max() < 0.5 * h
-    # the edges kept: true edge points to the mesh (measured p95 0.008, max 0.029 voxels)
+    # the mesh on the surface (measured max 0.015 voxels; the tolerance is 0.5)
+    assert np.abs(f(_mesh_points(m))).max() < 0.1 * h
+    # the edges kept: true edge points to the mesh (measured p95 0.008, max 0.009 voxels)
     gap = distance_to_triangles(_box_edge_points(half, rot), m.vertices, m.triangles) / h
-    assert np.percentile(gap, 95) < 0.05 and gap.max() < 0.06
-    # no degenerate triangles (measured: the smallest has 0.003 square voxels)
+    assert np.percentile(gap, 95) < 0.03 and gap.max() < 0.04
+    # no degenerate triangles (measured: the smallest has 0.002 square voxels)
     a, b, c = (m.vertices[m.triangles[:, i]] for i in range(3))
     assert np.linalg.norm(np.cross(b - a, c - a), axis=1).min() > 1e-4 * h * h
 
@@ -235,15 +235,15 @@ def test_adaptivity_keeps_a_ball_within_its_tolerance_both_ways(adaptivity):
     _check_closed(m)
     tol = 0.5 * adaptivity * h
     off = np.abs(f(_mesh_points(m)))
-    # measured (0.25 / 1.0): max 0.126 / 0.505 voxels off, p99 0.094 / 0.414, where the
+    # measured (0.25 / 1.0): max 0.119 / 0.484 voxels off, p99 0.097 / 0.396, where the
     # tolerance is 0.125 / 0.5 (the field checks the merged triangles at points, not everywhere)
     assert off.max() < 1.05 * tol and np.percentile(off, 99) < 0.9 * tol
     rng = np.random.default_rng(3)
     u = rng.normal(size=(600, 3))
     on = np.array([0.03, -0.02, 0.01]) + u / np.linalg.norm(u, axis=1, keepdims=True)
-    # measured 0.118 / 0.456 voxels
+    # measured 0.118 / 0.463 voxels
     assert distance_to_triangles(on, m.vertices, m.triangles).max() < 1.05 * tol
-    # fewer triangles the larger the tolerance (measured 15,112 to 2,112 / 586)
+    # fewer triangles the larger the tolerance (measured 15,112 to 2,130 / 580)
     assert len(m.triangles) < len(dense.triangles) / (5 if adaptivity < 0.5 else 20)
 
 
@@ -341,5 +341,38 @@ def test_merging_all_a_field_allows_keeps_topology_and_orientation(f, euler):
     d = np.concatenate([t[:, [0, 1]], t[:, [1, 2]], t[:, [2, 0]]])
     assert len(np.unique(d, axis=0)) == len(d)
     assert len(v) - len(use) + len(t) == euler
-    # measured: 3,660 triangles to 4 (ball), 2,016 to 22 (torus), both of positive volume
+    # measured: 3,660 triangles to 4 (ball), 2,016 to 24 (torus), both of positive volume
     assert len(t) < len(dense.triangles) / 50 and m.signed_volume() > 0.0
+
+
+def test_meshing_in_chunks_gives_the_same_mesh_in_less_memory():
+    """The bricks are sampled a chunk at a time: small chunks give the same
+    mesh as one chunk, with a lower peak, and both peaks stay under the
+    estimate the memory limit is checked against."""
+    import tracemalloc
+    ball = _sphere((0.01, 0.02, -0.03), 1.0)
+    meshes, peaks, near = [], [], []
+    for chunk in (mesher.CHUNK_NODES, 20 * (mesher.BRICK + 1) ** 3):
+        tracemalloc.start()
+        m = mesher.mesh_grid(ball, (-1.2,) * 3, (1.2,) * 3, 2.4 / 112, chunk_nodes=chunk,
+                             progress=lambda s: near.append(int(s.split()[1])) if s.startswith("sampling") else None)
+        peaks.append(tracemalloc.get_traced_memory()[1])
+        tracemalloc.stop()
+        _check_closed(m)
+        meshes.append(m)
+    a, b = meshes
+    assert len(a.triangles) == len(b.triangles) and len(a.vertices) == len(b.vertices)
+
+    # vertices are numbered by their cells, whatever the chunks (their planes'
+    # sums run in another order: equal to rounding); the same triangles, each
+    # wound the same way, in another order
+    np.testing.assert_allclose(a.vertices, b.vertices, rtol=0, atol=1e-12)
+
+    def faces(m):
+        t = m.triangles
+        turn = np.argmin(t, axis=1)[:, None]
+        return set(map(tuple, np.take_along_axis(t, (turn + np.arange(3)) % 3, axis=1).tolist()))
+    assert faces(a) == faces(b)
+    # measured: 742 bricks near the surface; peaks 65 and 27 MB against estimates 105 and 32 MB
+    assert peaks[1] < 0.5 * peaks[0]
+    assert peaks[0] < mesher.estimate_bytes(near[0]) and peaks[1] < mesher.estimate_bytes(near[1], 20 * 729)
