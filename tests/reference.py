@@ -525,6 +525,26 @@ def distance_to_triangles(points, vertices, triangles, reach=None):
     return best
 
 
+def vertex_fans(triangles, n: int) -> np.ndarray:
+    """For each vertex, how many separate fans of triangles meet there (1
+    everywhere on a 2-manifold: the triangles around a vertex close into one
+    disk)."""
+    nxt: dict[int, dict[int, int]] = {}
+    for a, b, c in np.asarray(triangles).tolist():
+        for v, x, y in ((a, b, c), (b, c, a), (c, a, b)):
+            nxt.setdefault(v, {})[x] = y
+    fans = np.zeros(n, dtype=np.int64)
+    for v, ring in nxt.items():
+        left = set(ring)
+        while left:
+            x = start = left.pop()
+            fans[v] += 1
+            while ring.get(x) is not None and ring[x] != start and ring[x] in left:
+                x = ring[x]
+                left.discard(x)
+    return fans
+
+
 # ------------------------------------------------------------------ camera
 def _cam_frame(cam_matrix_world):
     M = np.asarray(cam_matrix_world, dtype=np.float64)

@@ -26,6 +26,7 @@ def _closed(mesh) -> None:
     d = np.concatenate([mesh.triangles[:, [0, 1]], mesh.triangles[:, [1, 2]], mesh.triangles[:, [2, 0]]])
     key = d[:, 0] * np.int64(len(mesh.vertices)) + d[:, 1]
     assert len(np.unique(key)) == len(key), "consistently oriented"
+    assert np.all(ref.vertex_fans(mesh.triangles, len(mesh.vertices)) == 1), "one disk around each vertex"
 
 
 def test_the_csg_scene_meshes_closed_on_the_reference_surface(builder, ext_mod):
@@ -303,12 +304,11 @@ def test_large_scenes_are_sampled_by_the_data_evaluator(builder, ext_mod, monkey
     monkeypatch.setattr(meshing, "generate", lambda *a, **k: variants.append(k.get("values")) or real(*a, **k))
     mesh = meshing.mesh_scene(builder.scene, resolution=96)
     assert variants == ["data"]  # one colour: no colour program
-    # closed; three of its 108,147 edges join four triangles, where two balls
-    # meet inside a cell whose faces do not tell their sheets apart (the
-    # interior ambiguity), and the warnings say so
-    use = mesh.edge_use()
-    assert np.all(use >= 2) and np.count_nonzero(use > 2) <= 5
-    assert any("join more than two triangles" in w for w in mesh.warnings())
+    # a closed 2-manifold, where balls meet at necks a voxel wide (three of
+    # its 108,147 edges joined four triangles before the sheets crossing a
+    # face twice were cut: measured 6 cut)
+    _closed(mesh)
+    assert mesh.stats["cut_sheets"] > 0 and mesh.warnings() == []
     d = np.min(np.linalg.norm(mesh.vertices[:, None, :] - centres[None], axis=2), axis=1) - 0.3
     h = mesh.stats["voxel"]
     # measured: p99 0.125 voxels, max 1.07, where balls of 2.7 voxels' radius

@@ -70,7 +70,7 @@ def _edge_corners(e: int) -> tuple[int, int]:
     return lo, lo + (1 << ax)
 
 
-def _component_table() -> np.ndarray:
+def _component_table(split: bool = False) -> np.ndarray:
     """For each of the 256 inside/outside patterns of a cell's corners, the
     surface sheet (0..3) each crossing edge belongs to, -1 where the edge
     does not cross. Two crossings on a face of the cell bound one sheet; on
@@ -89,24 +89,68 @@ def _component_table() -> np.ndarray:
                 e = parent[e]
             return e
 
+        steps = []  # (face, edge, edge): the sheet's boundary passes from one edge to the other on that face
         for axis in range(3):
             for side in (0, 1):
                 corners = [c for c in range(8) if (c >> axis) & 1 == side]
                 edges = [e for e in crossing if all(((c >> axis) & 1) == side for c in _edge_corners(e))]
                 if len(edges) == 2:
-                    parent[find(edges[0])] = find(edges[1])
+                    steps.append((2 * axis + side, edges[0], edges[1]))
                 elif len(edges) == 4:
                     for c in corners:
                         if inside[c]:
                             pair = [e for e in edges if c in _edge_corners(e)]
-                            parent[find(pair[0])] = find(pair[1])
+                            steps.append((2 * axis + side, pair[0], pair[1]))
+        for _, a, b in steps:
+            parent[find(a)] = find(b)
+        # (split) a sheet whose boundary crosses one face twice is cut in two
+        # between the crossings, each part a vertex (see _double_faces)
+        for root in sorted({find(e) for e in crossing}) if split else ():
+            mine = [st for st in steps if find(st[1]) == root]
+            per_face = [sum(1 for st in mine if st[0] == face) for face in range(6)]
+            if 2 not in per_face:
+                continue
+            twice = per_face.index(2)
+            part = {e: e for e in crossing if find(e) == root}
+
+            def find_part(e):
+                while part[e] != e:
+                    e = part[e]
+                return e
+            for face, a, b in mine:
+                if face != twice:
+                    part[find_part(a)] = find_part(b)
+            for e in part:
+                parent[e] = find_part(e)
         roots = sorted({find(e) for e in crossing})
         for e in crossing:
             table[config, e] = roots.index(find(e))
     return table
 
 
+def _double_faces() -> np.ndarray:
+    """For each corner pattern, the face (2 axis + side) that one sheet's
+    boundary crosses twice, or -1. Where the cells on both sides of that face
+    have such a sheet, each sheet's vertex would meet the other's along an
+    edge of four triangles; both are cut in two there instead
+    (_component_table(split=True)). The two cells cut alike, since their
+    boundaries run the face's two crossings in opposite directions, so each
+    part meets one part across the face, along an edge of two triangles."""
+    out = -np.ones(256, dtype=np.int8)
+    for config in range(256):
+        for sheet in range(4):
+            edges = set(np.flatnonzero(_COMPONENT[config] == sheet).tolist())
+            for axis in range(3):
+                for side in (0, 1):
+                    on = [e for e in range(12) if all(((c >> axis) & 1) == side for c in _edge_corners(e))]
+                    if edges.issuperset(on):
+                        out[config] = 2 * axis + side
+    return out
+
+
 _COMPONENT = _component_table()
+_SPLIT = _component_table(split=True)
+_DOUBLE_FACE = _double_faces()
 
 
 class MeshError(ValueError):
@@ -366,14 +410,27 @@ def mesh_steps(f: Field, lo, hi, voxel: float, memory_limit: int = DEFAULT_MEMOR
     assert np.all(mixed[found] == cell_ids), "a crossing's cell the surface does not cross"
     config = np.concatenate(mixed_config)[found].astype(np.int64)
     del mixed, mixed_order, mixed_ids, mixed_config
-    # one vertex per surface sheet of a cell
-    sheet = _COMPONENT[config[cell_of], edge_local.reshape(-1)].astype(np.int64)
+    # one vertex per surface sheet of a cell, the sheets that cross a face
+    # twice cut in two where the cell across it has one too
+    double = _DOUBLE_FACE[config]
+    cut = np.zeros(len(cell_ids), dtype=bool)
+    twice = np.flatnonzero(double >= 0)
+    if len(twice):
+        axis_, side = double[twice] // 2, double[twice] % 2
+        across = np.stack(np.unravel_index(cell_ids[twice], cell_shape), axis=1)
+        across[np.arange(len(twice)), axis_] += 2 * side - 1
+        inside_grid = np.all((across >= 0) & (across < np.array(cell_shape)), axis=1)
+        key = np.ravel_multi_index(tuple(np.clip(across, 0, np.array(cell_shape) - 1).T), cell_shape)
+        at = np.minimum(np.searchsorted(cell_ids, key), len(cell_ids) - 1)
+        cut[twice] = inside_grid & (cell_ids[at] == key) & (double[at] == 2 * axis_ + 1 - side)
+    table = np.where(cut[cell_of][:, None], _SPLIT[config[cell_of]], _COMPONENT[config[cell_of]])
+    sheet = table[np.arange(len(cell_of)), edge_local.reshape(-1)].astype(np.int64)
     assert np.all(sheet >= 0), "a crossing edge its cell's pattern does not cross"
     used, inverse = np.unique(cell_of * 4 + sheet, return_inverse=True)
     inverse = inverse.reshape(-1, 4)
     used_cells = cell_ids[used // 4]
     m = len(used)
-    n_cells, n_crossings = len(cell_ids), len(points)
+    n_cells, n_crossings, n_cut = len(cell_ids), len(points), int(np.count_nonzero(cut))
     del flat, cell_of, sheet, cell_ids, config, edge_local, used
     nn = (normals[:, :, None] * normals[:, None, :]).reshape(-1, 9)
     nb = normals * np.einsum("ij,ij->i", normals, points)[:, None]
@@ -406,7 +463,7 @@ def mesh_steps(f: Field, lo, hi, voxel: float, memory_limit: int = DEFAULT_MEMOR
     triangles = np.concatenate([first, second])
     del q, mid, along, first, second, inverse, x
     stats = {"grid": shape, "voxel": voxel, "cells": n_cells, "vertices": m, "crossings": n_crossings,
-             "clamped": moved}
+             "clamped": moved, "cut_sheets": n_cut}
     if adaptivity > 0.0:
         yield f"merging flat areas of {len(triangles)} triangles"
         stats["triangles_before_adaptivity"] = len(triangles)

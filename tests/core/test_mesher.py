@@ -9,7 +9,7 @@ import pytest
 from hypothesis import given, settings, strategies as st
 
 from addon.core import mesher
-from reference import distance_to_triangles
+from reference import distance_to_triangles, vertex_fans
 
 
 def _sphere(c, r):
@@ -38,6 +38,7 @@ def _check_closed(m: mesher.Mesh) -> None:
     # oriented consistently: each directed edge appears once
     d = np.concatenate([m.triangles[:, [0, 1]], m.triangles[:, [1, 2]], m.triangles[:, [2, 0]]])
     assert len(np.unique(d, axis=0)) == len(d), "two triangles run an edge the same way"
+    assert np.all(vertex_fans(m.triangles, len(m.vertices)) == 1), "the triangles around each vertex close into one disk"
 
 
 def test_a_sphere_is_closed_outward_and_on_the_surface():
@@ -376,3 +377,29 @@ def test_meshing_in_chunks_gives_the_same_mesh_in_less_memory():
     # measured: 742 bricks near the surface; peaks 65 and 27 MB against estimates 105 and 32 MB
     assert peaks[1] < 0.5 * peaks[0]
     assert peaks[0] < mesher.estimate_bytes(near[0]) and peaks[1] < mesher.estimate_bytes(near[1], 20 * 729)
+
+
+def test_a_sheet_crossing_a_face_twice_is_cut_so_the_mesh_stays_manifold():
+    """Two balls meeting at a neck a voxel wide (from 300 random balls, where
+    4 edges joined four triangles): the cells on either side of a face have
+    each one sheet whose boundary crosses that face twice. One vertex each
+    would meet along an edge of four triangles; both are cut in two, and the
+    mesh is a 2-manifold at every edge and every vertex."""
+    c = np.array([[-0.8715759996677928, 0.03755246812058988, 0.5149198127644041],
+                  [-0.9714576206307788, 0.25692389573258145, 0.5860473161960682]])
+    r = np.array([0.1480776103548191, 0.10041045029913964])
+    f = lambda p: (np.linalg.norm(p[:, None, :] - c[None], axis=2) - r[None]).min(axis=1)  # noqa: E731
+    m = mesher.mesh_grid(f, (-1.2, -0.2, 0.2), (-0.6, 0.5, 0.9), 0.025)
+    # measured: 4 sheets cut (2 edges of four triangles without the cut)
+    assert m.stats["cut_sheets"] == 4
+    _check_closed(m)
+    assert np.all(vertex_fans(m.triangles, len(m.vertices)) == 1)
+    assert np.abs(f(m.vertices)).max() < 0.5 * 0.025
+    # no cut sheet crosses a face twice; 36 uncut ones do
+    face_edges = [[e for e in range(12) if all(((k >> ax) & 1) == side for k in mesher._edge_corners(e))]
+                  for ax in range(3) for side in (0, 1)]
+
+    def twice(table):
+        return sum(set(np.flatnonzero(table[cfg] == s).tolist()).issuperset(on)
+                   for cfg in range(256) for s in range(4) for on in face_edges)
+    assert twice(mesher._COMPONENT) == 36 and twice(mesher._SPLIT) == 0
