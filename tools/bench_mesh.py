@@ -4,9 +4,10 @@ surfaces, in voxel units, against resolution.
 
 - Reference shapes meshed from their exact float64 distance (the mesher
   alone, core/mesher.py): a ball, a box turned off the grid's axes and a
-  box less a ball. Dual contouring (the product) and surface nets (each
-  vertex at its crossings' mean: what a mesher without sharp features
-  gives) side by side.
+  box less a ball. Dual contouring (the product), surface nets (each
+  vertex at its crossings' mean) and marching cubes (scikit-image, on the
+  field sampled densely on the same grid in numpy: the baseline) side by
+  side.
 - Errors: mesh to surface (the exact distance at points spread over every
   triangle: p99, max) and surface to mesh (2,000 points on the true surface
   to the nearest triangle within 4 voxels: p99, max), their larger being the two-sided
@@ -18,7 +19,8 @@ surfaces, in voxel units, against resolution.
   (the bricks skipped by the bound).
 - The CSG scene of the tests (tests/scenes_ref.build_csg) through the GPU
   probe (addon/blender/meshing.py), the product's path: seconds and
-  triangles.
+  triangles, against the baseline (its float64 reference sampled densely
+  in numpy, then marching cubes) on the same voxel size.
 
 Writes bench/mesh.md and bench/mesh.csv.
 """
@@ -144,17 +146,58 @@ def _measure(mesher, name, f, surface, n, sharp, adaptivity=0.0, errors=True):
     return row
 
 
+def _marching_cubes(f, lo, hi, h):
+    """The baseline: the field sampled on every node of the same grid in
+    numpy, then scikit-image's marching cubes (Lewiner's variant)."""
+    from skimage.measure import marching_cubes
+
+    shape = tuple(int(np.ceil(e / h)) + 1 for e in (np.asarray(hi) - np.asarray(lo)))
+    axes = [lo[i] + h * np.arange(shape[i]) for i in range(3)]
+    t0 = time.perf_counter()
+    grid = np.stack(np.meshgrid(*axes, indexing="ij"), axis=-1).reshape(-1, 3)
+    volume = f(grid).reshape(shape)
+    del grid
+    v, t, _, _ = marching_cubes(volume, level=0.0, spacing=(h, h, h), allow_degenerate=False)
+    return v + np.asarray(lo), t.astype(np.int64), time.perf_counter() - t0
+
+
+def _measure_mc(mesher, name, f, surface, n):
+    lo, hi = np.full(3, -1.3), np.full(3, 1.3)
+    h = (hi - lo).max() / n
+    tracemalloc.start()
+    v, t, seconds = _marching_cubes(f, lo, hi, h)
+    _, peak = tracemalloc.get_traced_memory()
+    tracemalloc.stop()
+    m = mesher.Mesh(v, t)
+    to_surface = np.abs(f(_on_triangles(v, t))) / h
+    from_surface = distance_to_triangles(surface(2000), v, t, 4 * h) / h
+    row = {"shape": name, "mesher": "marching cubes (scikit-image, dense numpy sampling)", "resolution": n,
+           "triangles": len(t), "seconds": seconds, "tri_per_s": len(t) / seconds, "peak_mb": peak / 1e6,
+           "evaluations": int(np.prod([int(np.ceil(2.6 / h)) + 1] * 3)),
+           "dense_nodes": int(np.prod([int(np.ceil(2.6 / h)) + 1] * 3)), "closed": bool(np.all(m.edge_use() == 2)),
+           "to_surface_p99": float(np.percentile(to_surface, 99)), "to_surface_max": float(to_surface.max()),
+           "from_surface_p99": float(np.percentile(from_surface, 99)), "from_surface_max": float(from_surface.max())}
+    row["hausdorff_max"] = max(row["to_surface_max"], row["from_surface_max"])
+    if name == "turned box":
+        e = distance_to_triangles(_box_edges(), v, t, 4 * h) / h
+        row["edge_p99"], row["edge_max"] = float(np.percentile(e, 99)), float(e.max())
+    return row
+
+
 def _scene_rows(root: str, module: str) -> list[dict]:
     sys.path.insert(0, os.path.join(root, "tests"))
     import scenes_ref
     from conftest import SceneBuilder
 
+    import reference as ref
+
     meshing = importlib.import_module(module + ".addon.blender.meshing")
+    mesher_mod = importlib.import_module(module + ".addon.core.mesher")
     rows = []
     for n in (64, 128, 256):
         b = SceneBuilder(f"bench mesh csg {n}")
         try:
-            scenes_ref.build_csg(b)
+            tree, _ = scenes_ref.build_csg(b)
             meshing.mesh_scene(b.scene, resolution=16)  # compiles the probe programs
             t0 = time.perf_counter()
             m = meshing.mesh_scene(b.scene, resolution=n)
@@ -162,6 +205,14 @@ def _scene_rows(root: str, module: str) -> list[dict]:
             rows.append({"shape": "CSG scene (GPU probe)", "mesher": "dual contouring", "resolution": n,
                          "triangles": len(m.triangles), "seconds": seconds, "tri_per_s": len(m.triangles) / seconds,
                          "closed": bool(np.all(m.edge_use() == 2)), "warnings": "; ".join(m.warnings())})
+            # the baseline on the same voxel over the mesh's box: the float64
+            # reference of the scene sampled densely in numpy, then marching cubes
+            h = m.stats["voxel"]
+            lo, hi = m.vertices.min(axis=0) - 2 * h, m.vertices.max(axis=0) + 2 * h
+            v, t, base = _marching_cubes(lambda p: ref.scene_eval(tree, p)[0], lo, hi, h)
+            rows.append({"shape": "CSG scene (numpy reference)", "mesher": "marching cubes (scikit-image)",
+                         "resolution": n, "triangles": len(t), "seconds": base, "tri_per_s": len(t) / base,
+                         "closed": bool(np.all(mesher_mod.Mesh(v, t).edge_use() == 2)), "warnings": ""})
         finally:
             b.remove()
     return rows
@@ -171,6 +222,7 @@ def run(root: str, module: str) -> int:
     import gpu
 
     mesher = importlib.import_module(module + ".addon.core.mesher")
+    _marching_cubes(_ball, np.full(3, -1.3), np.full(3, 1.3), 0.3)  # loads scikit-image's modules
     rows = []
     shapes = (("ball", _ball, _ball_surface), ("turned box", _box, _box_surface), ("box less a ball", _cut, _cut_surface))
     for name, f, surface in shapes:
@@ -180,6 +232,11 @@ def run(root: str, module: str) -> int:
                 rows.append(row)
                 print(f"mesh {name} {row['mesher']} {n}: {row['triangles']} triangles, {row['seconds']:.2f} s, "
                       f"Hausdorff max {row['hausdorff_max']:.3f} voxels", flush=True)
+        for n in RESOLUTIONS:
+            row = _measure_mc(mesher, name, f, surface, n)
+            rows.append(row)
+            print(f"mesh {name} marching cubes {n}: {row['triangles']} triangles, {row['seconds']:.2f} s, "
+                  f"Hausdorff max {row['hausdorff_max']:.3f} voxels", flush=True)
         for adaptivity in ADAPTIVITIES:
             row = _measure(mesher, name, f, surface, 128, True, adaptivity)
             rows.append(row)
