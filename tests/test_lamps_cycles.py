@@ -281,3 +281,43 @@ def test_a_point_lamp_falls_off_with_the_inverse_square(builder, ext_mod):
     expected = ALBEDO[0] / math.pi * 300.0 / (4 * math.pi) * (to[..., 2] / np.sqrt(r2)) / r2
     assert floor.sum() > 2000
     np.testing.assert_allclose(result.color[..., 0][floor], expected[floor], rtol=2e-4)
+
+
+def test_a_converted_mesh_renders_in_cycles_as_the_sdf_bake(builder, ext_mod):
+    """Convert to Mesh carries colour, specular and roughness: the mesh and
+    its material, rendered by Cycles under the scene's sun and World, agree
+    with the SDF bake of the scene pixel by pixel, away from edges."""
+    cut = builder.empty("Cut", "OPERATION", operation="DIFFERENCE")
+    builder.empty("Block", "PRIMITIVE", parent=cut, rotation=(0.0, 0.0, 0.5), primitive="BOX", size=(0.6, 0.6, 0.6),
+                  color=(0.2, 0.6, 0.3))
+    builder.empty("Hole", "PRIMITIVE", parent=cut, location=(0.25, -0.3, 0.55), primitive="SPHERE", radius=0.5)
+    builder.empty("Ball", "PRIMITIVE", location=(1.3, 0.2, -0.1), primitive="SPHERE", radius=0.5,
+                  color=(0.8, 0.15, 0.1), specular=0.8, roughness=0.3)
+    eye = (1.5, -5.0, 2.6)
+    builder.camera(eye, scenes_ref.look_at(eye, (0.6, 0.0, 0.0)), lens=60, width=2 * W, height=2 * H)
+    _world(builder, color=(0.3, 0.35, 0.4), strength=0.5)
+    _lamp(builder, "SUN", (3.0, -2.0, 6.0), target=(0.0, 0.0, 0.0), energy=3.0, angle=math.radians(5))
+    s = builder.scene.sdf
+    s.ambient_occlusion, s.ao_distance, s.ao_samples = True, 100.0, 8  # the bowl hides part of the sky, as in Cycles
+    builder.update()
+    ours, problems = ext_mod("addon.blender.bake").render_scene(builder.scene, samples=32)
+    assert problems == []
+    meshing = ext_mod("addon.blender.meshing")
+    mesh = meshing.mesh_scene(builder.scene, resolution=128)
+    twin = cycles_ref.Twin(builder.scene, [], samples=128)
+    obj = meshing.mesh_object(mesh, "Converted", twin.twin.collection, smooth=True)
+    try:
+        cycles = twin.render()
+    finally:
+        mat = obj.data.materials[0]
+        bpy.data.batch_remove([obj, obj.data, mat])
+        twin.remove()
+    ours_rgb, cyc = ours.color[..., :3].astype(np.float64), cycles[..., :3]
+    both = (ours.depth < 1e9) & (cycles[..., 3] > 0.999)
+    mask = both & ~cycles_ref.edges(cycles) & ~cycles_ref.edges(ours.color)
+    rel = np.abs(ours_rgb[mask] - cyc[mask]).mean(-1) / np.maximum(cyc[mask].mean(-1), 1e-3)
+    print("converted mesh", mask.sum(), "median", np.median(rel), "p90", np.percentile(rel, 90))
+    # measured (160 x 120, Cycles 128 samples, ours 32, mesh at 128 cells): 3,571
+    # pixels, median 0.005, p90 0.014 (without the mesh's specular and roughness: 0.015, 0.053)
+    assert mask.sum() > 3000
+    assert np.median(rel) < 0.015 and np.percentile(rel, 90) < 0.03

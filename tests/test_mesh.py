@@ -79,6 +79,7 @@ def test_vertices_take_the_colours_the_render_shows(builder, ext_mod):
     blue = builder.empty("Blue", "PRIMITIVE", location=(0.8, 0, 0), primitive="BOX", size=(0.5, 0.5, 0.5))
     red.sdf.use_color, red.sdf.color = True, (0.9, 0.1, 0.1)
     blue.sdf.use_color, blue.sdf.color = True, (0.1, 0.2, 0.9)
+    red.sdf.specular, red.sdf.roughness = 0.2, 0.7
     builder.update()
     mesh = ext_mod("addon.blender.meshing").mesh_scene(builder.scene, resolution=48)
     _closed(mesh)
@@ -86,6 +87,9 @@ def test_vertices_take_the_colours_the_render_shows(builder, ext_mod):
     assert (x < -0.4).sum() > 500 and (x > 0.4).sum() > 500
     assert np.abs(mesh.colors[x < -0.4] - [0.9, 0.1, 0.1]).max() < 1e-6
     assert np.abs(mesh.colors[x > 0.4] - [0.1, 0.2, 0.9]).max() < 1e-6
+    # specular and roughness, to the probe's 1/1023 steps; the box keeps the defaults
+    assert np.abs(mesh.shading[x < -0.4] - [0.2, 0.7]).max() <= 0.5 / 1023 + 1e-7
+    assert np.abs(mesh.shading[x > 0.4] - [0.5, 0.5]).max() <= 0.5 / 1023 + 1e-7
     one = ext_mod("addon.blender.meshing").mesh_scene(builder.scene, resolution=48, object_name="Blue")
     _closed(one)
     assert np.abs(one.vertices - [0.8, 0.0, 0.0]).max() < 0.5 + 1e-3  # the box alone, sharp

@@ -82,16 +82,16 @@ def probe_field(tree: SceneTree, origin, points: float = 1e6) -> Callable[[np.nd
     return _chunked(get_renderer().probe, program, origin, 1)
 
 
-def probe_colors(tree: SceneTree, origin) -> Callable[[np.ndarray], np.ndarray]:
-    """The scene's albedo (linear RGB) at world points, as the render blends
-    it; one colour everywhere (the default clay, or the scene's one colour)
-    needs no program."""
+def probe_surfaces(tree: SceneTree, origin) -> Callable[[np.ndarray], np.ndarray]:
+    """The scene's surface at world points as the render blends it: (N, 5)
+    albedo (linear RGB), specular and roughness; one surface everywhere
+    (the defaults, or the scene's one) needs no program."""
     surfaces = set(resolved_surfaces(tree))
     if len(surfaces) == 1:
-        albedo = np.asarray(next(iter(surfaces))[:3], dtype=np.float64)
-        return lambda points: np.broadcast_to(albedo, (len(points), 3)).copy()
+        one = np.asarray(next(iter(surfaces)), dtype=np.float64)
+        return lambda points: np.broadcast_to(one, (len(points), 5)).copy()
     program = generate(tree, entry="probe", values="constant", origin=origin, probe_surface=True)
-    return _chunked(get_renderer().probe_surface, program, origin, 3)
+    return _chunked(get_renderer().probe_surface, program, origin, 5)
 
 
 def mesh_scene(scene, voxel: Optional[float] = None, resolution: Optional[int] = None,
@@ -164,13 +164,18 @@ def mesh_scene_steps(scene, voxel: Optional[float] = None, resolution: Optional[
         raise MeshingError(f"voxel size {voxel:g}: {exc}") from exc
     if len(mesh.vertices):
         yield "colouring the vertices"
-        mesh.colors = probe_colors(tree, origin)(mesh.vertices)
+        surface = probe_surfaces(tree, origin)(mesh.vertices)
+        mesh.colors, mesh.shading = surface[:, :3], surface[:, 3:]
     mesh.thin = thin_leaves(tree.roots, voxel)
     mesh.stats["fingerprint"] = key
     return mesh
 
 
 COLOR_ATTRIBUTE = "SDF Color"
+SPECULAR_ATTRIBUTE = "SDF Specular"
+ROUGHNESS_ATTRIBUTE = "SDF Roughness"
+MATERIAL = "SDF Mesh Surface"
+SHARP_ANGLE = np.radians(30.0)  # smooth shading keeps edges sharper than this sharp
 
 
 def root_name(obj) -> Optional[str]:
@@ -183,20 +188,30 @@ def root_name(obj) -> Optional[str]:
     return obj.name
 
 
-def _color_material():
-    """A material that shows the mesh's colour attribute in EEVEE and Cycles."""
-    mat = bpy.data.materials.get("SDF Mesh Colors")
+def _surface_material():
+    """A Principled material that shows the mesh's colour, specular and
+    roughness attributes in EEVEE and Cycles (IOR 1.5: the renderer's F0 of
+    0.04 at specular 0.5)."""
+    mat = bpy.data.materials.get(MATERIAL)
     if mat is not None:
         return mat
-    mat = bpy.data.materials.new("SDF Mesh Colors")
+    mat = bpy.data.materials.new(MATERIAL)
     if mat.node_tree is None:  # 4.5: a material has nodes once asked (5.0 always has them)
         mat.use_nodes = True
-    nodes = mat.node_tree.nodes
+    nodes, links = mat.node_tree.nodes, mat.node_tree.links
     bsdf = next(n for n in nodes if n.type == "BSDF_PRINCIPLED")
-    attr = nodes.new("ShaderNodeVertexColor")
-    attr.layer_name = COLOR_ATTRIBUTE
-    attr.location = (bsdf.location.x - 300.0, bsdf.location.y)
-    mat.node_tree.links.new(attr.outputs["Color"], bsdf.inputs["Base Color"])
+    bsdf.inputs["IOR"].default_value = 1.5
+    color = nodes.new("ShaderNodeVertexColor")
+    color.layer_name = COLOR_ATTRIBUTE
+    color.location = (bsdf.location.x - 300.0, bsdf.location.y)
+    links.new(color.outputs["Color"], bsdf.inputs["Base Color"])
+    for i, (attribute, socket) in enumerate(((SPECULAR_ATTRIBUTE, "Specular IOR Level"),
+                                             (ROUGHNESS_ATTRIBUTE, "Roughness"))):
+        node = nodes.new("ShaderNodeAttribute")
+        node.attribute_type = "GEOMETRY"
+        node.attribute_name = attribute
+        node.location = (bsdf.location.x - 300.0, bsdf.location.y - 180.0 * (i + 1))
+        links.new(node.outputs["Fac"], bsdf.inputs[socket])
     return mat
 
 
@@ -209,8 +224,10 @@ def mesh_object(mesh: mesher.Mesh, name: str, collection, smooth: bool = True):
 
 
 def mesh_data(mesh: mesher.Mesh, name: str, smooth: bool = True):
-    """A new Blender mesh of ``mesh``, its colours as the point colour
-    attribute SDF Color, shown by a material."""
+    """A new Blender mesh of ``mesh``: its colours as the point colour
+    attribute SDF Color, its specular and roughness as the point attributes
+    SDF Specular and SDF Roughness, shown by one material. ``smooth`` shades
+    it smooth except across edges sharper than SHARP_ANGLE."""
     me = bpy.data.meshes.new(name)
     v, t = mesh.vertices, mesh.triangles
     me.vertices.add(len(v))
@@ -220,11 +237,18 @@ def mesh_data(mesh: mesher.Mesh, name: str, smooth: bool = True):
     me.polygons.add(len(t))
     me.polygons.foreach_set("loop_start", np.arange(0, 3 * len(t), 3, dtype=np.int32))
     me.update(calc_edges=True)
-    me.polygons.foreach_set("use_smooth", np.full(len(t), smooth, dtype=bool))
+    if smooth:
+        me.set_sharp_from_angle(angle=SHARP_ANGLE)
+    else:
+        me.polygons.foreach_set("use_smooth", np.zeros(len(t), dtype=bool))
     if mesh.colors is not None:
         attr = me.color_attributes.new(COLOR_ATTRIBUTE, "FLOAT_COLOR", "POINT")
         rgba = np.ones((len(v), 4), dtype=np.float32)
         rgba[:, :3] = mesh.colors
         attr.data.foreach_set("color", rgba.ravel())
-        me.materials.append(_color_material())
+        if mesh.shading is not None:
+            for i, attribute in enumerate((SPECULAR_ATTRIBUTE, ROUGHNESS_ATTRIBUTE)):
+                me.attributes.new(attribute, "FLOAT", "POINT").data.foreach_set(
+                    "value", mesh.shading[:, i].astype(np.float32))
+        me.materials.append(_surface_material())
     return me

@@ -1207,8 +1207,8 @@ def generate(tree: SceneTree, entry: str = "trace", shadows: bool = False, value
     Program.id_names, 0 on a miss (click-to-select, the Object Index pass);
     ``first_apart`` keeps a second inlined copy of the tracer for the pixel
     centre (faster frames, twice the field to compile: see first_apart);
-    ``probe_surface`` (probe entry) also writes the surface's albedo at each
-    point (Renderer.probe_surface: mesh colours)."""
+    ``probe_surface`` (probe entry) writes the surface at each point instead
+    of the field (Renderer.probe_surface: mesh colours and materials)."""
     if entry not in ("trace", "probe"):
         raise ValueError(f"unknown shader entry {entry!r}")
     if values not in VALUE_VARIANTS:

@@ -163,6 +163,7 @@ class Mesh:
     triangles: np.ndarray  # (T, 3) int64, counter-clockwise seen from outside
     stats: dict = field(default_factory=dict)
     colors: np.ndarray | None = None  # (V, 3) linear RGB albedo, or None
+    shading: np.ndarray | None = None  # (V, 2) specular and roughness, or None
     thin: list = field(default_factory=list)  # (name, thickness) of parts thinner than a voxel
 
     def warnings(self) -> list[str]:

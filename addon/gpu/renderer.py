@@ -534,9 +534,13 @@ class Renderer:
         return self._probe(program, points, origin)[:, 0]
 
     def probe_surface(self, program: Program, points: np.ndarray, origin=(0.0, 0.0, 0.0)) -> np.ndarray:
-        """The surface albedo (N, 3) at world points, from a probe program
-        generated with ``probe_surface``."""
-        return self._probe(program, points, origin)[:, 1:4]
+        """The surface (N, 5) at world points, from a probe program generated
+        with ``probe_surface``: albedo (linear RGB), specular and roughness
+        (to 1/1023)."""
+        out = self._probe(program, points, origin)
+        packed = np.rint(out[:, 3].astype(np.float64))
+        return np.concatenate([out[:, :3], (np.floor(packed / 1024.0) / 1023.0)[:, None],
+                               (np.mod(packed, 1024.0) / 1023.0)[:, None]], axis=1)
 
     def _probe(self, program: Program, points: np.ndarray, origin) -> np.ndarray:
         ensure_gpu()
