@@ -286,11 +286,14 @@ def main(argv: list[str]) -> int:
     if argv and argv[0] == "mesh":
         standalone.enable_from_source()
         return standalone._tool("bench_mesh").run(ROOT, standalone.MODULE)
+    if argv and argv[0] == "mesh-figure":
+        standalone.enable_from_source()
+        return standalone._tool("mesh_figure").run(ROOT, standalone.MODULE)
     if argv and argv[0] == "algebraic":
         standalone.enable_from_source()
         return standalone._tool("bench_algebraic").run(ROOT, standalone.MODULE)
     if argv and argv[0] not in ("demo",):
-        print(f"sdf bench: unknown benchmark '{argv[0]}' (available: demo, viewport, algebraic, perf, normals, mesh)",
+        print(f"sdf bench: unknown benchmark '{argv[0]}' (available: demo, viewport, algebraic, perf, normals, mesh, mesh-figure)",
               file=sys.stderr)
         return 2
     width, height, repeats = 640, 480, 5

@@ -22,7 +22,7 @@ surfaces, in voxel units, against resolution.
   triangles, against the baseline (its float64 reference sampled densely
   in numpy, then marching cubes) on the same voxel size.
 
-Writes bench/mesh.md and bench/mesh.csv.
+Writes bench/mesh.md and bench/mesh.csv, and the plots to docs/mesh_bench.png.
 """
 from __future__ import annotations
 
@@ -218,6 +218,40 @@ def _scene_rows(root: str, module: str) -> list[dict]:
     return rows
 
 
+def _plot(rows: list[dict], path: str) -> None:
+    """Two-sided Hausdorff max, edge error and seconds against resolution,
+    per shape and mesher (dense meshes)."""
+    import matplotlib
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    fig, axes = plt.subplots(1, 3, figsize=(15, 4.2))
+    styles = {"dual contouring": "-o", "surface nets": "--s", "marching cubes (scikit-image, dense numpy sampling)": ":^"}
+    for shape, colour in (("ball", "C0"), ("turned box", "C1"), ("box less a ball", "C2")):
+        for mesher, style in styles.items():
+            sel = sorted((r for r in rows if r["shape"] == shape and r["mesher"] == mesher and "hausdorff_max" in r),
+                         key=lambda r: r["resolution"])
+            if not sel:
+                continue
+            n = [r["resolution"] for r in sel]
+            label = f"{shape}, {mesher.split(' (')[0]}"
+            axes[0].plot(n, [r["hausdorff_max"] for r in sel], style, color=colour, label=label)
+            axes[2].plot(n, [r["seconds"] for r in sel], style, color=colour, label=label)
+            if "edge_max" in sel[0]:
+                axes[1].plot(n, [r["edge_max"] for r in sel], style, color=colour, label=label)
+    for ax, title in zip(axes, ("two-sided Hausdorff max (voxels)", "turned box: along its true edges, max (voxels)",
+                                "seconds (numpy field)")):
+        ax.set_xscale("log", base=2)
+        ax.set_xlabel("cells along the bounds")
+        ax.set_title(title)
+        ax.grid(True, alpha=0.3)
+    axes[2].set_yscale("log")
+    axes[0].legend(fontsize=7)
+    fig.tight_layout()
+    fig.savefig(path, dpi=80)
+    plt.close(fig)
+
+
 def run(root: str, module: str) -> int:
     import gpu
 
@@ -281,6 +315,8 @@ def run(root: str, module: str) -> int:
             continue
         md.append(f"| {r['shape']} | {r['resolution']} | {r['triangles']} | {r['seconds']:.2f} | "
                   f"{r['tri_per_s']:,.0f} | {'yes' if r['closed'] else 'NO'} | {r['warnings']} |")
+    _plot(rows, os.path.join(root, "docs", "mesh_bench.png"))  # the README shows it
+    md += ["", "![Errors and time against resolution](../docs/mesh_bench.png)"]
     with open(os.path.join(out, "mesh.md"), "w") as fh:
         fh.write("\n".join(md) + "\n")
     print("\n".join(md))
