@@ -68,8 +68,8 @@ def run_core(args) -> tuple[int, int]:
         env = dict(os.environ)
         env.pop("PYTHONDONTWRITEBYTECODE", None)  # pytest's rewritten test modules are cached across mutants
         env.pop("PYTHONPYCACHEPREFIX", None)  # ... beside them, in the copy
-        subprocess.run([PY, "-m", "mutmut", "run", "--max-children", str(args.jobs)], cwd=tmp, env=env,
-                       stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+        run = subprocess.run([PY, "-m", "mutmut", "run", "--max-children", str(args.jobs)], cwd=tmp, env=env,
+                             stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
         res = subprocess.run([PY, "-m", "mutmut", "results", "--all", "true"], cwd=tmp, capture_output=True,
                              text=True, env=env)
         status: dict[str, str] = {}
@@ -91,6 +91,9 @@ def run_core(args) -> tuple[int, int]:
                 print("   ", n, status[n])
         total = len(status)
         unchecked = sum(1 for s in status.values() if s == "not checked")  # a run stopped before reaching them
+        if total and unchecked == total:  # mutmut stopped before any mutant: say why (a failing test, mostly)
+            print("sdf mutate core: mutmut checked no mutant; the end of its output:\n"
+                  + "\n".join(run.stdout.splitlines()[-15:]))
         print(f"sdf mutate core: {killed} of {total} mutants killed ({100 * killed / max(total, 1):.1f} %)"
               + (f"; {unchecked} not reached, so {killed} of the {total - unchecked} checked "
                  f"({100 * killed / max(total - unchecked, 1):.1f} %)" if unchecked else ""))

@@ -108,7 +108,7 @@ def test_one_albedo_carries_no_colour_code_and_a_value_edit_keeps_the_key():
     assert "sceneSurface" not in probe.fragment_source
     surface = codegen.generate(ir.SceneTree([_ball(0.0, (1, 0, 0)), _ball(3.0, (0, 0, 1))]), entry="probe",
                                probe_surface=True)
-    assert "sceneSurface(p).albedo" in surface.fragment_source and "color_blend.glsl" in surface.includes
+    assert "Surface s = sceneSurface(p);" in surface.fragment_source and "color_blend.glsl" in surface.includes
 
 
 def test_the_data_evaluator_hands_coloured_scenes_back():
