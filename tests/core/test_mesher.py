@@ -167,7 +167,7 @@ def test_a_cell_with_two_sheets_gets_two_vertices():
     the two corners' surfaces are separate sheets, each corner's three
     crossing edges one sheet; a single inside corner is one sheet."""
     corners = mesher._edge_corners
-    table = mesher._COMPONENT
+    table = mesher._component_table()
     sheets = {}
     for e in range(12):
         if table[0b1001, e] >= 0:
@@ -212,10 +212,10 @@ def test_adaptivity_merges_a_boxs_faces_and_keeps_its_edges():
     _check_closed(m)
     # measured: 3,004 triangles to 36; volume within 1.4e-3
     assert m.stats["triangles_before_adaptivity"] == len(dense.triangles)
-    assert len(m.triangles) < len(dense.triangles) / 20
+    assert len(m.triangles) < len(dense.triangles) / 50
     assert abs(m.signed_volume() / np.prod(2 * half) - 1.0) < 0.002
     # the mesh on the surface (measured max 0.015 voxels; the tolerance is 0.5)
-    assert np.abs(f(_mesh_points(m))).max() < 0.1 * h
+    assert np.abs(f(_mesh_points(m))).max() < 0.03 * h
     # the edges kept: true edge points to the mesh (measured p95 0.008, max 0.009 voxels)
     gap = distance_to_triangles(_box_edge_points(half, rot), m.vertices, m.triangles) / h
     assert np.percentile(gap, 95) < 0.03 and gap.max() < 0.04
@@ -379,7 +379,7 @@ def test_meshing_in_chunks_gives_the_same_mesh_in_less_memory():
     assert peaks[0] < mesher.estimate_bytes(near[0]) and peaks[1] < mesher.estimate_bytes(near[1], 20 * 729)
 
 
-def test_a_sheet_crossing_a_face_twice_is_cut_so_the_mesh_stays_manifold():
+def test_a_sheet_crossing_a_face_twice_is_cut_so_the_mesh_stays_manifold(monkeypatch):
     """Two balls meeting at a neck a voxel wide (from 300 random balls, where
     4 edges joined four triangles): the cells on either side of a face have
     each one sheet whose boundary crosses that face twice. One vertex each
@@ -389,6 +389,10 @@ def test_a_sheet_crossing_a_face_twice_is_cut_so_the_mesh_stays_manifold():
                   [-0.9714576206307788, 0.25692389573258145, 0.5860473161960682]])
     r = np.array([0.1480776103548191, 0.10041045029913964])
     f = lambda p: (np.linalg.norm(p[:, None, :] - c[None], axis=2) - r[None]).min(axis=1)  # noqa: E731
+    # the tables made afresh (as the module makes them on import)
+    monkeypatch.setattr(mesher, "_COMPONENT", mesher._component_table())
+    monkeypatch.setattr(mesher, "_SPLIT", mesher._component_table(split=True))
+    monkeypatch.setattr(mesher, "_DOUBLE_FACE", mesher._double_faces())
     m = mesher.mesh_grid(f, (-1.2, -0.2, 0.2), (-0.6, 0.5, 0.9), 0.025)
     # measured: 4 sheets cut (2 edges of four triangles without the cut)
     assert m.stats["cut_sheets"] == 4
@@ -403,3 +407,72 @@ def test_a_sheet_crossing_a_face_twice_is_cut_so_the_mesh_stays_manifold():
         return sum(set(np.flatnonzero(table[cfg] == s).tolist()).issuperset(on)
                    for cfg in range(256) for s in range(4) for on in face_edges)
     assert twice(mesher._COMPONENT) == 36 and twice(mesher._SPLIT) == 0
+
+
+def test_the_sheet_tables_keep_their_rules():
+    """The tables the mesher is built on, made afresh and checked against
+    their rules from the corner signs alone: every crossing edge of a cell
+    has a sheet; each sheet's edges close into one loop, passing from edge
+    to edge across the cell's faces; the two cells of a face pair its
+    crossings alike (a face's rule depends on the face alone); the cut
+    table leaves no sheet crossing a face twice and cuts only the sheets
+    that do, in two."""
+    corners = [mesher._edge_corners(e) for e in range(12)]
+    faces = [(ax, side, [e for e in range(12) if all(((k >> ax) & 1) == side for k in corners[e])])
+             for ax in range(3) for side in (0, 1)]
+    whole, cut, double = mesher._component_table(), mesher._component_table(split=True), mesher._double_faces()
+
+    def face_pairs(table, config, ax, side, on):
+        """The face's crossings grouped by sheet, as sets of the face's own corners' edges."""
+        return sorted(sorted(e for e in on if table[config, e] == s) for s in set(table[config, on]) - {-1})
+
+    for config in range(256):
+        inside = [(config >> k) & 1 for k in range(8)]
+        crossing = {e for e in range(12) if inside[corners[e][0]] != inside[corners[e][1]]}
+        assert {e for e in range(12) if whole[config, e] >= 0} == crossing
+        assert {e for e in range(12) if cut[config, e] >= 0} == crossing
+        for s in set(whole[config].tolist()) - {-1}:
+            edges = {e for e in crossing if whole[config, e] == s}
+            # one loop: every edge of the sheet meets the sheet on both its faces
+            for e in edges:
+                on_faces = [on for _, _, on in faces if e in on]
+                assert len(on_faces) == 2 and all(len(edges & set(on)) in (2, 4) for on in on_faces)
+            assert len(edges) >= 3
+        twice = [2 * ax + side for ax, side, on in faces
+                 if any(set(on) <= {e for e in crossing if whole[config, e] == s} for s in range(4))]
+        assert double[config] == (twice[0] if twice else -1) and len(twice) <= 1
+        for ax, side, on in faces:
+            assert not any(set(on) <= {e for e in crossing if cut[config, e] == s} for s in range(4))
+            # the cell across the face: its corners on the face are these corners
+            other = 0
+            for k in range(8):
+                mirror = k ^ (1 << ax)
+                bit = inside[k] if (k >> ax) & 1 == side else 0
+                other |= bit << mirror
+            # edges of this face seen from the other cell
+            mapped = {e: next(f for f in range(12) if {c ^ (1 << ax) for c in corners[e]} == set(corners[f]))
+                      for e in on}
+            mine = face_pairs(whole, config, ax, side, on)
+            theirs = face_pairs(whole, other, ax, 1 - side, [mapped[e] for e in on])
+            inverse = {v: k for k, v in mapped.items()}
+            if len(on) and sum(1 for e in on if e in crossing) in (2, 4) and \
+                    all(len(p) == 2 for p in mine) and all(len(p) == 2 for p in theirs):
+                assert sorted(sorted(inverse[f] for f in p) for p in theirs) == mine
+        # the cut table cuts a sheet in two where it crosses a face twice, else keeps the sheets
+        n_whole, n_cut = len(set(whole[config].tolist()) - {-1}), len(set(cut[config].tolist()) - {-1})
+        assert n_cut == n_whole + (1 if double[config] >= 0 else 0)
+
+
+def test_warnings_name_thin_parts_and_bad_edges_in_the_singular_and_plural():
+    empty = (np.zeros((0, 3)), np.zeros((0, 3), dtype=np.int64))
+    assert mesher.Mesh(*empty, {"voxel": 0.1}).warnings() == []
+    m = mesher.Mesh(*empty, {"voxel": 0.1, "non_manifold_edges": 1, "open_edges": 2}, thin=[("Needle", 0.012)])
+    assert m.warnings() == [
+        "'Needle' is 0.012 thick, thinner than the voxel size 0.1: the mesh may lose or thicken it",
+        "1 edge joins more than two triangles: features about a voxel thin meet there (a smaller voxel separates "
+        "them)",
+        "2 edges are open"]
+    m = mesher.Mesh(*empty, {"voxel": 0.1, "non_manifold_edges": 3, "open_edges": 1})
+    assert m.warnings() == [
+        "3 edges join more than two triangles: features about a voxel thin meet there (a smaller voxel separates "
+        "them)", "1 edge is open"]
