@@ -132,12 +132,19 @@ def test_grids_too_large_are_refused_with_their_size():
     is named when it passes the limit, and a grid whose first pass alone
     would is refused before any sampling."""
     ball = _sphere((0, 0, 0), 1.0)
-    with pytest.raises(mesher.MeshError, match=r"201 x 201 x 201 grid's \d+ bricks near the surface need about "
+    # the bricks near the surface, counted here: 25 a side of 8 cells, those
+    # whose centre lies within half a brick's diagonal of the sphere
+    centres = -1.0 + 0.08 * (np.stack(np.meshgrid(*[np.arange(25)] * 3, indexing="ij"), -1).reshape(-1, 3) + 0.5)
+    near = int(np.count_nonzero(np.abs(ball(centres)) <= 0.04 * np.sqrt(3.0) * (1 + 1e-6)))
+    with pytest.raises(mesher.MeshError, match=rf"201 x 201 x 201 grid's {near} bricks near the surface need about "
                                                r"0\.\d GiB \(the limit is 0\.0 GiB\)"):
         mesher.mesh_grid(ball, (-1,) * 3, (1,) * 3, 0.01, memory_limit=50 << 20)
     calls = []
-    with pytest.raises(mesher.MeshError, match=r"200001 x 200001 x 200001 grid's first pass over its 1\.56e\+13 "
-                                               r"bricks needs about"):
+    # 25,000 bricks a side of 100 bytes each in the first pass: 1.42 million GiB
+    need = 25_000 ** 3 * 100 / 2 ** 30
+    with pytest.raises(mesher.MeshError, match=rf"^a 200001 x 200001 x 200001 grid's first pass over its 1\.56e\+13 "
+                                               rf"bricks needs about {need:.1f} GiB \(the limit is 4\.0 GiB\): use a "
+                                               rf"larger voxel size$"):
         mesher.mesh_grid(lambda p: calls.append(1) or ball(p), (-1,) * 3, (1,) * 3, 1e-5)
     assert calls == []
     with pytest.raises(mesher.MeshError, match="voxel size is not positive"):
@@ -376,7 +383,9 @@ def test_meshing_in_chunks_gives_the_same_mesh_in_less_memory():
     assert faces(a) == faces(b)
     # measured: 742 bricks near the surface; peaks 65 and 27 MB against estimates 105 and 32 MB
     assert peaks[1] < 0.5 * peaks[0]
-    assert peaks[0] < mesher.estimate_bytes(near[0]) and peaks[1] < mesher.estimate_bytes(near[1], 20 * 729)
+    # the estimates hold the peaks, and not by more than twice
+    for peak, estimate in zip(peaks, (mesher.estimate_bytes(near[0]), mesher.estimate_bytes(near[1], 20 * 729))):
+        assert peak < estimate < 2 * peak
 
 
 def test_a_sheet_crossing_a_face_twice_is_cut_so_the_mesh_stays_manifold(monkeypatch):
