@@ -24,8 +24,8 @@ class StubLayout:
 
     column = row = box = split = _child
 
-    def prop(self, data, name, **kw):
-        self.log.append(("prop", name))
+    def prop(self, data, name, text=None, **kw):
+        self.log.append(("prop", name, text))
 
     def label(self, text="", icon="NONE"):
         self.log.append(("label", text, icon))
@@ -385,3 +385,52 @@ def test_gizmos_end_where_their_values_reach(builder, ext_mod):
         assert gizmos.gizmo_targets(owner) == []
     finally:
         bpy.data.node_groups.remove(tree)
+
+
+BRITISH = r"\b(colour|centre|behaviour|grey|metre|favour|normalis|optimis|initialis|visualis|analyse|licence)"
+
+
+def test_labels_and_tooltips_are_american_english(ext_mod):
+    """Every label and tooltip the extension registers (operators, panels,
+    menus, nodes, properties and their enum items) in Blender's American
+    English."""
+    import re
+    texts = []
+    for module in ("engine", "gizmos", "nodes", "operators", "prefs", "props", "ui"):
+        for cls in ext_mod(f"addon.blender.{module}")._classes:
+            texts += [(cls.__name__, getattr(cls, "bl_label", "")), (cls.__name__, getattr(cls, "bl_description", ""))]
+            if hasattr(cls, "bl_idname") and cls.__doc__ and issubclass(cls, bpy.types.Operator):
+                texts.append((cls.__name__, cls.__doc__))
+            rna = getattr(cls, "bl_rna", None)
+            for prop in (rna.properties if rna is not None else ()):
+                texts += [(f"{cls.__name__}.{prop.identifier}", prop.name),
+                          (f"{cls.__name__}.{prop.identifier}", prop.description)]
+                for item in getattr(prop, "enum_items", ()):
+                    texts += [(f"{cls.__name__}.{prop.identifier}", item.name),
+                              (f"{cls.__name__}.{prop.identifier}", item.description)]
+    assert len(texts) > 500
+    british = [(where, text) for where, text in texts if re.search(BRITISH, text or "", re.IGNORECASE)]
+    assert british == [], "\n".join(f"{w}: {t}" for w, t in british)
+
+
+def test_lengths_carry_their_unit_and_the_torus_its_major_radius(builder, ext_mod):
+    props = bpy.types.Object.bl_rna.properties["sdf"].fixed_type.properties
+    assert props["size"].subtype == "XYZ_LENGTH"
+    for name in ("radius", "minor_radius", "height", "rounding", "blend", "bailout", "taylor_r0", "bound_radius"):
+        assert props[name].unit == "LENGTH", name
+    obj = builder.empty("Ring", "PRIMITIVE", primitive="TORUS")
+    stub = StubLayout()
+    ext_mod("addon.blender.ui").draw_object_settings(stub, obj)
+    assert ("prop", "radius", "Major Radius") in stub.log
+
+
+def test_the_object_panel_shows_on_objects_that_can_take_part(builder, ext_mod):
+    panel = ext_mod("addon.blender.ui").OBJECT_PT_sdf
+    empty = builder.empty("Plain", "NONE")
+    cam = builder.camera((0, -5, 0), (1.5, 0, 0))
+    lamp = bpy.data.objects.new("Lamp", bpy.data.lights.new("Lamp", "POINT"))
+    builder.scene.collection.objects.link(lamp)
+    builder.objects.append(lamp)
+    shown = {o.name: panel.poll(types.SimpleNamespace(object=o)) for o in (empty, cam, lamp)}
+    assert shown == {"Plain": True, cam.name: False, "Lamp": False}
+    assert panel.poll(types.SimpleNamespace(object=None)) is False

@@ -90,7 +90,7 @@ def _fraction(text: str) -> float:
 
 def mesh_parser(prog: str = "sdf mesh") -> argparse.ArgumentParser:
     p = _Parser(prog=prog, add_help=False)
-    p.add_argument("--out", required=True, help="output mesh: .ply (with vertex colours), .obj, .stl or .glb")
+    p.add_argument("--out", required=True, help="output mesh: .ply (with vertex colors), .obj, .stl or .glb")
     size = p.add_mutually_exclusive_group()
     size.add_argument("--voxel", type=_positive_float, help="grid spacing in scene units")
     size.add_argument("--resolution", type=_positive, help="cells along the longest side of the bounds (default 128)")

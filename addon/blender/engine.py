@@ -19,7 +19,7 @@ from .bake import BakeError, render_scene
 
 ENGINE_ID = overlay.ENGINE_ID
 STEPS_PASS = "SDF Steps"
-ALBEDO_PASS = "DiffCol"  # Blender's name for the diffuse colour pass (Cycles, EEVEE)
+ALBEDO_PASS = "DiffCol"  # Blender's name for the diffuse color pass (Cycles, EEVEE)
 # Blender's name for the Object Index pass, which Cycles writes as "Object Index" from 5.0 on
 INDEX_PASS = "Object Index" if bpy.app.version >= (5, 0, 0) else "IndexOB"
 
@@ -173,7 +173,7 @@ class SDFRenderEngine(bpy.types.RenderEngine):
             self.tag_redraw()
 
 
-# Blender's own panels that apply to any engine (output, format, colour
+# Blender's own panels that apply to any engine (output, format, color
 # management, camera and light data) also show for this one.
 _SKIP_CONTEXTS = {"material", "texture", "world", "particle", "physics"}
 

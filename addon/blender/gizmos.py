@@ -6,7 +6,7 @@ Each gizmo is an arrow (along its matrix's Z axis) whose length is the
 value it edits:
 - an operation's Blend, in world units, at the seam of its first two
   operands (midway between their origins), along the object's X axis;
-- a sphere's, torus', cylinder's or capsule's Radius from the centre along
+- a sphere's, torus', cylinder's or capsule's Radius from the center along
   local X (it ends on a sphere's surface), a torus' Minor Radius from the
   ring outwards, a box's half size along each local axis and its Rounding
   down from the top face (all in local units: the arrows scale with the

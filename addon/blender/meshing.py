@@ -53,9 +53,9 @@ def scene_bounds(tree: SceneTree) -> tuple[np.ndarray, np.ndarray]:
             raise MeshingError(f"object '{r.name}' is unbounded (a plane, custom GLSL, or a cut of one): "
                                "give the box to mesh (--bounds), or mesh another object with --object")
         spheres.append(b)
-    centre, radius = enclose(spheres)
-    centre = np.asarray(centre, dtype=np.float64)
-    return centre - radius, centre + radius
+    center, radius = enclose(spheres)
+    center = np.asarray(center, dtype=np.float64)
+    return center - radius, center + radius
 
 
 def _chunked(probe, program, origin, width: int):
@@ -163,7 +163,7 @@ def mesh_scene_steps(scene, voxel: Optional[float] = None, resolution: Optional[
     except mesher.MeshError as exc:
         raise MeshingError(f"voxel size {voxel:g}: {exc}") from exc
     if len(mesh.vertices):
-        yield "colouring the vertices"
+        yield "coloring the vertices"
         surface = probe_surfaces(tree, origin)(mesh.vertices)
         mesh.colors, mesh.shading = surface[:, :3], surface[:, 3:]
     mesh.thin = thin_leaves(tree.roots, voxel)
@@ -189,7 +189,7 @@ def root_name(obj) -> Optional[str]:
 
 
 def _surface_material():
-    """A Principled material that shows the mesh's colour, specular and
+    """A Principled material that shows the mesh's color, specular and
     roughness attributes in EEVEE and Cycles (IOR 1.5: the renderer's F0 of
     0.04 at specular 0.5)."""
     mat = bpy.data.materials.get(MATERIAL)
@@ -224,7 +224,7 @@ def mesh_object(mesh: mesher.Mesh, name: str, collection, smooth: bool = True):
 
 
 def mesh_data(mesh: mesher.Mesh, name: str, smooth: bool = True):
-    """A new Blender mesh of ``mesh``: its colours as the point colour
+    """A new Blender mesh of ``mesh``: its colors as the point color
     attribute SDF Color, its specular and roughness as the point attributes
     SDF Specular and SDF Roughness, shown by one material. ``smooth`` shades
     it smooth except across edges sharper than SHARP_ANGLE."""

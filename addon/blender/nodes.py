@@ -323,7 +323,7 @@ MODIFIER_NODES = (
         ("amount",)),
     _modifier_class("SDFNodeShell", "Shell", "SHELL", "A hollow wall around the shapes' surface", dict(
         amount=FloatProperty(name="Thickness", update=_redraw, default=0.05, min=0.0, soft_max=1.0,
-                             subtype="DISTANCE", description="Thickness of the wall, centred on the surface")),
+                             subtype="DISTANCE", description="Thickness of the wall, centered on the surface")),
         ("amount",)),
     _modifier_class("SDFNodeMirror", "Mirror", "MIRROR", "Mirror the shapes' positive side onto the negative "
                     "side of each chosen axis", dict(

@@ -135,7 +135,7 @@ class SDF_OT_inherit_color(bpy.types.Operator):
     bl_options = {"REGISTER", "UNDO"}
 
     value: EnumProperty(name="Value", default="COLOR",
-                        items=(("COLOR", "Colour", "The surface colour"), ("SPECULAR", "Specular", "The specular"),
+                        items=(("COLOR", "Color", "The surface color"), ("SPECULAR", "Specular", "The specular"),
                                ("ROUGHNESS", "Roughness", "The roughness")),
                         description="Which of the object's surface values to inherit again")
 
@@ -181,8 +181,8 @@ class SDF_OT_add_operation(bpy.types.Operator):
         op.sdf.operation = self.operation
         op.sdf.blend = self.blend
         if picked:
-            centre = sum((o.matrix_world.translation for o in picked), picked[0].matrix_world.translation * 0)
-            op.location = centre / len(picked)
+            center = sum((o.matrix_world.translation for o in picked), picked[0].matrix_world.translation * 0)
+            op.location = center / len(picked)
             context.view_layer.update()
             parent = picked[0].parent
             op.parent = parent if all(o.parent == parent for o in picked) else None
@@ -315,8 +315,8 @@ class SDF_OT_bake(bpy.types.Operator):
     bl_options = {"REGISTER"}
 
     filepath: StringProperty(name="File Path", subtype="FILE_PATH",
-                             description="Where to write the frame: .exr keeps colour, depth, normal and step "
-                                         "passes as float; .png is 8-bit through the scene's colour management")
+                             description="Where to write the frame: .exr keeps color, depth, normal and step "
+                                         "passes as float; .png is 8-bit through the scene's color management")
     filter_glob: StringProperty(default="*.exr;*.png", options={"HIDDEN"})
     samples: IntProperty(name="Samples", default=0, min=0, soft_max=64,
                          description="Anti-aliasing rays per pixel; 0 uses the scene's SDF setting")
@@ -419,7 +419,7 @@ class SDF_OT_convert_to_nodes(bpy.types.Operator):
 
 
 class SDF_OT_convert_to_mesh(bpy.types.Operator):
-    """Mesh the active SDF object's tree (or, with none active, the whole SDF scene) into a new mesh object with the SDF colours as a colour attribute; the SDF objects stay"""
+    """Mesh the active SDF object's tree (or, with none active, the whole SDF scene) into a new mesh object with the SDF colors as a color attribute; the SDF objects stay"""
 
     bl_idname = "sdf.convert_to_mesh"
     bl_label = "Convert SDF to Mesh"
@@ -462,7 +462,7 @@ class SDF_OT_convert_to_mesh(bpy.types.Operator):
             self.report({"ERROR"}, "Convert SDF to Mesh: the active object is not an SDF object (choose Whole Scene)")
             return {"CANCELLED"}
         wm = context.window_manager
-        stages = ["bricks", "sampling", "surface", "placing", "merging", "colouring"]
+        stages = ["bricks", "sampling", "surface", "placing", "merging", "coloring"]
         wm.progress_begin(0, len(stages))
 
         def progress(stage: str) -> None:

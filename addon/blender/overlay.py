@@ -76,7 +76,7 @@ class Prepared:
     preview: Optional[Program]
     digest: str
     error: str = ""
-    centre: Optional[np.ndarray] = None  # the content's centre, what views are re-based near (core/rebase.py)
+    center: Optional[np.ndarray] = None  # the content's center, what views are re-based near (core/rebase.py)
     inputs: tuple = ()  # the algebraic objects' custom numbers when read
     custom: tuple = ()  # the user-GLSL objects' names
     texts: tuple = ()  # and their Texts when read (read_scene.custom_texts)
@@ -308,7 +308,7 @@ def draw_view(scene: bpy.types.Scene, view_matrix, projection_matrix, width: int
     ``view_matrix`` is world -> camera (RegionView3D.view_matrix),
     ``projection_matrix`` camera -> clip (RegionView3D.window_matrix).
     ``srgb_target``: the bound framebuffer encodes sRGB itself, as the
-    viewport's overlay buffer does; plain 8-bit targets get encoded colour.
+    viewport's overlay buffer does; plain 8-bit targets get encoded color.
     ``budget``: seconds of full-quality tracing this call may spend (default:
     the preference); a longer pass continues on the next call.
     Errors end up in ``state.error``; nothing is drawn then.
@@ -337,7 +337,7 @@ def draw_view(scene: bpy.types.Scene, view_matrix, projection_matrix, width: int
         state.target.cancel()
     renderer = get_renderer()
     c2w = np.linalg.inv(vm)
-    focus = focus_point(c2w, prep.centre)
+    focus = focus_point(c2w, prep.center)
     viewport = gpu.state.viewport_get()
     try:
         state.target.ensure(size, psize)

@@ -4,7 +4,7 @@
 The renderer traces that one pixel (a 1 x 1 view through it,
 core/frame.pick_projection) with a program that also writes the pick id of
 the surface it hits (codegen ``ids``): the top-level leaf or instance whose
-weight dominates there, the one whose colour the pixel shows. A leaf of an
+weight dominates there, the one whose color the pixel shows. A leaf of an
 object tree selects its own object; a collection instance or node-tree
 object, the object that places it.
 """
@@ -88,7 +88,7 @@ def _trace(scene, prep, program, view_matrix, projection_matrix, width: int, hei
     vm = np.array([list(r) for r in view_matrix], dtype=np.float64)
     pm = np.array([list(r) for r in projection_matrix], dtype=np.float64)
     c2w = np.linalg.inv(vm)
-    view = View(c2w, pick_projection(pm, width, height, x, y), 1, 1, focus_point(c2w, prep.centre))
+    view = View(c2w, pick_projection(pm, width, height, x, y), 1, 1, focus_point(c2w, prep.center))
     lighting = dataclasses.replace(prep.light, lamps=())  # the read's World; no lamps: the id needs no light
     result = get_renderer().render(program, view, read_scene.trace_settings(scene), lighting)
     pick_id = int(result.ids[0, 0])

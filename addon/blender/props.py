@@ -59,9 +59,9 @@ MODE_ITEMS = (
 )
 
 ESTIMATOR_ITEMS = (
-    ("EXACT", "Exact (Default)", "Exact coefficients of f along the ray, re-centred inside the bound sphere, "
+    ("EXACT", "Exact (Default)", "Exact coefficients of f along the ray, re-centered inside the bound sphere, "
                                  "and guaranteed root isolation: never steps past the first root"),
-    ("LIPSCHITZ", "Lipschitz", "The paper's Lipschitz fixed point on exact re-centred ray coefficients, with a "
+    ("LIPSCHITZ", "Lipschitz", "The paper's Lipschitz fixed point on exact re-centered ray coefficients, with a "
                                "step rule that is always safe"),
     ("TAYLOR", "Taylor (Paper)", "Algorithms 1 and 2 of Balint & Valasek as published, including their divisions "
                                  "by the point's coordinates; can overshoot"),
@@ -73,8 +73,8 @@ PRIMITIVE_ITEMS = (
     ("SPHERE", "Sphere", "Sphere of the given radius around the object's origin"),
     ("BOX", "Box", "Box with the given half extents along local X, Y, Z, optionally with rounded edges"),
     ("TORUS", "Torus", "Ring in the local XY plane around local Z"),
-    ("CYLINDER", "Cylinder", "Capped cylinder along local Z, centred on the origin"),
-    ("CAPSULE", "Capsule", "Cylinder with hemispherical caps along local Z, centred on the origin"),
+    ("CYLINDER", "Cylinder", "Capped cylinder along local Z, centered on the origin"),
+    ("CAPSULE", "Capsule", "Cylinder with hemispherical caps along local Z, centered on the origin"),
     ("PLANE", "Plane", "Infinite ground: everything below the local XY plane is solid; local +Z points out"),
 )
 
@@ -113,10 +113,10 @@ class SDF_PG_object(bpy.types.PropertyGroup):
                                      "operation, the field radius: how far each operand's field reaches "
                                      "(0 is a plain union)")
     radius: FloatProperty(name="Radius", update=_redraw, default=1.0, min=0.0, soft_max=10.0, unit="LENGTH",
-                          description="Sphere radius; ring radius of a torus; radius of a cylinder or capsule "
+                          description="Sphere radius; major radius of a torus (its ring); radius of a cylinder or capsule "
                                       "(local units, scaled by the object's transform)")
     size: FloatVectorProperty(name="Half Size", update=_redraw, size=3, default=(1.0, 1.0, 1.0), min=0.0, soft_max=10.0,
-                              subtype="XYZ", unit="LENGTH",
+                              subtype="XYZ_LENGTH", unit="LENGTH",
                               description="Half extents of the box along local X, Y and Z")
     rounding: FloatProperty(name="Rounding", update=_redraw, default=0.0, min=0.0, soft_max=1.0, unit="LENGTH",
                             description="Radius of the box's rounded edges; the outer size stays the same")
@@ -136,16 +136,16 @@ class SDF_PG_object(bpy.types.PropertyGroup):
                             description="How the tracer finds the surface along each ray")
     taylor_lambda: FloatProperty(name="Relaxation", update=_redraw, default=0.5, min=0.01, max=1.0,
                                  description="Relaxation lambda of the Taylor fixed-point iteration (Algorithm 2)")
-    taylor_r0: FloatProperty(name="Start Radius", update=_redraw, default=0.0, min=0.0, soft_max=10.0,
+    taylor_r0: FloatProperty(name="Start Radius", update=_redraw, default=0.0, min=0.0, soft_max=10.0, unit="LENGTH",
                              description="Start radius r0 of the Taylor iteration; 0 starts from the linear "
                                          "estimate |f| / |grad f|")
     taylor_iterations: IntProperty(name="Iterations", update=_redraw, default=4, min=1, soft_max=32,
                                    description="Fixed-point iterations per step (Taylor and Lipschitz estimators)")
-    color: FloatVectorProperty(name="Colour", update=_redraw, size=3, subtype="COLOR", default=DEFAULT_ALBEDO,
+    color: FloatVectorProperty(name="Color", update=_redraw, size=3, subtype="COLOR", default=DEFAULT_ALBEDO,
                                min=0.0, max=1.0,
-                               description="Surface colour (albedo). Until you set it, the object takes its SDF "
-                                           "parent operation's colour, or the clay default; soft operations and "
-                                           "meta-surfaces blend colours as they blend shapes")
+                               description="Surface color (albedo). Until you set it, the object takes its SDF "
+                                           "parent operation's color, or the clay default; soft operations and "
+                                           "meta-surfaces blend colors as they blend shapes")
     specular: FloatProperty(name="Specular", update=_redraw, default=DEFAULT_SPECULAR, min=0.0, max=1.0,
                             subtype="FACTOR",
                             description="Strength of the glossy reflection, as the Principled BSDF's IOR Level: 0 is "
@@ -162,7 +162,7 @@ class SDF_PG_object(bpy.types.PropertyGroup):
     iterations: IntProperty(name="Iterations", update=_redraw, default=12, min=1, max=256, soft_max=32,
                             description="Iterations of z -> z^n + c per distance evaluation: more show finer "
                                         "detail and cost proportionally more time")
-    bailout: FloatProperty(name="Bailout", update=_redraw, default=2.0, min=1.0, soft_max=8.0,
+    bailout: FloatProperty(name="Bailout", update=_redraw, default=2.0, min=1.0, soft_max=8.0, unit="LENGTH",
                            description="An orbit that passes this radius has escaped; the solid lies within "
                                        "min(Bailout, 2) of the object's origin (local units)")
     text: PointerProperty(name="Text", type=bpy.types.Text, update=_redraw,
@@ -269,9 +269,9 @@ class SDF_PG_scene(bpy.types.PropertyGroup):
     max_distance: FloatProperty(name="Max Distance", update=_redraw, default=1000.0, min=1e-3, unit="LENGTH",
                                 description="Rays that travel farther than this show the background")
     samples: IntProperty(name="Samples", update=_redraw, default=16, min=1, soft_max=64,
-                         description="Anti-aliasing rays per pixel for baked colour: the pixel centre, then "
+                         description="Anti-aliasing rays per pixel for baked color: the pixel center, then "
                                      "pairs mirrored about it (depth, normal and step passes always use the "
-                                     "pixel-centre ray)")
+                                     "pixel-center ray)")
     shadows: BoolProperty(name="Shadows", update=_redraw, default=True,
                           description="Every lamp with Cast Shadow on casts shadows, soft as its size or Angle "
                                       "makes them as samples accumulate")
@@ -329,7 +329,7 @@ class SDF_PG_view_layer(bpy.types.PropertyGroup):
 
     use_pass_steps: BoolProperty(name="Steps", default=False, update=_update_passes,
                                  description="Render pass 'SDF Steps': the sphere-tracing iterations of each "
-                                             "pixel's centre ray, to find where the tracer works hardest")
+                                             "pixel's center ray, to find where the tracer works hardest")
 
 
 _classes = (SDF_PG_object, SDF_PG_scene, SDF_PG_view_layer)

@@ -34,12 +34,12 @@ def own_value(obj, name: str) -> Optional[float]:
 
 
 def own_surface(obj) -> dict:
-    """The colour, specular and roughness an object sets (None: inherited)."""
+    """The color, specular and roughness an object sets (None: inherited)."""
     return dict(color=own_color(obj), specular=own_value(obj, "specular"), roughness=own_value(obj, "roughness"))
 
 
 def own_color(obj) -> Optional[tuple[float, float, float]]:
-    """The object's colour if it set one (obj.sdf.color was assigned), else
+    """The object's color if it set one (obj.sdf.color was assigned), else
     None: it inherits its SDF parent operation's."""
     if not obj.sdf.is_property_set("color"):
         return None
@@ -468,7 +468,7 @@ def _unit(v) -> np.ndarray:
 
 def _node_emission(label: str, tree, output_type: str, shader_type: str, problems: list[Problem],
                    what: str) -> Optional[np.ndarray]:
-    """Colour x Strength of the shader node an output node's Surface is
+    """Color x Strength of the shader node an output node's Surface is
     linked from (a light's Emission, the World's Background), reporting
     what is not supported; None when nothing is linked (no light)."""
     outputs = [n for n in tree.nodes if n.type == output_type]
@@ -478,7 +478,7 @@ def _node_emission(label: str, tree, output_type: str, shader_type: str, problem
     node = out.inputs["Surface"].links[0].from_node
     if node.type != shader_type:
         problems.append(Problem(label, f"{what}: a {node.bl_label} node is not supported (only {shader_type.title()} "
-                                       "with a colour and strength); it gives no light"))
+                                       "with a color and strength); it gives no light"))
         return None
     color, strength = node.inputs["Color"], node.inputs["Strength"]
     if color.is_linked or strength.is_linked:
@@ -488,8 +488,8 @@ def _node_emission(label: str, tree, output_type: str, shader_type: str, problem
 
 
 def _lamp_color(label: str, light, problems: list[Problem]) -> np.ndarray:
-    """A light's colour as Cycles emits it: Color x 2^Exposure, times the
-    blackbody colour of its Temperature where used, times its node tree's
+    """A light's color as Cycles emits it: Color x 2^Exposure, times the
+    blackbody color of its Temperature where used, times its node tree's
     Emission (4.x/5.x lights may use nodes)."""
     c = np.array(light.color, dtype=np.float64) * 2.0 ** float(getattr(light, "exposure", 0.0))
     if getattr(light, "use_temperature", False):
@@ -556,7 +556,7 @@ def lamp(label: str, obj, m: np.ndarray, depsgraph, problems: list[Problem]) -> 
 def world_light(scene: bpy.types.Scene, depsgraph, problems: list[Problem]) -> Optional[tuple]:
     """The World as a uniform environment: its Background node's unlinked
     Color x Strength (5.x Worlds always use nodes; a 4.x World without
-    nodes: its colour); black where nothing is linked to its output, as in
+    nodes: its color); black where nothing is linked to its output, as in
     Cycles; None without a World (the fixed sky then)."""
     if scene.world is None:
         return None
@@ -599,7 +599,7 @@ def ocio_config_path() -> str:
 
 
 def display_transform(scene: bpy.types.Scene) -> DisplayTransform:
-    """The scene's colour management for PNG output."""
+    """The scene's color management for PNG output."""
     v = scene.view_settings
     return DisplayTransform(
         config=ocio_config_path(),

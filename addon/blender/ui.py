@@ -57,7 +57,7 @@ def draw_object_settings(layout, obj) -> None:
         col.prop(s, "primitive")
         p = s.primitive
         if p in ("SPHERE", "TORUS", "CYLINDER", "CAPSULE"):
-            col.prop(s, "radius", text="Ring Radius" if p == "TORUS" else "Radius")
+            col.prop(s, "radius", text="Major Radius" if p == "TORUS" else "Radius")
         if p == "TORUS":
             col.prop(s, "minor_radius")
         if p in ("CYLINDER", "CAPSULE"):
@@ -148,6 +148,9 @@ def draw_operands(layout, obj) -> None:
         down.name, down.direction = o.name, "DOWN"
 
 
+NOT_SDF_TYPES = ("CAMERA", "LIGHT", "LIGHT_PROBE", "SPEAKER", "LATTICE", "ARMATURE")
+
+
 class OBJECT_PT_sdf(bpy.types.Panel):
     bl_label = "SDF"
     bl_space_type = "PROPERTIES"
@@ -156,7 +159,9 @@ class OBJECT_PT_sdf(bpy.types.Panel):
 
     @classmethod
     def poll(cls, context):
-        return context.object is not None
+        obj = context.object
+        # cameras, lamps and the like take no part in the SDF scene
+        return obj is not None and (obj.type not in NOT_SDF_TYPES or obj.sdf.kind != "NONE")
 
     def draw(self, context):
         draw_object_settings(self.layout, context.object)
