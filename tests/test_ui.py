@@ -34,8 +34,9 @@ class StubLayout:
         self.log.append(("operator", idname, text))
         return types.SimpleNamespace()
 
-    def template_ID(self, data, name, **kw):
-        self.log.append(("prop", name))
+    def template_ID(self, data, name, new="", **kw):
+        self.log.append(("prop", name, None))
+        self.log.append(("new", name, new))
 
     def separator(self, **kw):
         pass
@@ -51,14 +52,16 @@ def _context(scene, obj=None):
 
 
 def test_operators_are_undoable_and_documented(ext):
-    for name in ("add_primitive", "add_operation", "add_fractal", "add_custom", "bake", "select", "new_node_tree"):
+    for name in ("add_primitive", "add_operation", "add_fractal", "add_custom", "bake", "select", "new_node_tree",
+                 "new_glsl_text"):
         op = getattr(bpy.ops.sdf, name)
         rna = op.get_rna_type()
         assert rna.description, name
         if name != "bake":  # baking writes files, it changes nothing to undo
             assert "UNDO" in getattr(bpy.types, rna.identifier).bl_options, name
         for prop in rna.properties:
-            if prop.identifier not in ("rna_type", "filter_glob"):
+            # Align, Location and Rotation are Blender's own (AddObjectHelper), as on its Add operators
+            if prop.identifier not in ("rna_type", "filter_glob", "align", "location", "rotation"):
                 assert prop.description, f"sdf.{name}.{prop.identifier} needs a tooltip"
     for group in (bpy.types.Object.bl_rna.properties["sdf"].fixed_type, bpy.types.Scene.bl_rna.properties["sdf"].fixed_type):
         for prop in group.properties:
@@ -129,6 +132,18 @@ def test_add_custom_glsl_starts_from_a_template_that_draws(builder, ext_mod):
         assert obj.sdf.kind == "CUSTOM" and text.name == f"{obj.name}.glsl" and "float sdf(vec3 p)" in text.as_string()
         tree = read_scene.read_tree(scene, read_scene.depsgraph_for(scene))
         assert tree.problems == [] and [n.name for n in tree.primitives()] == [obj.name]
+        # the panel's New makes a Text from the same template, not a blank one that fails
+        with bpy.context.temp_override(scene=scene, view_layer=scene.view_layers[0], object=obj):
+            assert bpy.ops.sdf.new_glsl_text() == {"FINISHED"}
+        fresh = obj.sdf.text
+        assert fresh != text and fresh.as_string() == text.as_string()
+        tree = read_scene.read_tree(scene, read_scene.depsgraph_for(scene))
+        assert tree.problems == [] and [n.name for n in tree.primitives()] == [obj.name]
+        bpy.data.texts.remove(fresh)
+        log = StubLayout()
+        obj.sdf.text = text
+        ext_mod("addon.blender.ui").draw_object_settings(log, obj)
+        assert ("new", "text", "sdf.new_glsl_text") in log.log
     finally:
         bpy.data.texts.remove(text)
 
@@ -434,3 +449,39 @@ def test_the_object_panel_shows_on_objects_that_can_take_part(builder, ext_mod):
     shown = {o.name: panel.poll(types.SimpleNamespace(object=o)) for o in (empty, cam, lamp)}
     assert shown == {"Plain": True, cam.name: False, "Lamp": False}
     assert panel.poll(types.SimpleNamespace(object=None)) is False
+
+
+def test_operands_under_a_plain_empty_are_counted(builder, ext_mod):
+    """A plain empty between an operation and its operands is transparent:
+    the panel lists the operands it renders, not 'No SDF operands'."""
+    op = builder.empty("Cut", "OPERATION", operation="DIFFERENCE")
+    holder = builder.empty("Holder", "NONE", parent=op)
+    builder.empty("Base", "PRIMITIVE", parent=holder, primitive="BOX")
+    builder.empty("cutter", "PRIMITIVE", parent=holder, primitive="SPHERE")
+    stub = StubLayout()
+    ext_mod("addon.blender.ui").draw_operands(stub, op)
+    labels = [e[1] for e in stub.log if e[0] == "label"]
+    assert labels == ["2 operands, in order"]
+    assert [e[2] for e in stub.log if e[0] == "operator" and e[1] == "sdf.select"] == ["Base", "cutter  (cuts)"]
+
+
+def test_add_operators_place_the_new_object_as_blenders_do(builder):
+    """Align, Location and Rotation in the redo panel (AddObjectHelper), and
+    the empty's display size follows its primitive's size."""
+    scene = builder.scene
+    with bpy.context.temp_override(scene=scene, view_layer=scene.view_layers[0], collection=scene.collection):
+        assert bpy.ops.sdf.add_primitive(primitive="BOX", location=(1.0, 2.0, 3.0), rotation=(0.0, 0.0, 0.5)) \
+            == {"FINISHED"}
+        obj = bpy.context.view_layer.objects.active
+    builder.objects.append(obj)
+    assert tuple(obj.location) == pytest.approx((1.0, 2.0, 3.0)) and obj.rotation_euler.z == pytest.approx(0.5)
+    assert obj.users_collection[0] == scene.collection and obj.select_get(view_layer=scene.view_layers[0])
+    assert obj.empty_display_type == "CUBE" and obj.empty_display_size == pytest.approx(1.0)
+    obj.sdf.size = (0.3, 0.8, 0.5)
+    assert obj.empty_display_size == pytest.approx(0.8)
+    obj.sdf.primitive, obj.sdf.radius, obj.sdf.minor_radius = "TORUS", 1.5, 0.25
+    assert obj.empty_display_size == pytest.approx(1.75)
+    obj.sdf.primitive, obj.sdf.radius = "SPHERE", 0.4
+    assert obj.empty_display_size == pytest.approx(0.4)
+    obj.sdf.primitive, obj.sdf.radius, obj.sdf.height = "CAPSULE", 0.2, 3.0
+    assert obj.empty_display_size == pytest.approx(1.5)

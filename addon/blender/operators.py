@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import bpy
 from bpy.props import BoolProperty, EnumProperty, FloatProperty, IntProperty, StringProperty
+from bpy_extras import object_utils
 
 from ..core.naming import natural_key, reordered
 from .bake import BakeError, bake
@@ -15,7 +16,15 @@ _EMPTY_DISPLAY = {"SPHERE": "SPHERE", "BOX": "CUBE", "TORUS": "CIRCLE", "CYLINDE
                   "CAPSULE": "SINGLE_ARROW", "PLANE": "PLAIN_AXES"}
 
 
-def _new_empty(context, name: str, display: str):
+def _new_empty(context, name: str, display: str, operator=None):
+    """A new selected, active empty at the 3D cursor; with ``operator`` (an
+    AddObjectHelper) placed by its Align, Location and Rotation."""
+    if operator is not None:
+        for o in list(context.view_layer.objects.selected):
+            o.select_set(False)
+        obj = object_utils.object_data_add(context, None, operator=operator, name=name)
+        obj.empty_display_type = display
+        return obj
     obj = bpy.data.objects.new(name, None)
     obj.empty_display_type = display
     context.collection.objects.link(obj)
@@ -27,7 +36,7 @@ def _new_empty(context, name: str, display: str):
     return obj
 
 
-class SDF_OT_add_primitive(bpy.types.Operator):
+class SDF_OT_add_primitive(object_utils.AddObjectHelper, bpy.types.Operator):
     """Add an empty that draws an SDF primitive at the 3D cursor"""
 
     bl_idname = "sdf.add_primitive"
@@ -43,13 +52,13 @@ class SDF_OT_add_primitive(bpy.types.Operator):
 
     def execute(self, context):
         label = dict((k, n) for k, n, _ in PRIMITIVE_ITEMS)[self.primitive]
-        obj = _new_empty(context, f"SDF {label}", _EMPTY_DISPLAY[self.primitive])
+        obj = _new_empty(context, f"SDF {label}", _EMPTY_DISPLAY[self.primitive], self)
         obj.sdf.kind = "PRIMITIVE"
         obj.sdf.primitive = self.primitive
         return {"FINISHED"}
 
 
-class SDF_OT_add_algebraic(bpy.types.Operator):
+class SDF_OT_add_algebraic(object_utils.AddObjectHelper, bpy.types.Operator):
     """Add an empty that draws the zero set of a polynomial at the 3D cursor"""
 
     bl_idname = "sdf.add_algebraic"
@@ -64,14 +73,14 @@ class SDF_OT_add_algebraic(bpy.types.Operator):
         return context.mode == "OBJECT"
 
     def execute(self, context):
-        obj = _new_empty(context, "SDF Algebraic", "SPHERE")
+        obj = _new_empty(context, "SDF Algebraic", "SPHERE", self)
         obj.sdf.kind = "ALGEBRAIC"
         obj.sdf.polynomial = self.polynomial
         obj.empty_display_size = obj.sdf.bound_radius
         return {"FINISHED"}
 
 
-class SDF_OT_add_fractal(bpy.types.Operator):
+class SDF_OT_add_fractal(object_utils.AddObjectHelper, bpy.types.Operator):
     """Add an empty that draws the Mandelbulb fractal at the 3D cursor"""
 
     bl_idname = "sdf.add_fractal"
@@ -83,7 +92,7 @@ class SDF_OT_add_fractal(bpy.types.Operator):
         return context.mode == "OBJECT"
 
     def execute(self, context):
-        obj = _new_empty(context, "SDF Mandelbulb", "SPHERE")
+        obj = _new_empty(context, "SDF Mandelbulb", "SPHERE", self)
         obj.sdf.kind = "FRACTAL"
         obj.sdf.fractal = "MANDELBULB"
         obj.empty_display_size = min(obj.sdf.bailout, 2.0)
@@ -106,7 +115,7 @@ float sdf(vec3 p)
 """
 
 
-class SDF_OT_add_custom(bpy.types.Operator):
+class SDF_OT_add_custom(object_utils.AddObjectHelper, bpy.types.Operator):
     """Add an empty that draws your own GLSL distance function, with a new Text to write it in"""
 
     bl_idname = "sdf.add_custom"
@@ -118,10 +127,30 @@ class SDF_OT_add_custom(bpy.types.Operator):
         return context.mode == "OBJECT"
 
     def execute(self, context):
-        obj = _new_empty(context, "SDF Custom", "CUBE")
+        obj = _new_empty(context, "SDF Custom", "CUBE", self)
         text = bpy.data.texts.new(f"{obj.name}.glsl")
         text.from_string(CUSTOM_TEMPLATE)
         obj.sdf.kind = "CUSTOM"
+        obj.sdf.text = text
+        self.report({"INFO"}, f"Edit Text '{text.name}' in a Text Editor; the viewport follows each edit")
+        return {"FINISHED"}
+
+
+class SDF_OT_new_glsl_text(bpy.types.Operator):
+    """Make a new Text for this object's GLSL, starting from a distance function that draws"""
+
+    bl_idname = "sdf.new_glsl_text"
+    bl_label = "New GLSL Text"
+    bl_options = {"REGISTER", "UNDO"}
+
+    @classmethod
+    def poll(cls, context):
+        return context.object is not None
+
+    def execute(self, context):
+        obj = context.object
+        text = bpy.data.texts.new(f"{obj.name}.glsl")
+        text.from_string(CUSTOM_TEMPLATE)
         obj.sdf.text = text
         self.report({"INFO"}, f"Edit Text '{text.name}' in a Text Editor; the viewport follows each edit")
         return {"FINISHED"}
@@ -504,7 +533,7 @@ def _node_menu(self, context):
         self.layout.operator(SDF_OT_convert_to_mesh.bl_idname, icon="MESH_DATA")
 
 
-_classes = (SDF_OT_convert_to_mesh, SDF_OT_convert_to_nodes, SDF_OT_new_node_tree, SDF_OT_bake, SDF_OT_add_primitive, SDF_OT_add_algebraic, SDF_OT_add_fractal, SDF_OT_add_custom,
+_classes = (SDF_OT_new_glsl_text, SDF_OT_convert_to_mesh, SDF_OT_convert_to_nodes, SDF_OT_new_node_tree, SDF_OT_bake, SDF_OT_add_primitive, SDF_OT_add_algebraic, SDF_OT_add_fractal, SDF_OT_add_custom,
             SDF_OT_add_operation, SDF_OT_inherit_color, SDF_OT_move_operand, SDF_OT_reset_order, SDF_OT_select,
             SDF_OT_select_pick)
 

@@ -19,6 +19,18 @@ def _redraw(self, context) -> None:
     tag_redraw()
 
 
+def _shape_changed(self, context) -> None:
+    """Redraw, and size the empty that shows a primitive to the primitive."""
+    obj = self.id_data
+    if isinstance(obj, bpy.types.Object) and obj.type == "EMPTY" and self.kind == "PRIMITIVE":
+        extent = {"SPHERE": self.radius, "BOX": max(self.size), "TORUS": self.radius + self.minor_radius,
+                  "CYLINDER": max(self.radius, 0.5 * self.height),
+                  "CAPSULE": max(self.radius, 0.5 * self.height)}.get(self.primitive)
+        if extent is not None and extent > 0.0 and obj.empty_display_size != extent:
+            obj.empty_display_size = extent
+    _redraw(self, context)
+
+
 KIND_ITEMS = (
     ("NONE", "None", "The object is not part of the SDF scene"),
     ("PRIMITIVE", "Primitive", "An exact distance function placed by this object's transform"),
@@ -103,7 +115,7 @@ class SDF_PG_object(bpy.types.PropertyGroup):
 
     kind: EnumProperty(name="SDF Kind", update=_redraw, items=KIND_ITEMS, default="NONE",
                        description="Whether and how this object takes part in the SDF scene")
-    primitive: EnumProperty(name="Primitive", update=_redraw, items=PRIMITIVE_ITEMS, default="SPHERE",
+    primitive: EnumProperty(name="Primitive", update=_shape_changed, items=PRIMITIVE_ITEMS, default="SPHERE",
                             description="The shape this object draws")
     operation: EnumProperty(name="Operation", update=_operation_changed, items=OPERATION_ITEMS, default="UNION",
                             description="How this object combines its SDF children")
@@ -112,15 +124,16 @@ class SDF_PG_object(bpy.types.PropertyGroup):
                                      "smooth fillet of about this width where the operands meet. For a Meta "
                                      "operation, the field radius: how far each operand's field reaches "
                                      "(0 is a plain union)")
-    radius: FloatProperty(name="Radius", update=_redraw, default=1.0, min=0.0, soft_max=10.0, unit="LENGTH",
+    radius: FloatProperty(name="Radius", update=_shape_changed, default=1.0, min=0.0, soft_max=10.0, unit="LENGTH",
                           description="Sphere radius; major radius of a torus (its ring); radius of a cylinder or capsule "
                                       "(local units, scaled by the object's transform)")
-    size: FloatVectorProperty(name="Half Size", update=_redraw, size=3, default=(1.0, 1.0, 1.0), min=0.0, soft_max=10.0,
-                              subtype="XYZ_LENGTH", unit="LENGTH",
+    size: FloatVectorProperty(name="Half Size", update=_shape_changed, size=3, default=(1.0, 1.0, 1.0), min=0.0,
+                              soft_max=10.0, subtype="XYZ_LENGTH", unit="LENGTH",
                               description="Half extents of the box along local X, Y and Z")
     rounding: FloatProperty(name="Rounding", update=_redraw, default=0.0, min=0.0, soft_max=1.0, unit="LENGTH",
                             description="Radius of the box's rounded edges; the outer size stays the same")
-    minor_radius: FloatProperty(name="Minor Radius", update=_redraw, default=0.25, min=0.0, soft_max=5.0, unit="LENGTH",
+    minor_radius: FloatProperty(name="Minor Radius", update=_shape_changed, default=0.25, min=0.0, soft_max=5.0,
+                                unit="LENGTH",
                                 description="Radius of the torus tube")
     polynomial: StringProperty(name="Polynomial", update=_redraw, default="x^2 + y^2 + z^2 - 1",
                                description="Polynomial in local x, y, z: numbers, + - * ^ (whole powers), "
@@ -175,7 +188,7 @@ class SDF_PG_object(bpy.types.PropertyGroup):
                                          "never exceeds this. Its value is divided by it, so a function that is "
                                          "not a true distance still traces without stepping through the surface. "
                                          "1 for a true distance; too large only makes tracing slower")
-    height: FloatProperty(name="Height", update=_redraw, default=2.0, min=0.0, soft_max=20.0, unit="LENGTH",
+    height: FloatProperty(name="Height", update=_shape_changed, default=2.0, min=0.0, soft_max=20.0, unit="LENGTH",
                           description="Full height along local Z (for a capsule, tip to tip including the caps)")
     modifier: EnumProperty(name="Modifier", update=_redraw, items=MODIFIER_ITEMS, default="ROUND",
                            description="What the modifier does to this object's SDF children")

@@ -84,7 +84,7 @@ def draw_object_settings(layout, obj) -> None:
         col.prop(s, "iterations")
         col.prop(s, "bailout")
     elif s.kind == "CUSTOM":
-        col.template_ID(s, "text", new="text.new", open="text.open")
+        col.template_ID(s, "text", new="sdf.new_glsl_text", open="text.open")
         col.prop(s, "lipschitz")
         problems = overlay.problems_of(obj.name)
         for msg in problems:
