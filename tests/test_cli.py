@@ -164,8 +164,8 @@ def test_unknown_benchmark():
     """The benches live in tools/ (not shipped); the launcher still finds them."""
     res = sdf("bench", "frobnicate")
     assert res.returncode == 2
-    ours = [l for l in errors(res) if not l.startswith("sdf: installing matplotlib")]  # a fresh venv's first bench
-    assert ours == ["sdf bench: unknown benchmark 'frobnicate' (available: demo, viewport, algebraic, perf, normals, mesh)"]
+    # and nothing installed for a bench that does not exist
+    assert errors(res) == ["sdf bench: unknown benchmark 'frobnicate' (available: demo, viewport, algebraic, perf, normals, mesh, mesh-figure)"]
 
 
 def test_bad_polynomial_exits_2_naming_the_object(scene_file, tmp_path):
