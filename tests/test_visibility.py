@@ -6,6 +6,7 @@ order the Outliner shows."""
 from __future__ import annotations
 
 import math
+import os
 
 import bpy
 import numpy as np
@@ -331,3 +332,51 @@ def test_switching_an_operation_to_meta_gives_a_usable_blend(builder, ext_mod):
     op.sdf.operation = "UNION"
     op.sdf.operation = "META"
     assert math.isclose(op.sdf.blend, 0.2, rel_tol=1e-6)  # a blend already set is kept
+
+
+def test_the_bake_command_renders_the_camera_and_view_layer_it_is_given(builder, ext_mod, tmp_path, capsys):
+    """``sdf bake --camera NAME --view-layer NAME``: the view layer's own
+    content through the named camera; names that are not there exit 2 with
+    one line naming what there is, and write nothing."""
+    left, right = _collection(builder, "Left"), _collection(builder, "Right")
+    _move(builder.empty("Left ball", "PRIMITIVE", location=(-1.5, 0, 0), primitive="SPHERE"), left, builder)
+    _move(builder.empty("Right ball", "PRIMITIVE", location=(1.5, 0, 0), primitive="SPHERE"), right, builder)
+    front = builder.camera((0, -8, 0), (math.radians(90), 0, 0), width=64, height=32)
+    side = builder.camera((-8, 0, 0), (math.radians(90), 0, math.radians(-90)), width=64, height=32)
+    side.name = "Side"
+    scene = builder.scene
+    scene.camera = front
+    scene.sdf.samples = 1
+    scene.render.film_transparent = True
+    first = scene.view_layers[0]
+    first.name = "Only left"
+    first.layer_collection.children["Right"].exclude = True
+    second = scene.view_layers.new("Only right")
+    second.layer_collection.children["Left"].exclude = True
+    cli = ext_mod("addon.blender.cli")
+
+    def bake(name, *extra):
+        path = str(tmp_path / f"{name}.exr")
+        assert cli.main(["bake", "--out", path, "--scene", scene.name, *extra]) == 0
+        inp = oiio.ImageInput.open(path)
+        px = np.asarray(inp.read_image(0, 0, 0, inp.spec().nchannels, oiio.FLOAT))
+        names = list(inp.spec().channelnames)
+        inp.close()
+        return px[..., names.index("A")]
+    try:
+        alpha = bake("right", "--view-layer", "Only right")
+        # through the front camera the right ball is in the right half, alone
+        assert alpha[:, 32:].sum() > 100 and alpha[:, :32].max() == 0.0
+        alpha = bake("right side", "--view-layer", "Only right", "--camera", "Side")
+        # seen from -X the right ball stands in the middle, the left one (excluded) would hide it
+        assert alpha[:, 24:40].sum() > 100 and alpha[:, 48:].max() == 0.0 and alpha[:, :16].max() == 0.0
+        for args, message in ((["--view-layer", "Nope"], "has no view layer 'Nope' (it has 'Only left', 'Only right')"),
+                              (["--camera", "Left ball"], "has no camera object 'Left ball' (its cameras: ")):
+            before = sorted(os.listdir(tmp_path))
+            assert cli.main(["bake", "--out", str(tmp_path / "bad.exr"), "--scene", scene.name, *args]) == 2
+            err = [l for l in capsys.readouterr().err.splitlines() if l.startswith("sdf bake")]
+            assert len(err) == 1 and message in err[0], err
+            assert sorted(os.listdir(tmp_path)) == before
+    finally:
+        scene.view_layers.remove(second)
+        _cleanup(builder)

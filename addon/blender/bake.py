@@ -46,13 +46,15 @@ def render_scene(
     progress: Optional[Progress] = None,
     depsgraph=None,
     object_index: Optional[bool] = None,
+    view_layer: Optional[str] = None,
 ) -> tuple[RenderResult, list[Problem]]:
     """Render the scene camera's view; returns the images and the scene's
     problems. ``depsgraph``: the evaluated one to read (a render engine's);
     by default Blender's render depsgraph of the scene's view layer (the
     context's, for the context's scene), so a bake shows what F12 does.
     ``object_index`` adds Cycles' Object Index pass (by default where the
-    view layer asks for it: Passes > Data > Object Index)."""
+    view layer asks for it: Passes > Data > Object Index). ``view_layer``
+    names the view layer to render, without a ``depsgraph``."""
     if scene.camera is None:
         raise BakeError(f"scene '{scene.name}' has no camera: add one and make it the scene camera")
     if depsgraph is None:
@@ -61,7 +63,8 @@ def render_scene(
         # the view layer's own evaluation first, as before a render from the
         # UI: scripts that read matrix_world after a bake see it up to date
         read_scene.depsgraph_for(scene)
-        return with_render_depsgraph(scene, read_scene.bake_view_layer(scene).name,
+        layer = view_layer if view_layer is not None else read_scene.bake_view_layer(scene).name
+        return with_render_depsgraph(scene, layer,
                                      lambda dg: render_scene(scene, width, height, samples, progress, dg,
                                                              object_index))
     dg = depsgraph
@@ -162,9 +165,11 @@ def bake(
     height: Optional[int] = None,
     samples: Optional[int] = None,
     progress: Optional[Progress] = None,
+    view_layer: Optional[str] = None,
 ) -> BakeResult:
     """Render once and write ``filepath`` (.exr with all passes, or .png);
-    a list of paths writes each from the same render."""
+    a list of paths writes each from the same render; ``view_layer`` names
+    the view layer to render (render_scene's by default)."""
     paths = [bpy.path.abspath(p) for p in ([filepath] if isinstance(filepath, str) else filepath)]
     try:
         for path in paths:
@@ -172,7 +177,7 @@ def bake(
     except OutputError as exc:
         raise BakeError(str(exc)) from exc
     t0 = time.perf_counter()
-    result, problems = render_scene(scene, width, height, samples, progress)
+    result, problems = render_scene(scene, width, height, samples, progress, view_layer=view_layer)
     seconds = time.perf_counter() - t0
     channels = exr_channels(result)
     try:

@@ -11,7 +11,7 @@ import argparse
 import os
 import sys
 import time
-from typing import Sequence
+from typing import Optional, Sequence
 
 import bpy
 
@@ -20,7 +20,7 @@ from ..output.image_io import OutputError, check_writable
 from .bake import BakeError, bake
 from .meshing import MeshingError
 
-USAGE = ("sdf bake --out FILE [--width W] [--height H] [--samples N] [--scene NAME] "
+USAGE = ("sdf bake --out FILE [--width W] [--height H] [--samples N] [--scene NAME] [--camera NAME] [--view-layer NAME] "
          "[--frames RANGE [--overwrite]]\n       sdf mesh --out FILE.ply|.obj|.stl|.glb "
          "[--voxel H | --resolution N] [--adaptivity A] [--object NAME] [--bounds X0 Y0 Z0 X1 Y1 Z1] [--scene NAME]")
 
@@ -51,6 +51,8 @@ def bake_parser(prog: str = "sdf bake") -> argparse.ArgumentParser:
     p.add_argument("--height", type=_positive)
     p.add_argument("--samples", type=_positive)
     p.add_argument("--scene", help="scene name (default: the active scene)")
+    p.add_argument("--camera", help="camera object to render through (default: the scene's camera)")
+    p.add_argument("--view-layer", help="view layer to render (default: the active one)")
     p.add_argument("--frames", help="bake these frames to numbered files: 1-250, 1-250,300,310-320x2; "
                                     "# in --out is the frame number (#### is zero-padded to 4)")
     p.add_argument("--overwrite", action="store_true", help="with --frames: bake frames whose files exist too")
@@ -166,10 +168,29 @@ class TerminalProgress:
         sys.stderr.flush()
 
 
+def _camera_and_layer(scene, args: argparse.Namespace) -> Optional[str]:
+    """Make ``--camera`` the scene's camera and check ``--view-layer``; the
+    reason it cannot, or None."""
+    if args.view_layer is not None and scene.view_layers.get(args.view_layer) is None:
+        names = ", ".join(f"'{v.name}'" for v in scene.view_layers)
+        return f"scene '{scene.name}' has no view layer '{args.view_layer}' (it has {names})"
+    if args.camera is not None:
+        cam = scene.objects.get(args.camera)
+        if cam is None or cam.type != "CAMERA":
+            names = ", ".join(sorted(f"'{o.name}'" for o in scene.objects if o.type == "CAMERA")) or "none"
+            return f"scene '{scene.name}' has no camera object '{args.camera}' (its cameras: {names})"
+        scene.camera = cam
+    return None
+
+
 def run_bake(args: argparse.Namespace) -> int:
     """Bake with parsed options; returns the exit code and prints the outcome."""
     scene = scene_named(args.scene, "bake")
     if scene is None:
+        return 2
+    problem = _camera_and_layer(scene, args)
+    if problem:
+        print(f"sdf bake: {problem}", file=sys.stderr)
         return 2
     if args.frames is not None:
         return run_frames(scene, args)
@@ -179,7 +200,7 @@ def run_bake(args: argparse.Namespace) -> int:
     # a # in the path is the frame number, here the scene's current frame
     paths = [frame_path(p, scene.frame_current) if "#" in os.path.basename(p) else p for p in args.out]
     try:
-        res = bake(scene, paths, args.width, args.height, args.samples, TerminalProgress())
+        res = bake(scene, paths, args.width, args.height, args.samples, TerminalProgress(), args.view_layer)
     except BakeError as exc:
         print(f"sdf bake: {exc}", file=sys.stderr)
         return 2
@@ -219,8 +240,10 @@ def run_frames(scene, args: argparse.Namespace) -> int:
             print(f"sdf bake: {where}: skipped, {paths[0]} exists (--overwrite bakes it again)", file=sys.stderr)
             continue
         scene.frame_set(f)
+        if args.camera is not None:  # over the timeline's camera markers
+            scene.camera = scene.objects[args.camera]
         try:
-            res = bake(scene, paths, args.width, args.height, args.samples)
+            res = bake(scene, paths, args.width, args.height, args.samples, view_layer=args.view_layer)
         except BakeError as exc:
             print(f"sdf bake: {where}: {exc}", file=sys.stderr)
             failed.append(f)
