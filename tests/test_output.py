@@ -260,3 +260,32 @@ def test_written_files_get_the_users_normal_file_mode(builder, ext_mod, tmp_path
     for p in paths:
         assert stat.S_IMODE(os.stat(p).st_mode) == want, (p, oct(os.stat(p).st_mode))
     assert sorted(os.listdir(tmp_path)) == ["frame.exr", "frame.png", "reference.txt"]  # no temporary left
+
+
+@pytest.mark.parametrize("depth, codec", [("half", "dwaa"), ("half", "none"), ("float", "piz"), ("float", "none")])
+def test_exr_depth_and_compression_as_asked(ext_mod, tmp_path, depth, codec):
+    """--exr-depth and --exr-codec: the file holds 16-bit floats (depth kept
+    32-bit) or 32-bit ones, compressed as asked; the values round-trip to the
+    format's precision (DWAA is lossy: its colour within 1 %)."""
+    image_io = ext_mod("addon.output.image_io")
+    h, w = 24, 40
+    y, x = np.mgrid[0:h, 0:w]
+    channels = {"R": (x / w).astype(np.float32), "G": (y / h).astype(np.float32), "B": np.full((h, w), 0.25, np.float32),
+                "A": np.ones((h, w), np.float32), "Z": (3.0 + x * 1e-4 + y).astype(np.float32)}
+    path = str(tmp_path / "out.exr")
+    image_io.write_image(path, channels, None, depth, codec)
+    inp = oiio.ImageInput.open(path)
+    spec = inp.spec()
+    formats = [str(f) for f in (spec.channelformats or [spec.format] * spec.nchannels)]
+    px = np.asarray(inp.read_image(0, 0, 0, spec.nchannels, oiio.FLOAT))
+    inp.close()
+    assert spec.get_string_attribute("compression") == codec
+    names = list(spec.channelnames)
+    want = {n: ("float" if depth == "float" or n == "Z" else "half") for n in names}
+    assert dict(zip(names, formats)) == want
+    z = px[..., names.index("Z")]
+    np.testing.assert_array_equal(z, channels["Z"])  # 32-bit always: depth needs it
+    tol = 1e-2 if codec == "dwaa" else (1e-3 if depth == "half" else 0.0)
+    np.testing.assert_allclose(px[..., names.index("R")], channels["R"], atol=tol)
+    with pytest.raises(image_io.OutputError, match="unknown EXR compression 'b44'"):
+        image_io.write_image(path, channels, None, depth, "b44")

@@ -337,7 +337,8 @@ def test_switching_an_operation_to_meta_gives_a_usable_blend(builder, ext_mod):
 def test_the_bake_command_renders_the_camera_and_view_layer_it_is_given(builder, ext_mod, tmp_path, capsys):
     """``sdf bake --camera NAME --view-layer NAME``: the view layer's own
     content through the named camera; names that are not there exit 2 with
-    one line naming what there is, and write nothing."""
+    one line naming what there is, and write nothing. ``--exr-depth`` and
+    ``--exr-codec`` reach the file."""
     left, right = _collection(builder, "Left"), _collection(builder, "Right")
     _move(builder.empty("Left ball", "PRIMITIVE", location=(-1.5, 0, 0), primitive="SPHERE"), left, builder)
     _move(builder.empty("Right ball", "PRIMITIVE", location=(1.5, 0, 0), primitive="SPHERE"), right, builder)
@@ -370,6 +371,12 @@ def test_the_bake_command_renders_the_camera_and_view_layer_it_is_given(builder,
         alpha = bake("right side", "--view-layer", "Only right", "--camera", "Side")
         # seen from -X the right ball stands in the middle, the left one (excluded) would hide it
         assert alpha[:, 24:40].sum() > 100 and alpha[:, 48:].max() == 0.0 and alpha[:, :16].max() == 0.0
+        # the EXR options reach the file
+        bake("half", "--exr-depth", "half", "--exr-codec", "piz")
+        inp = oiio.ImageInput.open(str(tmp_path / "half.exr"))
+        spec = inp.spec()
+        inp.close()
+        assert spec.get_string_attribute("compression") == "piz" and str(spec.channelformats[0]) == "half"
         for args, message in ((["--view-layer", "Nope"], "has no view layer 'Nope' (it has 'Only left', 'Only right')"),
                               (["--camera", "Left ball"], "has no camera object 'Left ball' (its cameras: ")):
             before = sorted(os.listdir(tmp_path))

@@ -166,10 +166,13 @@ def bake(
     samples: Optional[int] = None,
     progress: Optional[Progress] = None,
     view_layer: Optional[str] = None,
+    exr_depth: str = "float",
+    exr_codec: str = "zip",
 ) -> BakeResult:
     """Render once and write ``filepath`` (.exr with all passes, or .png);
     a list of paths writes each from the same render; ``view_layer`` names
-    the view layer to render (render_scene's by default)."""
+    the view layer to render (render_scene's by default); ``exr_depth`` and
+    ``exr_codec`` as image_io.write_image takes them."""
     paths = [bpy.path.abspath(p) for p in ([filepath] if isinstance(filepath, str) else filepath)]
     try:
         for path in paths:
@@ -182,7 +185,7 @@ def bake(
     channels = exr_channels(result)
     try:
         for path in paths:
-            write_image(path, channels, read_scene.display_transform(scene))
+            write_image(path, channels, read_scene.display_transform(scene), exr_depth, exr_codec)
     except OutputError as exc:
         raise BakeError(str(exc)) from exc
     h, w = result.depth.shape

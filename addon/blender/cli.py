@@ -21,7 +21,7 @@ from .bake import BakeError, bake
 from .meshing import MeshingError
 
 USAGE = ("sdf bake --out FILE [--width W] [--height H] [--samples N] [--scene NAME] [--camera NAME] [--view-layer NAME] "
-         "[--frames RANGE [--overwrite]]\n       sdf mesh --out FILE.ply|.obj|.stl|.glb "
+         "[--exr-depth float|half] [--exr-codec zip|piz|dwaa|none] [--frames RANGE [--overwrite]]\n       sdf mesh --out FILE.ply|.obj|.stl|.glb "
          "[--voxel H | --resolution N] [--adaptivity A] [--object NAME] [--bounds X0 Y0 Z0 X1 Y1 Z1] [--scene NAME]")
 
 
@@ -51,6 +51,10 @@ def bake_parser(prog: str = "sdf bake") -> argparse.ArgumentParser:
     p.add_argument("--height", type=_positive)
     p.add_argument("--samples", type=_positive)
     p.add_argument("--scene", help="scene name (default: the active scene)")
+    p.add_argument("--exr-depth", choices=("float", "half"), default="float",
+                   help="EXR channels as 32-bit or 16-bit float (depth stays 32-bit); default float")
+    p.add_argument("--exr-codec", choices=("zip", "piz", "dwaa", "none"), default="zip",
+                   help="EXR compression; default zip (lossless; dwaa is lossy)")
     p.add_argument("--camera", help="camera object to render through (default: the scene's camera)")
     p.add_argument("--view-layer", help="view layer to render (default: the active one)")
     p.add_argument("--frames", help="bake these frames to numbered files: 1-250, 1-250,300,310-320x2; "
@@ -200,7 +204,8 @@ def run_bake(args: argparse.Namespace) -> int:
     # a # in the path is the frame number, here the scene's current frame
     paths = [frame_path(p, scene.frame_current) if "#" in os.path.basename(p) else p for p in args.out]
     try:
-        res = bake(scene, paths, args.width, args.height, args.samples, TerminalProgress(), args.view_layer)
+        res = bake(scene, paths, args.width, args.height, args.samples, TerminalProgress(), args.view_layer,
+                   args.exr_depth, args.exr_codec)
     except BakeError as exc:
         print(f"sdf bake: {exc}", file=sys.stderr)
         return 2
@@ -243,7 +248,8 @@ def run_frames(scene, args: argparse.Namespace) -> int:
         if args.camera is not None:  # over the timeline's camera markers
             scene.camera = scene.objects[args.camera]
         try:
-            res = bake(scene, paths, args.width, args.height, args.samples, view_layer=args.view_layer)
+            res = bake(scene, paths, args.width, args.height, args.samples, view_layer=args.view_layer,
+                       exr_depth=args.exr_depth, exr_codec=args.exr_codec)
         except BakeError as exc:
             print(f"sdf bake: {where}: {exc}", file=sys.stderr)
             failed.append(f)

@@ -108,7 +108,7 @@ def _note_fallback() -> None:
 
 
 def _write_with_blender(tmp: str, path: str, channels: dict[str, np.ndarray], display: Optional[DisplayTransform],
-                        ext: str) -> None:
+                        ext: str, exr_depth: str = "float", exr_codec: str = "zip") -> None:
     """The fallback writer: Blender's image API (float RGBA, scene-linear
     premultiplied), with the display transform applied by Blender for PNG."""
     import bpy
@@ -122,9 +122,9 @@ def _write_with_blender(tmp: str, path: str, channels: dict[str, np.ndarray], di
         settings = scene.render.image_settings
         settings.file_format = "OPEN_EXR" if ext == ".exr" else "PNG"
         settings.color_mode = "RGBA"
-        settings.color_depth = "32" if ext == ".exr" else "8"
+        settings.color_depth = ("32" if exr_depth == "float" else "16") if ext == ".exr" else "8"
         if ext == ".exr":
-            settings.exr_codec = "ZIP"
+            settings.exr_codec = exr_codec.upper()
         else:
             scene.display_settings.display_device = display.display
             view = scene.view_settings
@@ -184,17 +184,31 @@ def _display_pixels(rgba: np.ndarray, display: DisplayTransform) -> np.ndarray:
 EXR_STRIP = 64
 
 
+EXR_CODECS = ("zip", "piz", "dwaa", "none")
+EXR_DEPTHS = ("float", "half")
+# channels kept as 32-bit float in a half EXR: depth needs its precision
+FULL_FLOAT_CHANNELS = ("Z",)
+
+
 def write_image(
     path: str,
     channels: dict[str, np.ndarray],
     display: Optional[DisplayTransform] = None,
+    exr_depth: str = "float",
+    exr_codec: str = "zip",
 ) -> None:
     """Write an image, rows top to bottom.
 
     ``channels`` maps channel names to (H, W) arrays, in file order. EXR keeps
-    them all as 32-bit float; PNG takes R, G, B, A (scene-linear,
-    premultiplied) through ``display`` to 8-bit.
+    them as 32-bit float, or with ``exr_depth`` "half" as 16-bit float but for
+    depth (FULL_FLOAT_CHANNELS), compressed by ``exr_codec`` (EXR_CODECS);
+    PNG takes R, G, B, A (scene-linear, premultiplied) through ``display`` to
+    8-bit.
     """
+    if exr_depth not in EXR_DEPTHS:
+        raise OutputError(f"unknown EXR depth {exr_depth!r} (use {' or '.join(EXR_DEPTHS)})")
+    if exr_codec not in EXR_CODECS:
+        raise OutputError(f"unknown EXR compression {exr_codec!r} (use {', '.join(EXR_CODECS)})")
     oiio = _oiio()
     check_writable(path)
     names = list(channels)
@@ -204,13 +218,16 @@ def write_image(
         raise OutputError(f"cannot write {path}: PNG output needs the scene's colour management")
     if oiio is None:
         _note_fallback()
-        _atomic(path, ext, lambda tmp: _write_with_blender(tmp, path, channels, display, ext))
+        _atomic(path, ext, lambda tmp: _write_with_blender(tmp, path, channels, display, ext, exr_depth, exr_codec))
         return
     if ext == ".exr":
         data = None  # interleaved strip by strip below
-        spec = oiio.ImageSpec(w, h, len(names), oiio.FLOAT)
+        spec = oiio.ImageSpec(w, h, len(names), oiio.FLOAT if exr_depth == "float" else oiio.HALF)
         spec.channelnames = tuple(names)
-        spec.attribute("compression", "zip")
+        if exr_depth == "half":
+            spec.channelformats = tuple(oiio.TypeDesc(oiio.FLOAT if n in FULL_FLOAT_CHANNELS else oiio.HALF)
+                                        for n in names)
+        spec.attribute("compression", exr_codec)
         if "A" in names:
             spec.alpha_channel = names.index("A")
         if "Z" in names:
