@@ -333,6 +333,53 @@ def scene_eval(node, p):
 
 
 # -------------------------------------------------------------- ray oracle
+def ball_union(node):
+    """(centres (K,3), radii (K,)) where ``node`` is a hard union of
+    spheres placed by translations and uniform scales; else None."""
+    if not (isinstance(node, Op) and node.op == "UNION" and node.blend == 0.0 and node.children and
+            all(isinstance(c, Prim) and c.kind == "SPHERE" for c in node.children)):
+        return None
+    centres, radii = [], []
+    for c in node.children:
+        m = np.asarray(c.matrix, dtype=np.float64)
+        lin = m[:3, :3]
+        k = np.cbrt(abs(np.linalg.det(lin)))
+        if not np.allclose(lin @ lin.T, k * k * np.eye(3), rtol=1e-9, atol=1e-12):
+            return None
+        centres.append(m[:3, 3])
+        radii.append(k * c.params["radius"])
+    return np.array(centres), np.array(radii)
+
+
+def trace_balls(centres, radii, origins, dirs, t_max):
+    """The first hit of unit rays on a union of balls, by each ball's exact
+    roots (t^2 + 2 b t + c = 0): (hit, t, point, normal) as trace returns
+    them; rays starting inside hit at t = 0."""
+    o = _pts(origins).reshape(-1, 3)
+    v = _pts(dirs).reshape(-1, 3)
+    t = np.full(len(o), np.inf)
+    normal = np.full((len(o), 3), np.nan)
+    for s in range(0, len(centres), 64):
+        oc = o[:, None, :] - centres[None, s:s + 64]
+        b = np.einsum("nki,ni->nk", oc, v)
+        c = np.einsum("nki,nki->nk", oc, oc) - radii[None, s:s + 64] ** 2
+        disc = b * b - c
+        root = np.sqrt(np.maximum(disc, 0.0))
+        near = np.where(c <= 0.0, 0.0, -b - root)  # inside: at once
+        near = np.where((disc >= 0.0) & (near >= 0.0), near, np.inf)
+        k = np.argmin(near, axis=1)
+        tk = near[np.arange(len(o)), k]
+        better = tk < t
+        t[better] = tk[better]
+        p = o[better] + tk[better, None] * v[better]
+        normal[better] = _unit(p - centres[s + k[better]], _EZ)
+    hit = t <= t_max
+    t = np.where(hit, t, np.inf)
+    point = np.where(hit[:, None], o + np.where(hit, t, 0.0)[:, None] * v, np.nan)
+    normal[~hit] = np.nan
+    return hit, t, point, normal
+
+
 def trace(node, origins, dirs, t_max, *, scale=1.0, max_iter=5000,
           eps_rel=1e-9, min_step_rel=1e-5, cap_tol_rel=1e-7, bisect_iter=64):
     """Sphere-trace the scene along unit rays and refine the first root.

@@ -19,8 +19,11 @@ def _reference(scene, tree, size, w, h):
     origins, dirs = scenes_ref.camera_rays(scene, w, h)
     key = (origins.tobytes(), dirs.tobytes(), repr(tree), scene.sdf.max_distance, size)
     if key not in _REFERENCE:
-        _REFERENCE[key] = ref.trace(tree, origins.reshape(-1, 3), dirs.reshape(-1, 3), t_max=scene.sdf.max_distance,
-                                    scale=size)
+        balls = ref.ball_union(tree)
+        # a union of balls has exact roots, far quicker than tracing its field
+        _REFERENCE[key] = ref.trace_balls(*balls, origins.reshape(-1, 3), dirs.reshape(-1, 3),
+                                          scene.sdf.max_distance) if balls is not None else \
+            ref.trace(tree, origins.reshape(-1, 3), dirs.reshape(-1, 3), t_max=scene.sdf.max_distance, scale=size)
     return (origins, dirs, *_REFERENCE[key])
 
 

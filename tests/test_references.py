@@ -73,3 +73,26 @@ def test_reference_soft_minimum_properties(a, b, k):
     for da, db in ((1e-3, 0.0), (0.0, 1e-3), (7e-4, -5e-4)):
         d2, _ = ref.smin(np.array(a + da), zero, np.array(b + db), zero, k)
         assert abs(d2 - d) <= max(abs(da), abs(db)) + 1e-12
+
+
+def test_the_balls_exact_roots_agree_with_tracing_their_field():
+    """The two references for a union of balls: exact roots (trace_balls)
+    and the sphere tracer on the field (trace), on rays that hit, miss,
+    graze and start inside."""
+    rng = np.random.default_rng(11)
+    balls = [ref.Prim("SPHERE", {"radius": float(r)}, np.array([[s, 0, 0, x], [0, s, 0, y], [0, 0, s, z], [0, 0, 0, 1]]))
+             for (x, y, z), r, s in zip(rng.uniform(-2, 2, (12, 3)), rng.uniform(0.2, 0.6, 12), rng.uniform(0.5, 2, 12))]
+    tree = ref.Op("UNION", balls)
+    origins = np.concatenate([np.tile([[0.0, -8.0, 0.0]], (400, 1)), balls[0].matrix[None, :3, 3].repeat(5, 0)])
+    d = np.concatenate([rng.normal([0, 1, 0], 0.25, (400, 3)), rng.normal(size=(5, 3))])
+    d /= np.linalg.norm(d, axis=1, keepdims=True)
+    exact = ref.trace_balls(*ref.ball_union(tree), origins, d, 100.0)
+    traced = ref.trace(tree, origins, d, 100.0, scale=4.0)
+    np.testing.assert_array_equal(exact[0], traced[0])
+    hit = exact[0]
+    assert 50 < hit.sum() < 400  # hits and misses both (measured: 63 hits of 405)
+    np.testing.assert_allclose(exact[1][hit], traced[1][hit], atol=1e-6)
+    np.testing.assert_allclose(exact[3][hit & (exact[1] > 0)], traced[3][hit & (exact[1] > 0)], atol=1e-5)
+    assert np.all(exact[1][-5:] == 0.0)  # from a centre: inside at once
+    assert ref.ball_union(ref.Op("UNION", balls, blend=0.1)) is None
+    assert ref.ball_union(ref.Op("UNION", [ref.Prim("BOX", {"size": (1, 1, 1)})])) is None

@@ -144,9 +144,8 @@ def test_the_evaluators_render_the_same_image(builder, ext_mod):
 def test_a_large_scene_bakes_with_the_data_evaluator(builder, ext_mod):
     """300 spheres seen from above at 96x72: the cost model picks the
     data-driven evaluator (no generated map to compile), and the image meets
-    the accuracy bars against the float64 reference (measured: mismatch 0,
-    depth p99 2.4e-5 of the scene's size, normal p99 0.14 degrees; the same
-    as the constant program's to the last digit)."""
+    the accuracy bars against the balls' exact roots (measured: mismatch 0,
+    depth p99 2.2e-5 of the scene's size, normal p99 0.13 degrees)."""
     from test_accuracy import compare
 
     objs = []
