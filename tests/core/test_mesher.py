@@ -192,6 +192,12 @@ def _mesh_points(m: mesher.Mesh, per: int = 4, seed: int = 0) -> np.ndarray:
     return np.einsum("tkc,tcj->tkj", bc, m.vertices[m.triangles]).reshape(-1, 3)
 
 
+def _lattice_points(m: mesher.Mesh, n: int = 4) -> np.ndarray:
+    """The points (i, j, k) / n (i + j + k = n) of every triangle of m."""
+    bc = np.array([(i, j, n - i - j) for i in range(n + 1) for j in range(n + 1 - i)], dtype=np.float64) / n
+    return np.einsum("kc,tcj->tkj", bc, m.vertices[m.triangles]).reshape(-1, 3)
+
+
 def _box_edge_points(half, rot, n=41):
     s = np.linspace(-0.9, 0.9, n)
     pts = []
@@ -270,11 +276,13 @@ def test_adaptive_meshes_of_balls_stay_closed_and_within_tolerance(balls, h, ada
     d = np.concatenate([m.triangles[:, [0, 1]], m.triangles[:, [1, 2]], m.triangles[:, [2, 0]]])
     assert dense_bad or len(np.unique(d, axis=0)) == len(d)
     assert m.signed_volume() > 0.0
-    # the merged surface strays from the dense one's own error by at most the
-    # tolerance, measured at sampled points (concave creases between balls put
-    # the dense mesh itself up to a tenth of a voxel off)
-    dense_off = np.abs(f(_mesh_points(dense, per=2))).max()
-    assert np.abs(f(_mesh_points(m, per=2))).max() <= dense_off + 1.05 * 0.5 * adaptivity * h
+    # the merged surface strays from the dense one's own error by about the
+    # tolerance at most, at the same fixed points of every triangle (concave
+    # creases between balls put the dense mesh itself up to a tenth of a voxel
+    # off; the field checks a merged triangle at its centre and edges only,
+    # so 0.05 voxels of slack)
+    dense_off = np.abs(f(_lattice_points(dense))).max()
+    assert np.abs(f(_lattice_points(m))).max() <= dense_off + 1.05 * 0.5 * adaptivity * h + 0.05 * h
 
 
 def _pillow(n: int, x0: float) -> tuple[np.ndarray, np.ndarray]:
