@@ -128,12 +128,17 @@ class SDF_OT_add_custom(object_utils.AddObjectHelper, bpy.types.Operator):
 
     def execute(self, context):
         obj = _new_empty(context, "SDF Custom", "CUBE", self)
-        text = bpy.data.texts.new(f"{obj.name}.glsl")
-        text.from_string(CUSTOM_TEMPLATE)
         obj.sdf.kind = "CUSTOM"
-        obj.sdf.text = text
-        self.report({"INFO"}, f"Edit Text '{text.name}' in a Text Editor; the viewport follows each edit")
+        _give_template_text(self, obj)
         return {"FINISHED"}
+
+
+def _give_template_text(op, obj) -> None:
+    """A new Text holding CUSTOM_TEMPLATE, as the object's GLSL."""
+    text = bpy.data.texts.new(f"{obj.name}.glsl")
+    text.from_string(CUSTOM_TEMPLATE)
+    obj.sdf.text = text
+    op.report({"INFO"}, f"Edit Text '{text.name}' in a Text Editor; the viewport follows each edit")
 
 
 class SDF_OT_new_glsl_text(bpy.types.Operator):
@@ -148,11 +153,7 @@ class SDF_OT_new_glsl_text(bpy.types.Operator):
         return context.object is not None
 
     def execute(self, context):
-        obj = context.object
-        text = bpy.data.texts.new(f"{obj.name}.glsl")
-        text.from_string(CUSTOM_TEMPLATE)
-        obj.sdf.text = text
-        self.report({"INFO"}, f"Edit Text '{text.name}' in a Text Editor; the viewport follows each edit")
+        _give_template_text(self, context.object)
         return {"FINISHED"}
 
 
