@@ -70,6 +70,13 @@ def _edge_corners(e: int) -> tuple[int, int]:
     return lo, lo + (1 << ax)
 
 
+def _root(parent: dict, e: int) -> int:
+    """The root of e in a union-find forest held as a parent map."""
+    while parent[e] != e:
+        e = parent[e]
+    return e
+
+
 def _component_table(split: bool = False) -> np.ndarray:
     """For each of the 256 inside/outside patterns of a cell's corners, the
     surface sheet (0..3) each crossing edge belongs to, -1 where the edge
@@ -85,9 +92,7 @@ def _component_table(split: bool = False) -> np.ndarray:
         parent = {e: e for e in crossing}
 
         def find(e):
-            while parent[e] != e:
-                e = parent[e]
-            return e
+            return _root(parent, e)
 
         steps = []  # (face, edge, edge): the sheet's boundary passes from one edge to the other on that face
         for axis in range(3):
@@ -114,9 +119,7 @@ def _component_table(split: bool = False) -> np.ndarray:
             part = {e: e for e in crossing if find(e) == root}
 
             def find_part(e):
-                while part[e] != e:
-                    e = part[e]
-                return e
+                return _root(part, e)
             for face, a, b in mine:
                 if face != twice:
                     part[find_part(a)] = find_part(b)
