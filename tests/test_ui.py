@@ -405,6 +405,42 @@ def test_gizmos_end_where_their_values_reach(builder, ext_mod):
 BRITISH = r"\b(colour|centre|behaviour|grey|metre|favour|normalis|optimis|initialis|visualis|analyse|licence)"
 
 
+def _own_tooltips(ext_mod) -> list[tuple[str, str]]:
+    """The tooltips the extension itself writes: its operators', panels' and
+    nodes' descriptions and those of the properties and enum items it adds
+    (not the ones its classes inherit from Blender's)."""
+    out = []
+    for module in ("engine", "gizmos", "nodes", "operators", "prefs", "props", "ui"):
+        for cls in ext_mod(f"addon.blender.{module}")._classes:
+            out.append((cls.__name__, getattr(cls, "bl_description", "")))
+            if issubclass(cls, (bpy.types.Operator, bpy.types.Node)):  # their docstring is the tooltip
+                out.append((cls.__name__, " ".join((cls.__doc__ or "").split())))
+            rna = getattr(cls, "bl_rna", None)
+            if rna is None:
+                continue
+            inherited = {p.identifier for p in rna.base.properties} if rna.base is not None else set()
+            for prop in rna.properties:
+                if prop.identifier in inherited or prop.identifier in ("rna_type", "name"):
+                    continue
+                out.append((f"{cls.__name__}.{prop.identifier}", prop.description))
+                for item in getattr(prop, "enum_items", ()):
+                    out.append((f"{cls.__name__}.{prop.identifier}.{item.identifier}", item.description))
+    return [(where, (text or "").strip()) for where, text in out if (text or "").strip()]
+
+
+def test_tooltips_are_one_sentence_for_users(ext_mod):
+    """A tooltip is one sentence an artist can act on: no second sentence,
+    no timings, renderer names, bench commands or citations (those are in
+    docs/)."""
+    import re
+    tips = _own_tooltips(ext_mod)
+    assert len(tips) > 150  # 253 when written
+    forbidden = r"llvmpipe|measured|\bbench\b|\bms\b|\bpaper\b|section \d|et al|\(\d{4}\)|\b(19|20)\d\d\b|\./sdf|Valasek"
+    bad = [(w, t) for w, t in tips
+           if re.search(forbidden, t, re.IGNORECASE) or re.search(r"\. +[A-Z]", t.replace("e.g. ", ""))]
+    assert bad == [], "\n".join(f"{w}: {t}" for w, t in bad)
+
+
 def test_labels_and_tooltips_are_american_english(ext_mod):
     """Every label and tooltip the extension registers (operators, panels,
     menus, nodes, properties and their enum items) in Blender's American

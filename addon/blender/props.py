@@ -66,17 +66,17 @@ FRACTAL_ITEMS = (
 )
 
 MODE_ITEMS = (
-    ("SURFACE", "Surface", "Draw the two-sided zero set f = 0 (as in the paper's Figure 4)"),
+    ("SURFACE", "Surface", "Draw the two-sided zero set f = 0"),
     ("SOLID", "Solid", "Treat f < 0 as inside, clipped to the bound sphere, so the object works as a CSG operand"),
 )
 
 ESTIMATOR_ITEMS = (
     ("EXACT", "Exact (Default)", "Exact coefficients of f along the ray, re-centered inside the bound sphere, "
                                  "and guaranteed root isolation: never steps past the first root"),
-    ("LIPSCHITZ", "Lipschitz", "The paper's Lipschitz fixed point on exact re-centered ray coefficients, with a "
-                               "step rule that is always safe"),
-    ("TAYLOR", "Taylor (Paper)", "Algorithms 1 and 2 of Balint & Valasek as published, including their divisions "
-                                 "by the point's coordinates; can overshoot"),
+    ("LIPSCHITZ", "Lipschitz", "A Lipschitz fixed-point step on exact re-centered ray coefficients, always "
+                               "safe"),
+    ("TAYLOR", "Taylor (Paper)", "The published Taylor estimate, with its divisions by the point's coordinates, "
+                                 "which can overshoot"),
     ("QUADRATIC", "Quadratic", "Second-order estimate from value, gradient and Hessian at the point; can overshoot"),
     ("LINEAR", "Linear", "|f| / |grad f|, the first-order estimate; can overshoot"),
 )
@@ -121,9 +121,8 @@ class SDF_PG_object(bpy.types.PropertyGroup):
                             description="How this object combines its SDF children")
     blend: FloatProperty(name="Blend", update=_redraw, default=0.0, min=0.0, soft_max=2.0, unit="LENGTH",
                          description="Blend radius in world units: 0 gives a sharp crease, larger values a "
-                                     "smooth fillet of about this width where the operands meet. For a Meta "
-                                     "operation, the field radius: how far each operand's field reaches "
-                                     "(0 is a plain union)")
+                                     "smooth fillet of about this width (for Meta, how far each operand's "
+                                     "field reaches)")
     radius: FloatProperty(name="Radius", update=_shape_changed, default=1.0, min=0.0, soft_max=10.0, unit="LENGTH",
                           description="Sphere radius; major radius of a torus (its ring); radius of a cylinder or capsule "
                                       "(local units, scaled by the object's transform)")
@@ -148,7 +147,7 @@ class SDF_PG_object(bpy.types.PropertyGroup):
     estimator: EnumProperty(name="Estimator", update=_redraw, items=ESTIMATOR_ITEMS, default="EXACT",
                             description="How the tracer finds the surface along each ray")
     taylor_lambda: FloatProperty(name="Relaxation", update=_redraw, default=0.5, min=0.01, max=1.0,
-                                 description="Relaxation lambda of the Taylor fixed-point iteration (Algorithm 2)")
+                                 description="Relaxation lambda of the Taylor fixed-point iteration")
     taylor_r0: FloatProperty(name="Start Radius", update=_redraw, default=0.0, min=0.0, soft_max=10.0, unit="LENGTH",
                              description="Start radius r0 of the Taylor iteration; 0 starts from the linear "
                                          "estimate |f| / |grad f|")
@@ -156,18 +155,16 @@ class SDF_PG_object(bpy.types.PropertyGroup):
                                    description="Fixed-point iterations per step (Taylor and Lipschitz estimators)")
     color: FloatVectorProperty(name="Color", update=_redraw, size=3, subtype="COLOR", default=DEFAULT_ALBEDO,
                                min=0.0, max=1.0,
-                               description="Surface color (albedo). Until you set it, the object takes its SDF "
-                                           "parent operation's color, or the clay default; soft operations and "
-                                           "meta-surfaces blend colors as they blend shapes")
+                               description="Surface color (albedo), taken from the SDF parent operation, or the "
+                                           "clay default, until you set it")
     specular: FloatProperty(name="Specular", update=_redraw, default=DEFAULT_SPECULAR, min=0.0, max=1.0,
                             subtype="FACTOR",
-                            description="Strength of the glossy reflection, as the Principled BSDF's IOR Level: 0 is "
-                                        "matte, 0.5 a plastic-like dielectric. Until you set it, the object takes "
-                                        "its SDF parent operation's")
+                            description="Strength of the glossy reflection as the Principled BSDF's IOR Level (0 "
+                                        "matte, 0.5 plastic), taken from the SDF parent operation until you set it")
     roughness: FloatProperty(name="Roughness", update=_redraw, default=DEFAULT_ROUGHNESS, min=0.0, max=1.0,
                              subtype="FACTOR",
-                             description="How blurred the glossy reflection is: 0 mirror-like, 1 broad. Until you "
-                                         "set it, the object takes its SDF parent operation's")
+                             description="How blurred the glossy reflection is (0 mirror-like, 1 broad), taken from "
+                                         "the SDF parent operation until you set it")
     fractal: EnumProperty(name="Fractal", update=_redraw, items=FRACTAL_ITEMS, default="MANDELBULB",
                           description="Which fractal this object draws")
     power: FloatProperty(name="Power", update=_redraw, default=8.0, min=2.0, soft_max=16.0,
@@ -179,30 +176,27 @@ class SDF_PG_object(bpy.types.PropertyGroup):
                            description="An orbit that passes this radius has escaped; the solid lies within "
                                        "min(Bailout, 2) of the object's origin (local units)")
     text: PointerProperty(name="Text", type=bpy.types.Text, update=_redraw,
-                          description="The Text (Text Editor) holding your GLSL: it must define float sdf(vec3 p), "
-                                      "the distance from p, in this object's local coordinates, to your surface. "
-                                      "It may define helper functions and constants of any name; preprocessor "
-                                      "lines (#define) are not supported. Errors show here with the Text's line")
+                          description="The Text holding your GLSL, which defines float sdf(vec3 p), the distance "
+                                      "to your surface in this object's local coordinates (helpers allowed, no "
+                                      "#define)")
     lipschitz: FloatProperty(name="Lipschitz", update=_redraw, default=1.0, min=1e-3, soft_max=100.0,
-                             description="A bound you assert on how fast sdf() changes: its gradient's length "
-                                         "never exceeds this. Its value is divided by it, so a function that is "
-                                         "not a true distance still traces without stepping through the surface. "
-                                         "1 for a true distance; too large only makes tracing slower")
+                             description="A bound on the length of sdf()'s gradient, which its value is divided by "
+                                         "so that tracing never steps through the surface (1 for a true distance)")
     height: FloatProperty(name="Height", update=_shape_changed, default=2.0, min=0.0, soft_max=20.0, unit="LENGTH",
                           description="Full height along local Z (for a capsule, tip to tip including the caps)")
     modifier: EnumProperty(name="Modifier", update=_redraw, items=MODIFIER_ITEMS, default="ROUND",
                            description="What the modifier does to this object's SDF children")
     modifier_amount: FloatProperty(name="Amount", update=_redraw, default=0.1, min=0.0, soft_max=1.0, unit="LENGTH",
-                                   description="Round: how far the surface grows. Shell: the wall's thickness. "
-                                               "Displace: the noise's amplitude (local units)")
+                                   description="How far Round grows the surface, Shell's wall thickness, or "
+                                               "Displace's noise amplitude (local units)")
     modifier_axes: BoolVectorProperty(name="Axes", update=_redraw, size=3, default=(True, False, False),
                                       subtype="XYZ", description="The local axes mirrored across")
     modifier_size: FloatVectorProperty(name="Length", update=_redraw, size=3, default=(0.5, 0.0, 0.0), min=0.0,
                                        soft_max=5.0, subtype="XYZ", unit="LENGTH",
                                        description="How far each half is pushed out along each local axis")
     modifier_count: IntProperty(name="Count", update=_redraw, default=3, min=1, max=10000, soft_max=100,
-                                description="Arrays: how many copies, the first where the shapes are. Displace: "
-                                            "the noise's octaves (1 to 16)")
+                                description="How many copies an array makes (the first where the shapes are), or "
+                                            "Displace's noise octaves (1 to 16)")
     modifier_rate: FloatProperty(name="Rate", update=_redraw, default=1.0, soft_min=-10.0, soft_max=10.0,
                                  description="Twist and Bend: how far space turns per local unit, in radians; the "
                                              "field is divided by a factor that grows with it and the shapes' "
@@ -226,21 +220,21 @@ class SDF_PG_object(bpy.types.PropertyGroup):
 
 
 STEP_METHOD_ITEMS = [
-    ("SPHERE", "Sphere", "Hart's sphere tracing: each step is the distance bound. The reference, and the slowest "
-                         "where rays graze surfaces"),
+    ("SPHERE", "Sphere", "Sphere tracing: each step is the distance bound, the slowest where "
+                         "rays graze surfaces"),
     ("RELAXED", "Relaxed", "Over-relaxed steps of 1.6 times the bound, falling back to plain steps once one "
-                           "overshoots (Keinert et al. 2014)"),
+                           "overshoots"),
     ("ACCELERATED", "Accelerated", "Steps sized from the slope of the last two distances, as long as a plane "
-                                   "at that slope allows (Balint and Valasek 2018); the default"),
+                                   "at that slope allows (the default)"),
 ]
 
 
 NORMAL_METHOD_ITEMS = [
     ("FORWARD", "Forward", "One-sided differences along the axes: 4 samples, error of first order in the radius"),
     ("CENTRAL", "Central", "Symmetric differences along the axes: 6 samples, error of second order"),
-    ("TETRAHEDRON", "Tetrahedron", "Alternate corners of a cube (Balint and Valasek 2018): 4 samples, as cheap as "
-                                   "Forward and more even; the default"),
-    ("OCTAHEDRON", "Octahedron", "The paper's octahedron stencil: the same six samples as Central"),
+    ("TETRAHEDRON", "Tetrahedron", "Alternate corners of a cube: 4 samples, as cheap as Forward and more even "
+                                   "(the default)"),
+    ("OCTAHEDRON", "Octahedron", "An octahedron: the same six samples as Central"),
     ("CUBE", "Cube", "The corners of a cube: 8 samples, second order"),
     ("ICOSAHEDRON", "Icosahedron", "The corners of an icosahedron: 12 samples, fourth order (the most accurate "
                                    "on curved surfaces for its cost)"),
@@ -259,22 +253,20 @@ class SDF_PG_scene(bpy.types.PropertyGroup):
 
     culling: BoolProperty(
         name="Culling", update=_redraw, default=False,
-        description="Skip far groups of large unions (16 or more operands) by their bounding spheres. The image "
-                    "is unchanged; whether it is faster depends on the GPU: on a software renderer (llvmpipe) "
-                    "it was slower, so it is off by default")
+        description="Skip far groups of large unions (16 or more operands) by their bounding spheres, "
+                    "with the same image (faster on some GPUs, slower on others)")
     max_steps: IntProperty(name="Step Budget", update=_redraw, default=256, min=1, soft_max=2048,
-                           description="Most distance evaluations per ray. A ray that runs out while closing in "
-                                       "on a surface (within a few hit thresholds) ends there; others are misses")
+                           description="Most distance evaluations per ray; a ray that runs out close to a surface "
+                                       "ends there, others are misses")
     step_method: EnumProperty(
         name="Step Method", update=_redraw, items=STEP_METHOD_ITEMS, default=DEFAULT_STEP_METHOD,
-        description="How far each tracing step goes. Every method keeps the guarantee that a ray never passes "
-                    "the first surface; scenes with algebraic surfaces always use Sphere")
+        description="How far each tracing step goes; no method lets a ray pass the first surface "
+                    "(scenes with algebraic surfaces always use Sphere)")
     preview_step_method: EnumProperty(
         name="Preview Steps", update=_redraw, default="SAME",
         items=[("SAME", "Same", "The Step Method of the full-quality passes")] + STEP_METHOD_ITEMS,
-        description="Step method of the viewport's quick first pass after a change (its step budget is capped "
-                    "at 96); the later passes use Step Method. Same by default: on the demo scenes Accelerated "
-                    "left the fewest pixels out of steps in that pass at about the same time")
+        description="Step method of the viewport's quick first pass after a change, which takes "
+                    "at most 96 steps (later passes use Step Method)")
     hit_threshold: FloatProperty(name="Hit Threshold", update=_redraw, default=0.25, min=1e-4, soft_max=2.0, precision=3,
                                  description="A ray hits when the distance bound falls below this fraction of "
                                              "the pixel's footprint at that depth, so far surfaces cost no more "
@@ -290,9 +282,8 @@ class SDF_PG_scene(bpy.types.PropertyGroup):
                                       "makes them as samples accumulate")
     ambient_occlusion: BoolProperty(
         name="Ambient Occlusion", update=_redraw, default=False,
-        description="Darken the sky and ground light where nearby surfaces hide the sky: each shaded sample "
-                    "traces AO Samples rays over the hemisphere, up to AO Distance; the result refines as "
-                    "samples accumulate, in the viewport and in bakes. Off, the shader carries none of it")
+        description="Darken the World's light where nearby surfaces hide it, refining as "
+                    "samples accumulate")
     ao_distance: FloatProperty(
         name="AO Distance", update=_redraw, default=1.0, min=1e-3, soft_max=20.0, unit="LENGTH",
         description="How far ambient-occlusion rays look for surfaces (world units): nearer ones darken, "
@@ -303,13 +294,12 @@ class SDF_PG_scene(bpy.types.PropertyGroup):
                     "samples and cost proportionally more time")
     normal_method: EnumProperty(
         name="Normal Stencil", update=_redraw, items=NORMAL_METHOD_ITEMS, default=DEFAULT_NORMAL_METHOD,
-        description="Where the distance is sampled around a hit to estimate the surface normal (the paper's "
-                    "section 5; ./sdf bench normals measures each). More samples cost more time per shaded pixel")
+        description="Where the distance is sampled around a hit to estimate the surface normal; "
+                    "more samples cost more time per shaded pixel")
     normal_epsilon: FloatProperty(
         name="Normal Radius", update=_redraw, default=DEFAULT_NORMAL_EPSILON, min=1e-4, soft_max=1.0, precision=3,
-        description="Radius of the normal stencil as a fraction of the pixel's footprint at the hit. Smaller "
-                    "follows fine detail and sharp edges more closely, until float precision makes normals noisy; "
-                    "larger smooths them")
+        description="Radius of the normal stencil as a fraction of the pixel's footprint at the "
+                    "hit: smaller follows sharp edges more closely, larger smooths them")
     show_in_viewport: BoolProperty(name="Show in Viewport", default=True, update=_redraw,
                                    description="Draw the SDF scene in every 3D viewport, depth-composited "
                                                "with Blender's own geometry")
@@ -324,8 +314,7 @@ class SDF_PG_scene(bpy.types.PropertyGroup):
                                   description="Cells along the longest side of the SDF shapes' bounds for the live "
                                               "mesh proxy")
     tile_size: IntProperty(name="Tile Size", update=_redraw, default=512, min=16, soft_max=4096,
-                           description="Edge in pixels of the tiles a bake is drawn in; a draw traces up to 4 million "
-                                       "ray samples of a tile (16 samples of 512 x 512). Smaller tiles keep each "
+                           description="Edge in pixels of the tiles a render is drawn in; smaller tiles keep each "
                                        "GPU draw short")
 
 
