@@ -521,3 +521,51 @@ def test_add_operators_place_the_new_object_as_blenders_do(builder):
     assert obj.empty_display_size == pytest.approx(0.4)
     obj.sdf.primitive, obj.sdf.radius, obj.sdf.height = "CAPSULE", 0.2, 3.0
     assert obj.empty_display_size == pytest.approx(1.5)
+
+
+def test_engine_settings_live_in_render_properties_with_advanced_closed(ext_mod):
+    """Under the SDF engine every scene.sdf setting is in a Render
+    Properties panel, expert ones in closed Advanced sub-panels; under
+    another engine the same panels sit in Scene Properties under SDF
+    Rendering (the overlay still draws); the viewport's own switches are in
+    the 3D view's Overlays popover."""
+    ui = ext_mod("addon.blender.ui")
+    scene = bpy.context.scene
+    every = {p.identifier for p in scene.sdf.bl_rna.properties} - {"rna_type", "name"}
+    assert len(every) == 18
+    for engine, panels, other in (("SDF_RENDER", ui.RENDER_PANELS, ui.SCENE_PANELS),
+                                  ("BLENDER_WORKBENCH", ui.SCENE_PANELS, ui.RENDER_PANELS)):
+        ctx = types.SimpleNamespace(engine=engine, scene=scene)
+        assert all(p.poll(ctx) for p in panels) and not any(p.poll(ctx) for p in other), engine
+        drawn = {}
+        for p in panels:
+            stub = StubLayout()
+            me = types.SimpleNamespace(layout=stub, section=p.section, header_section=p.header_section)
+            p.draw(me, ctx)
+            p.draw_header(me, ctx)
+            for entry in stub.log:
+                if entry[0] == "prop":
+                    drawn.setdefault(entry[1], []).append(p)
+        missing = every - {"show_in_viewport"} - set(drawn)
+        assert missing == set(), (engine, missing)
+        assert all(p.bl_context == ("render" if engine == "SDF_RENDER" else "scene") for p in panels)
+    assert ui.SCENE_PT_sdf.poll(types.SimpleNamespace(engine="CYCLES"))
+    assert not ui.SCENE_PT_sdf.poll(types.SimpleNamespace(engine="SDF_RENDER"))
+    assert all(p.bl_parent_id == "SCENE_PT_sdf" for p in ui.SCENE_PANELS if "advanced" not in p.__name__)
+    # the expert settings are in the closed sub-panels, the everyday ones are not
+    advanced = {p.__name__: p for p in ui.RENDER_PANELS}["RENDER_PT_sdf_tracing_advanced"]
+    assert "DEFAULT_CLOSED" in advanced.bl_options and advanced.bl_parent_id == "RENDER_PT_sdf_tracing"
+    stub = StubLayout()
+    advanced.draw(types.SimpleNamespace(layout=stub, section=advanced.section),
+                  types.SimpleNamespace(engine="SDF_RENDER", scene=scene))
+    assert {e[1] for e in stub.log if e[0] == "prop"} == {"preview_step_method", "culling", "normal_method",
+                                                            "normal_epsilon", "tile_size"}
+    tracing = {p.__name__: p for p in ui.RENDER_PANELS}["RENDER_PT_sdf_tracing"]
+    assert "DEFAULT_CLOSED" not in getattr(tracing, "bl_options", set())
+    # registered, so Blender draws them where their bl_context and parent say
+    for p in (*ui.RENDER_PANELS, *ui.SCENE_PANELS, ui.VIEW3D_PT_sdf_overlay):
+        assert hasattr(bpy.types, p.__name__), p.__name__
+    assert ui.VIEW3D_PT_sdf_overlay.bl_parent_id == "VIEW3D_PT_overlay" and hasattr(bpy.types, "VIEW3D_PT_overlay")
+    stub = StubLayout()
+    ui.VIEW3D_PT_sdf_overlay.draw(types.SimpleNamespace(layout=stub), types.SimpleNamespace(scene=scene))
+    assert [e[1] for e in stub.log if e[0] == "prop"] == ["show_in_viewport", "viewport_samples"]

@@ -167,43 +167,132 @@ class OBJECT_PT_sdf(bpy.types.Panel):
         draw_object_settings(self.layout, context.object)
 
 
-class SCENE_PT_sdf(bpy.types.Panel):
-    bl_label = "SDF Rendering"
+def _draw_sampling(layout, s, context) -> None:
+    col = layout.column(align=True)
+    col.prop(s, "samples", text="Render")
+    col.prop(s, "viewport_samples", text="Viewport")
+
+
+def _draw_tracing(layout, s, context) -> None:
+    col = layout.column()
+    col.prop(s, "step_method")
+    col.prop(s, "max_steps")
+    col.prop(s, "hit_threshold")
+    col.prop(s, "max_distance")
+
+
+def _draw_tracing_advanced(layout, s, context) -> None:
+    col = layout.column()
+    col.prop(s, "preview_step_method")
+    col.prop(s, "culling")
+    col.prop(s, "normal_method")
+    col.prop(s, "normal_epsilon")
+    col.prop(s, "tile_size")
+
+
+def _draw_light(layout, s, context) -> None:
+    col = layout.column()
+    col.prop(s, "shadows")
+    col.prop(s, "ambient_occlusion")
+    sub = col.column()
+    sub.active = s.ambient_occlusion
+    sub.prop(s, "ao_distance")
+    sub.prop(s, "ao_samples")
+
+
+def _draw_proxy_header(layout, s, context) -> None:
+    layout.prop(s, "mesh_proxy", text="")
+
+
+def _draw_proxy(layout, s, context) -> None:
+    col = layout.column()
+    col.active = s.mesh_proxy
+    col.prop(s, "proxy_resolution")
+    if s.mesh_proxy and context.scene.name in proxy.problems:
+        col.label(text=proxy.problems[context.scene.name], icon="ERROR")
+
+
+def _draw_bake(layout, s, context) -> None:
+    layout.operator("sdf.bake", icon="RENDER_STILL")
+
+
+class _SettingsPanel:
+    """One section of scene.sdf. Each is registered twice: in Render
+    Properties while the SDF engine is active, and in Scene Properties under
+    SDF Rendering while another engine is (the viewport overlay draws under
+    any engine)."""
     bl_space_type = "PROPERTIES"
     bl_region_type = "WINDOW"
+    section = staticmethod(_draw_sampling)
+    header_section = None
+
+    @classmethod
+    def poll(cls, context):
+        return (context.engine == overlay.ENGINE_ID) == (cls.bl_context == "render")
+
+    def draw_header(self, context):
+        if self.header_section is not None:
+            self.header_section(self.layout, context.scene.sdf, context)
+
+    def draw(self, context):
+        self.layout.use_property_split = True
+        self.layout.use_property_decorate = False
+        self.section(self.layout, context.scene.sdf, context)
+
+
+class SCENE_PT_sdf(_SettingsPanel, bpy.types.Panel):
+    bl_label = "SDF Rendering"
     bl_context = "scene"
+
+    def draw(self, context):
+        self.layout.label(text="With the SDF render engine, these are in Render Properties", icon="INFO")
+
+
+def _section(name: str, label: str, context_name: str, draw, parent: str = "", closed: bool = False,
+             header=None) -> type:
+    attrs = dict(bl_label=label, bl_context=context_name, section=staticmethod(draw))
+    if header is not None:
+        attrs["header_section"] = staticmethod(header)
+    if parent:
+        attrs["bl_parent_id"] = parent
+    if closed:
+        attrs["bl_options"] = {"DEFAULT_CLOSED"}
+    return type(name, (_SettingsPanel, bpy.types.Panel), attrs)
+
+
+def _sections(prefix: str, context_name: str, parent: str = "") -> tuple[type, ...]:
+    """The settings panels of one properties tab, parents before children."""
+    tracing = f"{prefix}_tracing"
+    return (
+        _section(f"{prefix}_sampling", "Sampling", context_name, _draw_sampling, parent),
+        _section(tracing, "Tracing", context_name, _draw_tracing, parent),
+        _section(f"{prefix}_tracing_advanced", "Advanced", context_name, _draw_tracing_advanced, tracing,
+                 closed=True),
+        _section(f"{prefix}_light", "Shadows and Occlusion", context_name, _draw_light, parent),
+        _section(f"{prefix}_proxy", "Mesh Proxy", context_name, _draw_proxy, parent, closed=True,
+                 header=_draw_proxy_header),
+        _section(f"{prefix}_bake", "Bake", context_name, _draw_bake, parent, closed=True),
+    )
+
+
+RENDER_PANELS = _sections("RENDER_PT_sdf", "render")
+SCENE_PANELS = _sections("SCENE_PT_sdf", "scene", parent="SCENE_PT_sdf")
+
+
+class VIEW3D_PT_sdf_overlay(bpy.types.Panel):
+    """SDF drawing in the 3D view's Overlays popover."""
+    bl_label = "SDF"
+    bl_space_type = "VIEW_3D"
+    bl_region_type = "HEADER"
+    bl_parent_id = "VIEW3D_PT_overlay"
 
     def draw(self, context):
         s = context.scene.sdf
         col = self.layout.column()
-        col.use_property_split = True
-        col.prop(s, "step_method")
-        col.prop(s, "preview_step_method")
-        col.prop(s, "culling")
-        col.prop(s, "max_steps")
-        col.prop(s, "hit_threshold")
-        col.prop(s, "max_distance")
-        col.prop(s, "shadows")
-        col.prop(s, "ambient_occlusion")
-        sub = col.column()
-        sub.active = s.ambient_occlusion
-        sub.prop(s, "ao_distance")
-        sub.prop(s, "ao_samples")
-        col.prop(s, "normal_method")
-        col.prop(s, "normal_epsilon")
-        col.separator()
-        col.prop(s, "samples", text="Bake Samples")
-        col.prop(s, "tile_size")
-        col.separator()
         col.prop(s, "show_in_viewport")
-        col.prop(s, "viewport_samples")
-        col.prop(s, "mesh_proxy")
         sub = col.column()
-        sub.active = s.mesh_proxy
-        sub.prop(s, "proxy_resolution")
-        if s.mesh_proxy and context.scene.name in proxy.problems:
-            col.label(text=proxy.problems[context.scene.name], icon="ERROR")
-        col.operator("sdf.bake", icon="RENDER_STILL")
+        sub.active = s.show_in_viewport
+        sub.prop(s, "viewport_samples")
 
 
 def _window_state(context):
@@ -287,7 +376,8 @@ class VIEW3D_PT_sdf_tree(bpy.types.Panel):
                 col.label(text=p.message, icon="BLANK1")
 
 
-_classes = (VIEW3D_MT_sdf_add, OBJECT_PT_sdf, SCENE_PT_sdf, VIEW3D_PT_sdf_tree)
+_classes = (VIEW3D_MT_sdf_add, OBJECT_PT_sdf, *RENDER_PANELS, SCENE_PT_sdf, *SCENE_PANELS,
+            VIEW3D_PT_sdf_overlay, VIEW3D_PT_sdf_tree)
 
 
 def register() -> None:
