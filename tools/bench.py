@@ -16,6 +16,9 @@ import sys
 
 import numpy as np
 
+sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
+import bench_report  # noqa: E402
+
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 STANDALONE = os.path.join(ROOT, "addon", "blender", "standalone.py")
 sys.path.insert(0, os.path.dirname(STANDALONE))
@@ -134,8 +137,8 @@ def bench_viewport(script: str) -> int:
     preview = passes[0][1]
     first_full = passes[1][1]
     converged = sum(t for _, t in passes)
-    lines = [
-        f"GL renderer: {gpu.platform.renderer_get()}; {os.path.basename(script)} through its camera at "
+    lines = bench_report.header("Viewport", "./sdf bench viewport", gpu.platform.renderer_get()) + [
+        f"{os.path.basename(script)} through its camera at "
         f"{width}x{height}, a mesh composited in, after a value edit (shaders already compiled); "
         "per-pass times include a GPU sync.", "",
         "| measure | value |", "|---|---:|",
@@ -153,9 +156,7 @@ def bench_viewport(script: str) -> int:
     for n in (1000, 10000):
         lines += _redraw_at_scale(overlay, n)
     text = "\n".join(lines) + "\n"
-    os.makedirs(os.path.join(ROOT, "bench"), exist_ok=True)
-    with open(os.path.join(ROOT, "bench", "viewport.md"), "w", encoding="utf-8") as f:
-        f.write(text)
+    bench_report.write("viewport", text.rstrip("\n").split("\n"))
     print(text, end="")
     print(f"sdf bench: screenshot {shot}, table bench/viewport.md")
     return 0
@@ -311,15 +312,14 @@ def main(argv: list[str]) -> int:
         rows.append(json.loads(line[-1]))
     out_dir = os.path.join(ROOT, "bench")
     os.makedirs(out_dir, exist_ok=True)
-    table = [f"GL renderer: {rows[0]['renderer']}; {width}x{height}, 1 sample per pixel, median of {repeats} frames.", "",
+    table = bench_report.header("Demo scenes", "./sdf bench demo", rows[0]['renderer']) + [f"{width}x{height}, 1 sample per pixel, median of {repeats} frames.", "",
              "| scene | frame time (ms) | mean steps/pixel | p99 steps/pixel | pixels hit |",
              "|---|---:|---:|---:|---:|"]
     for r in rows:
         table.append(f"| {r['scene']} | {r['frame_ms']:.0f} | {r['mean_steps']:.1f} | {r['p99_steps']:.0f} | "
                      f"{100 * r['hit_fraction']:.0f} % |")
     text = "\n".join(table) + "\n"
-    with open(os.path.join(out_dir, "demo.md"), "w", encoding="utf-8") as f:
-        f.write(text)
+    bench_report.write("demo", text.rstrip("\n").split("\n"))
     print(text, end="")
     print(f"sdf bench: table written to {os.path.join(out_dir, 'demo.md')}")
     return 0

@@ -19,6 +19,9 @@ import time
 
 import numpy as np
 
+sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
+import bench_report  # noqa: E402
+
 ESTIMATORS = ("EXACT", "LIPSCHITZ", "TAYLOR", "QUADRATIC", "LINEAR")
 BUDGETS = (8, 16, 32, 64, 128, 256)
 VIEWS = ("near", "far", "axis_x")
@@ -66,7 +69,7 @@ def run(root: str, module: str) -> int:
         w.writerows(rows)
     summary = _summarise(rows)
     renderer = gpu.platform.renderer_get()
-    lines = [f"GL renderer: {renderer}. {len(surfaces)} surfaces x {len(VIEWS)} views ({', '.join(VIEWS)}), "
+    lines = bench_report.header("Algebraic estimators", "./sdf bench algebraic", renderer) + [f"{len(surfaces)} surfaces x {len(VIEWS)} views ({', '.join(VIEWS)}), "
              "65x49 pixels each, 1 sample, no shadows; errors against the float64 oracle.", "",
              "| estimator | step budget | mean steps | p99 steps | mean inner iterations | frame ms (sum) | "
              "depth p99 / R (worst case) | depth p99 / R (median case) | mismatch (mean) | tunnelled px | false hits |",
@@ -76,8 +79,7 @@ def run(root: str, module: str) -> int:
                      f"{s['mean_inner']:.1f} | {s['frame_ms']:.0f} | {s['depth_worst']:.2e} | {s['depth_median']:.2e} | "
                      f"{100 * s['mismatch']:.2f} % | {s['tunnelled']} | {s['false_hits']} |")
     text = "\n".join(lines) + "\n"
-    with open(os.path.join(out, "algebraic.md"), "w", encoding="utf-8") as f:
-        f.write(text)
+    bench_report.write("algebraic", text.rstrip("\n").split("\n"))
     print(text, end="")
     series_a, series_b = [], []
     for est in ESTIMATORS:

@@ -29,14 +29,14 @@ from __future__ import annotations
 import csv
 import importlib
 import os
-import platform
-import subprocess
 import sys
 import time
 import tracemalloc
 
 import numpy as np
 
+sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
+import bench_report  # noqa: E402
 sys.path.insert(0, os.path.join(os.path.dirname(os.path.dirname(os.path.abspath(__file__))), "tests"))
 from reference import distance_to_triangles  # noqa: E402  (the tests' float64 reference)
 
@@ -289,12 +289,9 @@ def run(root: str, module: str) -> int:
         w = csv.DictWriter(fh, fieldnames=keys)
         w.writeheader()
         w.writerows(rows)
-    commit = subprocess.run(["git", "-C", root, "rev-parse", "--short", "HEAD"], capture_output=True,
-                            text=True).stdout.strip()
-    md = ["# Convert to Mesh", "",
-          f"{time.strftime('%Y-%m-%d %H:%M')}, commit {commit}, {platform.machine()} with {os.cpu_count()} cores, "
-          f"GL renderer {gpu.platform.renderer_get()}. `./sdf bench mesh` (tools/bench_mesh.py). Errors in voxels "
-          "against the exact float64 surface; memory is Python's peak (tracemalloc).", "",
+    md = bench_report.header("Convert to Mesh", "./sdf bench mesh", gpu.platform.renderer_get()) + [
+          "tools/bench_mesh.py. Errors in voxels against the exact float64 surface; memory is Python's peak "
+          "(tracemalloc).", "",
           "| shape | mesher | N | triangles | s | triangles/s | peak MB | field evaluations / grid nodes | closed | "
           "mesh→surface p99 / max | surface→mesh p99 / max | edges p99 / max |",
           "|---|---|---:|---:|---:|---:|---:|---:|---|---|---|---|"]
@@ -317,7 +314,6 @@ def run(root: str, module: str) -> int:
                   f"{r['tri_per_s']:,.0f} | {'yes' if r['closed'] else 'NO'} | {r['warnings']} |")
     _plot(rows, os.path.join(root, "docs", "mesh_bench.png"))  # the README shows it
     md += ["", "![Errors and time against resolution](../docs/mesh_bench.png)"]
-    with open(os.path.join(out, "mesh.md"), "w") as fh:
-        fh.write("\n".join(md) + "\n")
+    bench_report.write("mesh", md)
     print("\n".join(md))
     return 0

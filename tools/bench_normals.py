@@ -26,6 +26,9 @@ import time
 
 import numpy as np
 
+sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
+import bench_report  # noqa: E402
+
 EPSILONS = (1e-3, 3e-3, 0.01, 0.02, 0.03, 0.1, 0.3, 1.0, 3.0)
 DEFAULT_EPSILON = 0.02
 WIDTH, HEIGHT = 256, 192
@@ -122,7 +125,7 @@ def _write(root: str, rows: list[dict], methods, renderer: str) -> None:
         w.writerows(rows)
     surfaces = list(dict.fromkeys(r["surface"] for r in rows))
     at = {(r["surface"], r["method"], r["epsilon"]): r for r in rows}
-    lines = [f"GL renderer: {renderer}; {WIDTH}x{HEIGHT}, one sample, shadows off; error at the baked hit points "
+    lines = bench_report.header("Normal stencils", "./sdf bench normals", renderer) + [f"{WIDTH}x{HEIGHT}, one sample, shadows off; error at the baked hit points "
              "against exact normals, silhouettes left out. `./sdf bench normals`.", "",
              f"At the default radius ({DEFAULT_EPSILON} of the pixel footprint): mean cosine distance "
              "(1 - cos), its ratio to CENTRAL's (the paper's Figure 5b), p99 angle, and frame time.", ""]
@@ -143,8 +146,7 @@ def _write(root: str, rows: list[dict], methods, renderer: str) -> None:
         best = [min((r for r in rows if r["surface"] == s and r["method"] == m), key=lambda r: r["cosine_distance"])
                 for s in surfaces]
         lines.append(f"| {m} | " + " | ".join(f"{r['epsilon']:g} ({r['cosine_distance']:.1e})" for r in best) + " |")
-    with open(os.path.join(out, "normals.md"), "w", encoding="utf-8") as f:
-        f.write("\n".join(lines) + "\n")
+    bench_report.write("normals", lines)
     print("\n".join(lines))
 
     import matplotlib

@@ -32,6 +32,9 @@ import subprocess
 import sys
 import time
 
+sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
+import bench_report  # noqa: E402
+
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 STANDALONE = os.path.join(ROOT, "addon", "blender", "standalone.py")
 # the demo scenes made of primitives (algebraic ones trace with SPHERE whatever the setting)
@@ -126,6 +129,7 @@ def worker_methods(script: str) -> dict:
     import bpy
     import gpu
     import numpy as np
+
 
     sys.path.insert(0, os.path.join(ROOT, "tests"))
     import reference as ref
@@ -352,7 +356,7 @@ def run() -> int:
     renderer = _renderer_name()
     print(f"sdf bench perf: GL renderer {renderer}", flush=True)
     rows: list[dict] = []
-    md = [f"GL renderer: {renderer}. Reproduce: `./sdf bench perf`.", ""]
+    md = bench_report.header("Speed against error", "./sdf bench perf", renderer)
 
     # anchor
     tmp = os.path.join(out_dir, ".anchor")
@@ -495,8 +499,7 @@ def run() -> int:
         w = csv.DictWriter(f, fieldnames=keys)
         w.writeheader()
         w.writerows(rows)
-    with open(os.path.join(out_dir, "perf.md"), "w", encoding="utf-8") as f:
-        f.write("\n".join(md) + "\n")
+    bench_report.write("perf", md)
     _plots(out_dir, method_rows, scale_rows, renderer)
     print("\n".join(md))
     print(f"sdf bench perf: wrote bench/perf.csv, bench/perf.md and bench/perf_*.png")
