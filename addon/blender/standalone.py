@@ -141,6 +141,8 @@ def main(argv: list[str]) -> int:
         return _tool("build").main(argv[1:])
     if argv[0] == "bench":
         return _tool("bench").main(argv[1:])
+    if argv[0] == "examples":
+        return _tool("examples").main(argv[1:])
     if argv[0] == "bench-perf-worker":
         return _tool("bench_perf").worker(argv[1:])
     if argv[0] == "bench-one":
