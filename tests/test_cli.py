@@ -157,7 +157,7 @@ def test_script_error_shows_traceback(scene_file, tmp_path):
 def test_unknown_command():
     res = sdf("frobnicate")
     assert res.returncode == 2
-    assert errors(res) == ["sdf: unknown command 'frobnicate' (bake, mesh, demo, build, test, bench or mutate)"]
+    assert errors(res) == ["sdf: unknown command 'frobnicate' (bake, mesh, demo, build, examples, test, bench or mutate)"]
 
 
 def test_unknown_benchmark():

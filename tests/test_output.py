@@ -289,3 +289,50 @@ def test_exr_depth_and_compression_as_asked(ext_mod, tmp_path, depth, codec):
     np.testing.assert_allclose(px[..., names.index("R")], channels["R"], atol=tol)
     with pytest.raises(image_io.OutputError, match="unknown EXR compression 'b44'"):
         image_io.write_image(path, channels, None, depth, "b44")
+
+
+@pytest.mark.parametrize("ortho", [False, True], ids=["perspective", "orthographic"])
+def test_exr_header_carries_the_camera_as_openexr_defines_it(builder, ext_mod, tmp_path, ortho):
+    """worldToCamera and worldToNDC (OpenEXR's standard attributes, row
+    vectors) agree with Blender's own world_to_camera_view on points across
+    the view, through a shifted, off-axis camera with non-square pixels, and
+    put a small ball's centre on the centre of the ball the bake drew; the
+    header also carries Blender's stamp fields."""
+    from bpy_extras.object_utils import world_to_camera_view
+    import mathutils
+    ball_at = (1.1, 0.6, -0.4)
+    builder.empty("Dot", "PRIMITIVE", location=ball_at, primitive="SPHERE", radius=0.2)
+    cam = builder.camera((0.7, -7.5, 1.2), (math.radians(84), 0.0, math.radians(4)), width=160, height=100,
+                         **({"type": "ORTHO", "ortho_scale": 6.0} if ortho else {"lens": 40.0}))
+    cam.data.shift_x, cam.data.shift_y = 0.06, -0.03
+    builder.scene.render.pixel_aspect_x = 1.25
+    builder.update()
+    path = str(tmp_path / "cam.exr")
+    ext_mod("addon.blender.bake").bake(builder.scene, path, samples=1)
+    spec = oiio.ImageInput.open(path).spec()
+    to_cam = np.array(spec.getattribute("worldToCamera"), dtype=np.float64).reshape(4, 4)
+    to_ndc = np.array(spec.getattribute("worldToNDC"), dtype=np.float64).reshape(4, 4)
+    assert spec.getattribute("Camera") == cam.name and spec.getattribute("Scene") == builder.scene.name
+    assert spec.getattribute("Frame") == f"{builder.scene.frame_current:03d}" and "SDF" in spec.getattribute("Software")
+    rng = np.random.default_rng(3)
+    points = rng.uniform(-3.0, 3.0, (40, 3)) + np.array([0.0, 0.0, 0.5])
+    for p in points:
+        ref_v = world_to_camera_view(builder.scene, cam, mathutils.Vector(p))  # x, y from the bottom left; z depth
+        cam_p = np.append(p, 1.0) @ to_cam
+        ndc = np.append(p, 1.0) @ to_ndc
+        ndc = ndc[:2] / ndc[3]
+        np.testing.assert_allclose(cam_p[2], ref_v.z, rtol=1e-5, atol=1e-5)  # in front: positive planar depth
+        np.testing.assert_allclose(ndc, [ref_v.x, 1.0 - ref_v.y], atol=2e-5)
+    np.testing.assert_allclose(np.append(np.array(cam.matrix_world.translation), 1.0) @ to_cam, [0, 0, 0, 1],
+                               atol=1e-5)
+    # +x right and +y up in camera space: the camera's own axes
+    right, up = np.array(cam.matrix_world.to_3x3().col[0]), np.array(cam.matrix_world.to_3x3().col[1])
+    np.testing.assert_allclose(np.append(right, 0.0) @ to_cam, [1, 0, 0, 0], atol=1e-5)
+    np.testing.assert_allclose(np.append(up, 0.0) @ to_cam, [0, 1, 0, 0], atol=1e-5)
+    # the pixels: the drawn ball's centroid where worldToNDC puts its centre
+    depth = np.array(oiio.ImageBuf(path).get_pixels(oiio.FLOAT))[..., spec.channelnames.index("Z")]
+    rows, cols = np.nonzero(depth < 1e9)
+    assert 40 < rows.size < 400  # 83 pixels perspective, 120 orthographic when written
+    centre = np.append(np.array(ball_at), 1.0) @ to_ndc
+    centre = centre[:2] / centre[3] * [spec.width, spec.height]
+    np.testing.assert_allclose([cols.mean() + 0.5, rows.mean() + 0.5], centre, atol=0.2)  # 0.075 px measured

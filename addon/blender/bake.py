@@ -13,6 +13,7 @@ import numpy as np
 from ..core.bounds import beyond_reach
 from ..core.codegen import generate_chosen
 from ..core.frame import MAX_LAMPS, pack_frame
+from ..core.image_meta import camera_matrices
 from ..core.ir import Problem
 from ..core.rebase import content_centre, focus_point
 from ..gpu.renderer import RenderResult, ShaderError, get_renderer
@@ -105,7 +106,16 @@ def render_scene(
         raise BakeError(str(exc).splitlines()[0]) from exc
     if result.ids is not None:
         result.object_index = pass_indices(program.id_names)[result.ids]
+    result.metadata = {**camera_matrices(view.cam_to_world, view.projection),
+                       **stamp(scene, dg)}
     return result, tree.problems + light_problems(lighting) + _render_problems(scene, tree, result, dg)
+
+
+def stamp(scene, dg) -> dict[str, str]:
+    """The header fields Blender's own EXRs carry (its render stamp): camera,
+    scene, view layer, frame and software."""
+    return {"Camera": scene.camera.name, "Scene": scene.name, "ViewLayer": dg.view_layer.name,
+            "Frame": f"{scene.frame_current:03d}", "Software": f"SDF Render (Blender {bpy.app.version_string})"}
 
 
 def pass_indices(id_names) -> np.ndarray:
@@ -185,7 +195,8 @@ def bake(
     channels = exr_channels(result)
     try:
         for path in paths:
-            write_image(path, channels, read_scene.display_transform(scene), exr_depth, exr_codec)
+            write_image(path, channels, read_scene.display_transform(scene), exr_depth, exr_codec,
+                        metadata={**result.metadata, "RenderTime": f"{seconds:.2f} s"})
     except OutputError as exc:
         raise BakeError(str(exc)) from exc
     h, w = result.depth.shape

@@ -8,7 +8,7 @@ from __future__ import annotations
 
 import dataclasses
 import hashlib
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from typing import Callable, Optional
 
 import bpy  # noqa: F401  (makes the gpu module importable under the bpy wheel)
@@ -65,6 +65,7 @@ class RenderResult:
     albedo: Optional[np.ndarray] = None  # the pixel centre's albedo, (H, W, 3), zero on a miss (bakes)
     ids: Optional[np.ndarray] = None  # the pixel centre's pick id, (H, W) int32, 0 on a miss (Program.id_names)
     object_index: Optional[np.ndarray] = None  # Cycles' Object Index pass: the hit object's pass_index (bakes)
+    metadata: dict = field(default_factory=dict)  # header attributes for image files (camera matrices, stamps)
 
     def mean_steps(self) -> float:
         """Field evaluations per pixel of the pixel-centre rays, block rays included."""

@@ -196,6 +196,7 @@ def write_image(
     display: Optional[DisplayTransform] = None,
     exr_depth: str = "float",
     exr_codec: str = "zip",
+    metadata: Optional[dict] = None,
 ) -> None:
     """Write an image, rows top to bottom.
 
@@ -203,7 +204,8 @@ def write_image(
     them as 32-bit float, or with ``exr_depth`` "half" as 16-bit float but for
     depth (FULL_FLOAT_CHANNELS), compressed by ``exr_codec`` (EXR_CODECS);
     PNG takes R, G, B, A (scene-linear, premultiplied) through ``display`` to
-    8-bit.
+    8-bit. ``metadata`` goes into an EXR's header: strings as they are,
+    4x4 arrays as matrices (Imath's row-vector layout, as given).
     """
     if exr_depth not in EXR_DEPTHS:
         raise OutputError(f"unknown EXR depth {exr_depth!r} (use {' or '.join(EXR_DEPTHS)})")
@@ -232,6 +234,11 @@ def write_image(
             spec.alpha_channel = names.index("A")
         if "Z" in names:
             spec.z_channel = names.index("Z")
+        for key, value in (metadata or {}).items():
+            if isinstance(value, str):
+                spec.attribute(key, value)
+            else:
+                spec.attribute(key, oiio.TypeMatrix, tuple(float(v) for v in np.asarray(value).reshape(16)))
     else:
         rgba = np.stack([channels[n] for n in ("R", "G", "B", "A")], axis=-1)
         data = _display_pixels(rgba, display)
