@@ -7,6 +7,7 @@ import os
 import shutil
 import stat
 import subprocess
+import sys
 
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 _LAUNCHER_LINES = open(os.path.join(ROOT, "sdf")).read().splitlines()
@@ -100,3 +101,35 @@ def test_all_versions_runs_the_suite_once_per_tested_blender(tmp_path):
     assert [l.split(":")[0] for l in ran] == [f"suite with bpy {v}" for v in versions], res.stdout + res.stderr
     assert all(l.endswith("-k x") for l in ran)  # the arguments reach pytest each time
     assert res.returncode == 1 and f"the suite failed against bpy {versions[-1]}" in res.stderr
+
+
+QUIET_NUMPY = """
+import ctypes, importlib, sys
+sys.path.insert(0, sys.argv[1] + "/addon/blender")
+import standalone
+standalone.enable_from_source()
+cli = importlib.import_module(standalone.MODULE + ".addon.blender.cli")
+import numpy as np
+np.dot(np.ones((300, 300)), np.ones((300, 300)))  # OpenBLAS's threads started
+cli.main(["--help"])  # the entry of blender -c sdf
+libs = sorted({l.split()[-1] for l in open("/proc/self/maps") if "openblas" in l.lower() and "/" in l})
+lib = ctypes.CDLL(libs[0])
+get = next(getattr(lib, n) for n in ("openblas_get_num_threads", "openblas_get_num_threads64_") if hasattr(lib, n))
+print("threads", get(), "hugepage", np.core.multiarray._set_madvise_hugepage(False))
+"""
+
+
+def test_the_cli_command_quiets_numpy_as_the_launcher_does():
+    """blender -c sdf runs in a Blender that started without the launcher's
+    environment: its entry puts numpy's OpenBLAS on one thread and turns off
+    huge-page advice itself, unless the user set either variable."""
+    base = {k: v for k, v in os.environ.items() if k not in ("OPENBLAS_NUM_THREADS", "NUMPY_MADVISE_HUGEPAGE")}
+    runs = {}
+    for label, extra in (("unset", {}), ("user's", {"OPENBLAS_NUM_THREADS": "2", "NUMPY_MADVISE_HUGEPAGE": "1"})):
+        res = subprocess.run([sys.executable, "-c", QUIET_NUMPY, ROOT], env={**base, **extra}, capture_output=True,
+                             text=True, timeout=120)
+        assert res.returncode == 0, res.stderr[-2000:]
+        runs[label] = [l for l in res.stdout.splitlines() if l.startswith("threads")][-1]
+    assert os.cpu_count() >= 2  # else OpenBLAS starts on one thread and the first case proves nothing
+    assert runs["unset"] == "threads 1 hugepage False"
+    assert runs["user's"] == "threads 2 hugepage True"

@@ -272,9 +272,48 @@ def run_frames(scene, args: argparse.Namespace) -> int:
     return 3 if written or skipped else 2
 
 
+# OpenBLAS's thread count setters, by the symbol suffixes numpy's wheels use
+_BLAS_SETTERS = ("openblas_set_num_threads", "openblas_set_num_threads64_", "scipy_openblas_set_num_threads64_",
+                 "scipy_openblas_set_num_threads")
+
+
+def quiet_numpy() -> list[str]:
+    """Do at run time what ``./sdf`` does by environment before Blender
+    starts, so a farm worker running ``blender -c sdf`` needs no variables
+    set by hand: numpy's OpenBLAS on one thread (its idle threads spin
+    beside the renderer) and no huge-page advice for numpy's arrays (the
+    kernel's failed compaction). A variable the user set is left alone.
+    Returns what it changed."""
+    import ctypes
+
+    import numpy as np
+
+    done = []
+    if "NUMPY_MADVISE_HUGEPAGE" not in os.environ:
+        core = getattr(np, "_core", None) or np.core
+        setter = getattr(core.multiarray, "_set_madvise_hugepage", None)
+        if setter is not None:
+            setter(False)
+            done.append("hugepage")
+    if "OPENBLAS_NUM_THREADS" not in os.environ and sys.platform.startswith("linux"):
+        try:
+            with open("/proc/self/maps", encoding="utf-8") as maps:
+                libs = sorted({line.split()[-1] for line in maps if "openblas" in line.lower() and "/" in line})
+        except OSError:
+            libs = []
+        for path in libs:
+            lib = ctypes.CDLL(path)
+            name = next((n for n in _BLAS_SETTERS if hasattr(lib, n)), None)
+            if name is not None:
+                getattr(lib, name)(ctypes.c_int(1))
+                done.append(f"blas:{os.path.basename(path)}")
+    return done
+
+
 def main(argv: Sequence[str]) -> int:
     """Entry of ``blender -c sdf ...``."""
     argv = list(argv)
+    quiet_numpy()
     if not argv or argv[0] in ("-h", "--help", "help"):
         print(f"usage: {USAGE}")
         return 0 if argv else 2
