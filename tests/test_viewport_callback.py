@@ -7,6 +7,7 @@ override for real regions of the startup file's screens."""
 from __future__ import annotations
 
 import math
+import types
 import time
 
 import bpy
@@ -63,9 +64,11 @@ class Target:
         return np.array(buf.to_list(), dtype=np.float64).reshape(h, w, 4)[::-1]
 
 
-def draw(overlay, scene, screen_name, target, redraws=1, callback=None):
+def draw(overlay, scene, screen_name, target, redraws=1, callback=None, wait_compiles=True):
     """Call the registered draw callback (or ``callback(context)``) for a
-    region, as Blender would: with the window showing ``scene``."""
+    region, as Blender would: with the window showing ``scene``. A draw that
+    announces a compile in the header is followed, as in Blender, by the
+    timer's redraw after the notice (``wait_compiles``)."""
     screen, area, region, _ = _region(screen_name)
     window = bpy.context.window_manager.windows[0]
     shown = window.scene
@@ -73,9 +76,14 @@ def draw(overlay, scene, screen_name, target, redraws=1, callback=None):
     try:
         with bpy.context.temp_override(window=window, screen=screen, area=area, region=region):
             for _ in range(redraws):
-                with target.fb.bind():
-                    target.fb.clear(color=(0.0, 0.0, 0.0, 0.0), depth=1.0)  # Blender redraws the region
-                    overlay._draw_callback() if callback is None else callback(bpy.context)
+                while True:
+                    with target.fb.bind():
+                        target.fb.clear(color=(0.0, 0.0, 0.0, 0.0), depth=1.0)  # Blender redraws the region
+                        overlay._draw_callback() if callback is None else callback(bpy.context)
+                    state = overlay.states().get(region.as_pointer())
+                    if not (wait_compiles and state is not None and state.compiling):
+                        break
+                    time.sleep(overlay.COMPILE_NOTICE_SECONDS)
     finally:
         window.scene = shown
     return overlay.states().get(region.as_pointer())
@@ -230,3 +238,55 @@ def test_small_budget_spreads_a_pass_over_redraws(builder, overlay, ext):
         assert 1 < redraws <= tiles, (redraws, tiles)
     finally:
         prefs.redraw_budget_ms = old
+
+
+def test_a_new_shader_is_announced_in_the_header_before_it_compiles(builder, overlay, ext_mod, monkeypatch):
+    """The draw that needs a new shader compiles nothing: it asks for a
+    header redraw, which shows "Compiling SDF shader", and the timer's
+    redraw after the notice compiles and draws; a value edit compiles
+    nothing and announces nothing."""
+    _ball_scene(builder)
+    for name in ("generate", "generate_chosen"):  # programs no other test of this worker compiled
+        real = getattr(overlay, name)
+
+        def salted(*args, _real=real, **kwargs):
+            p = _real(*args, **kwargs)
+            p.fragment_source += "\n// announced\n"
+            p.key = "announced-" + p.key
+            return p
+        monkeypatch.setattr(overlay, name, salted)
+    renderer = ext_mod("addon.gpu.renderer").get_renderer()
+    ui = ext_mod("addon.blender.ui")
+    target = Target(_region("Scripting")[2].width, _region("Scripting")[2].height)
+    screen, area, region, _ = _region("Scripting")
+
+    def header() -> list:
+        stub = types.SimpleNamespace(layout=_Labels())
+        with bpy.context.temp_override(screen=screen, area=area):
+            ui._header_status(stub, bpy.context)
+        return stub.layout.labels
+
+    state = draw(overlay, builder.scene, "Scripting", target, wait_compiles=False)
+    preview = next(p.preview for p in overlay._prepared.values() if p.preview is not None)
+    assert state.compiling == preview.key and not renderer.is_compiled(preview) and state.passes_drawn == 0
+    assert header() == ["Compiling SDF shader…"]
+    state = draw(overlay, builder.scene, "Scripting", target, wait_compiles=False)  # within the notice: waits
+    assert state.compiling and not renderer.is_compiled(preview)
+    time.sleep(overlay.COMPILE_NOTICE_SECONDS)
+    state = draw(overlay, builder.scene, "Scripting", target, wait_compiles=False)
+    assert not state.compiling and renderer.is_compiled(preview) and state.passes_drawn == 1
+    assert header() == []
+    state = _until_converged(overlay, builder.scene, "Scripting", target)
+    compiles = renderer.compile_count
+    builder.objects[-1].sdf.radius = 1.2
+    builder.update()
+    state = draw(overlay, builder.scene, "Scripting", target, wait_compiles=False)
+    assert not state.compiling and renderer.compile_count == compiles and state.passes_drawn > 0
+
+
+class _Labels:
+    def __init__(self):
+        self.labels = []
+
+    def label(self, text="", icon="NONE"):
+        self.labels.append(text)

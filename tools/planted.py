@@ -319,6 +319,9 @@ MUTATIONS = [
     # the launcher's environment (README "Speed")
     M("launcher-blas-threads-default", "sdf", 'export OPENBLAS_NUM_THREADS="${OPENBLAS_NUM_THREADS:-1}"',
       'export OPENBLAS_NUM_THREADS="${OPENBLAS_NUM_THREADS:-}"', ("test_launcher.py",)),
+    M("viewport-compiles-unannounced", "addon/blender/overlay.py",
+      "        if program is not None and announce_compiles and not renderer.is_compiled(program):",
+      "        if False:", ("test_viewport_callback.py",)),
     M("cli-leaves-numpy-noisy", "addon/blender/cli.py", "    argv = list(argv)\n    quiet_numpy()\n",
       "    argv = list(argv)\n", ("test_launcher.py",)),
     M("launcher-huge-pages-forced", "sdf", 'export NUMPY_MADVISE_HUGEPAGE="${NUMPY_MADVISE_HUGEPAGE:-0}"',

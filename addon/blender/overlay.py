@@ -39,6 +39,9 @@ STALE_SECONDS = 2.0
 TIMER_INTERVAL = 0.02
 # How often a still viewport looks for edits of the user-GLSL Texts it draws.
 TEXT_POLL_INTERVAL = 0.25
+# A compile waits this long after the header first says so, so the header is
+# drawn before the compile blocks Blender.
+COMPILE_NOTICE_SECONDS = 0.05
 
 
 @dataclass
@@ -51,6 +54,8 @@ class ViewState:
     problems: list = field(default_factory=list)
     last_draw: float = 0.0
     passes_drawn: int = 0
+    compiling: str = ""  # the key of the program whose compile the header announces, while it waits
+    compiling_since: float = 0.0
 
     @property
     def work_remaining(self) -> bool:
@@ -300,8 +305,37 @@ def state_for(key: int) -> ViewState:
 
 
 
+def compiling() -> bool:
+    """Whether some viewport waits to compile a shader (the header says so)."""
+    return any(s.compiling for s in _states.values())
+
+
+def _announce_compile(state: ViewState, key: str) -> bool:
+    """True while a new shader's compile should wait: the first draw that
+    needs it announces it (the header redraws with "Compiling"), and the
+    draw after COMPILE_NOTICE_SECONDS compiles."""
+    now = time.monotonic()
+    if state.compiling != key:
+        state.compiling, state.compiling_since = key, now
+        _redraw_headers()
+        bpy.app.timers.register(tag_redraw, first_interval=COMPILE_NOTICE_SECONDS)
+        return True
+    return now - state.compiling_since < COMPILE_NOTICE_SECONDS
+
+
+def _redraw_headers() -> None:
+    wm = bpy.context.window_manager
+    for window in (wm.windows if wm else ()):
+        for area in window.screen.areas:
+            if area.type == "VIEW_3D":
+                for region in area.regions:
+                    if region.type in ("HEADER", "TOOL_HEADER", "UI"):
+                        region.tag_redraw()
+
+
 def draw_view(scene: bpy.types.Scene, view_matrix, projection_matrix, width: int, height: int,
-              state: ViewState, srgb_target: bool = False, budget: Optional[float] = None) -> ViewState:
+              state: ViewState, srgb_target: bool = False, budget: Optional[float] = None,
+              announce_compiles: bool = False) -> ViewState:
     """Advance this viewport's progressive render by at most one pass and
     composite the result over the bound framebuffer with depth testing.
 
@@ -311,6 +345,8 @@ def draw_view(scene: bpy.types.Scene, view_matrix, projection_matrix, width: int
     viewport's overlay buffer does; plain 8-bit targets get encoded color.
     ``budget``: seconds of full-quality tracing this call may spend (default:
     the preference); a longer pass continues on the next call.
+    ``announce_compiles``: a pass that needs a new shader first waits one
+    short redraw while the 3D view's header says it compiles (real regions).
     Errors end up in ``state.error``; nothing is drawn then.
     """
     state.last_draw = time.monotonic()
@@ -342,7 +378,14 @@ def draw_view(scene: bpy.types.Scene, view_matrix, projection_matrix, width: int
     try:
         state.target.ensure(size, psize)
         p = state.schedule.next_pass()
+        program = None if p is None else (preview if p.kind == PREVIEW else full)
+        if program is not None and announce_compiles and not renderer.is_compiled(program):
+            if _announce_compile(state, program.key):
+                p = None  # this draw shows what there is; the compile comes next
         if p is not None:
+            if state.compiling:
+                state.compiling = ""
+                _redraw_headers()
             if p.kind == PREVIEW:
                 ptrace = dataclasses.replace(trace, max_steps=min(trace.max_steps, PREVIEW_MAX_STEPS))
                 seconds = state.target.run(renderer, p, preview, View(c2w, pm, *psize, focus), ptrace, light)
@@ -367,7 +410,7 @@ def draw_guarded(scene, rv3d, region, state: ViewState, srgb_target: bool) -> No
     error is reported once and kept in the state, never raised per frame."""
     try:
         draw_view(scene, rv3d.view_matrix, rv3d.window_matrix, region.width, region.height, state,
-                  srgb_target=srgb_target)
+                  srgb_target=srgb_target, announce_compiles=True)
     except Exception as exc:  # never a traceback per frame: report once, keep the viewport alive
         if not state.error:
             traceback.print_exc()

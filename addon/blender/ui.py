@@ -305,6 +305,13 @@ def _window_state(context):
     return None
 
 
+def _header_status(self, context) -> None:
+    """The 3D view header says when this view waits on a shader compile."""
+    state = _window_state(context)
+    if state is not None and state.compiling:
+        self.layout.label(text="Compiling SDF shader…", icon="TIME")
+
+
 class VIEW3D_PT_sdf_tree(bpy.types.Panel):
     bl_label = "SDF Scene"
     bl_space_type = "VIEW_3D"
@@ -384,9 +391,11 @@ def register() -> None:
     for c in _classes:
         bpy.utils.register_class(c)
     bpy.types.VIEW3D_MT_add.append(_add_menu)
+    bpy.types.VIEW3D_HT_header.append(_header_status)
 
 
 def unregister() -> None:
+    bpy.types.VIEW3D_HT_header.remove(_header_status)
     bpy.types.VIEW3D_MT_add.remove(_add_menu)
     for c in reversed(_classes):
         bpy.utils.unregister_class(c)

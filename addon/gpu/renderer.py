@@ -159,6 +159,10 @@ class Renderer:
         self.compile_count = 0  # every compile attempt, failed ones included
 
     # -- shaders ---------------------------------------------------------
+    def is_compiled(self, program: Program) -> bool:
+        """Whether drawing the program needs no compile (compiled, or known to fail)."""
+        return program.key in self._shaders or program.key in self._failed
+
     def shader(self, program: Program) -> gpu.types.GPUShader:
         """The compiled shader for a program, compiling only on a new key."""
         sh = self._shaders.get(program.key)
