@@ -1,8 +1,10 @@
 # SPDX-License-Identifier: GPL-3.0-or-later
-"""The Flamenco job type (farm/flamenco/sdf_bake.js), compiled under Node.js
-with stand-ins for Flamenco's globals (tests/flamenco_harness.js): the
-tasks cover the frame range exactly once, and every command line is a bake
-the extension's CLI accepts."""
+"""The Flamenco job type (farm/flamenco/sdf_bake.js), compiled with
+stand-ins for Flamenco's globals (tests/flamenco_standins.js) under two
+JavaScript engines: goja, the one Flamenco Manager embeds
+(tests/flamenco_goja, a Go program), and Node.js
+(tests/flamenco_harness.js). The tasks cover the frame range exactly once,
+and every command line is a bake the extension's CLI accepts."""
 from __future__ import annotations
 
 import json
@@ -14,20 +16,42 @@ import pytest
 
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 JOB_TYPE = os.path.join(ROOT, "farm", "flamenco", "sdf_bake.js")
+STANDINS = os.path.join(ROOT, "tests", "flamenco_standins.js")
 NODE = shutil.which("node") or shutil.which("nodejs")
+GO = shutil.which("go")
+ENGINES = ("goja", "node")
 
 
-def compile_job(**settings) -> dict:
-    assert NODE, "Node.js runs the Flamenco job type's tests: install it (apt-get install nodejs)"
-    base = {"frames": "1-250", "chunk_size": 10, "render_output_root": "/farm/renders/shot010",
-            "file_name": "shot010_####.exr", "samples": 0, "scene": "Scene", "blendfile": "/farm/shot010.blend"}
-    res = subprocess.run([NODE, os.path.join(ROOT, "tests", "flamenco_harness.js"), JOB_TYPE,
-                          json.dumps({**base, **settings})], capture_output=True, text=True, timeout=60)
-    assert res.returncode == 0, res.stderr
-    return json.loads(res.stdout)
+@pytest.fixture(scope="session")
+def goja_harness(tmp_path_factory):
+    """The goja harness, built once a session (Go fetches goja from the module proxy the first time)."""
+    assert GO, "Go builds the goja harness of the Flamenco tests: install it (apt-get install golang)"
+    exe = str(tmp_path_factory.mktemp("goja") / "flamenco_goja")
+    res = subprocess.run([GO, "build", "-buildvcs=false", "-o", exe, "."], cwd=os.path.join(ROOT, "tests", "flamenco_goja"),
+                         capture_output=True, text=True, timeout=600)
+    assert res.returncode == 0, res.stderr[-3000:]
+    return exe
 
 
-def test_a_ten_thousand_frame_job_becomes_a_thousand_tasks_that_cover_it_once(ext_mod):
+@pytest.fixture(params=ENGINES)
+def compile_job(request):
+    """compile_job(**settings): the job the job type compiles, as JSON, under each engine."""
+    if request.param == "goja":
+        command = [request.getfixturevalue("goja_harness"), STANDINS, JOB_TYPE]
+    else:
+        assert NODE, "Node.js runs the Flamenco job type's tests: install it (apt-get install nodejs)"
+        command = [NODE, os.path.join(ROOT, "tests", "flamenco_harness.js"), JOB_TYPE]
+
+    def run(**settings) -> dict:
+        base = {"frames": "1-250", "chunk_size": 10, "render_output_root": "/farm/renders/shot010",
+                "file_name": "shot010_####.exr", "samples": 0, "scene": "Scene", "blendfile": "/farm/shot010.blend"}
+        res = subprocess.run([*command, json.dumps({**base, **settings})], capture_output=True, text=True, timeout=60)
+        assert res.returncode == 0, res.stderr
+        return json.loads(res.stdout)
+    return run
+
+
+def test_a_ten_thousand_frame_job_becomes_a_thousand_tasks_that_cover_it_once(ext_mod, compile_job):
     frames = ext_mod("addon.core.frames")
     cli = ext_mod("addon.blender.cli")
     job = compile_job(frames="1-10000", chunk_size=10, samples=16)
@@ -52,7 +76,7 @@ def test_a_ten_thousand_frame_job_becomes_a_thousand_tasks_that_cover_it_once(ex
     assert covered == list(range(1, 10001))
 
 
-def test_irregular_ranges_chunk_as_flamenco_does_and_the_bake_reads_every_chunk(ext_mod):
+def test_irregular_ranges_chunk_as_flamenco_does_and_the_bake_reads_every_chunk(ext_mod, compile_job):
     frames = ext_mod("addon.core.frames")
     job = compile_job(frames="1-10,20-25,40", chunk_size=4)
     chunks = [t["commands"][0]["params"]["args"][6] for t in job["tasks"]]
@@ -68,6 +92,17 @@ def test_irregular_ranges_chunk_as_flamenco_does_and_the_bake_reads_every_chunk(
     (dict(chunk_size=-3), "chunk_size must be at least 1"),
     (dict(chunk_size=0), "chunk_size must be at least 1"),
 ])
-def test_bad_settings_are_refused_with_a_reason(settings, message):
+def test_bad_settings_are_refused_with_a_reason(settings, message, compile_job):
     job = compile_job(**settings)
     assert job["tasks"] == [] and message in job["error"]
+
+
+def test_both_engines_compile_the_same_job(goja_harness):
+    """goja and Node.js give the same tasks, byte for byte, on a job with an
+    irregular range, a scene and samples."""
+    settings = json.dumps({"frames": "1-10,20-25,40,3", "chunk_size": 3, "render_output_root": "/farm/out/",
+                           "file_name": "a/b_##.png", "samples": 4, "scene": "Shot 1", "blendfile": "/farm/x.blend"})
+    outs = [subprocess.run(cmd + [settings], capture_output=True, text=True, timeout=60).stdout
+            for cmd in ([goja_harness, STANDINS, JOB_TYPE], [NODE, os.path.join(ROOT, "tests", "flamenco_harness.js"),
+                                                             JOB_TYPE])]
+    assert json.loads(outs[0])["tasks"] and outs[0] == outs[1]
