@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import math
 import os
+import types
 
 import bpy
 import numpy as np
@@ -202,3 +203,63 @@ def test_algebraic_solid_as_a_csg_operand(builder, ext_mod):
     # measured: mismatch 0, depth p99 5.8e-5 of the scene size, normal p99 0.054 degrees
     assert m["compared"] > 1000 and m["mismatch"] <= 5e-4
     assert m["depth_p99"] <= 1.8e-4 and m["normal_p99"] <= 0.2
+
+
+class _ModalBake:
+    """Stands in for an SDF_OT_bake instance (Blender makes those only for a
+    running operator): the operator's own methods, its properties as
+    attributes, and its reports collected."""
+
+    def __init__(self, op_class, filepath):
+        self.filepath, self.samples, self.reports = filepath, 1, []
+        for name in ("execute", "modal", "_advance", "_end_modal"):
+            setattr(self, name, getattr(op_class, name).__get__(self))
+
+    def report(self, kind, text):
+        self.reports.append((set(kind), text))
+
+
+def test_the_bake_operator_is_modal_in_a_window_a_tile_a_timer_event_and_esc_writes_nothing(
+        builder, ext_mod, tmp_path, monkeypatch):
+    """In an interactive Blender the operator bakes a tile per timer event
+    and passes every other event through, so Blender keeps drawing, with the
+    progress bar and the status text; Esc closes the bake with nothing
+    written; run to its end it writes what a blocking bake writes."""
+    operators = ext_mod("addon.blender.operators")
+    builder.empty("Ball", "PRIMITIVE", primitive="SPHERE")
+    builder.camera((0, -6, 0), (math.radians(90), 0, 0), width=80, height=60)
+    builder.scene.sdf.tile_size = 32  # 3 x 2 tiles
+    monkeypatch.setattr(operators, "modal_bake", lambda context: True)
+    wm = bpy.context.window_manager
+    status, handlers = [], []
+    # Blender's own progress bar and timers; the modal handler (Blender takes only real operators) recorded
+    fake_wm = types.SimpleNamespace(**{n: getattr(wm, n) for n in ("progress_begin", "progress_update", "progress_end",
+                                                                   "event_timer_add", "event_timer_remove")},
+                                    modal_handler_add=handlers.append)
+    ctx = types.SimpleNamespace(scene=builder.scene, window=wm.windows[0], window_manager=fake_wm,
+                                workspace=types.SimpleNamespace(status_text_set=status.append))
+    timer = lambda op: types.SimpleNamespace(type="TIMER", timer=op._timer)  # noqa: E731
+
+    cut = tmp_path / "cut.exr"
+    op = _ModalBake(operators.SDF_OT_bake, str(cut))
+    assert op.execute(ctx) == {"RUNNING_MODAL"} and (op._done, op._total) == (1, 6) and handlers == [op]
+    assert op.modal(ctx, types.SimpleNamespace(type="MOUSEMOVE")) == {"PASS_THROUGH"} and op._done == 1
+    assert op.modal(ctx, timer(op)) == {"PASS_THROUGH"} and op._done == 2
+    assert status[-1] == "Baking SDF frame: tile 2 of 6 (Esc to cancel)"
+    assert op.modal(ctx, types.SimpleNamespace(type="ESC")) == {"CANCELLED"}
+    assert not cut.exists() and os.listdir(tmp_path) == [] and status[-1] is None
+    assert "cancelled after 2 of 6 tiles" in op.reports[-1][1]
+
+    whole = tmp_path / "whole.exr"
+    op = _ModalBake(operators.SDF_OT_bake, str(whole))
+    results = [op.execute(ctx)]
+    while results[-1] == {"RUNNING_MODAL"} or results[-1] == {"PASS_THROUGH"}:
+        results.append(op.modal(ctx, timer(op)))
+    assert results[-1] == {"FINISHED"} and len(results) == 7  # the first tile in execute, five events, the end
+    assert op.reports[-1][0] == {"INFO"} and "Baked" in op.reports[-1][1]
+    blocking = tmp_path / "blocking.exr"
+    ext_mod("addon.blender.bake").bake(builder.scene, str(blocking), samples=1)
+    import OpenImageIO as oiio
+    a, b = (np.array(oiio.ImageBuf(str(p)).get_pixels(oiio.FLOAT)) for p in (whole, blocking))
+    assert (a[..., 3] > 0).mean() > 0.05
+    np.testing.assert_array_equal(a, b)

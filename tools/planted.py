@@ -319,6 +319,12 @@ MUTATIONS = [
     # the launcher's environment (README "Speed")
     M("launcher-blas-threads-default", "sdf", 'export OPENBLAS_NUM_THREADS="${OPENBLAS_NUM_THREADS:-1}"',
       'export OPENBLAS_NUM_THREADS="${OPENBLAS_NUM_THREADS:-}"', ("test_launcher.py",)),
+    M("modal-bake-swallows-events", "addon/blender/operators.py",
+      '            return {"PASS_THROUGH"}\n        if self._advance(context) == "RUNNING":',
+      '            return {"RUNNING_MODAL"}\n        if self._advance(context) == "RUNNING":', ("test_blender_glue.py",)),
+    M("modal-bake-keeps-going-after-esc", "addon/blender/operators.py",
+      '        if event.type == "ESC":\n            self._steps.close()',
+      '        if event.type == "ESCAPE":\n            self._steps.close()', ("test_blender_glue.py",)),
     M("viewport-compiles-unannounced", "addon/blender/overlay.py",
       "        if program is not None and announce_compiles and not renderer.is_compiled(program):",
       "        if False:", ("test_viewport_callback.py",)),

@@ -39,6 +39,24 @@ class BakeResult:
 
 
 
+@dataclass
+class RenderJob:
+    """What a render draws, read from the render depsgraph: the program and
+    its values, and what the finished image is checked against."""
+    program: object
+    view: object
+    trace: object
+    lighting: object
+    samples: int
+    tile_size: int
+    tree: object
+    eye: np.ndarray
+    budget: int
+    metadata: dict
+    scene_name: str
+    problems: list
+
+
 def render_scene(
     scene: bpy.types.Scene,
     width: Optional[int] = None,
@@ -56,6 +74,18 @@ def render_scene(
     ``object_index`` adds Cycles' Object Index pass (by default where the
     view layer asks for it: Passes > Data > Object Index). ``view_layer``
     names the view layer to render, without a ``depsgraph``."""
+    job = prepare_render(scene, width, height, samples, depsgraph, object_index, view_layer)
+    try:
+        result = get_renderer().render(job.program, job.view, job.trace, job.lighting, samples=job.samples,
+                                       tile_size=job.tile_size, progress=progress)
+    except ShaderError as exc:
+        raise BakeError(str(exc).splitlines()[0]) from exc
+    return finish_render(job, result)
+
+
+def prepare_render(scene, width=None, height=None, samples=None, depsgraph=None, object_index=None,
+                   view_layer=None) -> RenderJob:
+    """Read the scene (as :func:`render_scene` says) into a RenderJob."""
     if scene.camera is None:
         raise BakeError(f"scene '{scene.name}' has no camera: add one and make it the scene camera")
     if depsgraph is None:
@@ -66,8 +96,7 @@ def render_scene(
         read_scene.depsgraph_for(scene)
         layer = view_layer if view_layer is not None else read_scene.bake_view_layer(scene).name
         return with_render_depsgraph(scene, layer,
-                                     lambda dg: render_scene(scene, width, height, samples, progress, dg,
-                                                             object_index))
+                                     lambda dg: prepare_render(scene, width, height, samples, dg, object_index))
     dg = depsgraph
     if object_index is None:
         object_index = bool(dg.view_layer.use_pass_object_index)
@@ -92,23 +121,18 @@ def render_scene(
                               step_method=scene.sdf.step_method, cull=scene.sdf.culling,
                               normal_method=scene.sdf.normal_method, albedo_out=True, ids=object_index,
                               frame=pack_frame(view, trace, lighting), origin=view.origin, lamps=lighting.kinds())
-    try:
-        result = get_renderer().render(
-            program,
-            view,
-            trace,
-            lighting,
-            samples=n_samples,
-            tile_size=scene.sdf.tile_size,
-            progress=progress,
-        )
-    except ShaderError as exc:
-        raise BakeError(str(exc).splitlines()[0]) from exc
+    eye = np.array(scene.camera.evaluated_get(dg).matrix_world.translation, dtype=np.float64)
+    metadata = {**camera_matrices(view.cam_to_world, view.projection), **stamp(scene, dg)}
+    return RenderJob(program, view, trace, lighting, n_samples, scene.sdf.tile_size, tree, eye, scene.sdf.max_steps,
+                     metadata, scene.name, tree.problems + light_problems(lighting))
+
+
+def finish_render(job: RenderJob, result: RenderResult) -> tuple[RenderResult, list[Problem]]:
+    """The finished image's passes and problems (roots out of reach, the step budget)."""
     if result.ids is not None:
-        result.object_index = pass_indices(program.id_names)[result.ids]
-    result.metadata = {**camera_matrices(view.cam_to_world, view.projection),
-                       **stamp(scene, dg)}
-    return result, tree.problems + light_problems(lighting) + _render_problems(scene, tree, result, dg)
+        result.object_index = pass_indices(job.program.id_names)[result.ids]
+    result.metadata = dict(job.metadata)
+    return result, job.problems + _render_problems(job, result)
 
 
 def stamp(scene, dg) -> dict[str, str]:
@@ -142,16 +166,15 @@ def light_problems(lighting) -> list[Problem]:
 BUDGET_WARNING_FRACTION = 0.01
 
 
-def _render_problems(scene, tree, result: RenderResult, dg) -> list[Problem]:
+def _render_problems(job: RenderJob, result: RenderResult) -> list[Problem]:
     """What the finished image says about the settings: roots out of the
     camera's reach, and a step budget too small for the view."""
-    eye = np.array(scene.camera.evaluated_get(dg).matrix_world.translation, dtype=np.float64)
-    out = beyond_reach(tree.roots, eye, scene.sdf.max_distance)
-    budget = scene.sdf.max_steps
+    out = beyond_reach(job.tree.roots, job.eye, job.trace.max_distance)
+    budget = job.budget
     spent = float((result.steps >= budget).mean())
     if spent > BUDGET_WARNING_FRACTION:
-        out.append(Problem(scene.name, f"{100 * spent:.0f} % of pixels used the whole step budget ({budget}); "
-                                       "raise Step Budget if edges or grazing surfaces look cut"))
+        out.append(Problem(job.scene_name, f"{100 * spent:.0f} % of pixels used the whole step budget ({budget}); "
+                                           "raise Step Budget if edges or grazing surfaces look cut"))
     return out
 
 
@@ -182,7 +205,34 @@ def bake(
     """Render once and write ``filepath`` (.exr with all passes, or .png);
     a list of paths writes each from the same render; ``view_layer`` names
     the view layer to render (render_scene's by default); ``exr_depth`` and
-    ``exr_codec`` as image_io.write_image takes them."""
+    ``exr_codec`` as image_io.write_image takes them; ``progress(done,
+    total)`` after each tile. :func:`bake_steps` run to its end."""
+    steps = bake_steps(scene, filepath, width, height, samples, view_layer, exr_depth, exr_codec)
+    while True:
+        try:
+            done, total = next(steps)
+        except StopIteration as finished:
+            return finished.value
+        if progress is not None:
+            progress(done, total)
+
+
+def bake_steps(
+    scene: bpy.types.Scene,
+    filepath: str | Sequence[str],
+    width: Optional[int] = None,
+    height: Optional[int] = None,
+    samples: Optional[int] = None,
+    view_layer: Optional[str] = None,
+    exr_depth: str = "float",
+    exr_codec: str = "zip",
+    private: bool = False,
+):
+    """:func:`bake` as a generator: reads the scene and checks the paths at
+    the first ``next()``, yields (tiles done, tiles) after each tile and
+    returns the BakeResult. Files are written only at its end, so closing it
+    early (Esc in the modal bake) leaves nothing written. ``private`` as
+    Renderer.render_tiles takes it."""
     paths = [bpy.path.abspath(p) for p in ([filepath] if isinstance(filepath, str) else filepath)]
     try:
         for path in paths:
@@ -190,12 +240,19 @@ def bake(
     except OutputError as exc:
         raise BakeError(str(exc)) from exc
     t0 = time.perf_counter()
-    result, problems = render_scene(scene, width, height, samples, progress, view_layer=view_layer)
+    display = read_scene.display_transform(scene)
+    job = prepare_render(scene, width, height, samples, view_layer=view_layer)
+    try:
+        result = yield from get_renderer().render_tiles(job.program, job.view, job.trace, job.lighting, job.samples,
+                                                        job.tile_size, private=private)
+    except ShaderError as exc:
+        raise BakeError(str(exc).splitlines()[0]) from exc
+    result, problems = finish_render(job, result)
     seconds = time.perf_counter() - t0
     channels = exr_channels(result)
     try:
         for path in paths:
-            write_image(path, channels, read_scene.display_transform(scene), exr_depth, exr_codec,
+            write_image(path, channels, display, exr_depth, exr_codec,
                         metadata={**result.metadata, "RenderTime": f"{seconds:.2f} s"})
     except OutputError as exc:
         raise BakeError(str(exc)) from exc

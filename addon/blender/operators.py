@@ -7,7 +7,7 @@ from bpy.props import BoolProperty, EnumProperty, FloatProperty, IntProperty, St
 from bpy_extras import object_utils
 
 from ..core.naming import natural_key, reordered
-from .bake import BakeError, bake
+from .bake import BakeError, bake_steps
 from .props import OPERATION_ITEMS, PRIMITIVE_ITEMS
 from .read_scene import node_parent, operands
 
@@ -337,6 +337,12 @@ class SDF_OT_select_pick(bpy.types.Operator):
         return {"FINISHED"}
 
 
+def modal_bake(context) -> bool:
+    """Whether Bake SDF Frame runs modally, a tile per timer event: in a
+    window of an interactive Blender (background Blender has no events)."""
+    return context.window is not None and not bpy.app.background
+
+
 class SDF_OT_bake(bpy.types.Operator):
     """Sphere-trace the scene camera's view of the SDF scene and save it as EXR (all passes) or PNG"""
 
@@ -361,27 +367,64 @@ class SDF_OT_bake(bpy.types.Operator):
         if not self.filepath:
             self.report({"ERROR"}, "Bake SDF Frame: choose an output file")
             return {"CANCELLED"}
+        modal = modal_bake(context)
+        self._steps = bake_steps(context.scene, self.filepath, samples=self.samples or None, private=modal)
+        self._done = self._total = 0
+        if not modal:  # a script or the command line: bake at once
+            while self._advance(context) == "RUNNING":
+                pass
+            return self._ended
+        # in the UI: a tile per timer event, so Blender keeps drawing; Esc cancels
+        if self._advance(context) != "RUNNING":
+            return self._ended
         wm = context.window_manager
-        started = [False]
+        wm.progress_begin(0, self._total)
+        self._timer = wm.event_timer_add(0.001, window=context.window)
+        wm.modal_handler_add(self)
+        return {"RUNNING_MODAL"}
 
-        def progress(done: int, total: int) -> None:
-            if not started[0]:
-                wm.progress_begin(0, total)
-                started[0] = True
-            wm.progress_update(done)
+    def modal(self, context, event):
+        if event.type == "ESC":
+            self._steps.close()  # nothing is written before the last tile
+            self._end_modal(context)
+            self.report({"WARNING"}, f"Bake SDF Frame: cancelled after {self._done} of {self._total} tiles; "
+                                     "nothing was written")
+            return {"CANCELLED"}
+        if event.type != "TIMER" or getattr(event, "timer", None) not in (None, self._timer):
+            return {"PASS_THROUGH"}
+        if self._advance(context) == "RUNNING":
+            context.window_manager.progress_update(self._done)
+            if context.workspace is not None:
+                context.workspace.status_text_set(f"Baking SDF frame: tile {self._done} of {self._total} "
+                                                  "(Esc to cancel)")
+            return {"PASS_THROUGH"}
+        self._end_modal(context)
+        return self._ended
 
+    def _advance(self, context) -> str:
+        """Draw the next tile: 'RUNNING' while tiles are left, else 'ENDED'
+        with self._ended the operator's result, reported."""
         try:
-            res = bake(context.scene, self.filepath, samples=self.samples or None, progress=progress)
+            self._done, self._total = next(self._steps)
+            return "RUNNING"
+        except StopIteration as finished:
+            res = finished.value
         except BakeError as exc:
             self.report({"ERROR"}, f"Bake SDF Frame: {exc}")
-            return {"CANCELLED"}
-        finally:
-            if started[0]:
-                wm.progress_end()
+            self._ended = {"CANCELLED"}
+            return "ENDED"
         for p in res.problems:
             self.report({"WARNING"}, str(p))
         self.report({"INFO"}, f"Baked {res.paths[0]} ({res.width}x{res.height}, {res.seconds:.2f} s)")
-        return {"FINISHED"}
+        self._ended = {"FINISHED"}
+        return "ENDED"
+
+    def _end_modal(self, context) -> None:
+        wm = context.window_manager
+        wm.event_timer_remove(self._timer)
+        wm.progress_end()
+        if context.workspace is not None:
+            context.workspace.status_text_set(None)
 
 
 def _render_menu(self, context):

@@ -367,17 +367,55 @@ class Renderer:
         tile_size: int = 512,
         progress: Optional[Callable[[int, int], None]] = None,
     ) -> RenderResult:
-        """Render a full image in tiles and read it back. A draw traces
-        several samples per pixel (samples_per_draw): the pixel centre first,
-        which also gives depth, normal and steps, then the jittered ones.
-        Where a tile takes several draws, each draw's mean is summed on the
-        GPU by :meth:`accumulate`, the viewport's path; each tile is read
-        back once."""
+        """Render a full image in tiles and read it back (:meth:`render_tiles`
+        run to its end, ``progress(done, total)`` after each tile)."""
+        tiles_left = self.render_tiles(program, view, trace, lighting, samples, tile_size)
+        while True:
+            try:
+                done, total = next(tiles_left)
+            except StopIteration as finished:
+                return finished.value
+            if progress is not None:
+                progress(done, total)
+
+    def render_tiles(
+        self,
+        program: Program,
+        view: View,
+        trace: TraceSettings,
+        lighting: Lighting,
+        samples: int = 1,
+        tile_size: int = 512,
+        private: bool = False,
+    ):
+        """Render a full image in tiles, yielding (tiles done, tiles) after
+        each and returning the RenderResult. A draw traces several samples
+        per pixel (samples_per_draw): the pixel centre first, which also
+        gives depth, normal and steps, then the jittered ones. Where a tile
+        takes several draws, each draw's mean is summed on the GPU by
+        :meth:`accumulate`, the viewport's path; each tile is read back once.
+        ``private``: draw into targets of its own, freed when it ends or is
+        closed, so other draws may run between its tiles (a modal bake's)."""
         ensure_gpu()
         w, h = view.width, view.height
         edge = tile_edge(tile_size)
         tw, th = min(edge, w), min(edge, h)
-        target = self._target_for(tw, th)
+        own: list = []
+        try:
+            result = yield from self._render_tiles(program, view, trace, lighting, samples, edge, tw, th,
+                                                   own if private else None)
+        finally:
+            for t in own:
+                t.free()
+        return result
+
+    def _render_tiles(self, program, view, trace, lighting, samples, edge, tw, th, own):
+        w, h = view.width, view.height
+        if own is None:
+            target = self._target_for(tw, th)
+        else:
+            target = _Target(tw, th)
+            own.append(target)
         # rows top to bottom: each tile's rows land flipped, with no copy of the whole image afterwards
         out = [np.empty((h, w, 4), dtype=np.float32) for _ in range(4 if program.albedo_out else 3)]
         view = view_for(program, view)
@@ -397,9 +435,13 @@ class Renderer:
                 bw, bh = (x + cw - 1) // block - x // block + 1, (y + ch - 1) // block - y // block + 1
                 frame_ubo = self._frame_buffer(frame_ubo, program, pack_frame(view, trace, lighting, (x, y), 1, 0,
                                                                               block, True))
-                blocks = self._blocks
+                blocks = self._blocks if own is None else (own[1] if len(own) > 1 else None)
                 if blocks is None or blocks.width < bw or blocks.height < bh:
-                    blocks = self._blocks = _Target(max(bw, tw // block + 2), max(bh, th // block + 2))
+                    blocks = _Target(max(bw, tw // block + 2), max(bh, th // block + 2))
+                    if own is None:
+                        self._blocks = blocks
+                    else:
+                        own[1:] = [blocks]
                 with blocks.framebuffer.bind():
                     gpu.state.viewport_set(0, 0, bw, bh)
                     gpu.state.depth_test_set("ALWAYS")
@@ -434,8 +476,7 @@ class Renderer:
             with done.bind():
                 done.read_color(0, 0, cw, ch, 4, 0, "FLOAT", data=readback)
             out[0][h - y - ch : h - y, x : x + cw] = _tile(readback, ch, cw)[::-1]
-            if progress is not None:
-                progress(i + 1, len(todo))
+            yield i + 1, len(todo)
         color, geom, stats = out[:3]
         return RenderResult(
             color=color,
