@@ -5,6 +5,7 @@ the Rendered viewport through the overlay's renderer."""
 from __future__ import annotations
 
 import math
+import types
 import os
 
 import bpy
@@ -221,3 +222,62 @@ def test_a_scene_that_cannot_render_reports_why_and_writes_nothing(builder, tmp_
     with pytest.raises(RuntimeError, match="SDF: frame 1: Render Region is not supported"):
         bpy.ops.render.render(write_still=True, scene=scene.name)
     assert not os.listdir(tmp_path)
+
+
+class _Engine:
+    """Stands in for the render engine instance Blender makes during a
+    render: what the engine calls on itself, recorded; Esc pressed once
+    ``cancel_after`` tiles are done."""
+
+    def __init__(self, width, height, cancel_after=None):
+        self.is_preview, self.resolution_x, self.resolution_y = False, width, height
+        self.cancel_after, self.progress, self.reports, self.results = cancel_after, [], [], []
+
+    def update_progress(self, f):
+        self.progress.append(f)
+
+    def test_break(self):
+        return self.cancel_after is not None and len(self.progress) >= self.cancel_after
+
+    def update_stats(self, *a):
+        pass
+
+    def report(self, kind, text):
+        self.reports.append((set(kind), text))
+
+    def begin_result(self, *a, **k):
+        self.results.append(a)
+        raise AssertionError("a cancelled render must not hand Blender a result")
+
+
+def test_esc_stops_the_engine_between_tiles_and_warnings_are_reported(builder, ext_mod):
+    """Esc (test_break) stops an F12 render after the tile it is in, with
+    no result handed to Blender and nothing reported; a render that finishes
+    reports each scene warning once as a WARNING (here an object beyond Max
+    Distance), not as an error."""
+    engine = ext_mod("addon.blender.engine")
+    builder.empty("Ball", "PRIMITIVE", primitive="SPHERE")
+    builder.empty("Far", "PRIMITIVE", location=(0, 80, 0), primitive="SPHERE", radius=0.5)
+    builder.camera((0, -6, 0), (math.radians(90), 0, 0), width=96, height=64)
+    builder.scene.sdf.tile_size = 32  # 3 x 2 tiles
+    builder.scene.sdf.max_distance = 40.0
+    builder.update()
+    dg = builder.scene.view_layers[0].depsgraph
+    stopped = _Engine(96, 64, cancel_after=2)
+    engine.SDFRenderEngine.render(stopped, dg)
+    assert stopped.progress == [1 / 6, 2 / 6] and stopped.results == [] and stopped.reports == []
+
+    class Finishing(_Engine):
+        def begin_result(self, x, y, w, h, layer=""):
+            self.results.append((w, h))
+            return types.SimpleNamespace(layers=[types.SimpleNamespace(passes={})])
+
+        def end_result(self, out):
+            pass
+
+    done = Finishing(96, 64)
+    engine.SDFRenderEngine.render(done, dg)
+    assert done.progress[-1] == 1.0 and done.results == [(96, 64)]
+    warnings = [text for kind, text in done.reports if kind == {"WARNING"}]
+    assert len(warnings) == 1 and "Far" in warnings[0] and warnings[0].startswith("SDF: ")
+    assert not any(kind == {"ERROR"} for kind, _ in done.reports)
