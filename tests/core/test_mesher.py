@@ -136,8 +136,9 @@ def test_grids_too_large_are_refused_with_their_size():
     # whose centre lies within half a brick's diagonal of the sphere
     centres = -1.0 + 0.08 * (np.stack(np.meshgrid(*[np.arange(25)] * 3, indexing="ij"), -1).reshape(-1, 3) + 0.5)
     near = int(np.count_nonzero(np.abs(ball(centres)) <= 0.04 * np.sqrt(3.0) * (1 + 1e-6)))
+    need_near = mesher.estimate_bytes(near, mesher.CHUNK_NODES) / 2 ** 30
     with pytest.raises(mesher.MeshError, match=rf"201 x 201 x 201 grid's {near} bricks near the surface need about "
-                                               r"0\.\d GiB \(the limit is 0\.0 GiB\)"):
+                                               rf"{need_near:.1f} GiB \(the limit is 0\.0 GiB\)"):
         mesher.mesh_grid(ball, (-1,) * 3, (1,) * 3, 0.01, memory_limit=50 << 20)
     calls = []
     # 25,000 bricks a side of 100 bytes each in the first pass: 1.42 million GiB
@@ -167,6 +168,64 @@ def test_only_bricks_near_the_surface_are_sampled():
 def test_no_surface_gives_no_triangles():
     m = mesher.mesh_grid(_sphere((5, 5, 5), 0.5), (-1,) * 3, (1,) * 3, 0.1)
     assert len(m.triangles) == 0 and len(m.vertices) == 0
+    assert m.vertices.shape == (0, 3) and m.triangles.shape == (0, 3) and m.triangles.dtype == np.int64
+    assert {k: m.stats[k] for k in ("cells", "crossings", "open_edges", "non_manifold_edges")} == dict.fromkeys(
+        ("cells", "crossings", "open_edges", "non_manifold_edges"), 0)
+    assert m.stats["voxel"] == 0.1 and tuple(m.stats["grid"]) == (25, 25, 25)  # 21 nodes padded to whole bricks
+
+
+def test_adaptivity_outside_zero_to_one_is_refused():
+    for bad in (-0.1, 1.5):
+        with pytest.raises(mesher.MeshError, match=rf"^the adaptivity must lie between 0 and 1, got {bad:g}$"):
+            mesher.mesh_grid(_sphere((0, 0, 0), 0.5), (-1,) * 3, (1,) * 3, 0.1, adaptivity=bad)
+
+
+@pytest.mark.parametrize("n", [9, 10, 17, 18, 25])
+def test_the_stats_count_what_the_grid_holds(n):
+    """Against a dense numpy sampling of the same field on the same nodes:
+    the grid's nodes (whole bricks, covering the bounds), the crossing edges,
+    the cells around them and the vertices; a ball's vertices need no clamp.
+    Grid sizes on either side of a whole number of bricks, with the ball
+    reaching the bounds' upper faces (so the last brick holds surface)."""
+    lo, h = np.array([-1.0, -1.0, -1.0]), 2.0 / (n - 1)
+    hi = lo + h * (n - 1)
+    f = _sphere((0.35, 0.3, 0.32), 0.7)  # reaches past hi on every axis
+    m = mesher.mesh_grid(f, lo, hi, h)
+    grid = np.array(m.stats["grid"])
+    assert np.all(grid >= n) and np.all((grid - 1) % mesher.BRICK == 0) and np.all(grid - n < mesher.BRICK)
+    idx = np.stack(np.meshgrid(*[np.arange(g) for g in grid], indexing="ij"), axis=-1)
+    p = lo + h * idx
+    # the bounds' own faces are outside: the box closes the surface it cuts there
+    strictly = np.all((p > lo + 1e-6 * h) & (p < hi - 1e-6 * h), axis=-1)
+    inside = (f(p.reshape(-1, 3)).reshape(tuple(grid)) < 0) & strictly
+    crossings, cells = 0, set()
+    for ax in range(3):
+        a = [slice(None)] * 3
+        b = [slice(None)] * 3
+        a[ax], b[ax] = slice(0, -1), slice(1, None)
+        edges = np.argwhere(inside[tuple(a)] != inside[tuple(b)])
+        crossings += len(edges)
+        u, v = np.eye(3, dtype=int)[(ax + 1) % 3], np.eye(3, dtype=int)[(ax + 2) % 3]
+        for d in (0 * u, u, v, u + v):
+            cells.update(map(tuple, edges - d))
+    assert m.stats["crossings"] == crossings and m.stats["cells"] == len(cells)
+    assert m.stats["vertices"] == len(m.vertices) and m.stats["clamped"] == 0 and m.stats["voxel"] == h
+    _check_closed(m)
+
+
+def test_without_sharp_features_vertices_sit_at_their_crossings_mean():
+    """sharp=False (surface nets) rounds a turned box's edges: its vertices
+    lie off the true edges where the sharp mesh keeps them (measured 0.86
+    voxels at the worst edge point against 0.046)."""
+    h, half, rot = 0.1, np.array([0.6, 0.5, 0.4]), _rotation(0.3, 0.5)
+    f = _box(half, rot)
+    edge = _box_edge_points(half, rot)
+    errs = {}
+    for sharp in (True, False):
+        m = mesher.mesh_grid(f, (-1.1,) * 3, (1.1,) * 3, h, sharp=sharp)
+        _check_closed(m)
+        errs[sharp] = distance_to_triangles(edge, m.vertices, m.triangles).max() / h
+    assert errs[True] < 0.06 and errs[False] > 0.5, errs
 
 
 def test_a_cell_with_two_sheets_gets_two_vertices():
@@ -394,6 +453,26 @@ def test_meshing_in_chunks_gives_the_same_mesh_in_less_memory():
     # the estimates hold the peaks, and not by more than twice
     for peak, estimate in zip(peaks, (mesher.estimate_bytes(near[0]), mesher.estimate_bytes(near[1], 20 * 729))):
         assert peak < estimate < 2 * peak
+
+
+@pytest.mark.parametrize("perm", [(0, 1, 2), (1, 2, 0), (2, 0, 1)])
+@pytest.mark.parametrize("sign", [1.0, -1.0])
+def test_necks_are_cut_whichever_face_they_cross(perm, sign):
+    """The neck below turned to each axis and mirrored, so it crosses a face
+    of each axis from either side: the mesh stays a closed 2-manifold."""
+    c = np.array([[-0.8715759996677928, 0.03755246812058988, 0.5149198127644041],
+                  [-0.9714576206307788, 0.25692389573258145, 0.5860473161960682]])
+    r = np.array([0.1480776103548191, 0.10041045029913964])
+    inv = np.argsort(perm)
+
+    def f(p):
+        q = sign * p[:, inv]  # back into the neck's own frame
+        return (np.linalg.norm(q[:, None, :] - c[None], axis=2) - r[None]).min(axis=1)
+    lo, hi = np.array([-1.2, -0.2, 0.2]), np.array([-0.6, 0.5, 0.9])
+    lo, hi = (lo[list(perm)], hi[list(perm)]) if sign > 0 else (-hi[list(perm)], -lo[list(perm)])
+    m = mesher.mesh_grid(f, lo, hi, 0.025)
+    assert m.stats["cut_sheets"] >= 2  # 4 in the neck's own frame
+    _check_closed(m)
 
 
 def test_a_sheet_crossing_a_face_twice_is_cut_so_the_mesh_stays_manifold(monkeypatch):
