@@ -91,3 +91,23 @@ def test_a_blend_larger_than_its_operands_is_named(builder, ext_mod):
     blob.sdf.blend = 0.3
     _, problems, _ = _bake(ext_mod, builder.scene)
     assert "Blob" not in problems
+
+
+def test_the_step_budget_warning_starts_above_one_percent_of_pixels(builder, ext_mod):
+    """The warning names the share of pixels that used the whole budget, and
+    comes exactly where that share, counted in the bake's own step image,
+    passes 1 %: checked over budgets that leave shares on both sides of it,
+    one of them between 1 % and 2 %."""
+    _ball_and_floor(builder)
+    shares = {}
+    for budget in (64, 152, 156, 160, 256):  # shares 11, 2.3, 1.4, 0.8 and 0 % when written
+        builder.scene.sdf.max_steps = budget
+        res, problems, _ = _bake(ext_mod, builder.scene)
+        share = float((res.steps >= budget).mean())
+        message = problems.get(builder.scene.name, "")
+        assert ("used the whole step budget" in message) == (share > 0.01), (budget, share, message)
+        if message:
+            assert message.startswith(f"{100 * share:.0f} % of pixels used the whole step budget ({budget})")
+        shares[budget] = round(share, 4)
+    assert any(s <= 0.01 for s in shares.values()) and any(s > 0.01 for s in shares.values()), shares
+    assert any(0.01 < s <= 0.02 for s in shares.values()), str(shares)  # a threshold of 2 % would differ there

@@ -409,3 +409,23 @@ def test_without_openimageio_the_bake_writes_through_blender_and_says_so_once(sc
     png, ref_png = outs["blender"]["f_1.png"][1], outs["oiio"]["f_1.png"][1]
     assert png.shape == ref_png.shape == (32, 48, 4)
     assert np.abs(png - ref_png).max() <= 1.0 / 255  # measured: identical; one 8-bit step for rounding
+
+
+def test_a_frame_missing_one_of_its_files_is_baked_again_whole(scene_file, tmp_path):
+    """A multi-output range resumed after one file of a frame was lost:
+    that frame is baked again (both files, from one render), the frames
+    whose files all exist are skipped and left as they were."""
+    script = scene_file(ANIMATED)
+    exr, png = tmp_path / "a_####.exr", tmp_path / "b_####.png"
+    res = sdf("bake", script, "--out", str(exr), "--out", str(png), "--frames", "1-3", "--width", "32", "--height", "24")
+    assert res.returncode == 0, res.stderr
+    kept = {n: os.stat(tmp_path / n).st_mtime_ns for n in ("a_0001.exr", "b_0001.png", "a_0003.exr", "b_0003.png")}
+    redone = os.stat(tmp_path / "a_0002.exr").st_mtime_ns
+    os.remove(tmp_path / "b_0002.png")
+    res = sdf("bake", script, "--out", str(exr), "--out", str(png), "--frames", "1-3", "--width", "32", "--height", "24")
+    assert res.returncode == 0, res.stderr
+    assert res.stdout.splitlines()[-1].startswith("sdf bake: 1 written, 2 skipped, 0 failed")
+    assert sorted(os.listdir(tmp_path)) == ["a_0001.exr", "a_0002.exr", "a_0003.exr", "b_0001.png", "b_0002.png",
+                                            "b_0003.png", "scene.py"]
+    assert {n: os.stat(tmp_path / n).st_mtime_ns for n in kept} == kept
+    assert os.stat(tmp_path / "a_0002.exr").st_mtime_ns != redone  # the frame's other file comes from the new render

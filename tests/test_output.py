@@ -336,3 +336,28 @@ def test_exr_header_carries_the_camera_as_openexr_defines_it(builder, ext_mod, t
     centre = np.append(np.array(ball_at), 1.0) @ to_ndc
     centre = centre[:2] / centre[3] * [spec.width, spec.height]
     np.testing.assert_allclose([cols.mean() + 0.5, rows.mean() + 0.5], centre, atol=0.2)  # 0.075 px measured
+
+
+def test_a_far_object_is_drawn_at_its_depth_and_misses_are_a_finite_1e10(builder, ext_mod, tmp_path):
+    """A ball 700 units away (within the default Max Distance of 1000) is
+    drawn where its exact roots put it, at their planar depth to 1e-4
+    relative, and every pixel that misses holds exactly 1e10 in Z: finite,
+    so compositing arithmetic on the EXR stays finite."""
+    builder.empty("Far ball", "PRIMITIVE", location=(40.0, 700.0, 25.0), primitive="SPHERE", radius=60.0)
+    builder.camera((0, 0, 0), (math.radians(90), 0, 0), width=64, height=48, lens=50.0)
+    builder.update()
+    out = tmp_path / "far.exr"
+    ext_mod("addon.blender.bake").bake(builder.scene, str(out), samples=1)
+    names, px = read(str(out))
+    z = px[..., names.index("Z")]
+    origins, dirs = scenes_ref.camera_rays(builder.scene, 64, 48)
+    hit, t, point, _ = ref.trace_balls(np.array([[40.0, 700.0, 25.0]]), np.array([60.0]), origins.reshape(-1, 3),
+                                       dirs.reshape(-1, 3), 1000.0)
+    hit = hit.reshape(48, 64)
+    band = scenes_ref.silhouette_band(hit)
+    assert 0.05 < hit.mean() < 0.6  # the ball covers part of the frame
+    assert np.array_equal((z < 1e9) & ~band, hit & ~band)
+    depth = ref.planar_depth(scenes_ref.matrix(builder.scene.camera), np.nan_to_num(point)).reshape(48, 64)
+    inner = hit & ~band
+    assert np.abs(z[inner] / depth[inner] - 1.0).max() < 1e-4  # measured 4.6e-5: a hundredth of the hit tolerance, 7 units a pixel there
+    assert np.all(np.isfinite(z)) and np.all(z[~hit & ~band] == 1e10)
