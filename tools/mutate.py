@@ -10,12 +10,19 @@ Two stages, each in a temporary copy of the checkout (which is never touched):
   one at a time, each through the whole suite (``pytest -x``, the files most
   likely to catch it first).
 
-Prints both kill rates. Not part of CI; about 30 minutes on two cores.
+Prints both kill rates. Not part of CI. ``./sdf mutate`` with no stage
+and no filter keeps to ``--minutes`` (30 by default): planted bugs run two at
+a time in an order that changes with the commit, for at most half of it, and
+mutmut has the rest; whatever is not reached by then is counted and named as
+such, so each run says how much it checked.
 """
 from __future__ import annotations
 
 import argparse
+import concurrent.futures
+import hashlib
 import os
+import random
 import re
 import shutil
 import subprocess
@@ -68,8 +75,14 @@ def run_core(args) -> tuple[int, int]:
         env = dict(os.environ)
         env.pop("PYTHONDONTWRITEBYTECODE", None)  # pytest's rewritten test modules are cached across mutants
         env.pop("PYTHONPYCACHEPREFIX", None)  # ... beside them, in the copy
-        run = subprocess.run([PY, "-m", "mutmut", "run", "--max-children", str(args.jobs)], cwd=tmp, env=env,
-                             stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
+        try:
+            run = subprocess.run([PY, "-m", "mutmut", "run", "--max-children", str(args.jobs)], cwd=tmp, env=env,
+                                 stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True,
+                                 timeout=args.core_seconds or None)
+        except subprocess.TimeoutExpired as stopped:  # the budget: what was checked is in mutmut's results
+            print(f"sdf mutate core: stopped at the time budget ({args.core_seconds:.0f} s)")
+            run = subprocess.CompletedProcess(stopped.cmd, -1, (stopped.stdout or b"").decode(errors="replace")
+                                              if isinstance(stopped.stdout, bytes) else (stopped.stdout or ""))
         res = subprocess.run([PY, "-m", "mutmut", "results", "--all", "true"], cwd=tmp, capture_output=True,
                              text=True, env=env)
         status: dict[str, str] = {}
@@ -100,51 +113,82 @@ def run_core(args) -> tuple[int, int]:
         return killed, total
 
 
+def _plant_and_test(m, snapshot: str) -> str:
+    """One planted bug in its own copy of the snapshot, through the suite
+    (``pytest -x``, its own test files first): the verdict line."""
+    with tempfile.TemporaryDirectory(prefix="sdf-planted-") as parent:
+        tmp = os.path.join(parent, "checkout")
+        shutil.copytree(snapshot, tmp, symlinks=True)
+        path = os.path.join(tmp, m.path)
+        with open(path, encoding="utf-8") as f:
+            text = f.read()
+        if text.count(m.old) != 1:
+            return f"STALE: the text to replace occurs {text.count(m.old)} times in {m.path}"
+        with open(path, "w", encoding="utf-8") as f:
+            f.write(text.replace(m.old, m.new))
+        # every test file, named one by one so that pytest keeps this order
+        first = [os.path.join("tests", t) for t in m.first]
+        # not the planted list's own check: it fails on every planted copy (the entry's text
+        # is gone from it), which counted a bug no test caught as killed
+        every = sorted(os.path.relpath(os.path.join(d, f), tmp) for d, _, fs in os.walk(os.path.join(tmp, "tests"))
+                       for f in fs if f.startswith("test_") and f.endswith(".py") and f != "test_planted_list.py")
+        order = first + [f for f in every if f not in first]
+        t0 = time.perf_counter()
+        env = dict(os.environ)
+        env.pop("PYTHONDONTWRITEBYTECODE", None)  # a temporary copy: caching rewritten tests saves seconds
+        env.pop("PYTHONPYCACHEPREFIX", None)
+        env["XDG_CACHE_HOME"] = os.path.join(tmp, ".cache")  # the copy's development repository goes with it
+        env.setdefault("LP_NUM_THREADS", "1")  # one llvmpipe thread each: planted runs share the cores
+        res = subprocess.run([PY, "-m", "pytest", "-x", "-q", "-p", "no:cacheprovider", "-n", "0", *order],
+                             cwd=tmp, capture_output=True, text=True, env=env, timeout=1800)
+        failed = re.findall(r"^(?:FAILED|ERROR) (\S+)", res.stdout, re.M)
+        verdict = f"killed by {failed[0] if failed else 'a crash'}" if res.returncode != 0 else "SURVIVED"
+        return f"{time.perf_counter() - t0:5.0f} s  {verdict}"
+
+
+def planted_order(mutations: list, seed: str) -> list:
+    """The planted bugs in an order of their own for each commit, so runs cut
+    short by the budget cover different bugs first from one commit to the next."""
+    order = list(mutations)
+    random.Random(hashlib.sha256(seed.encode()).hexdigest()).shuffle(order)
+    return order
+
+
 def run_planted(args) -> tuple[int, int]:
-    """Each planted bug through the whole suite; returns (killed, total)."""
+    """The planted bugs through the suite, ``args.jobs`` at a time, starting
+    none after ``args.planted_seconds`` (0: no limit); returns (killed,
+    total), the bugs not reached counted in total."""
     from planted import MUTATIONS
 
     chosen = [m for m in MUTATIONS if not args.only or m.id in args.only][: args.limit or None]
-    killed = 0
+    if args.planted_seconds:
+        head = subprocess.run(["git", "-C", ROOT, "rev-parse", "HEAD"], capture_output=True, text=True).stdout.strip()
+        chosen = planted_order(chosen, head)
     t_all = time.perf_counter()
-    print(f"sdf mutate planted: {len(chosen)} planted bugs, each through ./sdf test (-x)")
+    deadline = t_all + args.planted_seconds if args.planted_seconds else None
+    print(f"sdf mutate planted: {len(chosen)} planted bugs, {args.jobs} at a time, each through the suite (-x)"
+          + (f", none started after {args.planted_seconds:.0f} s" if deadline else ""))
     snapshot = tempfile.mkdtemp(prefix="sdf-snapshot-")  # the checkout as it was when the run started
     copy_tree(snapshot)
-    for m in chosen:
-        with tempfile.TemporaryDirectory(prefix="sdf-planted-") as parent:
-            tmp = os.path.join(parent, "checkout")
-            shutil.copytree(snapshot, tmp, symlinks=True)
-            path = os.path.join(tmp, m.path)
-            with open(path, encoding="utf-8") as f:
-                text = f.read()
-            if text.count(m.old) != 1:
-                print(f"  {m.id:34s} STALE: the text to replace occurs {text.count(m.old)} times in {m.path}")
-                continue
-            with open(path, "w", encoding="utf-8") as f:
-                f.write(text.replace(m.old, m.new))
-            # every test file, named one by one so that pytest keeps this order
-            first = [os.path.join("tests", t) for t in m.first]
-            # not the planted list's own check: it fails on every planted copy (the entry's text
-            # is gone from it), which counted a bug no test caught as killed
-            every = sorted(os.path.relpath(os.path.join(d, f), tmp) for d, _, fs in os.walk(os.path.join(tmp, "tests"))
-                           for f in fs if f.startswith("test_") and f.endswith(".py") and f != "test_planted_list.py")
-            order = first + [f for f in every if f not in first]
-            t0 = time.perf_counter()
-            env = dict(os.environ)
-            env.pop("PYTHONDONTWRITEBYTECODE", None)  # a temporary copy: caching rewritten tests saves seconds
-            env.pop("PYTHONPYCACHEPREFIX", None)
-            env["XDG_CACHE_HOME"] = os.path.join(tmp, ".cache")  # the copy's development repository goes with it
-            res = subprocess.run([PY, "-m", "pytest", "-x", "-q", "-p", "no:cacheprovider", *order],
-                                 cwd=tmp, capture_output=True, text=True, env=env, timeout=1800)
-            failed = re.findall(r"^(?:FAILED|ERROR) (\S+)", res.stdout, re.M)
-            ok = res.returncode != 0
-            killed += ok
-            verdict = f"killed by {failed[0] if failed else 'a crash'}" if ok else "SURVIVED"
-            print(f"  {m.id:34s} {time.perf_counter() - t0:5.0f} s  {verdict}", flush=True)
+    verdicts: dict[str, str] = {}
+
+    def one(m):
+        if deadline is not None and time.perf_counter() > deadline:
+            return m, "not reached (time budget)"
+        return m, _plant_and_test(m, snapshot)
+
+    with concurrent.futures.ThreadPoolExecutor(max_workers=max(1, args.jobs)) as pool:
+        for m, verdict in pool.map(one, chosen):
+            verdicts[m.id] = verdict
+            print(f"  {m.id:34s} {verdict}", flush=True)
     shutil.rmtree(snapshot, ignore_errors=True)
+    killed = sum("killed" in v for v in verdicts.values())
+    unreached = sum(v.startswith("not reached") for v in verdicts.values())
     total = len(chosen)
     print(f"sdf mutate planted: {killed} of {total} planted bugs killed ({100 * killed / max(total, 1):.1f} %) "
-          f"in {time.perf_counter() - t_all:.0f} s")
+          f"in {time.perf_counter() - t_all:.0f} s"
+          + (f"; {unreached} not reached, so {killed} of the {total - unreached} run "
+             f"({100 * killed / max(total - unreached, 1):.1f} %)" if unreached else ""))
     return killed, total
 
 
@@ -156,14 +200,25 @@ def main(argv: list[str]) -> int:
     p.add_argument("--module", nargs="*", default=[],
                    help="core modules to mutate, by name (mesher simplify ...; default: all of addon/core)")
     p.add_argument("--list-survivors", action="store_true", help="name every surviving core mutant")
-    p.add_argument("--jobs", type=int, default=os.cpu_count() or 2, help="mutmut worker processes")
+    p.add_argument("--jobs", type=int, default=os.cpu_count() or 2,
+                   help="mutmut worker processes, and planted bugs run at once")
     p.add_argument("--keep", action="store_true", help="keep mutmut's folder, to inspect survivors")
+    p.add_argument("--minutes", type=float, default=None,
+                   help="time budget (default 30 for ./sdf mutate with no stage or filter, else none; 0: none)")
     args = p.parse_args(argv)
+    whole = args.stage == "all" and not (args.only or args.limit or args.module)
+    minutes = args.minutes if args.minutes is not None else (30.0 if whole else 0.0)
+    seconds = 60.0 * minutes
+    args.planted_seconds = seconds / 2 if args.stage == "all" else seconds
+    args.core_seconds = seconds / 2 if args.stage == "all" else seconds
     results = {}
-    if args.stage in ("core", "all"):
-        results["core (mutmut)"] = run_core(args)
+    t0 = time.perf_counter()
     if args.stage in ("planted", "all"):
         results["planted (whole suite)"] = run_planted(args)
+    if args.stage in ("core", "all"):
+        if seconds and args.stage == "all":  # what the planted stage left of the budget
+            args.core_seconds = max(60.0, seconds - (time.perf_counter() - t0))
+        results["core (mutmut)"] = run_core(args)
     print()
     for name, (k, t) in results.items():
         print(f"kill rate, {name}: {k}/{t} = {100 * k / max(t, 1):.1f} %")
