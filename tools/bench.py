@@ -6,7 +6,7 @@ bpy wheel's Python.
 - demo: frame time and steps per pixel of every demo scene;
 - viewport: the overlay's progressive passes (docs/viewport.png, bench/viewport.md);
 - algebraic: tools/bench_algebraic.py; perf: tools/bench_perf.py;
-- normals: tools/bench_normals.py; mesh: tools/bench_mesh.py.
+- normals: tools/bench_normals.py; mesh: tools/bench_mesh.py; exr: tools/bench_exr.py.
 """
 from __future__ import annotations
 
@@ -293,8 +293,12 @@ def main(argv: list[str]) -> int:
     if argv and argv[0] == "algebraic":
         standalone.enable_from_source()
         return standalone._tool("bench_algebraic").run(ROOT, standalone.MODULE)
+    if argv and argv[0] == "exr":
+        standalone.enable_from_source()
+        return standalone._tool("bench_exr").run(ROOT, standalone.MODULE)
     if argv and argv[0] not in ("demo",):
-        print(f"sdf bench: unknown benchmark '{argv[0]}' (available: demo, viewport, algebraic, perf, normals, mesh, mesh-figure)",
+        print(f"sdf bench: unknown benchmark '{argv[0]}' (available: demo, viewport, algebraic, perf, normals, mesh, "
+              "mesh-figure, exr)",
               file=sys.stderr)
         return 2
     width, height, repeats = 640, 480, 5
