@@ -82,3 +82,38 @@ def test_scaled_rotated_algebraic_object_matches_the_oracle(builder, ext_mod):
     both = gpu_hit & hit & ~band
     err = np.abs(result.depth - depth)[both]
     assert both.sum() > 500 and np.percentile(err, 99) < 2e-4  # measured p99 6.8e-5 (units; the torus is ~3 across)
+
+
+def test_a_two_sided_surface_faces_whoever_looks_at_it(builder, ext_mod):
+    """A two-sided zero set (the sheet z = 0, Surface mode) seen from above
+    and from below: at every hit the normal is the sheet's own, turned to the
+    viewer (+Z from above, -Z from below), the depth is the exact ray-plane
+    depth, and the sun above lights the top side only (the underside shows
+    only the World's light)."""
+    import scenes_ref
+    import reference as ref
+    builder.empty("Sheet", "ALGEBRAIC", polynomial="z", bound_radius=2.0)
+    sun = builder.bpy.data.objects.new("Sun", builder.bpy.data.lights.new("Sun", "SUN"))
+    builder.scene.collection.objects.link(sun)
+    sun.rotation_euler = (0.3, 0.2, 0.0)  # shining down onto the top side
+    builder.objects.append(sun)
+    seen = {}
+    for side, z in (("above", 3.0), ("below", -3.0)):
+        tilt = math.atan2(4.0, abs(z))  # looking at the origin from (0, -4, z)
+        builder.camera((0, -4, z), (tilt if z > 0 else math.pi - tilt, 0, 0), width=64, height=48)
+        builder.update()
+        res, _ = ext_mod("addon.blender.bake").render_scene(builder.scene, samples=1)
+        origins, dirs = scenes_ref.camera_rays(builder.scene, 64, 48)
+        t = -origins[..., 2] / dirs[..., 2]
+        point = origins + t[..., None] * dirs
+        on = (t > 0) & (np.linalg.norm(point, axis=-1) < 2.0)
+        hit = res.depth < 1e9
+        band = scenes_ref.silhouette_band(on)
+        assert on.mean() > 0.1 and np.array_equal(hit & ~band, on & ~band), side
+        inner = on & ~band
+        depth = ref.planar_depth(scenes_ref.matrix(builder.scene.camera), point.reshape(-1, 3)).reshape(48, 64)
+        np.testing.assert_allclose(res.depth[inner], depth[inner], rtol=1e-4)
+        want = 1.0 if z > 0 else -1.0
+        np.testing.assert_allclose(res.normal[inner][:, 2], want, atol=1e-4)
+        seen[side] = float(np.median(res.color[inner][:, 0]))
+    assert seen["above"] > 3.0 * seen["below"], seen

@@ -319,6 +319,9 @@ MUTATIONS = [
     # the launcher's environment (README "Speed")
     M("launcher-blas-threads-default", "sdf", 'export OPENBLAS_NUM_THREADS="${OPENBLAS_NUM_THREADS:-1}"',
       'export OPENBLAS_NUM_THREADS="${OPENBLAS_NUM_THREADS:-}"', ("test_launcher.py",)),
+    M("two-sided-normals-not-turned-to-the-viewer", "glsl/main_trace.glsl",
+      "    n = dot(n, rd) > 0.0 ? -n : n;  // two-sided surfaces face the viewer\n", "",
+      ("test_algebraic_glue.py",)),
     M("modal-bake-swallows-events", "addon/blender/operators.py",
       '            return {"PASS_THROUGH"}\n        if self._advance(context) == "RUNNING":',
       '            return {"RUNNING_MODAL"}\n        if self._advance(context) == "RUNNING":', ("test_blender_glue.py",)),
