@@ -260,3 +260,73 @@ def test_a_patched_leaf_gives_the_freshly_encoded_field():
     assert not tree_data.patch_leaf(data, ir.Primitive("stranger", "SPHERE", _at(0.0)))
     leaves[9].matrix = np.diag([0.0, 1.0, 1.0, 1.0])
     assert not tree_data.patch_leaf(data, leaves[9])
+
+
+def _glsl(name: str) -> str:
+    import os
+    root = os.path.dirname(os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
+    with open(os.path.join(root, "glsl", name), encoding="utf-8") as f:
+        return f.read()
+
+
+def test_the_interpreters_limits_are_the_encoders():
+    """The GLSL interpreter and the encoder agree on every limit they share:
+    the stack (the top and its registers s0..), open culled unions, deferred
+    groups and the texture's row width; a mismatch would read past an array
+    or refuse a tree the shader could draw."""
+    import re
+    src = _glsl("eval_data.glsl")
+    registers = re.search(r"float (s0 = 0\.0(?:, s\d+ = 0\.0)*);", src).group(1).count("=")
+    assert registers + 1 == tree_data.DATA_STACK  # and `top`
+    for name in ("DATA_NESTING", "DATA_DEFER"):
+        assert int(re.search(rf"const int {name} = (\d+);", src).group(1)) == getattr(tree_data, name), name
+    assert int(re.search(r"const int DATA_WIDTH = (\d+);", _glsl("data_fetch.glsl")).group(1)) == tree_data.DATA_WIDTH
+
+
+def test_a_tree_that_fills_the_stack_exactly_draws_its_reference():
+    """A balanced tree of DATA_STACK - 1 levels needs every stack slot: the
+    interpreter's map() equals the float64 reference (the intersection of
+    256 offset balls, empty here, so the values are its max), as with room
+    to spare."""
+    tree = ir.SceneTree([_balanced(tree_data.DATA_STACK - 1)])
+    program = codegen.generate(tree, entry="probe", values="data")
+    cpu = _cpu(program)
+    pts = np.random.default_rng(3).uniform(-1.2, 1.5, size=(8, 3))
+    expected = ref.scene_eval(ref.Op("UNION", [_to_ref(r) for r in tree.roots]), pts)[0]
+    got = np.array([cpu.call("map", p) for p in pts])
+    assert np.ptp(expected) > 0.5  # points that tell the balls apart
+    np.testing.assert_allclose(got, expected, rtol=1e-5, atol=1e-5)
+
+
+def _nested_rows(levels: int, n: int = 16, spacing: float = 3.0, offset=(0.0, 0.0, 0.0), name="r") -> ir.Node:
+    """``n`` spheres in a row, every other one replaced by a nested row of
+    the next level (a culled union inside a culled union), ``levels`` deep."""
+    kids = []
+    for i in range(n):
+        at = np.array(offset) + np.array([spacing * i, 0.0, 0.0])
+        if levels > 1 and i % 4 == 1:  # inside an intersection, so the unions are not flattened into one
+            inner = _nested_rows(levels - 1, n, spacing / n, tuple(at + [0.0, 2.0, 0.0]), f"{name}{i}.")
+            kids.append(ir.Operation(f"{name}{i}x", "INTERSECTION", 0.0,
+                                     [ir.Primitive(f"{name}{i}big", "SPHERE", _at(*at), radius=50.0), inner]))
+        else:
+            kids.append(ir.Primitive(f"{name}{i}", "SPHERE", _at(*at), radius=0.9 * min(spacing, 1.0) / 2))
+    return ir.Operation(f"{name}u", "UNION", 0.0, [ir.Primitive(f"{name}w", "SPHERE", _at(*offset), radius=0.1),
+                                                     *kids])
+
+
+@pytest.mark.parametrize("levels", [tree_data.DATA_NESTING, tree_data.DATA_NESTING + 1])
+def test_culled_unions_nested_to_the_limit_and_past_it_draw_their_reference(levels):
+    """Culled unions inside culled unions, to DATA_NESTING levels and one
+    more (the one past the limit is folded unculled): the walk defers and
+    resumes groups across the levels and map() is the unculled value."""
+    tree = ir.SceneTree([_nested_rows(levels)])
+    program = codegen.generate(tree, entry="probe", values="data", cull=True)
+    begins = sum(1 for _, op in tree_data.instructions(program.values) if op == tree_data.OP_BEGIN)
+    assert begins >= tree_data.DATA_NESTING  # every level up to the limit is culled
+    cpu = _cpu(program)
+    rng = np.random.default_rng(levels)
+    pts = np.concatenate([rng.uniform([-1, -1, -1], [48, 3, 1], size=(5, 3)),
+                          rng.uniform([3, 1.5, -0.2], [6.5, 2.5, 0.2], size=(3, 3))])  # near the nested rows
+    expected = ref.scene_eval(ref.Op("UNION", [_to_ref(r) for r in tree.roots]), pts)[0]
+    got = np.array([cpu.call("map", p) for p in pts])
+    np.testing.assert_allclose(got, expected, rtol=1e-5, atol=1e-5)
