@@ -285,3 +285,40 @@ def test_empty_scene_renders_background(builder, ext_mod):
     # one evaluation per pixel and a sixteenth of its block's
     assert np.all(res.depth == 1e10) and np.all(res.steps == 1) and res.mean_steps() == 1 + 1 / 16
     assert np.all(res.color[..., 3] == 1.0) and res.color[..., :3].min() > 0.0  # sky
+
+
+def test_culling_keeps_the_image_of_a_union_of_every_kind_of_member(builder, ext_mod):
+    """A culled union whose members are not all primitives: an intersection,
+    a soft union, an algebraic surface, a Mandelbulb and coloured
+    primitives, twenty in all. Culling skips only what cannot lower the
+    union, so albedo, depth, normals and steps equal the unculled image's,
+    bit for bit, and the shaded colour to float32 rounding."""
+    rng = np.random.default_rng(11)
+    top = builder.empty("All", "OPERATION", operation="UNION")
+    cut = builder.empty("Cut", "OPERATION", location=(-3.0, 0.0, 0.6), operation="INTERSECTION", parent=top,
+                        color=(0.9, 0.2, 0.1))
+    builder.empty("Cut box", "PRIMITIVE", primitive="BOX", size=(0.6, 0.6, 0.6), parent=cut)
+    builder.empty("Cut ball", "PRIMITIVE", primitive="SPHERE", radius=0.8, parent=cut)
+    soft = builder.empty("Soft", "OPERATION", location=(-1.0, 0.0, 0.6), operation="UNION", blend=0.3, parent=top,
+                         color=(0.1, 0.8, 0.2))
+    builder.empty("Soft a", "PRIMITIVE", location=(-0.3, 0, 0), primitive="SPHERE", radius=0.4, parent=soft)
+    builder.empty("Soft b", "PRIMITIVE", location=(0.3, 0, 0), primitive="BOX", size=(0.3, 0.3, 0.3), parent=soft,
+                  color=(0.2, 0.3, 0.9))
+    builder.empty("Quartic", "ALGEBRAIC", location=(1.0, 0.0, 0.7), parent=top,
+                  polynomial="x^4 + y^4 + z^4 - 0.2", bound_radius=1.0, mode="SOLID")
+    builder.empty("Bulb", "FRACTAL", location=(3.0, 0.0, 0.7), scale=(0.5, 0.5, 0.5), parent=top, iterations=6)
+    for i in range(16):
+        builder.empty(f"Dot{i:02d}", "PRIMITIVE", location=(*rng.uniform(-4.5, 4.5, 2), rng.uniform(0.2, 1.6)),
+                      primitive="SPHERE", radius=0.25, parent=top, color=tuple(rng.uniform(0.1, 0.9, 3)))
+    builder.empty("Floor", "PRIMITIVE", location=(0, 0, -0.2), primitive="PLANE")
+    builder.camera((0, -9, 3.5), (math.radians(72), 0, 0), width=96, height=64)
+    builder.update()
+    culled = _render_variant(ext_mod, builder.scene, "constant", cull=True, samples=1, albedo_out=True)
+    plain = _render_variant(ext_mod, builder.scene, "constant", cull=False, samples=1, albedo_out=True)
+    assert (plain.depth < 1e9).mean() > 0.5 and len(np.unique(plain.albedo.reshape(-1, 3), axis=0)) > 10
+    for a, b in ((culled.albedo, plain.albedo), (culled.depth, plain.depth), (culled.normal, plain.normal),
+                 (culled.steps, plain.steps)):
+        np.testing.assert_array_equal(a, b)
+    # the shadow rays' soft-shadow minimum folds the members in another order: float32 rounding (measured
+    # 2.4e-7 at most, in 1.2 % of the values)
+    np.testing.assert_allclose(culled.color, plain.color, rtol=0, atol=1e-6)
