@@ -688,14 +688,17 @@ def mandelbulb_estimate(c: np.ndarray, power: float = 8.0, iterations: int = 12,
 CLAY = (0.72, 0.70, 0.66)
 
 
-def _soft_weight(a, b, k):
-    """d/db of the quadratic soft minimum of (a, b), as smin derives it: in
-    the band |a - b| < k, 1/2 + (a - b) / (2k); outside, 1 where b is the
-    smaller (a on ties)."""
-    if k <= 0.0:
-        return (b < a).astype(np.float64)
-    band = np.abs(a - b) < k
-    return np.where(band, 0.5 + (a - b) / (2.0 * k), (b < a).astype(np.float64))
+def _dependence(value, a, b):
+    """How much of ``value(a, b)`` comes from b, as the share of its partial
+    derivatives, |d/db| / (|d/da| + |d/db|), taken by central differences of
+    the operation's own value: an operation's colour follows the operand
+    its value depends on, derived from its definition rather than from a
+    weight formula (the shader's)."""
+    h = 1e-6 * (1.0 + np.abs(a) + np.abs(b))
+    da = np.abs(value(a + h, b) - value(a - h, b))
+    db = np.abs(value(a, b + h) - value(a, b - h))
+    total = da + db
+    return np.where(total > 0.0, db / np.where(total > 0.0, total, 1.0), 0.0)
 
 
 # the surface of what sets nothing: the clay, Principled's IOR Level and roughness
@@ -722,22 +725,38 @@ def scene_surface(node, p, inherited=CLAY_SURFACE):
         return d, np.broadcast_to(own, d.shape + (5,))
     parts = [scene_surface(c, p, tuple(own)) for c in node.children]
     if node.op.upper() == "META" and node.blend > 0.0:
+        # the blobby sum's dependence on each operand, by central differences of the n-ary value
         values = np.stack([d for d, _ in parts])
-        w = np.exp(-(values - values.min(axis=0)) / node.blend)
+        r = float(node.blend)
+
+        def meta(v):
+            m = v.min(axis=0)
+            return m - r * np.log(np.exp(-(v - m) / r).sum(axis=0))
+        h = 1e-6 * (1.0 + np.abs(values))
+        w = np.empty_like(values)
+        for i in range(len(values)):
+            up, down = values.copy(), values.copy()
+            up[i] += h[i]
+            down[i] -= h[i]
+            w[i] = np.abs(meta(up) - meta(down)) / (2.0 * h[i])
         w /= w.sum(axis=0)
         return _eval(node, p)[0], np.sum(w[..., None] * np.stack([c for _, c in parts]), axis=0)
     d, col = parts[0]
     k = float(node.blend)
     for db, cb in parts[1:]:
         op = node.op.upper()
-        if op in ("UNION", "META"):
-            wb = _soft_weight(d, db, k)
+        op = op if op != "META" else "UNION"
+        if k > 0.0:
+            zero = np.zeros(np.shape(d) + (3,))
+            wb = _dependence(lambda x, y: _OPS[op](x, zero, y, zero, k)[0], d, db)
+        elif op == "UNION":  # hard: the operand the value is, the first on ties
+            wb = (db < d).astype(np.float64)
         elif op == "INTERSECTION":
-            wb = _soft_weight(-d, -db, k) if k > 0 else (db > d).astype(np.float64)
+            wb = (db > d).astype(np.float64)
         else:
-            wb = _soft_weight(-d, db, k) if k > 0 else (-db > d).astype(np.float64)
+            wb = (-db > d).astype(np.float64)
         col = (1.0 - wb)[..., None] * col + wb[..., None] * cb
-        d = _OPS[op if op != "META" else "UNION"](d, np.zeros(d.shape + (3,)), db, np.zeros(d.shape + (3,)), k)[0]
+        d = _OPS[op](d, np.zeros(d.shape + (3,)), db, np.zeros(d.shape + (3,)), k)[0]
     return d, col
 
 
