@@ -662,10 +662,14 @@ def srgb_oetf(linear):
 # ------------------------------------------------------------- fractals
 def mandelbulb_estimate(c: np.ndarray, power: float = 8.0, iterations: int = 12, bailout: float = 2.0) -> np.ndarray:
     """The bulb's distance estimate at local points c (N, 3), from its
-    definition: z <- z^n + c in spherical form (polar angle from the z axis,
-    azimuth in the xy plane, both times n; radius to the n-th power), the
-    derivative |z|' <- n |z|^(n-1) |z|' + 1, stopping once |z| > bailout;
-    then 0.5 ln|z| |z| / |z|'."""
+    definition: z <- z^n + c with the triplex power (polar angle from the z
+    axis and azimuth in the xy plane both times n, the radius to the n-th
+    power), the derivative |z|' <- n |z|^(n-1) |z|' + 1, stopping once
+    |z| > bailout; then 0.5 ln|z| |z| / |z|'. The power is taken with
+    complex numbers, not with the angles: the polar angle's multiple from
+    (z + i rho)^n (rho the distance from the z axis), the azimuth's from
+    ((x + i y) / rho)^n, so this is another derivation than the shader's
+    trigonometry."""
     c = np.atleast_2d(np.asarray(c, dtype=np.float64))
     z, dz = c.copy(), np.ones(len(c))
     for _ in range(iterations):
@@ -673,11 +677,11 @@ def mandelbulb_estimate(c: np.ndarray, power: float = 8.0, iterations: int = 12,
         going = r <= bailout
         if not going.any():
             break
-        polar = np.arctan2(np.hypot(z[:, 0], z[:, 1]), z[:, 2]) * power
-        azimuth = np.arctan2(z[:, 1], z[:, 0]) * power
-        rn = r ** power
-        nxt = rn[:, None] * np.stack([np.sin(polar) * np.cos(azimuth), np.sin(polar) * np.sin(azimuth),
-                                       np.cos(polar)], 1) + c
+        rho = np.hypot(z[:, 0], z[:, 1])
+        meridian = (z[:, 2] + 1j * rho) ** power  # r^n (cos n theta + i sin n theta)
+        # on the z axis the azimuth is 0, as atan2(0, 0) has it
+        turn = np.where(rho > 0.0, (z[:, 0] + 1j * z[:, 1]) / np.where(rho > 0.0, rho, 1.0), 1.0 + 0j) ** power
+        nxt = np.stack([meridian.imag * turn.real, meridian.imag * turn.imag, meridian.real], 1) + c
         dz = np.where(going, power * r ** (power - 1.0) * dz + 1.0, dz)
         z = np.where(going[:, None], nxt, z)
     r = np.maximum(np.linalg.norm(z, axis=1), 1e-30)
