@@ -230,7 +230,7 @@ def test_the_shared_start_is_clear_for_every_ray_of_the_spread(method, variant, 
         v = -o + rng.uniform(-1.5, 1.5, size=3)
         v /= np.linalg.norm(v)
         centre = cpu.call("sphereTraceFrom", o, v, True, True, 0.0, np.array(spread))
-        if ref.scene_eval(node, o[None])[0][0] <= spreadReach(spread, o, 0.0):
+        if ref.scene_eval(node, o[None])[0][0] <= spreadReach(spread, o, 0.0, rounding=False):
             assert centre.clear_t == 0.0  # no ball around the start holds the others
             continue
         origins, dirs = _near_rays(rng, o, v, spread, 6)
@@ -245,9 +245,14 @@ def test_the_shared_start_is_clear_for_every_ray_of_the_spread(method, variant, 
                 assert h or ref.scene_eval(node, (o2 + r.t * v2)[None])[0][0] < 8 * TOL
 
 
-def spreadReach(spread, o, t):
-    """glsl/sphere_trace.glsl's reach, for the start test above."""
-    return 1.001 * (spread[0] + spread[1] * t) + 1e-6 * (np.linalg.norm(o) + t)
+def spreadReach(spread, o, t, rounding=True):
+    """How far the rays of a spread lie from its centre ray at parameter t,
+    from the spread's definition (_near_rays: origins within spread.x of the
+    centre's, directions a chord of spread.y from its direction, so the
+    points part by at most spread.x + spread.y t), plus, with ``rounding``,
+    float32's rounding of points |o| + t from the origin (a few ulps: 1e-5
+    of it)."""
+    return spread[0] + spread[1] * t + (1e-5 * (np.linalg.norm(o) + t) if rounding else 0.0)
 
 
 def test_the_shared_start_lands_next_to_a_surface_seen_head_on():
