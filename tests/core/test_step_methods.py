@@ -234,8 +234,8 @@ def test_the_shared_start_is_clear_for_every_ray_of_the_spread(method, variant, 
             assert centre.clear_t == 0.0  # no ball around the start holds the others
             continue
         origins, dirs = _near_rays(rng, o, v, spread, 6)
-        hit, t_ref, _, _ = ref.trace(node, origins, dirs, 100.0, scale=6.0)
-        for o2, v2, h, t in zip(origins, dirs, hit, t_ref):
+        hit, t_ref, _, normal = ref.trace(node, origins, dirs, 100.0, scale=6.0)
+        for o2, v2, h, t, n in zip(origins, dirs, hit, t_ref, normal):
             assert not h or t >= centre.clear_t - 1e-9 * (1 + t), (centre.clear_t, t)
             r = cpu.call("sphereTraceFrom", o2, v2, False, False, centre.clear_t, np.array([-1.0, -1.0]))
             if r.hit:
@@ -243,6 +243,10 @@ def test_the_shared_start_is_clear_for_every_ray_of_the_spread(method, variant, 
                 # a ray that grazes a surface hits within the tolerances (up
                 # to CANDIDATE_PIXELS of them where it runs out of steps)
                 assert h or ref.scene_eval(node, (o2 + r.t * v2)[None])[0][0] < 8 * TOL
+            else:
+                # started at clear_t, a sample misses only where the reference misses too, or grazes the
+                # surface it hits (within 5 degrees of tangent, where a tracer's steps stall)
+                assert not h or abs(float(np.dot(n, v2))) < np.sin(np.radians(5.0)), (t, float(np.dot(n, v2)))
 
 
 def spreadReach(spread, o, t, rounding=True):
