@@ -100,3 +100,37 @@ def test_max_distance_shows_the_background_beyond(builder, ext_mod):
     sky = res.color[~hit & np.isfinite(t)]
     assert np.all(sky[:, 3] == 1.0)  # the background, not a hole
     assert (_render(ext_mod, scene, max_distance=1000.0).depth < 1e9).sum() > hit.sum()
+
+
+def test_the_hit_threshold_follows_planar_depth_off_the_axis(builder, ext_mod):
+    """A wall facing a wide-angle camera (18 mm, 51 degrees to the corners)
+    D units away, traced with plain sphere steps: along a ray at angle a to
+    the axis the field is D - t cos a, so after k steps it is D (1 - cos a)^k
+    at planar depth D - that. The trace stops refining at the first k where
+    it is below a hundredth of the hit threshold's footprint at that planar
+    depth, so its step count is known in closed form for every pixel. Were
+    the footprint taken at t (the distance along the ray) rather than at
+    the planar depth, off-axis rays would stop a step early."""
+    from test_render_basics import _render_variant
+    D, w, h, lens = 5.0, 64, 48, 18.0
+    builder.empty("Wall", "PRIMITIVE", location=(0.0, 0.0, -D), primitive="PLANE")
+    cam = builder.camera((0.0, 0.0, 0.0), (0.0, 0.0, 0.0), width=w, height=h, lens=lens)
+    builder.scene.sdf.step_method, builder.scene.sdf.shadows = "SPHERE", False
+    builder.update()
+    res = _render_variant(ext_mod, builder.scene, "constant", cull=False, samples=1, shared_start=False)
+    _, dirs = scenes_ref.camera_rays(builder.scene, w, h)
+    c = -dirs[..., 2] / np.linalg.norm(dirs, axis=-1)  # cos of each ray's angle to the axis (-Z)
+    per_depth = cam.data.sensor_width / (lens * w)  # one pixel's footprint a unit of planar depth away
+    tol = 0.01 * builder.scene.sdf.hit_threshold * per_depth
+    k = np.zeros((h, w), dtype=np.int64)
+    d = np.full((h, w), D)
+    for _ in range(64):  # the first k with D (1 - c)^k below tol times its planar depth D - D (1 - c)^k
+        going = d >= tol * (D - d)
+        k += going
+        d = np.where(going, d * (1.0 - c), d)
+    expected = k + 1  # the trace also counts its first evaluation, at the camera
+    assert c.min() < 0.65 and np.ptp(expected) >= 3  # wide enough that the count varies across the frame
+    diff = res.steps.astype(np.int64) - expected
+    # float32 against float64 at the boundary of a step: measured 52 of 3,072 pixels (1.7 %) one step off;
+    # the footprint taken at t instead puts 412 (13 %) a step short
+    assert np.abs(diff).max() <= 1 and np.count_nonzero(diff) <= 0.04 * diff.size, np.unique(diff, return_counts=True)

@@ -319,6 +319,9 @@ MUTATIONS = [
     # the launcher's environment (README "Speed")
     M("launcher-blas-threads-default", "sdf", 'export OPENBLAS_NUM_THREADS="${OPENBLAS_NUM_THREADS:-1}"',
       'export OPENBLAS_NUM_THREADS="${OPENBLAS_NUM_THREADS:-}"', ("test_launcher.py",)),
+    M("hit-tolerance-at-ray-length-not-planar-depth", "glsl/sphere_trace.glsl",
+      "  float depth_rate = -dot(mat3(frame.world_to_cam) * rd, vec3(0.0, 0.0, 1.0));",
+      "  float depth_rate = 1.0;", ("test_settings.py",)),
     M("two-sided-normals-not-turned-to-the-viewer", "glsl/main_trace.glsl",
       "    n = dot(n, rd) > 0.0 ? -n : n;  // two-sided surfaces face the viewer\n", "",
       ("test_algebraic_glue.py",)),
