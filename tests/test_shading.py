@@ -667,3 +667,43 @@ def test_shadow_rays_that_run_out_of_steps_do_not_leak_light(builder, ext_mod):
     assert shadowed.sum() > 2000 and clear.sum() > 10000
     # measured (llvmpipe): none either way (2 lit in shadow before, at 320x240)
     assert wrong_lit.sum() == 0 and wrong_dark.sum() <= 2
+
+
+def test_the_highlight_sits_at_the_half_vector_and_is_gated_by_the_light(builder, ext_mod):
+    """Shading against its formulas: the glossy part of a ball (its image at
+    specular 0.5 less the matte one, shadows off) peaks where the surface
+    normal is the half vector of the sun and the view (within a pixel's
+    turn of the normal), and is zero wherever the sun is below the horizon
+    of the surface (n . l < 0): the lobe is gated by the light."""
+    sun = _ball_on_floor(builder, width=160, height=120)
+    builder.scene.objects["Floor"].hide_render = True  # the ball alone: its normals are analytic
+    builder.scene.sdf.shadows = False
+    builder.scene.sdf.samples = 1
+    bake = ext_mod("addon.blender.bake")
+    builder.scene.objects["Ball"].sdf.roughness = 0.3
+    matte, _ = bake.render_scene(builder.scene, samples=1)
+    builder.scene.objects["Ball"].sdf.specular = 0.5
+    glossy, _ = bake.render_scene(builder.scene, samples=1)
+    hit = (matte.depth < 1e9) & (glossy.depth < 1e9)
+    assert hit.mean() > 0.05
+    p = _points(builder.scene, glossy)
+    n = np.where(hit[..., None], p - np.array([0.0, 0.0, 1.0]), np.nan)  # the unit ball's analytic normal
+    n /= np.linalg.norm(n, axis=-1, keepdims=True)
+    l = _light(sun)
+    eye = scenes_ref.matrix(builder.scene.camera)[:3, 3]
+    v = eye - p
+    v /= np.linalg.norm(v, axis=-1, keepdims=True)
+    extra = (glossy.color[..., :3] - matte.color[..., :3]).sum(axis=-1)
+    # the gate: no glossy light where the sun is below the surface's horizon (away from the terminator,
+    # and from the limb, where a normal from the depth is not the pixel's)
+    dark = hit & ~scenes_ref.silhouette_band(hit) & (np.einsum("hwi,i->hw", np.nan_to_num(n), l) < -0.05)
+    assert dark.sum() > 100 and np.abs(extra[dark]).max() < 1e-6
+    # the peak: at the half vector
+    half = l + v
+    half /= np.linalg.norm(half, axis=-1, keepdims=True)
+    peak = np.unravel_index(np.nanargmax(np.where(hit, extra, -np.inf)), extra.shape)
+    off = np.degrees(np.arccos(np.clip(float(n[peak] @ half[peak]), -1.0, 1.0)))
+    # a pixel's turn of the unit ball's normal: its footprint at the ball's distance (35 mm on 36 mm, 160 px)
+    per_pixel = np.degrees(36.0 / 35.0 / 160 * np.linalg.norm(eye - np.array([0.0, 0.0, 1.0])))
+    print(f"highlight peak {off:.2f} degrees from the half vector; a pixel turns the normal {per_pixel:.2f}")
+    assert extra[peak] > 0.05 and off < per_pixel, (off, per_pixel)
