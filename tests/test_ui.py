@@ -467,8 +467,12 @@ def test_labels_and_tooltips_are_american_english(ext_mod):
 def test_lengths_carry_their_unit_and_the_torus_its_major_radius(builder, ext_mod):
     props = bpy.types.Object.bl_rna.properties["sdf"].fixed_type.properties
     assert props["size"].subtype == "XYZ_LENGTH"
-    for name in ("radius", "minor_radius", "height", "rounding", "blend", "bailout", "taylor_r0", "bound_radius"):
-        assert props[name].unit == "LENGTH", name
+    for name in ("radius", "minor_radius", "height", "rounding", "blend", "bailout", "taylor_r0", "bound_radius",
+                 "modifier_amount"):
+        assert props[name].unit == "LENGTH" and props[name].subtype == "DISTANCE", name
+    scene = bpy.types.Scene.bl_rna.properties["sdf"].fixed_type.properties
+    for name in ("max_distance", "ao_distance"):
+        assert scene[name].subtype == "DISTANCE" and scene[name].soft_max < 1e30, name
     obj = builder.empty("Ring", "PRIMITIVE", primitive="TORUS")
     stub = StubLayout()
     ext_mod("addon.blender.ui").draw_object_settings(stub, obj)

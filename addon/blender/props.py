@@ -119,27 +119,27 @@ class SDF_PG_object(bpy.types.PropertyGroup):
                             description="The shape this object draws")
     operation: EnumProperty(name="Operation", update=_operation_changed, items=OPERATION_ITEMS, default="UNION",
                             description="How this object combines its SDF children")
-    blend: FloatProperty(name="Blend", update=_redraw, default=0.0, min=0.0, soft_max=2.0, unit="LENGTH",
+    blend: FloatProperty(name="Blend", update=_redraw, default=0.0, min=0.0, soft_max=2.0, subtype="DISTANCE", unit="LENGTH",
                          description="Blend radius in world units: 0 gives a sharp crease, larger values a "
                                      "smooth fillet of about this width (for Meta, how far each operand's "
                                      "field reaches)")
-    radius: FloatProperty(name="Radius", update=_shape_changed, default=1.0, min=0.0, soft_max=10.0, unit="LENGTH",
+    radius: FloatProperty(name="Radius", update=_shape_changed, default=1.0, min=0.0, soft_max=10.0, subtype="DISTANCE", unit="LENGTH",
                           description="Sphere radius; major radius of a torus (its ring); radius of a cylinder or capsule "
                                       "(local units, scaled by the object's transform)")
     size: FloatVectorProperty(name="Half Size", update=_shape_changed, size=3, default=(1.0, 1.0, 1.0), min=0.0,
                               soft_max=10.0, subtype="XYZ_LENGTH", unit="LENGTH",
                               description="Half extents of the box along local X, Y and Z")
-    rounding: FloatProperty(name="Rounding", update=_redraw, default=0.0, min=0.0, soft_max=1.0, unit="LENGTH",
+    rounding: FloatProperty(name="Rounding", update=_redraw, default=0.0, min=0.0, soft_max=1.0, subtype="DISTANCE", unit="LENGTH",
                             description="Radius of the box's rounded edges; the outer size stays the same")
     minor_radius: FloatProperty(name="Minor Radius", update=_shape_changed, default=0.25, min=0.0, soft_max=5.0,
-                                unit="LENGTH",
+                                subtype="DISTANCE", unit="LENGTH",
                                 description="Radius of the torus tube")
     polynomial: StringProperty(name="Polynomial", update=_redraw, default="x^2 + y^2 + z^2 - 1",
                                description="Polynomial in local x, y, z: numbers, + - * ^ (whole powers), "
                                            "parentheses, and names of this object's custom properties, e.g. "
                                            "(x^2+y^2+z^2)(K1 x^2 + K2 y^2) - 2z(x^2+y^2)")
     bound_radius: FloatProperty(name="Bound Radius", update=_redraw, default=2.0, min=1e-4, soft_max=100.0,
-                                unit="LENGTH",
+                                subtype="DISTANCE", unit="LENGTH",
                                 description="The surface is drawn inside this sphere around the object's origin "
                                             "(local units); algebraic surfaces are usually unbounded")
     mode: EnumProperty(name="Mode", update=_redraw, items=MODE_ITEMS, default="SURFACE",
@@ -148,7 +148,7 @@ class SDF_PG_object(bpy.types.PropertyGroup):
                             description="How the tracer finds the surface along each ray")
     taylor_lambda: FloatProperty(name="Relaxation", update=_redraw, default=0.5, min=0.01, max=1.0,
                                  description="Relaxation lambda of the Taylor fixed-point iteration")
-    taylor_r0: FloatProperty(name="Start Radius", update=_redraw, default=0.0, min=0.0, soft_max=10.0, unit="LENGTH",
+    taylor_r0: FloatProperty(name="Start Radius", update=_redraw, default=0.0, min=0.0, soft_max=10.0, subtype="DISTANCE", unit="LENGTH",
                              description="Start radius r0 of the Taylor iteration; 0 starts from the linear "
                                          "estimate |f| / |grad f|")
     taylor_iterations: IntProperty(name="Iterations", update=_redraw, default=4, min=1, soft_max=32,
@@ -172,7 +172,7 @@ class SDF_PG_object(bpy.types.PropertyGroup):
     iterations: IntProperty(name="Iterations", update=_redraw, default=12, min=1, max=256, soft_max=32,
                             description="Iterations of z -> z^n + c per distance evaluation: more show finer "
                                         "detail and cost proportionally more time")
-    bailout: FloatProperty(name="Bailout", update=_redraw, default=2.0, min=1.0, soft_max=8.0, unit="LENGTH",
+    bailout: FloatProperty(name="Bailout", update=_redraw, default=2.0, min=1.0, soft_max=8.0, subtype="DISTANCE", unit="LENGTH",
                            description="An orbit that passes this radius has escaped; the solid lies within "
                                        "min(Bailout, 2) of the object's origin (local units)")
     text: PointerProperty(name="Text", type=bpy.types.Text, update=_redraw,
@@ -182,11 +182,11 @@ class SDF_PG_object(bpy.types.PropertyGroup):
     lipschitz: FloatProperty(name="Lipschitz", update=_redraw, default=1.0, min=1e-3, soft_max=100.0,
                              description="A bound on the length of sdf()'s gradient, which its value is divided by "
                                          "so that tracing never steps through the surface (1 for a true distance)")
-    height: FloatProperty(name="Height", update=_shape_changed, default=2.0, min=0.0, soft_max=20.0, unit="LENGTH",
+    height: FloatProperty(name="Height", update=_shape_changed, default=2.0, min=0.0, soft_max=20.0, subtype="DISTANCE", unit="LENGTH",
                           description="Full height along local Z (for a capsule, tip to tip including the caps)")
     modifier: EnumProperty(name="Modifier", update=_redraw, items=MODIFIER_ITEMS, default="ROUND",
                            description="What the modifier does to this object's SDF children")
-    modifier_amount: FloatProperty(name="Amount", update=_redraw, default=0.1, min=0.0, soft_max=1.0, unit="LENGTH",
+    modifier_amount: FloatProperty(name="Amount", update=_redraw, default=0.1, min=0.0, soft_max=1.0, subtype="DISTANCE", unit="LENGTH",
                                    description="How far Round grows the surface, Shell's wall thickness, or "
                                                "Displace's noise amplitude (local units)")
     modifier_axes: BoolVectorProperty(name="Axes", update=_redraw, size=3, default=(True, False, False),
@@ -271,7 +271,8 @@ class SDF_PG_scene(bpy.types.PropertyGroup):
                                  description="A ray hits when the distance bound falls below this fraction of "
                                              "the pixel's footprint at that depth, so far surfaces cost no more "
                                              "steps and near ones stay sharp")
-    max_distance: FloatProperty(name="Max Distance", update=_redraw, default=1000.0, min=1e-3, unit="LENGTH",
+    max_distance: FloatProperty(name="Max Distance", update=_redraw, default=1000.0, min=1e-3, soft_max=10000.0,
+                                subtype="DISTANCE", unit="LENGTH",
                                 description="Rays that travel farther than this show the background")
     samples: IntProperty(name="Samples", update=_redraw, default=16, min=1, soft_max=64,
                          description="Anti-aliasing rays per pixel for baked color: the pixel center, then "
@@ -285,7 +286,7 @@ class SDF_PG_scene(bpy.types.PropertyGroup):
         description="Darken the World's light where nearby surfaces hide it, refining as "
                     "samples accumulate")
     ao_distance: FloatProperty(
-        name="AO Distance", update=_redraw, default=1.0, min=1e-3, soft_max=20.0, unit="LENGTH",
+        name="AO Distance", update=_redraw, default=1.0, min=1e-3, soft_max=20.0, subtype="DISTANCE", unit="LENGTH",
         description="How far ambient-occlusion rays look for surfaces (world units): nearer ones darken, "
                     "farther ones do not")
     ao_samples: IntProperty(
