@@ -34,14 +34,14 @@ ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 PY = os.path.join(ROOT, ".venv", "bin", "python")
 sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
 
-MUTMUT_CFG = """[mutmut]
+MUTMUT_CFG = r"""[mutmut]
 source_paths=addon/core
 pytest_add_cli_args_test_selection=tests/core
 also_copy=
     addon/__init__.py
     glsl
 do_not_mutate_patterns=
-    ^\s*(emit\(|\[)?f?"(\\n)?\s*//[^"]*"\)?,?\s*$
+    ^\s*(emit\(|\[)?f?"(\n)?\s*//[^"]*"\)?,?\s*$
 """
 # (the last: lines that only emit a GLSL comment: changing the comment changes nothing)
 
