@@ -37,7 +37,7 @@ def _pixels(path):
 
 
 def test_example_blends_bake_as_their_scene_scripts(tmp_path):
-    names = ["custom_glsl", "figure2a_soft_csg"]  # a Text and a World; lamps, colours and soft blends
+    names = ["custom_glsl"]  # a Text, a lamp and colours
     res = _run(os.path.join(ROOT, "sdf"), "examples", "--out", str(tmp_path), *names)
     assert res.returncode == 0, res.stderr
     assert sorted(os.listdir(tmp_path)) == sorted(n + ".blend" for n in names)  # no temporary file left

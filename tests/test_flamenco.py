@@ -7,6 +7,7 @@ JavaScript engines: goja, the one Flamenco Manager embeds
 and every command line is a bake the extension's CLI accepts."""
 from __future__ import annotations
 
+import hashlib
 import json
 import os
 import shutil
@@ -23,13 +24,27 @@ ENGINES = ("goja", "node")
 
 
 @pytest.fixture(scope="session")
-def goja_harness(tmp_path_factory):
-    """The goja harness, built once a session (Go fetches goja from the module proxy the first time)."""
+def goja_harness():
+    """The goja harness, built once for its sources (Go fetches goja from the
+    module proxy the first time) and kept in the user's cache under their
+    digest, so other test workers, the second Blender version's run and
+    later runs reuse it; the build goes to a temporary name first, so a
+    worker never runs another's half-written binary."""
     assert GO, "Go builds the goja harness of the Flamenco tests: install it (apt-get install golang)"
-    exe = str(tmp_path_factory.mktemp("goja") / "flamenco_goja")
-    res = subprocess.run([GO, "build", "-buildvcs=false", "-o", exe, "."], cwd=os.path.join(ROOT, "tests", "flamenco_goja"),
-                         capture_output=True, text=True, timeout=600)
-    assert res.returncode == 0, res.stderr[-3000:]
+    src = os.path.join(ROOT, "tests", "flamenco_goja")
+    digest = hashlib.sha256()
+    for name in sorted(os.listdir(src)):
+        with open(os.path.join(src, name), "rb") as f:
+            digest.update(name.encode() + b"\0" + f.read())
+    cache = os.path.join(os.environ.get("XDG_CACHE_HOME") or os.path.expanduser("~/.cache"), "sdf_render")
+    exe = os.path.join(cache, f"flamenco_goja-{digest.hexdigest()[:16]}")
+    if not os.path.isfile(exe):
+        os.makedirs(cache, exist_ok=True)
+        tmp = f"{exe}.{os.getpid()}.tmp"
+        res = subprocess.run([GO, "build", "-buildvcs=false", "-o", tmp, "."], cwd=src, capture_output=True, text=True,
+                             timeout=600)
+        assert res.returncode == 0, res.stderr[-3000:]
+        os.replace(tmp, exe)
     return exe
 
 
