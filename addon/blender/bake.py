@@ -16,6 +16,7 @@ from ..core.frame import MAX_LAMPS, pack_frame
 from ..core.image_meta import camera_matrices
 from ..core.ir import Problem
 from ..core.rebase import content_centre, focus_point
+from ..core.steps import run_to_end
 from ..gpu.renderer import RenderResult, ShaderError, get_renderer
 from ..output.image_io import OutputError, check_writable, write_image
 from . import read_scene
@@ -207,14 +208,7 @@ def bake(
     the view layer to render (render_scene's by default); ``exr_depth`` and
     ``exr_codec`` as image_io.write_image takes them; ``progress(done,
     total)`` after each tile. :func:`bake_steps` run to its end."""
-    steps = bake_steps(scene, filepath, width, height, samples, view_layer, exr_depth, exr_codec)
-    while True:
-        try:
-            done, total = next(steps)
-        except StopIteration as finished:
-            return finished.value
-        if progress is not None:
-            progress(done, total)
+    return run_to_end(bake_steps(scene, filepath, width, height, samples, view_layer, exr_depth, exr_codec), progress)
 
 
 def bake_steps(

@@ -19,6 +19,7 @@ from gpu_extras.batch import batch_for_shader
 from ..core import user_glsl
 from ..core.codegen import Program, read_glsl
 from ..core.frame import Lighting, TraceSettings, View, fixed_frame_mask, pack_frame
+from ..core.steps import run_to_end
 from .compile_log import captured_output
 from .context import ensure_gpu
 from .readback import buffer_to_array
@@ -369,14 +370,7 @@ class Renderer:
     ) -> RenderResult:
         """Render a full image in tiles and read it back (:meth:`render_tiles`
         run to its end, ``progress(done, total)`` after each tile)."""
-        tiles_left = self.render_tiles(program, view, trace, lighting, samples, tile_size)
-        while True:
-            try:
-                done, total = next(tiles_left)
-            except StopIteration as finished:
-                return finished.value
-            if progress is not None:
-                progress(done, total)
+        return run_to_end(self.render_tiles(program, view, trace, lighting, samples, tile_size), progress)
 
     def render_tiles(
         self,

@@ -63,3 +63,15 @@ def test_paths_without_hashes_get_four_digits_before_the_extension():
     assert frame_path("out/ball.exr", 7) == "out/ball0007.exr"
     assert frame_path("ball", 12) == "ball0012"
     assert frame_path("out/a_##_b_###.png", 5) == "out/a_##_b_005.png"  # the last run in the name
+
+
+def test_run_to_end_reports_every_step_and_returns_the_result():
+    from addon.core.steps import run_to_end
+
+    def steps():
+        for i in range(3):
+            yield i + 1, 3
+        return "done"
+    seen = []
+    assert run_to_end(steps(), lambda d, t: seen.append((d, t))) == "done" and seen == [(1, 3), (2, 3), (3, 3)]
+    assert run_to_end(steps()) == "done"
