@@ -145,16 +145,50 @@ class _Target:
         self.depth = self.accum = None
 
 
+class _TileTargets:
+    """A bake's tile target and its block pass's, each reused while it is
+    big enough, with framebuffers of the current context."""
+
+    def __init__(self) -> None:
+        self.tile: Optional[_Target] = None
+        self.blocks: Optional[_Target] = None
+
+    def tile_for(self, width: int, height: int) -> _Target:
+        t = self.tile
+        if t is None or t.width < width or t.height < height:
+            if t is not None:
+                t.free()
+            t = self.tile = _Target(width, height)
+        else:
+            t.bind_framebuffers()
+        if self.blocks is not None:
+            self.blocks.bind_framebuffers()
+        return t
+
+    def blocks_for(self, width: int, height: int) -> _Target:
+        b = self.blocks
+        if b is None or b.width < width or b.height < height:
+            if b is not None:
+                b.free()
+            b = self.blocks = _Target(width, height)
+        return b
+
+    def free(self) -> None:
+        for t in (self.tile, self.blocks):
+            if t is not None:
+                t.free()
+        self.tile = self.blocks = None
+
+
 class Renderer:
     """Owner of every GPU resource the add-on creates."""
 
     def __init__(self) -> None:
         self._shaders: dict[str, gpu.types.GPUShader] = {}
         self._batches: dict[str, gpu.types.GPUBatch] = {}
-        self._target: Optional[_Target] = None
+        self._targets = _TileTargets()  # shared by every draw that runs to its end
         self._failed: dict[str, str] = {}
         self._data: Optional[tuple] = None  # (content digest, texture, the values array it came from)
-        self._blocks: Optional[_Target] = None  # the block pass's target (bakes)
         self._no_blocks = None
         self._user_checks: dict[str, list[tuple[Optional[int], str]]] = {}  # a Text's digest -> its errors
         self.compile_count = 0  # every compile attempt, failed ones included
@@ -322,16 +356,7 @@ class Renderer:
 
     def _target_for(self, width: int, height: int) -> _Target:
         """The draw target, at least this big, with framebuffers of the current context."""
-        t = self._target
-        if t is None or t.width < width or t.height < height:
-            if t is not None:
-                t.free()
-            t = self._target = _Target(width, height)
-        else:
-            t.bind_framebuffers()
-        if self._blocks is not None:
-            self._blocks.bind_framebuffers()
-        return t
+        return self._targets.tile_for(width, height)
 
     @staticmethod
     def _check_frame(program: Program, data: np.ndarray) -> None:
@@ -394,22 +419,16 @@ class Renderer:
         w, h = view.width, view.height
         edge = tile_edge(tile_size)
         tw, th = min(edge, w), min(edge, h)
-        own: list = []
+        targets = _TileTargets() if private else self._targets
         try:
-            result = yield from self._render_tiles(program, view, trace, lighting, samples, edge, tw, th,
-                                                   own if private else None)
+            return (yield from self._render_tiles(program, view, trace, lighting, samples, edge, tw, th, targets))
         finally:
-            for t in own:
-                t.free()
-        return result
+            if private:
+                targets.free()
 
-    def _render_tiles(self, program, view, trace, lighting, samples, edge, tw, th, own):
+    def _render_tiles(self, program, view, trace, lighting, samples, edge, tw, th, targets: _TileTargets):
         w, h = view.width, view.height
-        if own is None:
-            target = self._target_for(tw, th)
-        else:
-            target = _Target(tw, th)
-            own.append(target)
+        target = targets.tile_for(tw, th)
         # rows top to bottom: each tile's rows land flipped, with no copy of the whole image afterwards
         out = [np.empty((h, w, 4), dtype=np.float32) for _ in range(4 if program.albedo_out else 3)]
         view = view_for(program, view)
@@ -429,13 +448,9 @@ class Renderer:
                 bw, bh = (x + cw - 1) // block - x // block + 1, (y + ch - 1) // block - y // block + 1
                 frame_ubo = self._frame_buffer(frame_ubo, program, pack_frame(view, trace, lighting, (x, y), 1, 0,
                                                                               block, True))
-                blocks = self._blocks if own is None else (own[1] if len(own) > 1 else None)
+                blocks = targets.blocks
                 if blocks is None or blocks.width < bw or blocks.height < bh:
-                    blocks = _Target(max(bw, tw // block + 2), max(bh, th // block + 2))
-                    if own is None:
-                        self._blocks = blocks
-                    else:
-                        own[1:] = [blocks]
+                    blocks = targets.blocks_for(max(bw, tw // block + 2), max(bh, th // block + 2))
                 with blocks.framebuffer.bind():
                     gpu.state.viewport_set(0, 0, bw, bh)
                     gpu.state.depth_test_set("ALWAYS")
@@ -606,10 +621,8 @@ class Renderer:
 
     def free(self) -> None:
         """Release every GPU object (on unregister and at exit)."""
-        for t in (self._target, self._blocks):
-            if t is not None:
-                t.free()
-        self._target = self._blocks = self._no_blocks = None
+        self._targets.free()
+        self._no_blocks = None
         self._shaders.clear()
         self._batches.clear()
         self._failed.clear()
