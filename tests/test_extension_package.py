@@ -70,7 +70,7 @@ INSTALL = textwrap.dedent("""
 def test_build_validate_install(tmp_path):
     """./sdf build writes one zip per platform asked for, each holding only
     what runs (the manifest, the add-on, its GLSL) and its own platform's
-    OpenImageIO wheel; it validates, installs into bpy (the wheel into the
+    OpenImageIO wheels, for Python 3.11 and 3.13; it validates, installs into bpy (the wheel into the
     user's extensions folder, here a temporary one) and bakes a frame."""
     build = subprocess.run([os.path.join(ROOT, "sdf"), "build", "--output-dir", str(tmp_path),
                             "--platform", "linux-x64", "--platform", "windows-x64"],
@@ -84,10 +84,12 @@ def test_build_validate_install(tmp_path):
         assert "blender_manifest.toml" in names and "__init__.py" in names
         assert "glsl/sd_sphere.glsl" in names and "addon/core/codegen.py" in names
         assert {n.split("/")[0] for n in names} == {"blender_manifest.toml", "__init__.py", "addon", "glsl", "wheels"}
-        wheels = [n for n in names if n.startswith("wheels/")]
-        assert len(wheels) == 1 and wheels[0].startswith("wheels/openimageio-") and tag in wheels[0], wheels
+        # one wheel per Python that Blender runs: 3.11 (4.2 to 5.0) and 3.13 (5.1 on)
+        wheels = sorted(n for n in names if n.startswith("wheels/"))
+        assert [w.split("-")[2] for w in wheels] == ["cp311", "cp313"], wheels
+        assert all(w.startswith("wheels/openimageio-") and tag in w for w in wheels), wheels
         manifest = zipfile.ZipFile(zip_path).read("blender_manifest.toml").decode()
-        assert f'"./{wheels[0]}"' in manifest
+        assert all(f'"./{w}"' in manifest for w in wheels)
         val = subprocess.run([sys.executable, BLENDER_EXT, "validate", zip_path], capture_output=True, text=True)
         assert val.returncode == 0, val.stdout + val.stderr
     script = tmp_path / "install.py"

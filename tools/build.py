@@ -1,6 +1,6 @@
 # SPDX-License-Identifier: GPL-3.0-or-later
 """``./sdf build``: the extension zips, one per platform, each bundling the
-OpenImageIO wheel for its platform.
+OpenImageIO wheels for its platform, one per Python that Blender runs.
 
 Blender installs an extension's wheels from the ``wheels = [...]`` of its
 manifest, and ``blender_ext.py build --split-platforms`` writes one zip per
@@ -28,21 +28,37 @@ CACHE = os.path.join(ROOT, ".whl")
 SHIPPED = ("blender_manifest.toml", "__init__.py", "addon", "glsl")
 
 OIIO_VERSION = "3.0.21.0"  # the launcher's pin (REQS in ./sdf)
-# Blender's platform name -> (pip's platform tag, wheel file, its sha256 on PyPI).
-# Blender 4.2 to 5.0 all run Python 3.11: cp311 wheels.
+# Blender's platform name -> (pip's platform tag, {Python version: (wheel file, its sha256 on PyPI)}).
+# Blender 4.2 to 5.0 run Python 3.11, and 5.1 onwards (with Linux distributions'
+# builds such as Debian's 4.3) run 3.13: each zip holds both wheels, and
+# Blender installs the one its Python takes.
+PYTHONS = ("3.11", "3.13")
 WHEELS = {
-    "linux-x64": ("manylinux_2_28_x86_64",
-                  f"openimageio-{OIIO_VERSION}-cp311-cp311-manylinux_2_27_x86_64.manylinux_2_28_x86_64.whl",
-                  "26e9183ec3538481b3bf194c6614a79cc19021c80472e10c2f003cd928aca70d"),
-    "linux-arm64": ("manylinux2014_aarch64",
-                    f"openimageio-{OIIO_VERSION}-cp311-cp311-manylinux_2_17_aarch64.manylinux2014_aarch64.whl",
-                    "b0d1102e17b556d568473369e86d5f4b5514761e80ac2276a4b0db70c6b40cb3"),
-    "macos-arm64": ("macosx_11_0_arm64", f"openimageio-{OIIO_VERSION}-cp311-cp311-macosx_11_0_arm64.whl",
-                    "89d16341459fd3e7be12f1f2e4f730df6bb3a4aae351dc8691dec1a535bbbabd"),
-    "macos-x64": ("macosx_10_15_x86_64", f"openimageio-{OIIO_VERSION}-cp311-cp311-macosx_10_15_x86_64.whl",
-                  "83bdd6413321b61875f8f4693c7984c9e67398e8ff6aba54c9d2620d1480f023"),
-    "windows-x64": ("win_amd64", f"openimageio-{OIIO_VERSION}-cp311-cp311-win_amd64.whl",
-                    "ce08e5cf5483b0b066e29b4df725193941a1787ddac6d07aa68b6f436cbbbd7a"),
+    "linux-x64": ("manylinux_2_28_x86_64", {
+        "3.11": (f"openimageio-{OIIO_VERSION}-cp311-cp311-manylinux_2_27_x86_64.manylinux_2_28_x86_64.whl",
+                 "26e9183ec3538481b3bf194c6614a79cc19021c80472e10c2f003cd928aca70d"),
+        "3.13": (f"openimageio-{OIIO_VERSION}-cp313-cp313-manylinux_2_27_x86_64.manylinux_2_28_x86_64.whl",
+                 "b5157bb98fedcbd3e9f8880403f6865d12529ecaec395ca78959e64a79cc511e")}),
+    "linux-arm64": ("manylinux2014_aarch64", {
+        "3.11": (f"openimageio-{OIIO_VERSION}-cp311-cp311-manylinux_2_17_aarch64.manylinux2014_aarch64.whl",
+                 "b0d1102e17b556d568473369e86d5f4b5514761e80ac2276a4b0db70c6b40cb3"),
+        "3.13": (f"openimageio-{OIIO_VERSION}-cp313-cp313-manylinux_2_17_aarch64.manylinux2014_aarch64.whl",
+                 "ab1b209bc92a6a054cb91f135a7f7cf5a24edd2d12db29707798e6a2b9a86ac9")}),
+    "macos-arm64": ("macosx_11_0_arm64", {
+        "3.11": (f"openimageio-{OIIO_VERSION}-cp311-cp311-macosx_11_0_arm64.whl",
+                 "89d16341459fd3e7be12f1f2e4f730df6bb3a4aae351dc8691dec1a535bbbabd"),
+        "3.13": (f"openimageio-{OIIO_VERSION}-cp313-cp313-macosx_11_0_arm64.whl",
+                 "b5d8e8979bdb67cdb64f79e75bc88ce52ce6332e63f78d4a97211dcf85585fc6")}),
+    "macos-x64": ("macosx_10_15_x86_64", {
+        "3.11": (f"openimageio-{OIIO_VERSION}-cp311-cp311-macosx_10_15_x86_64.whl",
+                 "83bdd6413321b61875f8f4693c7984c9e67398e8ff6aba54c9d2620d1480f023"),
+        "3.13": (f"openimageio-{OIIO_VERSION}-cp313-cp313-macosx_10_15_x86_64.whl",
+                 "6a02fa6e12b091acea427b15b09a1c46eed9e909a6b1b685dc1197d5a591ce96")}),
+    "windows-x64": ("win_amd64", {
+        "3.11": (f"openimageio-{OIIO_VERSION}-cp311-cp311-win_amd64.whl",
+                 "ce08e5cf5483b0b066e29b4df725193941a1787ddac6d07aa68b6f436cbbbd7a"),
+        "3.13": (f"openimageio-{OIIO_VERSION}-cp313-cp313-win_amd64.whl",
+                 "d2f391b98df13f6ae8c9f6bb81e58ab972e54e93bb97a37285a1c69d64adfb90")}),
 }
 
 
@@ -58,14 +74,16 @@ def _sha256(path: str) -> str:
     return h.hexdigest()
 
 
-def fetch_wheel(platform: str) -> str:
-    """The platform's wheel in the cache, downloaded first if missing; its hash checked."""
-    tag, name, digest = WHEELS[platform]
+def fetch_wheel(platform: str, python: str) -> str:
+    """The platform's wheel for that Python in the cache, downloaded first if
+    missing; its hash checked."""
+    tag, by_python = WHEELS[platform]
+    name, digest = by_python[python]
     path = os.path.join(CACHE, name)
     if not os.path.isfile(path):
         os.makedirs(CACHE, exist_ok=True)
         got = subprocess.run([sys.executable, "-m", "pip", "download", "--quiet", "--no-deps",
-                              "--only-binary=:all:", "--platform", tag, "--python-version", "3.11",
+                              "--only-binary=:all:", "--platform", tag, "--python-version", python,
                               "--implementation", "cp", f"OpenImageIO=={OIIO_VERSION}", "--dest", CACHE],
                              capture_output=True, text=True)
         if got.returncode != 0 or not os.path.isfile(path):
@@ -81,7 +99,8 @@ def staged_manifest(text: str, platforms: list[str]) -> str:
     """The manifest with ``platforms`` and ``wheels`` (top-level keys, so
     before the first table)."""
     keys = ("platforms = [" + ", ".join(f'"{p}"' for p in platforms) + "]\n"
-            "wheels = [\n" + "".join(f'  "./wheels/{WHEELS[p][1]}",\n' for p in platforms) + "]\n\n")
+            "wheels = [\n" + "".join(f'  "./wheels/{WHEELS[p][1][v][0]}",\n' for p in platforms for v in PYTHONS)
+            + "]\n\n")
     at = text.index("\n[") + 1
     return text[:at] + keys + text[at:]
 
@@ -102,7 +121,7 @@ def main(argv: list[str]) -> int:
     out = os.path.abspath(args.output_dir)
     tool = os.path.join(bpy.utils.system_resource("SCRIPTS"), "addons_core", "bl_pkg", "cli", "blender_ext.py")
     try:
-        wheels = [fetch_wheel(p) for p in platforms]
+        wheels = [fetch_wheel(p, v) for p in platforms for v in PYTHONS]
     except BuildError as exc:
         print(f"sdf build: {exc}", file=sys.stderr)
         return 2
