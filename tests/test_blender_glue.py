@@ -211,7 +211,7 @@ class _ModalBake:
     attributes, and its reports collected."""
 
     def __init__(self, op_class, filepath):
-        self.filepath, self.samples, self.reports = filepath, 1, []
+        self.filepath, self.samples, self.invoked, self.reports = filepath, 1, True, []
         for name in ("execute", "modal", "_advance", "_end_modal"):
             setattr(self, name, getattr(op_class, name).__get__(self))
 
@@ -229,7 +229,7 @@ def test_the_bake_operator_is_modal_in_a_window_a_tile_a_timer_event_and_esc_wri
     builder.empty("Ball", "PRIMITIVE", primitive="SPHERE")
     builder.camera((0, -6, 0), (math.radians(90), 0, 0), width=80, height=60)
     builder.scene.sdf.tile_size = 32  # 3 x 2 tiles
-    monkeypatch.setattr(operators, "modal_bake", lambda context: True)
+    monkeypatch.setattr(operators, "modal_bake", lambda context, invoked: invoked)
     wm = bpy.context.window_manager
     status, handlers = [], []
     # Blender's own progress bar and timers; the modal handler (Blender takes only real operators) recorded
@@ -259,7 +259,26 @@ def test_the_bake_operator_is_modal_in_a_window_a_tile_a_timer_event_and_esc_wri
     assert op.reports[-1][0] == {"INFO"} and "Baked" in op.reports[-1][1]
     blocking = tmp_path / "blocking.exr"
     ext_mod("addon.blender.bake").bake(builder.scene, str(blocking), samples=1)
+    # a script's call in the same window (no invoke, no file browser) bakes at once
+    script = tmp_path / "script.exr"
+    op = _ModalBake(operators.SDF_OT_bake, str(script))
+    op.invoked = False
+    assert op.execute(ctx) == {"FINISHED"} and script.exists() and len(handlers) == 2
     import OpenImageIO as oiio
     a, b = (np.array(oiio.ImageBuf(str(p)).get_pixels(oiio.FLOAT)) for p in (whole, blocking))
     assert (a[..., 3] > 0).mean() > 0.05
     np.testing.assert_array_equal(a, b)
+    np.testing.assert_array_equal(np.array(oiio.ImageBuf(str(script)).get_pixels(oiio.FLOAT)), b)
+
+
+def test_only_a_bake_started_from_the_interface_is_modal(ext_mod, monkeypatch):
+    """Modal (a tile a timer event) needs all three: started through the
+    file browser, a window, and an interactive Blender."""
+    operators = ext_mod("addon.blender.operators")
+    monkeypatch.setattr(operators, "bpy", types.SimpleNamespace(app=types.SimpleNamespace(background=False)))
+    window, none = types.SimpleNamespace(window=object()), types.SimpleNamespace(window=None)
+    assert operators.modal_bake(window, True)
+    assert not operators.modal_bake(window, False)  # a script's bpy.ops.sdf.bake(filepath=...)
+    assert not operators.modal_bake(none, True)
+    monkeypatch.setattr(operators, "bpy", types.SimpleNamespace(app=types.SimpleNamespace(background=True)))
+    assert not operators.modal_bake(window, True)

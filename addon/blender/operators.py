@@ -337,10 +337,12 @@ class SDF_OT_select_pick(bpy.types.Operator):
         return {"FINISHED"}
 
 
-def modal_bake(context) -> bool:
-    """Whether Bake SDF Frame runs modally, a tile per timer event: in a
-    window of an interactive Blender (background Blender has no events)."""
-    return context.window is not None and not bpy.app.background
+def modal_bake(context, invoked: bool) -> bool:
+    """Whether Bake SDF Frame runs modally, a tile per timer event: when a
+    user started it (through its file browser) in a window of an interactive
+    Blender. A script's call bakes at once and has the file when it returns,
+    as ``bpy.ops.render.render()`` does; background Blender has no events."""
+    return invoked and context.window is not None and not bpy.app.background
 
 
 class SDF_OT_bake(bpy.types.Operator):
@@ -356,8 +358,11 @@ class SDF_OT_bake(bpy.types.Operator):
     filter_glob: StringProperty(default="*.exr;*.png", options={"HIDDEN"})
     samples: IntProperty(name="Samples", default=0, min=0, soft_max=64,
                          description="Anti-aliasing rays per pixel; 0 uses the scene's SDF setting")
+    invoked: BoolProperty(options={"HIDDEN", "SKIP_SAVE"},
+                          description="Started from the interface, so the bake runs a tile at a time with Esc")
 
     def invoke(self, context, event):
+        self.invoked = True
         if not self.filepath:
             self.filepath = bpy.path.ensure_ext(bpy.path.display_name_sanitize(context.scene.name) or "sdf", ".exr")
         context.window_manager.fileselect_add(self)
@@ -367,7 +372,7 @@ class SDF_OT_bake(bpy.types.Operator):
         if not self.filepath:
             self.report({"ERROR"}, "Bake SDF Frame: choose an output file")
             return {"CANCELLED"}
-        modal = modal_bake(context)
+        modal = modal_bake(context, self.invoked)
         self._steps = bake_steps(context.scene, self.filepath, samples=self.samples or None, private=modal)
         self._done = self._total = 0
         if not modal:  # a script or the command line: bake at once
