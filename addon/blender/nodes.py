@@ -138,7 +138,7 @@ class _SDFNode:
         if socket is not None and socket.is_linked:
             source = socket.links[0].from_socket if socket.links else None
             layout.label(text=f"{socket.name}: {source.name if source is not None else 'linked'}", icon="LINKED")
-        elif self.bl_rna.properties[name].is_array:
+        elif getattr(self.bl_rna.properties[name], "is_array", False):
             layout.column(align=True).prop(self, name)  # a vector reads down, label above, as Blender's own nodes
         else:
             layout.prop(self, name)
