@@ -402,6 +402,55 @@ def test_gizmos_end_where_their_values_reach(builder, ext_mod):
         bpy.data.node_groups.remove(tree)
 
 
+class _Arrow:
+    """Stands in for a GIZMO_GT_arrow_3d, with the rule a real window showed
+    (tools/window_checks.py): target_set_prop refuses a component index of
+    1 or more, "index 1 must be below 1", as the arrow's offset is one number."""
+
+    def __init__(self):
+        self.get = self.set = self.prop = None
+        self.hide, self.matrix_basis = False, None
+
+    def target_set_prop(self, name, data, prop, index=-1):
+        if index >= 1:
+            raise RuntimeError(f"Gizmo target property 'GIZMO_GT_arrow_3d.{name}', index {index} must be below 1")
+        self.prop = (data, prop, index)
+
+    def target_set_handler(self, name, get, set):
+        self.get, self.set = get, set
+
+    def target_is_valid(self, name):
+        return self.prop is not None or self.get is not None
+
+
+def test_the_gizmo_group_binds_each_arrow_to_its_value(builder, ext_mod):
+    """Setup and refresh, run on a stand-in of Blender's arrows: a box's
+    three half sizes are bound so that each arrow reads and sets its own
+    component alone, its Rounding to the number itself; another active
+    object gets fresh arrows, and a refresh with the same targets keeps them."""
+    gizmos = ext_mod("addon.blender.gizmos")
+    box = builder.empty("Bind box", "PRIMITIVE", primitive="BOX", size=(0.5, 0.7, 0.9), rounding=0.1)
+    ball = builder.empty("Bind ball", "PRIMITIVE", primitive="SPHERE", radius=0.8)
+    builder.update()
+    made, removed = [], []
+    group = types.SimpleNamespace(gizmos=types.SimpleNamespace(new=lambda kind: made.append(_Arrow()) or made[-1],
+                                                               remove=removed.append))
+    for name in ("setup", "refresh"):
+        setattr(group, name, getattr(gizmos.SDF_GGT_values, name).__get__(group))
+    group.setup(types.SimpleNamespace(object=box))
+    arrows = list(group.arrows)
+    assert len(arrows) == 4 and not any(a.hide for a in arrows)
+    for i, arrow in enumerate(arrows[:3]):
+        assert arrow.get() == pytest.approx(box.sdf.size[i])
+        arrow.set(2.0 + i)
+    np.testing.assert_allclose(box.sdf.size, (2.0, 3.0, 4.0))
+    assert arrows[3].prop == (box.sdf, "rounding", -1)
+    group.refresh(types.SimpleNamespace(object=box))
+    assert group.arrows == arrows and removed == []
+    group.refresh(types.SimpleNamespace(object=ball))
+    assert removed == arrows and len(group.arrows) == 1 and group.arrows[0].prop == (ball.sdf, "radius", -1)
+
+
 BRITISH = r"\b(colour|centre|behaviour|grey|metre|favour|normalis|optimis|initialis|visualis|analyse|licence)"
 
 

@@ -418,6 +418,12 @@ MUTATIONS = [
       "    if not _fallback_noted:\n        _fallback_noted = True\n", "    if True:\n", ("test_cli.py",)),
     M("fallback-png-ignores-look", "addon/output/image_io.py", '            view.look = display.look or "None"\n', "",
       ("test_cli.py",)),
+    M("build-no-python-3-13", "tools/build.py", 'PYTHONS = ("3.11", "3.13")', 'PYTHONS = ("3.11",)',
+      ("test_extension_package.py",)),
+    M("script-bake-modal", "addon/blender/operators.py", "    return invoked and context.window is not None",
+      "    return context.window is not None", ("test_blender_glue.py",)),
+    M("gizmo-component-by-index", "addon/blender/gizmos.py", "                elif t.index >= 0:\n",
+      "                elif False:\n", ("test_ui.py",)),
     M("build-lists-no-wheels", "tools/build.py", "            f.write(staged_manifest(text, platforms))",
       "            f.write(text)", ("test_extension_package.py",)),
     # the Flamenco job type (README "Render farms")

@@ -175,4 +175,5 @@ def main() -> None:
     bpy.app.timers.register(finish, first_interval=3.0 + args.seconds)
 
 
-main()
+if __name__ == "__main__":
+    main()

@@ -57,6 +57,19 @@ def _shape_targets(data, shape: str, m: Matrix) -> list[Target]:
     return out
 
 
+def _component(data, prop: str, index: int) -> tuple[Callable[[], float], Callable[[float], None]]:
+    """Get and set one component of the vector ``data.prop``."""
+    def get() -> float:
+        return getattr(data, prop)[index]
+
+    def put(value: float) -> None:
+        vec = list(getattr(data, prop))
+        vec[index] = value
+        setattr(data, prop, vec)
+
+    return get, put
+
+
 def _array_targets(data, offset_prop: str, count_prop: str, m: Matrix) -> list[Target]:
     offset = Vector(getattr(data, offset_prop))
     length = offset.length
@@ -167,11 +180,16 @@ class SDF_GGT_values(bpy.types.GizmoGroup):
         return context.mode == "OBJECT" and obj is not None and not obj.hide_viewport and bool(gizmo_targets(obj))
 
     def setup(self, context) -> None:
-        self.arrows = []
+        self.arrows, self.bound = [], None
         self.refresh(context)
 
     def refresh(self, context) -> None:
         targets = gizmo_targets(context.object)
+        bound = [(t.data.as_pointer(), t.prop, t.index, t.get is None) for t in targets]
+        if bound != self.bound:  # new targets, new arrows: an arrow is bound to one value for its life
+            for gz in self.arrows:
+                self.gizmos.remove(gz)
+            self.arrows, self.bound = [], bound
         while len(self.arrows) < len(targets):
             gz = self.gizmos.new("GIZMO_GT_arrow_3d")
             gz.draw_style = "BOX"
@@ -183,10 +201,16 @@ class SDF_GGT_values(bpy.types.GizmoGroup):
             if gz.hide:
                 continue
             t = targets[i]
-            if t.get is not None:
-                gz.target_set_handler("offset", get=t.get, set=t.set)
-            else:
-                gz.target_set_prop("offset", t.data, t.prop, index=t.index)
+            if not gz.target_is_valid("offset"):  # each arrow is bound once
+                if t.get is not None:
+                    gz.target_set_handler("offset", get=t.get, set=t.set)
+                elif t.index >= 0:
+                    # a vector's component through handlers: Blender checks target_set_prop's index
+                    # against the arrow's own one-number offset ("index 1 must be below 1")
+                    get, put = _component(t.data, t.prop, t.index)
+                    gz.target_set_handler("offset", get=get, set=put)
+                else:
+                    gz.target_set_prop("offset", t.data, t.prop)
             gz.matrix_basis = t.matrix
 
 
