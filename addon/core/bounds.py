@@ -39,15 +39,17 @@ def _placed(matrix: np.ndarray, radius: Optional[float]) -> Optional[Sphere]:
     if radius is None:
         return None
     m = np.asarray(matrix, dtype=np.float64)
+    if not np.all(np.isfinite(m)):
+        return None  # when in doubt, never cull (numpy 2's SVD raises on inf and nan)
     sigma_max = float(np.linalg.svd(m[:3, :3], compute_uv=False)[0])
-    if not np.all(np.isfinite(m)) or not np.isfinite(sigma_max):
-        return None  # when in doubt, never cull
+    if not np.isfinite(sigma_max):
+        return None
     return m[:3, 3].copy(), radius * sigma_max
 
 
 def enclose(spheres: list[Sphere]) -> Sphere:
     """A sphere holding all of ``spheres`` (not the smallest: centred on the
-    radius-weighted mean of the centres, grown to reach every sphere)."""
+    mean of the centres, grown to reach every sphere)."""
     centres = np.array([c for c, _ in spheres])
     radii = np.array([r for _, r in spheres])
     centre = centres.mean(axis=0)
@@ -62,7 +64,10 @@ def _anisotropy(node: Node) -> Optional[float]:
     if isinstance(node, Algebraic):
         return None
     if isinstance(node, (Primitive, Fractal, Custom, Instance)):
-        sv = np.linalg.svd(np.asarray(node.matrix, dtype=np.float64)[:3, :3], compute_uv=False)
+        lin = np.asarray(node.matrix, dtype=np.float64)[:3, :3]
+        if not np.all(np.isfinite(lin)):
+            return None
+        sv = np.linalg.svd(lin, compute_uv=False)
         if not sv[-1] > 0.0:
             return None
         if isinstance(node, Instance):  # the placement's own ratio times the assembly's

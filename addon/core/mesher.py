@@ -407,7 +407,7 @@ def mesh_steps(f: Field, lo, hi, voxel: float, memory_limit: int = DEFAULT_MEMOR
     del cells
     # each cell's corner pattern, from its chunk (a cell around a crossing
     # lies in a sampled brick: the crossing is in its closure)
-    cell_ids, cell_of = np.unique(flat, return_inverse=True)
+    cell_ids, cell_of = np.unique(flat.ravel(), return_inverse=True)  # flat (numpy 2 keeps the input shape)
     mixed = np.concatenate(mixed_ids)
     mixed_order = np.argsort(mixed)
     found = mixed_order[np.minimum(np.searchsorted(mixed[mixed_order], cell_ids), len(mixed) - 1)]

@@ -30,6 +30,8 @@ from addon.core.polynomial import parse
 QUICK = bool(os.environ.get("MUTANT_UNDER_TEST"))
 _settings = settings(max_examples=15 if QUICK else 40, deadline=None, derandomize=True)
 
+_trapezoid = getattr(np, "trapezoid", None) or np.trapz  # numpy 2 renamed trapz (and 2.4 dropped it)
+
 
 def _scene(program: codegen.Program) -> dict:
     return {"v": [np.array(r, dtype=np.float64) for r in program.uniform_values]}
@@ -601,7 +603,7 @@ def test_packed_frame_carries_every_value():
     k, tan_s = f["lamp_u"][3, 3], f["lamp_v"][3, 3]
     assert math.isclose(tan_s, math.tan(math.radians(30)), rel_tol=1e-6)
     alpha = np.linspace(0.0, math.radians(30), 20001)
-    power = 2 * math.pi * np.trapz(k * (tan_s - np.tan(alpha)) * np.cos(alpha) * np.sin(alpha), alpha)
+    power = 2 * math.pi * _trapezoid(k * (tan_s - np.tan(alpha)) * np.cos(alpha) * np.sin(alpha), alpha)
     assert math.isclose(power, math.pi, rel_tol=1e-5)
     # flags: shadows, sphere, no diffuse, no glossy
     L = frame

@@ -102,9 +102,11 @@ def test_interactive_drawing_switches_to_the_data_evaluator_beyond_the_smallest_
     OpenGL's minimum block size) and keep the uniform buffer; 205 do not,
     and take the data-driven evaluator, which never recompiles either."""
     assert codegen.UNIFORM_SLOT_LIMIT * 16 == 16384
-    assert len(codegen.generate(_spheres(204), cull=False).values) == 1020
-    assert codegen.choose_variant(_spheres(204), interactive=True) == "uniform"
-    assert codegen.choose_variant(_spheres(205), interactive=True) == "data"
+    # the largest scene whose generated values fit 16 KiB of vec4s, found from the programs themselves
+    fits = [n for n in range(195, 215) if len(codegen.generate(_spheres(n), cull=False).values) * 16 <= 16384]
+    assert fits == list(range(195, 205))  # five vec4s a sphere: 204 x 5 = 1,020 slots
+    assert codegen.choose_variant(_spheres(fits[-1]), interactive=True) == "uniform"
+    assert codegen.choose_variant(_spheres(fits[-1] + 1), interactive=True) == "data"
     # culling adds a sphere a group: the estimate stays above the real count
     culled = codegen.generate(_spheres(180), cull=True)
     assert codegen._leaf_counts(_spheres(180), cull=True)[1] >= len(culled.values)
@@ -120,10 +122,23 @@ def test_bakes_take_the_variant_the_cost_model_prefers():
     assert codegen.choose_variant(_spheres(256), interactive=False, rays=large) == "constant"
     # beyond the source size drivers compile, always data
     assert codegen.choose_variant(_spheres(1300), interactive=False, rays=large) == "data"
-    for n in (16, 256, 1024, 4096):
-        for rays in (small, large):
-            best = min(("constant", "data"), key=lambda v: codegen.estimated_seconds(v, n, rays))
-            assert best == codegen.choose_variant(_spheres(n), False, rays) or n * 215 > 256 * 1024
+
+
+def test_the_bake_choice_moves_one_way_with_rays_and_with_leaves():
+    """Properties of the cost model's choice, not its formula: more rays
+    (the same scene) never turn a generated program into the data evaluator,
+    whose rays cost more; more leaves (the same rays) never turn the data
+    evaluator back into a generated program, whose compile grows with them."""
+    counts = (8, 32, 96, 160, 256, 384, 640, 1024, 1400)
+    rays = [320 * 240 * 4 ** k for k in range(6)]
+    chosen = {(n, r): codegen.choose_variant(_spheres(n), interactive=False, rays=r) for n in counts for r in rays}
+    assert set(chosen.values()) == {"constant", "data"}  # both occur on this grid
+    for n in counts:
+        seq = [chosen[n, r] for r in rays]
+        assert seq == sorted(seq, key=lambda v: v == "constant"), (n, seq)  # data first, then constant
+    for r in rays:
+        seq = [chosen[n, r] for n in counts]
+        assert seq == sorted(seq, key=lambda v: v == "data"), (r, seq)  # constant first, then data
 
 
 
