@@ -25,7 +25,7 @@ cp /etc/resolv.conf "$DIR/etc/"
 chroot "$DIR" sh -c 'apt-get update -q && DEBIAN_FRONTEND=noninteractive apt-get install -y -q --no-install-recommends \
   blender xvfb xauth x11-apps mesa-utils libgl1-mesa-dri mesa-vulkan-drivers python3-numpy python3-pip'
 # OpenImageIO for the bakes' every pass: the extension's own cp313 wheel (./sdf build fetches it into .whl/)
-WHEEL=$(ls "$TREE"/.whl/openimageio-*-cp313-cp313-manylinux_2_27_x86_64*.whl 2>/dev/null | head -1 || true)
+WHEEL=$(ls "$TREE"/.whl/openimageio-*-cp313-cp313-manylinux*_x86_64.whl 2>/dev/null | head -1 || true)
 if [ -n "$WHEEL" ]; then
   chroot "$DIR" pip3 install --quiet --break-system-packages --no-deps "$WHEEL"
 else

@@ -27,38 +27,43 @@ CACHE = os.path.join(ROOT, ".whl")
 # What the zip holds (the manifest's [build] excludes still apply).
 SHIPPED = ("blender_manifest.toml", "__init__.py", "addon", "glsl")
 
-OIIO_VERSION = "3.0.21.0"  # the launcher's pin (REQS in ./sdf)
-# Blender's platform name -> (pip's platform tag, {Python version: (wheel file, its sha256 on PyPI)}).
+OIIO_VERSION = "3.0.21.0"  # the launcher's pin (REQS in ./sdf), for Python 3.11
+# Blender 5.3's colour management config is OCIO 2.5, which the OCIO 2.4 inside
+# OpenImageIO 3.0 cannot read; 3.2 reads it (and every cp313 Blender runs 5.1 on)
+OIIO_VERSION_313 = "3.2.2.0"
+# Blender's platform name -> {Python version: (pip's platform tag, wheel file, its sha256 on PyPI)}.
 # Blender 4.2 to 5.0 run Python 3.11, and 5.1 onwards (with Linux distributions'
 # builds such as Debian's 4.3) run 3.13: each zip holds both wheels, and
 # Blender installs the one its Python takes.
 PYTHONS = ("3.11", "3.13")
 WHEELS = {
-    "linux-x64": ("manylinux_2_28_x86_64", {
-        "3.11": (f"openimageio-{OIIO_VERSION}-cp311-cp311-manylinux_2_27_x86_64.manylinux_2_28_x86_64.whl",
+    "linux-x64": {
+        "3.11": ("manylinux_2_28_x86_64",
+                 f"openimageio-{OIIO_VERSION}-cp311-cp311-manylinux_2_27_x86_64.manylinux_2_28_x86_64.whl",
                  "26e9183ec3538481b3bf194c6614a79cc19021c80472e10c2f003cd928aca70d"),
-        "3.13": (f"openimageio-{OIIO_VERSION}-cp313-cp313-manylinux_2_27_x86_64.manylinux_2_28_x86_64.whl",
-                 "b5157bb98fedcbd3e9f8880403f6865d12529ecaec395ca78959e64a79cc511e")}),
-    "linux-arm64": ("manylinux2014_aarch64", {
-        "3.11": (f"openimageio-{OIIO_VERSION}-cp311-cp311-manylinux_2_17_aarch64.manylinux2014_aarch64.whl",
+        "3.13": ("manylinux_2_28_x86_64", f"openimageio-{OIIO_VERSION_313}-cp313-cp313-manylinux_2_28_x86_64.whl",
+                 "7b0b0c62342325ea1acc8e6343e12e52e1686985af4a5c43f9e54b173b3bbed7")},
+    "linux-arm64": {
+        "3.11": ("manylinux2014_aarch64",
+                 f"openimageio-{OIIO_VERSION}-cp311-cp311-manylinux_2_17_aarch64.manylinux2014_aarch64.whl",
                  "b0d1102e17b556d568473369e86d5f4b5514761e80ac2276a4b0db70c6b40cb3"),
-        "3.13": (f"openimageio-{OIIO_VERSION}-cp313-cp313-manylinux_2_17_aarch64.manylinux2014_aarch64.whl",
-                 "ab1b209bc92a6a054cb91f135a7f7cf5a24edd2d12db29707798e6a2b9a86ac9")}),
-    "macos-arm64": ("macosx_11_0_arm64", {
-        "3.11": (f"openimageio-{OIIO_VERSION}-cp311-cp311-macosx_11_0_arm64.whl",
+        "3.13": ("manylinux_2_28_aarch64", f"openimageio-{OIIO_VERSION_313}-cp313-cp313-manylinux_2_28_aarch64.whl",
+                 "cb219400b3966e1bb89111c19d70d0a7d80b5b6922460a7c4173372ad5d857e3")},
+    "macos-arm64": {
+        "3.11": ("macosx_11_0_arm64", f"openimageio-{OIIO_VERSION}-cp311-cp311-macosx_11_0_arm64.whl",
                  "89d16341459fd3e7be12f1f2e4f730df6bb3a4aae351dc8691dec1a535bbbabd"),
-        "3.13": (f"openimageio-{OIIO_VERSION}-cp313-cp313-macosx_11_0_arm64.whl",
-                 "b5d8e8979bdb67cdb64f79e75bc88ce52ce6332e63f78d4a97211dcf85585fc6")}),
-    "macos-x64": ("macosx_10_15_x86_64", {
-        "3.11": (f"openimageio-{OIIO_VERSION}-cp311-cp311-macosx_10_15_x86_64.whl",
+        "3.13": ("macosx_11_0_arm64", f"openimageio-{OIIO_VERSION_313}-cp313-cp313-macosx_11_0_arm64.whl",
+                 "44706be7dc53a991afa3e07423b8bf17aaa7eea43e87915b823c26fe8bb1fc86")},
+    "macos-x64": {
+        "3.11": ("macosx_10_15_x86_64", f"openimageio-{OIIO_VERSION}-cp311-cp311-macosx_10_15_x86_64.whl",
                  "83bdd6413321b61875f8f4693c7984c9e67398e8ff6aba54c9d2620d1480f023"),
-        "3.13": (f"openimageio-{OIIO_VERSION}-cp313-cp313-macosx_10_15_x86_64.whl",
-                 "6a02fa6e12b091acea427b15b09a1c46eed9e909a6b1b685dc1197d5a591ce96")}),
-    "windows-x64": ("win_amd64", {
-        "3.11": (f"openimageio-{OIIO_VERSION}-cp311-cp311-win_amd64.whl",
+        "3.13": ("macosx_10_15_x86_64", f"openimageio-{OIIO_VERSION_313}-cp313-cp313-macosx_10_15_x86_64.whl",
+                 "4dbc909a38bc06a98a9f25d5060414b48d5fb051ccf5f6b3e34279a8274d505c")},
+    "windows-x64": {
+        "3.11": ("win_amd64", f"openimageio-{OIIO_VERSION}-cp311-cp311-win_amd64.whl",
                  "ce08e5cf5483b0b066e29b4df725193941a1787ddac6d07aa68b6f436cbbbd7a"),
-        "3.13": (f"openimageio-{OIIO_VERSION}-cp313-cp313-win_amd64.whl",
-                 "d2f391b98df13f6ae8c9f6bb81e58ab972e54e93bb97a37285a1c69d64adfb90")}),
+        "3.13": ("win_amd64", f"openimageio-{OIIO_VERSION_313}-cp313-cp313-win_amd64.whl",
+                 "f3d38c001657d9770b63442277a49b854943d0aa9112c33a14a786895006130e")},
 }
 
 
@@ -77,14 +82,14 @@ def _sha256(path: str) -> str:
 def fetch_wheel(platform: str, python: str) -> str:
     """The platform's wheel for that Python in the cache, downloaded first if
     missing; its hash checked."""
-    tag, by_python = WHEELS[platform]
-    name, digest = by_python[python]
+    tag, name, digest = WHEELS[platform][python]
+    version = name.split("-")[1]
     path = os.path.join(CACHE, name)
     if not os.path.isfile(path):
         os.makedirs(CACHE, exist_ok=True)
         got = subprocess.run([sys.executable, "-m", "pip", "download", "--quiet", "--no-deps",
                               "--only-binary=:all:", "--platform", tag, "--python-version", python,
-                              "--implementation", "cp", f"OpenImageIO=={OIIO_VERSION}", "--dest", CACHE],
+                              "--implementation", "cp", f"OpenImageIO=={version}", "--dest", CACHE],
                              capture_output=True, text=True)
         if got.returncode != 0 or not os.path.isfile(path):
             raise BuildError(f"could not download {name} from PyPI (is the network up?): "
@@ -99,7 +104,7 @@ def staged_manifest(text: str, platforms: list[str]) -> str:
     """The manifest with ``platforms`` and ``wheels`` (top-level keys, so
     before the first table)."""
     keys = ("platforms = [" + ", ".join(f'"{p}"' for p in platforms) + "]\n"
-            "wheels = [\n" + "".join(f'  "./wheels/{WHEELS[p][1][v][0]}",\n' for p in platforms for v in PYTHONS)
+            "wheels = [\n" + "".join(f'  "./wheels/{WHEELS[p][v][1]}",\n' for p in platforms for v in PYTHONS)
             + "]\n\n")
     at = text.index("\n[") + 1
     return text[:at] + keys + text[at:]
