@@ -30,6 +30,14 @@ def _move(obj, coll, builder):
     coll.objects.link(obj)
 
 
+def _layers_of(layer):
+    """A view layer's collection tree, synced: Blender 5.3 builds (and
+    re-syncs) it on the layer's update, where 4.5 and 5.0 keep it current."""
+    with bpy.context.temp_override(scene=layer.id_data, view_layer=layer):
+        layer.update()
+    return layer.layer_collection
+
+
 def _render_roots(builder, ext_mod, layer=None):
     """Root names of the tree a render reads (Blender's render depsgraph)."""
     rs, engine = ext_mod("addon.blender.read_scene"), ext_mod("addon.blender.engine")
@@ -63,8 +71,8 @@ def test_collection_visibility_as_blender_defines_it(builder, ext_mod):
     bpy.data.collections["Coll render_off"].hide_render = True
     bpy.data.collections["Coll viewport_off"].hide_viewport = True
     layer = builder.scene.view_layers[0]
-    layer.layer_collection.children["Coll eye_off"].hide_viewport = True
-    layer.layer_collection.children["Coll excluded"].exclude = True
+    _layers_of(layer).children["Coll eye_off"].hide_viewport = True
+    _layers_of(layer).children["Coll excluded"].exclude = True
     try:
         assert _render_roots(builder, ext_mod) == ["Ball eye_off", "Ball plain", "Ball viewport_off"]
         assert _viewport_roots(builder, ext_mod) == ["Ball plain", "Ball render_off"]
@@ -105,9 +113,9 @@ def test_each_view_layer_renders_its_own_content(builder, ext_mod, tmp_path):
     scene.sdf.samples = 1
     first = scene.view_layers[0]
     first.name = "Only left"
-    first.layer_collection.children["Right"].exclude = True
+    _layers_of(first).children["Right"].exclude = True
     second = scene.view_layers.new("Only right")
-    second.layer_collection.children["Left"].exclude = True
+    _layers_of(second).children["Left"].exclude = True
     ims = scene.render.image_settings
     if hasattr(ims, "media_type"):
         ims.media_type = "MULTI_LAYER_IMAGE"
@@ -141,7 +149,7 @@ def _assembly(builder, name="Asset"):
                          radius=0.5)
     for o in (cut, box, ball):
         _move(o, coll, builder)
-    builder.scene.view_layers[0].layer_collection.children[name].exclude = True
+    _layers_of(builder.scene.view_layers[0]).children[name].exclude = True
     coll.instance_offset = (0.1, 0.0, 0.2)
     return coll, box, ball
 
@@ -180,7 +188,7 @@ def test_collection_instances_draw_at_their_transforms(builder, ext_mod):
     outer = _collection(builder, "Outer")
     inner = _instancer(builder, "Inner instance", coll, (0.0, 0.0, 0.5), rotation=(0, 0, 0.5))
     _move(inner, outer, builder)
-    builder.scene.view_layers[0].layer_collection.children["Outer"].exclude = True
+    _layers_of(builder.scene.view_layers[0]).children["Outer"].exclude = True
     nest = _instancer(builder, "Nested", outer, (1.7, 0.0, -0.3))
     builder.camera((0.5, -7.0, 3.0), scenes_ref.look_at((0.5, -7.0, 3.0), (0.0, 0.0, 0.0)), lens=40, width=200,
                    height=120)
@@ -351,9 +359,9 @@ def test_the_bake_command_renders_the_camera_and_view_layer_it_is_given(builder,
     scene.render.film_transparent = True
     first = scene.view_layers[0]
     first.name = "Only left"
-    first.layer_collection.children["Right"].exclude = True
+    _layers_of(first).children["Right"].exclude = True
     second = scene.view_layers.new("Only right")
-    second.layer_collection.children["Left"].exclude = True
+    _layers_of(second).children["Left"].exclude = True
     cli = ext_mod("addon.blender.cli")
 
     def bake(name, *extra):

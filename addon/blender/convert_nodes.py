@@ -135,6 +135,9 @@ def convert(root, scene) -> tuple[bpy.types.NodeTree, bpy.types.Object]:
 
 
 def _exclude(layer, coll) -> None:
+    if layer.layer_collection is None:  # Blender 5.3 builds a new scene's layer tree on its first update
+        with bpy.context.temp_override(scene=layer.id_data, view_layer=layer):
+            layer.update()
     found = _layer_collection(layer.layer_collection, coll)
     if found is not None:
         found.exclude = True
