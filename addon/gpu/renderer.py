@@ -18,7 +18,7 @@ from gpu_extras.batch import batch_for_shader
 
 from ..core import user_glsl
 from ..core.codegen import Program, read_glsl
-from ..core.frame import Lighting, TraceSettings, View, fixed_frame_mask, pack_frame
+from ..core.frame import FRAME_LAYOUT, Lighting, TraceSettings, View, fixed_frame_mask, pack_frame
 from ..core.steps import run_to_end
 from .compile_log import captured_output
 from .context import ensure_gpu
@@ -609,12 +609,15 @@ class Renderer:
         tex = gpu.types.GPUTexture((w, h), format="RGBA32F", data=gpu.types.Buffer("FLOAT", h * w * 4, data.ravel()))
         target = self._target_for(w, h)
         scene_ubo = gpu.types.GPUUniformBuf(np.ascontiguousarray(program.uniform_values_at(origin), dtype=np.float32))
+        # a probe reads no camera, but the shader declares FrameData: Vulkan needs a buffer bound there
+        # (left unbound, Blender 4.3 and 5.3 crashed on lavapipe), where OpenGL read zeros
+        frame_ubo = gpu.types.GPUUniformBuf(np.zeros(sum(n for _, n in FRAME_LAYOUT), dtype=np.float32))
         sh = self.shader(program)
         with target.framebuffer.bind():
             gpu.state.viewport_set(0, 0, w, h)
             sh.bind()
             sh.uniform_sampler("points", tex)
-            self._bind_blocks(sh, program, None, scene_ubo, origin=origin)
+            self._bind_blocks(sh, program, frame_ubo, scene_ubo, origin=origin)
             self._batches[program.key].draw(sh)
             buf = target.framebuffer.read_color(0, 0, w, h, 4, 0, "FLOAT")
         return buffer_to_array(buf, h, w, 4).reshape(-1, 4)[:n]
