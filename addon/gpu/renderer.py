@@ -189,7 +189,7 @@ class Renderer:
         self._targets = _TileTargets()  # shared by every draw that runs to its end
         self._failed: dict[str, str] = {}
         self._data: Optional[tuple] = None  # (content digest, texture, the values array it came from)
-        self._no_blocks = None
+        self._no_blocks = self._no_frame = None
         self._user_checks: dict[str, list[tuple[Optional[int], str]]] = {}  # a Text's digest -> its errors
         self.compile_count = 0  # every compile attempt, failed ones included
 
@@ -353,6 +353,14 @@ class Renderer:
         if self._no_blocks is None:
             self._no_blocks = gpu.types.GPUTexture((1, 1), format="RGBA32F")
         return self._no_blocks
+
+    def _no_frame_buffer(self) -> gpu.types.GPUUniformBuf:
+        """A FrameData of zeros, for a probe: it reads no camera, but its shader declares
+        the block, and Vulkan needs a buffer bound there (left unbound, Blender 4.3 and
+        5.3 crashed in the draw on lavapipe) where OpenGL reads zeros."""
+        if self._no_frame is None:
+            self._no_frame = gpu.types.GPUUniformBuf(np.zeros(sum(n for _, n in FRAME_LAYOUT), dtype=np.float32))
+        return self._no_frame
 
     def _target_for(self, width: int, height: int) -> _Target:
         """The draw target, at least this big, with framebuffers of the current context."""
@@ -609,15 +617,12 @@ class Renderer:
         tex = gpu.types.GPUTexture((w, h), format="RGBA32F", data=gpu.types.Buffer("FLOAT", h * w * 4, data.ravel()))
         target = self._target_for(w, h)
         scene_ubo = gpu.types.GPUUniformBuf(np.ascontiguousarray(program.uniform_values_at(origin), dtype=np.float32))
-        # a probe reads no camera, but the shader declares FrameData: Vulkan needs a buffer bound there
-        # (left unbound, Blender 4.3 and 5.3 crashed on lavapipe), where OpenGL read zeros
-        frame_ubo = gpu.types.GPUUniformBuf(np.zeros(sum(n for _, n in FRAME_LAYOUT), dtype=np.float32))
         sh = self.shader(program)
         with target.framebuffer.bind():
             gpu.state.viewport_set(0, 0, w, h)
             sh.bind()
             sh.uniform_sampler("points", tex)
-            self._bind_blocks(sh, program, frame_ubo, scene_ubo, origin=origin)
+            self._bind_blocks(sh, program, self._no_frame_buffer(), scene_ubo, origin=origin)
             self._batches[program.key].draw(sh)
             buf = target.framebuffer.read_color(0, 0, w, h, 4, 0, "FLOAT")
         return buffer_to_array(buf, h, w, 4).reshape(-1, 4)[:n]
@@ -625,7 +630,7 @@ class Renderer:
     def free(self) -> None:
         """Release every GPU object (on unregister and at exit)."""
         self._targets.free()
-        self._no_blocks = None
+        self._no_blocks = self._no_frame = None
         self._shaders.clear()
         self._batches.clear()
         self._failed.clear()
