@@ -403,7 +403,7 @@ MUTATIONS = [
       '            self.report({"ERROR"}, f"SDF: frame {scene.frame_current}: {exc}")', '            pass',
       ("test_engine.py",)),
     M("engine-framebuffers-cached-across-contexts", "addon/gpu/renderer.py",
-      "        else:\n            t.bind_framebuffers()\n", "", ("test_engine.py",)),
+      "        if not new:\n            self.tile.bind_framebuffers()\n", "", ("test_engine.py",)),
     M("overlay-draws-over-rendered-view", "addon/blender/overlay.py",
       "    if region is None or rv3d is None or drawn_by_engine(ctx):", "    if region is None or rv3d is None:",
       ("test_viewport_callback.py",)),

@@ -153,25 +153,27 @@ class _TileTargets:
         self.tile: Optional[_Target] = None
         self.blocks: Optional[_Target] = None
 
+    @staticmethod
+    def _grown(t: Optional[_Target], width: int, height: int) -> tuple[_Target, bool]:
+        """``t`` where it is big enough, else a new target of this size (``t``
+        freed); and whether it is new."""
+        if t is not None and t.width >= width and t.height >= height:
+            return t, False
+        if t is not None:
+            t.free()
+        return _Target(width, height), True
+
     def tile_for(self, width: int, height: int) -> _Target:
-        t = self.tile
-        if t is None or t.width < width or t.height < height:
-            if t is not None:
-                t.free()
-            t = self.tile = _Target(width, height)
-        else:
-            t.bind_framebuffers()
+        self.tile, new = self._grown(self.tile, width, height)
+        if not new:
+            self.tile.bind_framebuffers()
         if self.blocks is not None:
             self.blocks.bind_framebuffers()
-        return t
+        return self.tile
 
     def blocks_for(self, width: int, height: int) -> _Target:
-        b = self.blocks
-        if b is None or b.width < width or b.height < height:
-            if b is not None:
-                b.free()
-            b = self.blocks = _Target(width, height)
-        return b
+        self.blocks, _ = self._grown(self.blocks, width, height)
+        return self.blocks
 
     def free(self) -> None:
         for t in (self.tile, self.blocks):
