@@ -6,7 +6,7 @@ scene's content."""
 from __future__ import annotations
 
 import numpy as np
-from hypothesis import given, settings
+from hypothesis import example, given, settings
 from hypothesis import strategies as st
 
 from addon.core import ir
@@ -20,6 +20,8 @@ unit = st.floats(-1.0, 1.0, allow_nan=False)
 @settings(max_examples=60, deadline=None)
 @given(rows=st.lists(st.tuples(unit, unit, unit, coord), min_size=1, max_size=4),
        centre=vec3, origin=vec3, offset=st.tuples(unit, unit, unit).map(np.array))
+@example(rows=[(0.0, -0.5, -0.5134558516771083, 0.0)], centre=np.array([0.0, -27.0, 26.0]),
+         origin=np.zeros(3), offset=np.zeros(3))  # found by CI: float32 rounding of r at |p| = 37
 def test_rebased_slots_give_the_world_values_at_the_offset_point(rows, centre, origin, offset):
     """A row (r, t) maps a world p to r . p + t; a point slot c gives p - c.
     Re-based on o, the shader sees p' = p - o: r . p' + t' and p' - c' must
@@ -31,9 +33,13 @@ def test_rebased_slots_give_the_world_values_at_the_offset_point(rows, centre, o
     p = centre + offset  # a point near the content, where the shader evaluates
     got = slots.at(origin).astype(np.float64)
     world = rows[:, :3] @ p + rows[:, 3]
-    scale = 1.0 + np.abs(rows[:, :3]) @ np.abs(origin) + np.abs(rows[:, 3])
+    # float32 rounds r and t' = t + r . o, each to 6e-8 of its size: the
+    # value errs by up to 6e-8 of |r| |p'| + |r| |o| + |t| (5.9e-8 the worst
+    # of 200,000 random rows; the first term was once missing, and a row
+    # with |r| |p'| = 27 failed CI)
+    scale = 1.0 + np.abs(rows[:, :3]) @ (np.abs(origin) + np.abs(p - origin)) + np.abs(rows[:, 3])
     np.testing.assert_allclose(got[:len(rows), :3] @ (p - origin) + got[:len(rows), 3], world,
-                               atol=float(np.max(scale)) * 4e-7 + 1e-9)
+                               atol=float(np.max(scale)) * 1.2e-7 + 1e-9)
     np.testing.assert_allclose((p - origin) - got[len(rows), :3], p - centre,
                                atol=float(np.max(np.abs(centre - origin))) * 2e-7 + 1e-9)
     assert got[len(rows), 3] == np.float32(0.5)
