@@ -62,13 +62,14 @@ def test_the_csg_scene_meshes_closed_on_the_reference_surface(builder, ext_mod):
     def off(m):
         bc = rng.dirichlet((1.0, 1.0, 1.0), size=len(m.triangles))
         return np.abs(ref.scene_eval(tree, np.einsum("tc,tcj->tj", bc, m.vertices[m.triangles]))[0]) / h
-    # measured: 23,900 triangles to 872; max 0.46 voxels off against the dense mesh's 0.56
+    # measured: 23,900 triangles to 1,524; max 0.74 voxels off against the dense mesh's 0.61
     assert coarse.stats["triangles_before_adaptivity"] == len(mesh.triangles)
     assert len(coarse.triangles) < len(mesh.triangles) / 10
     assert off(coarse).max() < off(mesh).max() + 0.5
     # no point moves by more than about the tolerance (half a voxel at 1), so the
     # volume changes by at most that over the area; chords of convex parts
-    # shrink it (measured: by 0.24 of the bound, 5 % of the volume)
+    # shrink it (measured: by 0.07 of the bound, 2 % of the volume; 0.24 and 8 %
+    # before a crease vertex was kept to sliding along its crease)
     a, b, c = (mesh.vertices[mesh.triangles[:, i]] for i in range(3))
     area = 0.5 * np.linalg.norm(np.cross(b - a, c - a), axis=1).sum()
     assert 0.0 < mesh.signed_volume() - coarse.signed_volume() < 0.35 * area * 0.5 * h
@@ -178,7 +179,7 @@ def test_adaptivity_on_the_command_line_merges_a_boxs_faces(builder, ext_mod, tm
         assert cli.main(["mesh", "--out", str(out), "--scene", builder.scene.name, "--resolution", "32",
                          *extra]) == 0
         counts.append(len(_read_ply(out)[1]))
-    # measured: 5,092 triangles to 48
+    # measured: 5,092 triangles to 18
     assert counts[1] < counts[0] / 20
 
 

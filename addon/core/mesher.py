@@ -461,7 +461,12 @@ def mesh_steps(f: Field, lo, hi, voxel: float, memory_limit: int = DEFAULT_MEMOR
     # would cut the edge off
     mid = f(np.concatenate([0.5 * (clamped[q[:, 0]] + clamped[q[:, 2]]),
                             0.5 * (clamped[q[:, 1]] + clamped[q[:, 3]])])).reshape(2, -1)
-    along = (np.abs(mid[0]) <= np.abs(mid[1]))[:, None]
+    # on a flat area the two differ by rounding alone: there the choice is
+    # a hash of the quad's vertices, the same on every machine, and
+    # scattered (a mesh of parallel diagonals stalled the simplifier)
+    gap = np.abs(mid[0]) - np.abs(mid[1])
+    scatter = ((q.sum(axis=1) * np.int64(2654435761)) >> np.int64(16)) & np.int64(1)
+    along = np.where(np.abs(gap) > 1e-6 * voxel, gap < 0.0, scatter == 1)[:, None]
     first = np.where(along, q[:, [0, 1, 2]], q[:, [0, 1, 3]])
     second = np.where(along, q[:, [0, 2, 3]], q[:, [1, 2, 3]])
     triangles = np.concatenate([first, second])

@@ -17,13 +17,18 @@ other triangles take u in its place. A collapse is made only when
 - the field itself puts the new triangles' centres and edge midpoints
   within ``tolerance`` of the surface. Flat areas pass; a collapse across
   a crease moves the triangles off the surface there and is refused, so
-  creases keep their vertices.
+  creases keep their vertices; a vertex on a crease moves at most a fifth
+  of the tolerance off its triangles' planes, so it only slides along it
+  (at the full tolerance a box's edges were bevelled by a quarter voxel).
 
 Collapses are made in rounds. Each round takes, vertex by vertex, the
 cheapest allowed collapse (the largest distance of u from the planes of
 v's triangles, the local quadric of Garland and Heckbert, 1997), and makes
 at once a set of them whose vertices lie three or more edges apart, so
-none changes what another checked. Vectorised numpy throughout.
+none changes what another checked. Costs that differ by rounding alone tie
+and the vertex index settles them, so the mesh does not change with the
+last bits of the field (a different BLAS kernel gave a box 16 to 46
+triangles). Vectorised numpy throughout.
 """
 from __future__ import annotations
 
@@ -36,6 +41,11 @@ Field = Callable[[np.ndarray], np.ndarray]
 MIN_QUALITY = 0.1  # 4 sqrt(3) area / sum of squared edges: 1 for an equilateral triangle
 MIN_COS_TURN = 0.5  # a new triangle's normal stays within 60 degrees of the one it replaces
 MAX_ROUNDS = 256
+# a vertex with a triangle 30 degrees from their mean normal (on a crease of
+# about 60 degrees or sharper) moves at most this share of the tolerance off
+# its triangles' planes: it slides along the crease, and the crease stays
+CREASE_SPREAD = 1.0 - np.cos(np.radians(30.0))
+CREASE_SHARE = 0.2
 SELECT_PASSES = 4  # passes that grow each round's set of far-apart collapses
 
 
@@ -192,10 +202,13 @@ def _round(v: np.ndarray, t: np.ndarray, f: Field, tol: float, frozen: np.ndarra
     seg = np.concatenate([[0], np.cumsum(reps)])
     ok = (common == 2) & (_segment_min(turn_ok.astype(np.int8), seg, 1) == 1)
     pcost = -_segment_min(-cost, seg, 0.0)
-    ok &= pcost <= tol
+    # a vertex on a crease only slides along it
+    crease = spread[pv] >= CREASE_SPREAD
+    ok &= pcost <= np.where(crease, CREASE_SHARE * tol, tol)
     # each chosen vertex's cheapest allowed collapse
     cand = np.flatnonzero(ok)
-    order = cand[np.lexsort((cand, pcost[cand], pv[cand]))]
+    # costs equal but for rounding (on a flat area) tie, and the index decides
+    order = cand[np.lexsort((cand, np.round(pcost[cand] / (tol * 1e-6)), pv[cand]))]
     first = np.ones(len(order), dtype=bool)
     first[1:] = pv[order][1:] != pv[order][:-1]
     sel = order[first]

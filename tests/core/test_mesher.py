@@ -272,9 +272,10 @@ def _box_edge_points(half, rot, n=41):
 
 
 def test_adaptivity_merges_a_boxs_faces_and_keeps_its_edges():
-    """A turned box has six flat faces: adaptivity 1 leaves a few hundred of
+    """A turned box has six flat faces: adaptivity 1 leaves a few dozen of
     its thousands of triangles, closed, on the surface, with points along
-    its true edges still on the mesh."""
+    its true edges still on the mesh (a vertex on a crease only slides
+    along it)."""
     h = 0.08
     rot = _rotation(0.4, 0.7)
     half = np.array([0.7, 0.5, 0.4])
@@ -282,18 +283,34 @@ def test_adaptivity_merges_a_boxs_faces_and_keeps_its_edges():
     dense = mesher.mesh_grid(f, (-1.2,) * 3, (1.2,) * 3, h)
     m = mesher.mesh_grid(f, (-1.2,) * 3, (1.2,) * 3, h, adaptivity=1.0)
     _check_closed(m)
-    # measured: 3,004 triangles to 36; volume within 1.4e-3
+    # measured: 3,004 triangles to 32; volume within 1.5e-3
     assert m.stats["triangles_before_adaptivity"] == len(dense.triangles)
     assert len(m.triangles) < len(dense.triangles) / 50
     assert abs(m.signed_volume() / np.prod(2 * half) - 1.0) < 0.002
-    # the mesh on the surface (measured max 0.015 voxels; the tolerance is 0.5)
+    # the mesh on the surface (measured max 0.008 voxels; the tolerance is 0.5)
     assert np.abs(f(_mesh_points(m))).max() < 0.03 * h
-    # the edges kept: true edge points to the mesh (measured p95 0.008, max 0.009 voxels)
+    # the edges kept: true edge points to the mesh (measured p95 0.008, max 0.009 voxels;
+    # before creases were held, 0.19 and 0.26 on some machines)
     gap = distance_to_triangles(_box_edge_points(half, rot), m.vertices, m.triangles) / h
-    assert np.percentile(gap, 95) < 0.03 and gap.max() < 0.04
+    assert np.percentile(gap, 95) < 0.02 and gap.max() < 0.02
     # no degenerate triangles (measured: the smallest has 0.002 square voxels)
     a, b, c = (m.vertices[m.triangles[:, i]] for i in range(3))
     assert np.linalg.norm(np.cross(b - a, c - a), axis=1).min() > 1e-4 * h * h
+
+
+def test_an_adaptive_mesh_does_not_depend_on_rounding():
+    """The same box turned by 1e-13 radians more (below what a different
+    BLAS kernel or CPU changes in the field) gives the same mesh: ties
+    between the diagonals of a flat quad and between equal collapses are
+    settled by the mesh's indices, not by rounding (they once gave 16 to 46
+    triangles and volumes 0.2 to 0.9 % off, by the last bits)."""
+    h = 0.08
+    half = np.array([0.7, 0.5, 0.4])
+    meshes = [mesher.mesh_grid(_box(half, _rotation(0.4 + k * 1e-13, 0.7)), (-1.2,) * 3, (1.2,) * 3, h,
+                               adaptivity=1.0) for k in range(4)]
+    for m in meshes[1:]:
+        np.testing.assert_array_equal(m.triangles, meshes[0].triangles)
+        np.testing.assert_allclose(m.vertices, meshes[0].vertices, atol=1e-9)
 
 
 @pytest.mark.parametrize("adaptivity", [0.25, 1.0])
@@ -308,15 +325,15 @@ def test_adaptivity_keeps_a_ball_within_its_tolerance_both_ways(adaptivity):
     _check_closed(m)
     tol = 0.5 * adaptivity * h
     off = np.abs(f(_mesh_points(m)))
-    # measured (0.25 / 1.0): max 0.119 / 0.484 voxels off, p99 0.097 / 0.396, where the
+    # measured (0.25 / 1.0): max 0.124 / 0.504 voxels off, p99 0.096 / 0.42, where the
     # tolerance is 0.125 / 0.5 (the field checks the merged triangles at points, not everywhere)
     assert off.max() < 1.05 * tol and np.percentile(off, 99) < 0.9 * tol
     rng = np.random.default_rng(3)
     u = rng.normal(size=(600, 3))
     on = np.array([0.03, -0.02, 0.01]) + u / np.linalg.norm(u, axis=1, keepdims=True)
-    # measured 0.118 / 0.463 voxels
+    # measured 0.114 / 0.482 voxels
     assert distance_to_triangles(on, m.vertices, m.triangles).max() < 1.05 * tol
-    # fewer triangles the larger the tolerance (measured 15,112 to 2,130 / 580)
+    # fewer triangles the larger the tolerance (measured 15,112 to 2,114 / 540)
     assert len(m.triangles) < len(dense.triangles) / (5 if adaptivity < 0.5 else 20)
 
 
@@ -416,7 +433,7 @@ def test_merging_all_a_field_allows_keeps_topology_and_orientation(f, euler):
     d = np.concatenate([t[:, [0, 1]], t[:, [1, 2]], t[:, [2, 0]]])
     assert len(np.unique(d, axis=0)) == len(d)
     assert len(v) - len(use) + len(t) == euler
-    # measured: 3,660 triangles to 4 (ball), 2,016 to 24 (torus), both of positive volume
+    # measured: 3,660 triangles to 6 (ball), 2,016 to 20 (torus), both of positive volume
     assert len(t) < len(dense.triangles) / 50 and m.signed_volume() > 0.0
 
 
