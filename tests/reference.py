@@ -391,7 +391,22 @@ def trace(node, origins, dirs, t_max, *, scale=1.0, max_iter=5000,
     (tangent) hit if none is found. Rays still active after max_iter are hits
     if d < cap_tol_rel*scale. Features thinner than min_step may be skipped.
     Bracketed roots are accurate to ~1e-15*t; tangent hits (no sign change,
-    including rays leaving from a surface point) only to ~sqrt(2*R*eps)."""
+    including rays leaving from a surface point) only to ~sqrt(2*R*eps).
+
+    A hard union's first root is the nearest of its members' first roots
+    (the union of the solids is entered where the first of them is), so
+    its members are traced one by one: each step evaluates one member, not
+    all of them (a 49-member union at 128x96 took 24 s traced whole)."""
+    top = _node(node)
+    if isinstance(top, Op) and top.op.upper() == "UNION" and not top.blend and len(top.children) > 1:
+        parts = [trace(c, origins, dirs, t_max, scale=scale, max_iter=max_iter, eps_rel=eps_rel,
+                       min_step_rel=min_step_rel, cap_tol_rel=cap_tol_rel, bisect_iter=bisect_iter)
+                 for c in top.children]
+        ts = np.stack([p[1] for p in parts])
+        first = np.argmin(ts, axis=0)  # the first member on a tie, as the fold's min keeps it
+        pick = lambda k: np.take_along_axis(np.stack([p[k] for p in parts]), first[None], 0)[0]  # noqa: E731
+        return (pick(0), pick(1), *(np.take_along_axis(np.stack([p[k] for p in parts]), first[None, ..., None], 0)[0]
+                                    for k in (2, 3)))
     o = _pts(origins).reshape(-1, 3)
     v = _pts(dirs).reshape(-1, 3)
     n = len(o)
