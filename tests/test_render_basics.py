@@ -80,7 +80,7 @@ def _render_variant(ext_mod, scene, variant, cull=True, samples=2, **options):
     w, h = rs.render_size(scene, None, None)
     tree = rs.read_tree(scene, dg, for_render=True)
     view = rs.camera_view(scene, dg, w, h)
-    view.focus = rebase.focus_point(view.cam_to_world, rebase.content_centre(tree.roots))  # as a bake does
+    view.focus = rebase.focus_on_content(view.cam_to_world, tree.roots)  # as a bake does
     program = codegen.generate(tree, values=variant, shadows=scene.sdf.shadows, step_method=scene.sdf.step_method,
                                cull=cull, origin=view.origin, **options)
     return ext_mod("addon.gpu.renderer").get_renderer().render(

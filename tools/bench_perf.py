@@ -255,7 +255,7 @@ def worker_anchor_frame(width: int, height: int, samples: int) -> dict:
     tree = rs.read_tree(scene, dg, for_render=True)
     # the program and view a bake makes (blender/bake.py): camera-relative, focused on the content
     view, trace, light = rs.camera_view(scene, dg, width, height), rs.trace_settings(scene), rs.lighting(scene, dg)
-    view.focus = bake.focus_point(view.cam_to_world, bake.content_centre(tree.roots))
+    view.focus = bake.focus_on_content(view.cam_to_world, tree.roots)
     program = codegen.generate_chosen(tree, interactive=False, rays=width * height * samples,
                                       shadows=scene.sdf.shadows, step_method=scene.sdf.step_method,
                                       normal_method=scene.sdf.normal_method, albedo_out=True,

@@ -15,7 +15,7 @@ from ..core.codegen import generate_chosen
 from ..core.frame import MAX_LAMPS, pack_frame
 from ..core.image_meta import camera_matrices
 from ..core.ir import Problem
-from ..core.rebase import content_centre, focus_point
+from ..core.rebase import focus_on_content
 from ..core.steps import run_to_end
 from ..gpu.renderer import RenderResult, ShaderError, get_renderer
 from ..output.image_io import OutputError, check_writable, write_image
@@ -115,7 +115,7 @@ def prepare_render(scene, width=None, height=None, samples=None, depsgraph=None,
     # evaluator for large scenes (codegen.choose_variant)
     n_samples = samples or scene.sdf.samples
     view = read_scene.camera_view(scene, dg, w, h)
-    view.focus = focus_point(view.cam_to_world, content_centre(tree.roots))
+    view.focus = focus_on_content(view.cam_to_world, tree.roots)
     trace, lighting = read_scene.trace_settings(scene), read_scene.lighting(scene, dg, visible=visible)
     program = generate_chosen(tree, interactive=False, rays=w * h * n_samples, shadows=scene.sdf.shadows,
                               ao=scene.sdf.ambient_occlusion,

@@ -67,22 +67,53 @@ def translation(offset) -> np.ndarray:
     return m
 
 
-def content_centre(roots) -> np.ndarray | None:
-    """The centre of the bounding sphere of the bounded ``roots`` (None when
-    none is bounded)."""
+def content_bound(roots) -> tuple[np.ndarray, float] | None:
+    """The bounding sphere (centre, radius) of the bounded ``roots`` (None
+    when none is bounded)."""
     from .bounds import bound, enclose
 
     spheres = [b for b in (bound(r) for r in roots) if b is not None]
-    return np.asarray(enclose(spheres)[0], dtype=np.float64) if spheres else None
+    if not spheres:
+        return None
+    centre, radius = enclose(spheres)
+    return np.asarray(centre, dtype=np.float64), float(radius)
 
 
-def focus_point(cam_to_world, centre) -> np.ndarray:
+def content_centre(roots) -> np.ndarray | None:
+    """The centre of the bounding sphere of the bounded ``roots`` (None when
+    none is bounded)."""
+    b = content_bound(roots)
+    return None if b is None else b[0]
+
+
+# the origin snaps to a grid of the power of two at or below this share of
+# the content's radius: within 0.11 radii of the axis point, so the hits'
+# float32 resolution hardly changes, and views whose axis points share a
+# cell share the folded program (views aimed at a surface at the world
+# origin once each compiled their own, 0.1 um apart)
+SNAP_SHARE = 1.0 / 8.0
+
+
+def focus_point(cam_to_world, centre, radius: float = 0.0) -> np.ndarray:
     """The origin a view is re-based on: the point of the camera's axis
     nearest the scene content's ``centre`` (content_centre), never behind
-    the camera; the camera itself without a centre."""
+    the camera; the camera itself without a centre. With the content's
+    ``radius`` (content_bound) it snaps to a grid of about an eighth of it,
+    the world origin among its points."""
     c2w = np.asarray(cam_to_world, dtype=np.float64)
     eye = c2w[:3, 3].copy()
     if centre is None:
         return eye
     forward = -c2w[:3, 2] / max(float(np.linalg.norm(c2w[:3, 2])), 1e-300)
-    return eye + forward * max(float(np.dot(np.asarray(centre, dtype=np.float64) - eye, forward)), 0.0)
+    point = eye + forward * max(float(np.dot(np.asarray(centre, dtype=np.float64) - eye, forward)), 0.0)
+    if not (radius > 0.0 and np.isfinite(radius)):
+        return point
+    cell = 2.0 ** np.floor(np.log2(radius * SNAP_SHARE))
+    return np.round(point / cell) * cell
+
+
+def focus_on_content(cam_to_world, roots) -> np.ndarray:
+    """The origin a bake re-bases its view on: focus_point on the bounding
+    sphere of the bounded ``roots``, snapped."""
+    b = content_bound(roots)
+    return focus_point(cam_to_world, None) if b is None else focus_point(cam_to_world, *b)

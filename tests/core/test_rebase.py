@@ -10,7 +10,7 @@ from hypothesis import example, given, settings
 from hypothesis import strategies as st
 
 from addon.core import ir
-from addon.core.rebase import Rebasable, content_centre, focus_point, translation
+from addon.core.rebase import Rebasable, content_bound, content_centre, focus_on_content, focus_point, translation
 
 coord = st.floats(-1e4, 1e4, allow_nan=False)
 vec3 = st.tuples(coord, coord, coord).map(np.array)
@@ -110,3 +110,42 @@ def test_the_content_centre_lies_among_the_bounded_roots():
     assert -2.0 <= c[0] <= 10.0
     np.testing.assert_allclose(c[1:], [1.0, -2.0], atol=1e-12)
     assert content_centre([plane]) is None and content_centre([]) is None
+
+
+@settings(max_examples=80, deadline=None)
+@given(eye=vec3, centre=vec3, yaw=st.floats(-3.1, 3.1), pitch=st.floats(0.1, 3.0),
+       radius=st.floats(1e-3, 1e4), scale=st.floats(0.2, 5.0))
+def test_with_a_radius_the_focus_snaps_to_a_grid_of_an_eighth_of_it(eye, centre, yaw, pitch, radius, scale):
+    """Within half a cell's diagonal of the axis point, on a grid of a power
+    of two between a sixteenth and an eighth of the radius."""
+    c2w = _camera(eye, yaw, pitch, scale)
+    exact, snapped = focus_point(c2w, centre), focus_point(c2w, centre, radius)
+    cell = 2.0 ** np.floor(np.log2(radius / 8.0))
+    assert radius / 16.0 < cell <= radius / 8.0
+    np.testing.assert_allclose(snapped / cell, np.round(snapped / cell), atol=1e-9)
+    assert np.linalg.norm(snapped - exact) <= 0.5 * np.sqrt(3.0) * cell * (1 + 1e-9) + 1e-9 * np.abs(exact).max()
+
+
+@settings(max_examples=40, deadline=None)
+@given(yaw=st.floats(-3.1, 3.1), pitch=st.floats(0.1, 3.0), distance=st.floats(1.0, 1e3),
+       aim=st.tuples(unit, unit, unit).map(np.array))
+def test_views_aimed_at_content_round_the_origin_share_one_origin(yaw, pitch, distance, aim):
+    """Cameras anywhere, aimed within a millionth of the radius of the
+    centre of content at the world origin: all re-base on the world origin
+    itself, so a bake's folded program is the same for each (it was not:
+    the views of one surface compiled one program each)."""
+    ball = ir.Primitive("b", "SPHERE", np.eye(4), radius=2.0)
+    radius = content_bound([ball])[1]
+    c2w = _camera(np.zeros(3), yaw, pitch, 1.0)
+    c2w[:3, 3] = c2w[:3, 2] * distance + aim * 1e-6 * radius  # looking down -Z at the centre, a little off
+    np.testing.assert_array_equal(focus_on_content(c2w, [ball]), np.zeros(3))
+
+
+def test_with_nothing_bounded_a_bake_focuses_on_the_camera():
+    c2w = _camera(np.array([3.0, -4.0, 5.0]), 0.3, 1.0, 1.0)
+    plane = ir.Primitive("floor", "PLANE", np.eye(4))
+    np.testing.assert_array_equal(focus_on_content(c2w, [plane]), [3.0, -4.0, 5.0])
+    c, r = content_bound([ir.Primitive("b", "SPHERE", translation((7.0, 1.0, -2.0)), radius=2.0), plane])
+    np.testing.assert_allclose(c, [7.0, 1.0, -2.0], atol=1e-12)
+    assert r >= 2.0
+
