@@ -206,8 +206,15 @@ TraceResult sphereTraceFrom(vec3 ro, vec3 rd, bool refine, bool long_steps, floa
         break;
       }
       if (!retry && d > tol) {
-        // a refinement never moves farther than the hit tolerance: a larger
-        // directional step means rounding put us past the root
+        // a refinement never ends farther than the hit tolerance: a ray
+        // grazing a silhouette has passed its closest approach (a long step
+        // there once ended 3 tolerances off), or a directional step's
+        // rounding put it past the root; it goes back to its last sample
+        // within the tolerance
+        if (taken > 0) {
+          r.t -= last;
+          d = d_prev;
+        }
         converged = true;
         break;
       }

@@ -32,6 +32,27 @@ def _floor() -> ir.SceneTree:
     return ir.SceneTree([ir.Primitive("floor", "PLANE", np.eye(4))])
 
 
+@pytest.mark.parametrize("method", codegen.STEP_METHODS)
+def test_a_grazing_ray_ends_its_refinement_within_the_tolerance(method):
+    """A ray passing a stretched cylinder 2.2e-4 from its side (within the
+    hit tolerance, 1e-3): the hit stays within the tolerance of the surface.
+    The accelerated refinement once stepped on past the closest approach
+    and reported a hit 2.9e-3 off (found by the test below)."""
+    m = np.array([[-0.97984988, 0.01743041, 0.4077088, -2.0], [0.0, -1.53022903, 0.04777837, 0.91601562],
+                  [0.32151324, 0.05312124, 1.24254109, -0.3125], [0.0, 0.0, 0.0, 1.0]])
+    p = ir.Primitive("p0", "CYLINDER", m, radius=0.23828125, height=1.6171875)
+    node = _to_ref(p)
+    rng = np.random.default_rng(12194515)  # the ray the test below drew
+    d = rng.normal(size=(8, 3))
+    o = -6.0 * d / np.linalg.norm(d, axis=1)[:, None] + rng.uniform(-1, 1, size=(8, 3))
+    d = -o + rng.uniform(-1.5, 1.5, size=(8, 3))
+    o, v = o[5], d[5] / np.linalg.norm(d[5])
+    ts = np.linspace(5.8, 6.0, 20001)
+    assert 1e-4 < ref.scene_eval(node, o + ts[:, None] * v)[0].min() < 3e-4  # the pass: a grazing miss
+    r = _tracer(ir.SceneTree([p]), method).call("sphereTrace", o, v, True)
+    assert r.hit and 0.0 <= float(ref.scene_eval(node, (o + r.t * v)[None])[0][0]) < TOL, (r.t, r.steps)
+
+
 @pytest.mark.parametrize("method,variant", [(m, "uniform") for m in codegen.STEP_METHODS]
                          + [(codegen.DEFAULT_STEP_METHOD, "data")])
 @settings(max_examples=6 if QUICK else 15, deadline=None, derandomize=True)
