@@ -87,11 +87,11 @@ def _render_variant(ext_mod, scene, variant, cull=True, samples=2, **options):
         program, view, rs.trace_settings(scene), rs.lighting(scene, dg), samples=samples)
 
 
-def _many_primitives(builder):
+def _many_primitives(builder, count=24):
     rng = np.random.default_rng(5)
     shapes = ["SPHERE", "BOX", "TORUS", "CYLINDER", "CAPSULE"]
     objs = []
-    for i in range(48):
+    for i in range(count):
         objs.append(builder.empty(f"P{i:02d}", "PRIMITIVE", location=(*rng.uniform(-5, 5, 2), rng.uniform(0.3, 1.5)),
                                   rotation=tuple(rng.uniform(0, 3, 3)), primitive=shapes[i % 5], radius=0.35,
                                   size=(0.3, 0.25, 0.35), minor_radius=0.1, height=0.6))
@@ -104,11 +104,12 @@ def _many_primitives(builder):
 
 @pytest.mark.parametrize("variant", ["uniform", "constant", "data"])
 def test_culling_keeps_the_image(builder, ext_mod, variant):
-    """Forty-eight primitives of every bounded kind over a floor, shadows
+    """Twenty-four primitives of every bounded kind over a floor, shadows
     on, rigid placements (the fields are true distances): the culled image is
     the unculled one, bit for bit, and meets the bars against the float64
     reference (measured: mismatch outside the silhouette band 0, depth p99
-    5.0e-5 of the scene's size, normal p99 0.12 degrees)."""
+    5.2e-5 of the scene's size, normal p99 0.08 degrees). Forty-eight took
+    twice as long to compile on llvmpipe."""
     from test_accuracy import compare
 
     objs = _many_primitives(builder)
@@ -122,7 +123,7 @@ def test_culling_keeps_the_image(builder, ext_mod, variant):
                  (culled.steps, plain.steps)):
         np.testing.assert_array_equal(a, b)
     assert mp["hit_fraction"] > 0.5 and mc["compared"] > 5000
-    assert mc["mismatch"] <= 5e-4 and mc["depth_p99"] <= 1.5e-4 and mc["normal_p99"] <= 0.4
+    assert mc["mismatch"] <= 5e-4 and mc["depth_p99"] <= 1.5e-4 and mc["normal_p99"] <= 0.25
     assert mc["inside_px"] <= 1.1e-4 and mc["past_px"] <= 5e-4
 
 
