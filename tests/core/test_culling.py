@@ -19,6 +19,9 @@ from addon.core import bounds, codegen, ir, tree_data
 from test_generated_code import QUICK, _SHAPES, _matrix, _to_ref, _uniforms
 
 _settings = settings(max_examples=10 if QUICK else 25, deadline=None, derandomize=True)
+# the map comparisons run two programs on the CPU interpreter at 40-60
+# points an example: 15 examples a variant (25 took 31 s of the suite)
+_map_settings = settings(max_examples=10 if QUICK else 15, deadline=None, derandomize=True)
 
 
 @st.composite
@@ -100,7 +103,7 @@ def _cpu(program):
 
 
 @pytest.mark.parametrize("variant", codegen.VALUE_VARIANTS)
-@_settings
+@_map_settings
 @given(prims=st.lists(_solid(), min_size=codegen.CULL_MIN_OPERANDS, max_size=codegen.CULL_MIN_OPERANDS + 6),
        seed=st.integers(0, 2**31))
 def test_culled_map_is_the_unculled_one(variant, prims, seed):
@@ -128,7 +131,7 @@ def test_culled_map_is_the_unculled_one(variant, prims, seed):
 
 
 @pytest.mark.parametrize("variant", ["constant", "data"])
-@_settings
+@_map_settings
 @given(prims=st.lists(_solid(matrix=_matrix()), min_size=codegen.CULL_MIN_OPERANDS,
                       max_size=codegen.CULL_MIN_OPERANDS + 4), seed=st.integers(0, 2**31))
 def test_culled_map_stays_a_bound_under_any_placement(variant, prims, seed):
