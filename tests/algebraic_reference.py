@@ -284,7 +284,9 @@ def _conv(a, b):
 
 def ray_coefficients(terms: Terms, o, d) -> np.ndarray:
     """c (N, deg+1) with ``f(o + t d) = sum_n c[:, n] t^n`` (o, d (N, 3)),
-    by binomial expansion of every monomial."""
+    by binomial expansion of every monomial, nested as
+    sum_i X^i (sum_j Y^j (sum_k c_ijk Z^k)): one product of polynomials in t
+    per distinct (i, j) and per distinct i, not two per monomial."""
     o = np.asarray(o, dtype=np.float64).reshape(-1, 3)
     d = np.asarray(d, dtype=np.float64).reshape(-1, 3)
     out = np.zeros((o.shape[0], degree(terms) + 1))
@@ -295,9 +297,21 @@ def ray_coefficients(terms: Terms, o, d) -> np.ndarray:
             cache[axis, e] = _binom_rows(o[:, axis], d[:, axis], e)
         return cache[axis, e]
 
+    nested: dict = {}
     for c, i, j, k in terms:
-        prod = _conv(_conv(rows(0, i), rows(1, j)), rows(2, k))
-        out[:, :i + j + k + 1] += c * prod
+        nested.setdefault(i, {}).setdefault(j, []).append((c, k))
+    for i, by_j in nested.items():
+        yz_parts = []
+        for j, ks in by_j.items():
+            z = np.zeros((o.shape[0], max(k for _, k in ks) + 1))
+            for c, k in ks:
+                z[:, :k + 1] += c * rows(2, k)
+            yz_parts.append(_conv(rows(1, j), z))
+        yz = np.zeros((o.shape[0], max(p.shape[1] for p in yz_parts)))
+        for p in yz_parts:
+            yz[:, :p.shape[1]] += p
+        xyz = _conv(rows(0, i), yz)
+        out[:, :xyz.shape[1]] += xyz
     return out
 
 
