@@ -17,7 +17,7 @@ import numpy as np
 from gpu_extras.batch import batch_for_shader
 
 from ..core import user_glsl
-from ..core.codegen import Program, read_glsl
+from ..core.codegen import Program, read_glsl, with_private_values
 from ..core.frame import FRAME_LAYOUT, Lighting, TraceSettings, View, fixed_frame_mask, pack_frame
 from ..core.steps import run_to_end
 from .compile_log import captured_output
@@ -47,6 +47,13 @@ def compile_failure_message(program: Program, exc: Exception) -> str:
                 f"GPU driver's compiler accepts; use fewer SDF objects or join them into fewer operations")
     detail = str(exc).split(",")[0].strip() or type(exc).__name__
     return f"SDF shader failed to compile ({kib:.0f} KiB of GLSL): {detail}; the driver's log is in the system console"
+
+
+def software_renderer(name: str) -> bool:
+    """Whether a GL renderer's name is one of the CPU rasterisers (Mesa's
+    llvmpipe, softpipe and lavapipe, SwiftShader)."""
+    name = name.lower()
+    return any(k in name for k in ("llvmpipe", "softpipe", "lavapipe", "swiftshader"))
 
 
 @dataclass
@@ -194,6 +201,7 @@ class Renderer:
         self._no_blocks = self._no_frame = None
         self._user_checks: dict[str, list[tuple[Optional[int], str]]] = {}  # a Text's digest -> its errors
         self.compile_count = 0  # every compile attempt, failed ones included
+        self._software: Optional[bool] = None  # whether the GL renderer runs on the CPU (read once)
 
     # -- shaders ---------------------------------------------------------
     def is_compiled(self, program: Program) -> bool:
@@ -208,6 +216,10 @@ class Renderer:
         if program.key in self._failed:  # never retry a known failure every frame
             raise ShaderError(self._failed[program.key])
         ensure_gpu()
+        if self._software is None:
+            self._software = software_renderer(gpu.platform.renderer_get())
+        # software renderers read a uniform program's values from a private copy (codegen.with_private_values)
+        source = with_private_values(program).fragment_source if self._software else program.fragment_source
         info = gpu.types.GPUShaderCreateInfo()
         info.typedef_source(program.typedef_source)
         info.uniform_buf(0, "FrameData", "frame")
@@ -229,7 +241,7 @@ class Renderer:
             if hasattr(info, "depth_write"):  # Blender 4.3+; 4.2 takes gl_FragDepth as it is
                 info.depth_write("ANY")
         info.vertex_source(program.vertex_source)
-        info.fragment_source(program.fragment_source)
+        info.fragment_source(source)
         self.compile_count += 1
         try:
             sh = gpu.shader.create_from_info(info)

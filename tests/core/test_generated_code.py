@@ -100,6 +100,33 @@ def _to_ref(node):
     return ref.Op(node.op, [_to_ref(c) for c in node.children], node.blend)
 
 
+@_settings
+@given(roots=st.lists(_node(), min_size=1, max_size=3), seed=st.integers(0, 2**31), cull=st.booleans())
+def test_a_private_copy_of_the_values_changes_no_value(roots, seed, cull):
+    """codegen.with_private_values (software renderers): the uniform
+    program reads the SceneData block only in the copy main() makes first,
+    and map() gives what it gave from the block, bit for bit."""
+    program = codegen.generate(ir.SceneTree(roots), entry="probe", values="uniform", cull=cull)
+    private = codegen.with_private_values(program)
+    body = private.fragment_source.split("void loadSceneValues()", 1)[1].split("\n}\n", 1)[1]
+    assert "scene.v[" not in body and "sv[" in body and private.key != program.key
+    assert body.count("loadSceneValues();") == 1
+    assert codegen.with_private_values(private) is private
+    pts = np.random.default_rng(seed).uniform(-3.0, 3.0, size=(8, 3))
+    cpu = _cpu(private)
+    cpu.call("loadSceneValues")
+    plain = _cpu(program)
+    got = np.array([cpu.call("map", p) for p in pts])
+    np.testing.assert_array_equal(got, [plain.call("map", p) for p in pts])
+
+
+def test_other_programs_keep_their_reads():
+    ball = ir.SceneTree([ir.Primitive("b", "SPHERE", np.eye(4), radius=1.0)])
+    for variant in ("constant", "data"):
+        p = codegen.generate(ball, entry="probe", values=variant)
+        assert codegen.with_private_values(p) is p
+
+
 @pytest.mark.parametrize("variant", codegen.VALUE_VARIANTS)
 @_settings
 @given(roots=st.lists(_node(), min_size=1, max_size=3), seed=st.integers(0, 2**31))
