@@ -165,7 +165,7 @@ def test_unknown_benchmark():
     res = sdf("bench", "frobnicate")
     assert res.returncode == 2
     # and nothing installed for a bench that does not exist
-    assert errors(res) == ["sdf bench: unknown benchmark 'frobnicate' (available: demo, viewport, algebraic, perf, normals, mesh, mesh-figure, exr)"]
+    assert errors(res) == ["sdf bench: unknown benchmark 'frobnicate' (available: demo, viewport, algebraic, perf, normals, mesh, mesh-figure, exr, uniform)"]
 
 
 def test_bad_polynomial_exits_2_naming_the_object(scene_file, tmp_path):

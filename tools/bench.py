@@ -6,7 +6,8 @@ bpy wheel's Python.
 - demo: frame time and steps per pixel of every demo scene;
 - viewport: the overlay's progressive passes (docs/viewport.png, bench/viewport.md);
 - algebraic: tools/bench_algebraic.py; perf: tools/bench_perf.py;
-- normals: tools/bench_normals.py; mesh: tools/bench_mesh.py; exr: tools/bench_exr.py.
+- normals: tools/bench_normals.py; mesh: tools/bench_mesh.py; exr: tools/bench_exr.py;
+- uniform: tools/bench_uniform.py.
 """
 from __future__ import annotations
 
@@ -296,9 +297,12 @@ def main(argv: list[str]) -> int:
     if argv and argv[0] == "exr":
         standalone.enable_from_source()
         return standalone._tool("bench_exr").run(ROOT, standalone.MODULE)
+    if argv and argv[0] == "uniform":
+        standalone.enable_from_source()
+        return standalone._tool("bench_uniform").run(ROOT, standalone.MODULE)
     if argv and argv[0] not in ("demo",):
         print(f"sdf bench: unknown benchmark '{argv[0]}' (available: demo, viewport, algebraic, perf, normals, mesh, "
-              "mesh-figure, exr)",
+              "mesh-figure, exr, uniform)",
               file=sys.stderr)
         return 2
     width, height, repeats = 640, 480, 5
