@@ -7,7 +7,7 @@ software renderers), beside the constant-folded program of the same scene.
 
 Scenes: the tests' culling scene (24 primitives of five kinds over a floor,
 shadows on, culled) and scenes/csg_showcase.py. Each program is compiled
-afresh (a comment unique to the run keeps Mesa's shader cache out), then
+afresh (Mesa's shader cache off), then
 drawn five times at 320x240, one sample; the frame time is the median.
 Writes bench/uniform.md."""
 from __future__ import annotations
@@ -56,6 +56,9 @@ def _culling_scene(bpy) -> None:
 
 
 def run(root: str, module: str) -> int:
+    # every compile from scratch: Mesa's shader cache keys a program after
+    # comments are gone, so a unique comment alone did not keep it out
+    os.environ["MESA_SHADER_CACHE_DISABLE"] = "true"
     import bpy
     import gpu
 
@@ -100,7 +103,7 @@ def run(root: str, module: str) -> int:
     renderer._software = None
     lines = bench_report.header("Uniform programs: the block or a private copy", "./sdf bench uniform",
                                 gpu.platform.renderer_get()) + [
-        f"{WIDTH}x{HEIGHT}, one sample. Compile: the first draw less a frame, with a source no cache has seen; "
+        f"{WIDTH}x{HEIGHT}, one sample. Compile: the first draw less a frame, Mesa's shader cache off; "
         f"frame: the median of {REPEATS} draws after it.", "",
         "| scene | program | compile (s) | frame (ms) |", "|---|---|---:|---:|"]
     for name, label, compile_s, frame in rows:
