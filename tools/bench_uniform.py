@@ -7,7 +7,9 @@ software renderers), beside the constant-folded program of the same scene.
 
 Scenes: the tests' culling scene (24 primitives of five kinds over a floor,
 shadows on, culled) and scenes/csg_showcase.py. Each program is compiled
-afresh (Mesa's shader cache off), then
+afresh (the launcher turns Mesa's shader cache off for this bench: it keys
+programs without their comments, and the GL context exists before the bench
+runs), then
 drawn five times at 320x240, one sample; the frame time is the median.
 Writes bench/uniform.md."""
 from __future__ import annotations
@@ -56,9 +58,6 @@ def _culling_scene(bpy) -> None:
 
 
 def run(root: str, module: str) -> int:
-    # every compile from scratch: Mesa's shader cache keys a program after
-    # comments are gone, so a unique comment alone did not keep it out
-    os.environ["MESA_SHADER_CACHE_DISABLE"] = "true"
     import bpy
     import gpu
 
