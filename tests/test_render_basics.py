@@ -323,3 +323,26 @@ def test_culling_keeps_the_image_of_a_union_of_every_kind_of_member(builder, ext
     # the shadow rays' soft-shadow minimum folds the members in another order: float32 rounding (measured
     # 2.4e-7 at most, in 1.2 % of the values)
     np.testing.assert_allclose(culled.color, plain.color, rtol=0, atol=1e-6)
+
+
+def test_software_renderers_read_uniform_values_from_a_private_copy(builder, ext_mod):
+    """renderer.software_renderer tells the CPU rasterisers from GPU drivers
+    by name, and on this machine's llvmpipe the renderer takes the private
+    copy (codegen.with_private_values) and draws what the constant program
+    draws."""
+    import gpu
+
+    r = ext_mod("addon.gpu.renderer")
+    assert r.software_renderer("llvmpipe (LLVM 15.0.6, 256 bits)") and r.software_renderer("SwiftShader Device")
+    assert not r.software_renderer("NVIDIA GeForce RTX 4090/PCIe/SSE2") and not r.software_renderer("AMD Radeon Pro")
+    assert r.software_renderer(gpu.platform.renderer_get())
+    builder.empty("Ball", "PRIMITIVE", location=(0.0, 0.0, 0.5), primitive="SPHERE", radius=0.7)
+    builder.empty("Floor", "PRIMITIVE", primitive="PLANE")
+    builder.camera((0, -6, 3), (math.radians(65), 0, 0), width=48, height=36)
+    uniform = _render_variant(ext_mod, builder.scene, "uniform", samples=1)
+    constant = _render_variant(ext_mod, builder.scene, "constant", samples=1)
+    assert r.get_renderer()._software is True
+    hit = constant.depth < 1e9
+    assert hit.mean() > 0.3 and np.array_equal(hit, uniform.depth < 1e9)
+    np.testing.assert_allclose(uniform.depth[hit], constant.depth[hit], rtol=3e-6)
+    np.testing.assert_allclose(uniform.normal, constant.normal, atol=3e-5)

@@ -435,6 +435,10 @@ MUTATIONS = [
       "along = (gap <= 0.0)[:, None]", ("core/test_mesher.py",)),
     M("simplify-creases-move-freely", "addon/core/simplify.py", "CREASE_SHARE = 0.2", "CREASE_SHARE = 1.0",
       ("core/test_mesher.py",)),
+    M("private-copy-never-made", "addon/core/codegen.py", 'source = source.replace(head, head + "  loadSceneValues();\\n")',
+      "source = source.replace(head, head)", ("core/test_generated_code.py",)),
+    M("software-renderer-unrecognised", "addon/gpu/renderer.py", 'for k in ("llvmpipe", "softpipe", "lavapipe", "swiftshader"))',
+      'for k in ("softpipe", "lavapipe", "swiftshader"))', ("test_render_basics.py",)),
     # the Flamenco job type (README "Render farms")
     M("flamenco-chunk-not-passed", "farm/flamenco/sdf_bake.js", '"--frames", chunk]', '"--frames", settings.frames]',
       ("test_flamenco.py",)),
