@@ -402,11 +402,13 @@ def trace(node, origins, dirs, t_max, *, scale=1.0, max_iter=5000,
         parts = [trace(c, origins, dirs, t_max, scale=scale, max_iter=max_iter, eps_rel=eps_rel,
                        min_step_rel=min_step_rel, cap_tol_rel=cap_tol_rel, bisect_iter=bisect_iter)
                  for c in top.children]
-        ts = np.stack([p[1] for p in parts])
-        first = np.argmin(ts, axis=0)  # the first member on a tie, as the fold's min keeps it
-        pick = lambda k: np.take_along_axis(np.stack([p[k] for p in parts]), first[None], 0)[0]  # noqa: E731
-        return (pick(0), pick(1), *(np.take_along_axis(np.stack([p[k] for p in parts]), first[None, ..., None], 0)[0]
-                                    for k in (2, 3)))
+        first = np.argmin(np.stack([p[1] for p in parts]), axis=0)  # the first member on a tie, as min keeps it
+        out = []
+        for k in range(4):  # hit, t, point, normal of the nearest member
+            stacked = np.stack([p[k] for p in parts])
+            at = first[None] if stacked.ndim == first.ndim + 1 else first[None, ..., None]
+            out.append(np.take_along_axis(stacked, at, 0)[0])
+        return tuple(out)
     o = _pts(origins).reshape(-1, 3)
     v = _pts(dirs).reshape(-1, 3)
     n = len(o)

@@ -1065,13 +1065,13 @@ def fold_constants(source: str, values: np.ndarray) -> str:
 def with_private_values(program: Program) -> Program:
     """The uniform program reading its values from a private copy of the
     SceneData block, made once at the start of main(), instead of from the
-    block at every use. For software renderers (the renderer chooses): on
-    llvmpipe (LLVM 15) the 24-primitive culled scene with shadows compiled
-    in 7.9 s instead of 12.8 and drew a frame in 0.05 s instead of 0.25,
-    where a map() inlined at a dozen calls read the block some 1,800
-    times. GPU drivers, whose uniform loads are cheap and whose registers
-    a 140-slot copy would crowd, keep the block. Other programs, and
-    sources without the one main() they expect, are returned as they are."""
+    block at every use. For software renderers (the renderer chooses): a
+    map() inlined at a dozen calls read the block some 1,800 times, and on
+    llvmpipe the copy compiled in about half the time and drew frames 4-5x
+    faster (bench/uniform.md, ``./sdf bench uniform``). GPU drivers, whose
+    uniform loads are cheap and whose registers a copy of many slots would
+    crowd, keep the block. Other programs, and sources without the one
+    main() they expect, are returned as they are."""
     if program.variant != "uniform" or "sv[" in program.fragment_source:
         return program
     head = "void main()\n{\n"
