@@ -7,6 +7,7 @@ JavaScript engines: goja, the one Flamenco Manager embeds
 and every command line is a bake the extension's CLI accepts."""
 from __future__ import annotations
 
+import fcntl
 import hashlib
 import json
 import os
@@ -28,8 +29,9 @@ def goja_harness():
     """The goja harness, built once for its sources (Go fetches goja from the
     module proxy the first time) and kept in the user's cache under their
     digest, so other test workers, the second Blender version's run and
-    later runs reuse it; the build goes to a temporary name first, so a
-    worker never runs another's half-written binary."""
+    later runs reuse it; one worker builds while the others wait on a lock,
+    and the build goes to a temporary name first, so no worker runs a
+    half-written binary."""
     assert GO, "Go builds the goja harness of the Flamenco tests: install it (apt-get install golang)"
     src = os.path.join(ROOT, "tests", "flamenco_goja")
     digest = hashlib.sha256()
@@ -38,13 +40,19 @@ def goja_harness():
             digest.update(name.encode() + b"\0" + f.read())
     cache = os.path.join(os.environ.get("XDG_CACHE_HOME") or os.path.expanduser("~/.cache"), "sdf_render")
     exe = os.path.join(cache, f"flamenco_goja-{digest.hexdigest()[:16]}")
-    if not os.path.isfile(exe):
-        os.makedirs(cache, exist_ok=True)
-        tmp = f"{exe}.{os.getpid()}.tmp"
-        res = subprocess.run([GO, "build", "-buildvcs=false", "-o", tmp, "."], cwd=src, capture_output=True, text=True,
-                             timeout=600)
-        assert res.returncode == 0, res.stderr[-3000:]
-        os.replace(tmp, exe)
+    if os.path.isfile(exe):
+        return exe
+    os.makedirs(cache, exist_ok=True)
+    # one build: a second worker waits for the first's (both at once took twice the CPU, 27 s each)
+    with open(f"{exe}.lock", "w") as lock:
+        fcntl.flock(lock, fcntl.LOCK_EX)
+        if not os.path.isfile(exe):
+            tmp = f"{exe}.{os.getpid()}.tmp"
+            # without inlining (-l) a cold build takes a fifth less CPU (20 s against 25 s here); the harness runs in ms
+            res = subprocess.run([GO, "build", "-buildvcs=false", "-gcflags=all=-l", "-o", tmp, "."], cwd=src,
+                                 capture_output=True, text=True, timeout=600)
+            assert res.returncode == 0, res.stderr[-3000:]
+            os.replace(tmp, exe)
     return exe
 
 

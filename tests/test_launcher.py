@@ -82,7 +82,7 @@ def test_the_launcher_keeps_blas_threads_and_huge_pages_off_unless_set(tmp_path)
 def test_all_versions_runs_the_suite_once_per_tested_blender(tmp_path):
     """./sdf test --all-versions: the suite under each of BPY_VERSIONS, each
     in its own venv (the default one in .venv), and a failure in any fails
-    the whole run."""
+    the whole run; tests/core (no Blender) runs under the first only."""
     launcher = _copy_launcher(tmp_path)
     versions = next(l for l in _LAUNCHER_LINES if l.startswith("BPY_VERSIONS=")).split("=", 1)[1].strip('"').split()
     assert len(versions) >= 2 and versions[0].startswith("5.") and any(v.startswith("4.5.") for v in versions)
@@ -100,6 +100,9 @@ def test_all_versions_runs_the_suite_once_per_tested_blender(tmp_path):
     ran = [l for l in res.stdout.splitlines() if l.startswith("suite with bpy")]
     assert [l.split(":")[0] for l in ran] == [f"suite with bpy {v}" for v in versions], res.stdout + res.stderr
     assert all(l.endswith("-k x") for l in ran)  # the arguments reach pytest each time
+    core = f"--ignore={tmp_path}/tests/core"
+    assert core not in ran[0] and all(core in l for l in ran[1:]), res.stdout
+    assert all(f"{tmp_path}/tests " in l for l in ran), res.stdout  # every version runs the Blender tests
     assert res.returncode == 1 and f"the suite failed against bpy {versions[-1]}" in res.stderr
 
 

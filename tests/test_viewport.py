@@ -279,7 +279,12 @@ def test_a_redraw_reads_the_scene_only_after_a_change(builder, overlay):
     read costs 11 ms and generating 50 ms), and every kind of change is seen:
     a transform, an SDF value, visibility, the frame, an algebraic object's
     custom property, a lamp."""
-    scenes_ref.build_csg(builder)
+    lens = builder.empty("Lens", "OPERATION", location=(0.9, 1.3, 0.0), operation="INTERSECTION")
+    builder.empty("Lens.1 Cylinder", "PRIMITIVE", parent=lens, primitive="CYLINDER", radius=0.7, height=1.6)
+    builder.empty("Lens.2 Sphere", "PRIMITIVE", parent=lens, primitive="SPHERE", radius=0.85)
+    builder.empty("Ground", "PRIMITIVE", location=(0, 0, -1.2), primitive="BOX", size=(3.2, 3.0, 0.2))
+    builder.camera((5.5, -7.0, 6.5), scenes_ref.look_at((5.5, -7.0, 6.5), (0, 0, -0.3)), lens=45)
+    builder.update()
     scene = builder.scene
     alg = builder.empty("Quadric", "ALGEBRAIC", location=(0, 0, 2), polynomial="x^2 + y^2 + z^2 - r", bound_radius=1.5)
     alg["r"] = 0.25
