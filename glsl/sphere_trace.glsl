@@ -101,9 +101,9 @@ float shrunkEnd(vec2 spread, vec3 ro, float t, float d)
 TraceResult sphereTraceFrom(vec3 ro, vec3 rd, bool refine, bool long_steps, float t_start, vec2 spread)
 {
   // Each loop below calls the field at one place, once an iteration (the
-  // trace once more, at its start, which keeps the loop's body as cheap as
-  // it can be): a compiler inlines map() at every call, so the number of
-  // calls, not of evaluations, sets the compile time.
+  // trace's first iteration only samples its start): a compiler inlines
+  // map() at every call, so the number of calls, not of evaluations, sets
+  // the compile time.
   int max_steps = max(int(frame.trace.x), 1);
   float threshold = frame.trace.y;
   float depth0 = cameraDepth(ro);
@@ -111,49 +111,61 @@ TraceResult sphereTraceFrom(vec3 ro, vec3 rd, bool refine, bool long_steps, floa
   // rays on a near plane far behind the view point
   float max_t = frame.trace.z - min(depth0, 0.0);
   float depth_rate = -dot(mat3(frame.world_to_cam) * rd, vec3(0.0, 0.0, 1.0));
-  TraceResult r = TraceResult(false, t_start, 1, t_start);
-  float d = mapRay(ro + rd * t_start, rd);
-  float d_prev = d;
+  TraceResult r = TraceResult(false, t_start, 0, t_start);
+  float d = 0.0;
+  float d_prev = 0.0;
   float last = 0.0;
   float best_t = t_start;
-  // the caller knows the rays within the spread clear up to t_start (the
-  // camera, or a block ray's clear_t); the chain continues from there
-  bool clear = spread.x >= 0.0 && d > spreadReach(spread, ro, t_start);
+  bool clear = false;
   float best_err = 1e30;
   bool relax = long_steps;
   bool keep_relaxing = long_steps;
-  for (int i = 0; i < max_steps; i++) {
-    float tol = threshold * pixelFootprint(depth0 + depth_rate * r.t);
-    if (d < tol) {
-      r.hit = true;
-      break;
-    }
-    if (d > d_prev) {
-      best_err = 1e30;  // moving away: an earlier close pass is a silhouette, not a surface being reached
-    }
-    else if (d < best_err * tol) {
-      best_err = d / tol;
-      best_t = r.t;
-    }
-    if (r.steps >= max_steps) {
-      break;
-    }
-    if (r.t + d > max_t) {
-      break;  // nothing within reach: the plain step alone passes max distance
-    }
-    float step = d;
+  bool started = false;
+  for (int i = 0; i <= max_steps; i++) {
+    float step = 0.0;
+    if (started) {
+      float tol = threshold * pixelFootprint(depth0 + depth_rate * r.t);
+      if (d < tol) {
+        r.hit = true;
+        break;
+      }
+      if (d > d_prev) {
+        best_err = 1e30;  // moving away: an earlier close pass is a silhouette, not a surface being reached
+      }
+      else if (d < best_err * tol) {
+        best_err = d / tol;
+        best_t = r.t;
+      }
+      if (r.steps >= max_steps) {
+        break;
+      }
+      if (r.t + d > max_t) {
+        break;  // nothing within reach: the plain step alone passes max distance
+      }
+      step = d;
 #if SDF_LONG_STEPS
-    if (relax) {
-      // while the rays of the spread are clear, the step leaves room for them
-      // (their reach is taken where a step of 2 d would end, no nearer)
-      step = d * stepFactor(d, d_prev, last, clear ? 2.0 * spreadReach(spread, ro, r.t + 2.0 * d) : 0.0);
-    }
+      if (relax) {
+        // while the rays of the spread are clear, the step leaves room for them
+        // (their reach is taken where a step of 2 d would end, no nearer)
+        step = d * stepFactor(d, d_prev, last, clear ? 2.0 * spreadReach(spread, ro, r.t + 2.0 * d) : 0.0);
+      }
 #endif
+    }
     // one evaluation an iteration, accepted or not: a refused long step is
     // retried as a plain one on the next iteration, so SIMD lanes that
     // refuse never make the others wait for a second evaluation
     float d_next = mapRay(ro + rd * (r.t + step), rd);
     r.steps++;
+    if (!started) {
+      // the field at the start; the caller knows the rays within the spread
+      // clear up to t_start (the camera, or a block ray's clear_t), and the
+      // chain continues from there
+      started = true;
+      d = d_next;
+      d_prev = d_next;
+      clear = spread.x >= 0.0 && d > spreadReach(spread, ro, t_start);
+      continue;
+    }
     // how far the step's two unbounding spheres overlap, and how far they
     // must while the rays of the spread are clear
     float overlap = d + d_next - step;
