@@ -121,35 +121,86 @@ TraceResult sphereTraceFrom(vec3 ro, vec3 rd, bool refine, bool long_steps, floa
   bool relax = long_steps;
   bool keep_relaxing = long_steps;
   bool started = false;
-  for (int i = 0; i <= max_steps; i++) {
+  bool ended = false;  // a step passed max distance: the trace ends at the next iteration
+  // the refinement (phase 1) continues the same loop from the hit's own
+  // sample (d at r.t), with the method's steps and the same overlap test;
+  // a refused long step is retried plain on the next iteration, as in the
+  // trace
+  int phase = 0;
+  bool converged = false;
+  bool retry = false;
+  int taken = 0;
+  int refined = 0;
+  for (int i = 0; i < max_steps + 2 + 2 * REFINE_STEPS; i++) {
     float step = 0.0;
-    if (started) {
+    if (phase == 0 && started) {
       float tol = threshold * pixelFootprint(depth0 + depth_rate * r.t);
-      if (d < tol) {
+      bool done = ended;
+      if (!done && d < tol) {
         r.hit = true;
-        break;
+        done = true;
       }
-      if (d > d_prev) {
-        best_err = 1e30;  // moving away: an earlier close pass is a silhouette, not a surface being reached
+      if (!done) {
+        if (d > d_prev) {
+          best_err = 1e30;  // moving away: an earlier close pass is a silhouette, not a surface being reached
+        }
+        else if (d < best_err * tol) {
+          best_err = d / tol;
+          best_t = r.t;
+        }
+        // the budget, or nothing within reach: the plain step alone passes max distance
+        done = r.steps >= max_steps || r.t + d > max_t;
       }
-      else if (d < best_err * tol) {
-        best_err = d / tol;
-        best_t = r.t;
+      if (done) {
+        if (clear) {
+          r.clear_t = shrunkEnd(spread, ro, r.t, d);  // max distance, the budget or a hit ended it
+          clear = false;
+        }
+        if (!r.hit && best_err < CANDIDATE_PIXELS) {
+          r.hit = true;
+          r.t = best_t;
+          d = best_err * threshold * pixelFootprint(depth0 + depth_rate * best_t);
+        }
+        if (!(r.hit && refine)) {
+          break;
+        }
+        phase = 1;
       }
-      if (r.steps >= max_steps) {
-        break;
-      }
-      if (r.t + d > max_t) {
-        break;  // nothing within reach: the plain step alone passes max distance
-      }
-      step = d;
+      else {
+        step = d;
 #if SDF_LONG_STEPS
-      if (relax) {
-        // while the rays of the spread are clear, the step leaves room for them
-        // (their reach is taken where a step of 2 d would end, no nearer)
-        step = d * stepFactor(d, d_prev, last, clear ? 2.0 * spreadReach(spread, ro, r.t + 2.0 * d) : 0.0);
-      }
+        if (relax) {
+          // while the rays of the spread are clear, the step leaves room for them
+          // (their reach is taken where a step of 2 d would end, no nearer)
+          step = d * stepFactor(d, d_prev, last, clear ? 2.0 * spreadReach(spread, ro, r.t + 2.0 * d) : 0.0);
+        }
 #endif
+      }
+    }
+    if (phase == 1) {
+      float tol = threshold * pixelFootprint(depth0 + depth_rate * r.t);
+      if (refined >= 2 * REFINE_STEPS || taken >= REFINE_STEPS) {
+        break;
+      }
+      if (!retry && d < 0.01 * tol) {
+        converged = true;
+        break;
+      }
+      if (!retry && d > tol) {
+        // a refinement never ends farther than the hit tolerance: a ray
+        // grazing a silhouette has passed its closest approach (a long step
+        // there once ended 3 tolerances off), or a directional step's
+        // rounding put it past the root; it goes back to its last sample
+        // within the tolerance
+        if (taken > 0) {
+          r.t -= last;
+          d = d_prev;
+        }
+        converged = true;
+        break;
+      }
+      step = (relax && !retry) ? d * stepFactor(d, d_prev, last, 0.0) : d;
+      refined++;
     }
     // one evaluation an iteration, accepted or not: a refused long step is
     // retried as a plain one on the next iteration, so SIMD lanes that
@@ -164,6 +215,22 @@ TraceResult sphereTraceFrom(vec3 ro, vec3 rd, bool refine, bool long_steps, floa
       d = d_next;
       d_prev = d_next;
       clear = spread.x >= 0.0 && d > spreadReach(spread, ro, t_start);
+      continue;
+    }
+    if (phase == 1) {
+#if SDF_LONG_STEPS
+      if (!retry && step > d && step > d + d_next) {
+        relax = SDF_STEP_METHOD != 1;
+        retry = true;
+        continue;
+      }
+#endif
+      retry = false;
+      d_prev = d;
+      d = d_next;
+      last = step;
+      r.t += step;
+      taken++;
       continue;
     }
     // how far the step's two unbounding spheres overlap, and how far they
@@ -192,61 +259,9 @@ TraceResult sphereTraceFrom(vec3 ro, vec3 rd, bool refine, bool long_steps, floa
     d = d_next;
     last = step;
     r.t += step;
-    if (r.t > max_t) {
-      break;
-    }
-  }
-  if (clear) {
-    r.clear_t = shrunkEnd(spread, ro, r.t, d);  // max distance, the budget or a hit ended it
-  }
-  if (!r.hit && best_err < CANDIDATE_PIXELS) {
-    r.hit = true;
-    r.t = best_t;
-    d = best_err * threshold * pixelFootprint(depth0 + depth_rate * best_t);
+    ended = r.t > max_t;
   }
   if (r.hit && refine) {
-    // refinement continues from the hit's own sample (d at r.t), with the
-    // method's steps and the same overlap test; a refused long step is
-    // retried plain on the next iteration, as above
-    bool converged = false;
-    bool retry = false;
-    int taken = 0;
-    for (int k = 0; k < 2 * REFINE_STEPS && taken < REFINE_STEPS; k++) {
-      float tol = threshold * pixelFootprint(depth0 + depth_rate * r.t);
-      if (!retry && d < 0.01 * tol) {
-        converged = true;
-        break;
-      }
-      if (!retry && d > tol) {
-        // a refinement never ends farther than the hit tolerance: a ray
-        // grazing a silhouette has passed its closest approach (a long step
-        // there once ended 3 tolerances off), or a directional step's
-        // rounding put it past the root; it goes back to its last sample
-        // within the tolerance
-        if (taken > 0) {
-          r.t -= last;
-          d = d_prev;
-        }
-        converged = true;
-        break;
-      }
-      float step = (relax && !retry) ? d * stepFactor(d, d_prev, last, 0.0) : d;
-      float d_next = mapRay(ro + rd * (r.t + step), rd);
-      r.steps++;
-#if SDF_LONG_STEPS
-      if (!retry && step > d && step > d + d_next) {
-        relax = SDF_STEP_METHOD != 1;
-        retry = true;
-        continue;
-      }
-#endif
-      retry = false;
-      d_prev = d;
-      d = d_next;
-      last = step;
-      r.t += step;
-      taken++;
-    }
     if (!converged) {
       // grazing: the bounds shrink geometrically, by the sine of the grazing
       // angle a step, so the surface lies up to d / sin further than the hit

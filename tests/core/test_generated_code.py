@@ -910,14 +910,15 @@ def test_an_instance_loop_is_the_union_of_its_placements(variant, seed, count):
 @pytest.mark.parametrize("algebraic", [False, True])
 def test_the_tracer_calls_the_field_once_a_loop(algebraic):
     """A compiler inlines the field at every call, so the calls, not the
-    evaluations, set the compile time: the trace's start is its loop's first
-    iteration, so the tracer calls mapRay() twice (the trace, the refinement)
-    and map() once (the grazing march); the start once had its own call."""
+    evaluations, set the compile time: the trace's start, its steps and its
+    refinement are iterations of one loop, so the tracer calls mapRay() once
+    and map() once (the grazing march); the start and the refinement once
+    had calls of their own."""
     leaf = (ir.Algebraic("A", np.eye(4), parse("x^4+y^4+z^4-1"), mode="SOLID") if algebraic
             else ir.Primitive("s", "SPHERE", np.eye(4)))
     src = codegen.generate(ir.SceneTree([leaf]), entry="trace").fragment_source
     tracer = re.sub(r"//[^\n]*", "", src.split("TraceResult sphereTraceFrom(")[1].split("\n}\n")[0])
-    assert len(re.findall(r"\bmapRay\(", tracer)) == 2, tracer
+    assert len(re.findall(r"\bmapRay\(", tracer)) == 1, tracer
     assert len(re.findall(r"(?<![\w.])map\(", tracer)) == 1, tracer
     loops = tracer.split("\n  for (")
-    assert len(loops) == 2 and "mapRay(" not in loops[0]  # nothing evaluated before the trace's loop
+    assert len(loops) == 2 and "mapRay(" in loops[1].split("\n  }\n")[0]  # in the loop's body
