@@ -100,10 +100,10 @@ float shrunkEnd(vec2 spread, vec3 ro, float t, float d)
 // the method; spread.x < 0 tracks no shared start.
 TraceResult sphereTraceFrom(vec3 ro, vec3 rd, bool refine, bool long_steps, float t_start, vec2 spread)
 {
-  // Each loop below calls the field at one place, once an iteration (the
-  // trace's first iteration only samples its start): a compiler inlines
-  // map() at every call, so the number of calls, not of evaluations, sets
-  // the compile time.
+  // A compiler inlines the field at every call, so the number of calls, not
+  // of evaluations, sets the compile time: one loop calls mapRay() once an
+  // iteration for the whole trace (its first iteration samples the start,
+  // phase 1 refines a hit), and the grazing march below calls map() once.
   int max_steps = max(int(frame.trace.x), 1);
   float threshold = frame.trace.y;
   float depth0 = cameraDepth(ro);
@@ -131,6 +131,8 @@ TraceResult sphereTraceFrom(vec3 ro, vec3 rd, bool refine, bool long_steps, floa
   bool retry = false;
   int taken = 0;
   int refined = 0;
+  // the budget ends the trace by iteration max_steps; the refinement takes
+  // at most 2 REFINE_STEPS more
   for (int i = 0; i < max_steps + 2 + 2 * REFINE_STEPS; i++) {
     float step = 0.0;
     if (phase == 0 && started) {
