@@ -589,3 +589,24 @@ def test_warnings_name_thin_parts_and_bad_edges_in_the_singular_and_plural():
     assert m.warnings() == [
         "3 edges join more than two triangles: features about a voxel thin meet there (a smaller voxel separates "
         "them)", "1 edge is open"]
+
+
+def test_coarse_merges_never_turn_a_triangle_against_the_surface():
+    """A merge may turn a triangle at most 60 degrees from the triangle it
+    first was (simplify.MIN_COS_TURN), so turns cannot add up: merged with a
+    tolerance of 7.5 voxels, every triangle of a ball still faces outwards,
+    its normal against the sphere's at its centroid."""
+    from addon.core import simplify
+    h = 0.04
+    f = _sphere((0, 0, 0), 1.0)
+    dense = mesher.mesh_grid(f, (-1.3,) * 3, (1.3,) * 3, h)
+    v, t = simplify.simplify(dense.vertices, dense.triangles, f, 7.5 * h)
+    a, b, c = (v[t[:, k]] for k in range(3))
+    n = np.cross(b - a, c - a)
+    centre = (a + b + c) / 3.0
+    cos = np.einsum("ij,ij->i", n / np.linalg.norm(n, axis=1, keepdims=True),
+                    centre / np.linalg.norm(centre, axis=1, keepdims=True))
+    # measured: least cosine 0.30 over 170 triangles; checked against each
+    # triangle's current normal instead of its first, one turned inwards (-0.18)
+    assert len(t) < len(dense.triangles) / 20, len(t)
+    assert cos.min() > 0.15, cos.min()
