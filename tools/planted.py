@@ -340,8 +340,7 @@ MUTATIONS = [
       "    argv = list(argv)\n", ("test_launcher.py",)),
     M("launcher-huge-pages-forced", "sdf", 'export NUMPY_MADVISE_HUGEPAGE="${NUMPY_MADVISE_HUGEPAGE:-0}"',
       'export NUMPY_MADVISE_HUGEPAGE=0', ("test_launcher.py",)),
-    M("launcher-core-under-no-version", "sdf", "if [ $first = 1 ]; then only_blender=0; else only_blender=1; fi",
-      "only_blender=1", ("test_launcher.py",)),
+    M("launcher-core-under-no-version", "sdf", "  only_blender=0\n", "  only_blender=1\n", ("test_launcher.py",)),
     M("launcher-blender-tests-dropped-later", "sdf",
       '--ignore="$ROOT/tests/core" "$@"', '--ignore="$ROOT/tests" "$@"', ("test_launcher.py",)),
     # user GLSL (README "User GLSL")
